@@ -1,0 +1,36 @@
+# Two commands do all the set-up: `make paper` (the main job) and `make test`.
+# Each creates .venv and installs the project into it the first time.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed-stamp
+OUT ?= results/paper
+
+.PHONY: paper quick test lint bench clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	# torch first and exact: 2.13.0 is the CPU build this machine kind serves.
+	$(BIN)/python -m pip install --quiet torch==2.13.0
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+paper: $(STAMP)
+	$(BIN)/robotsim demo --out results/demo
+
+quick: $(STAMP)
+	$(BIN)/robotsim demo --episodes 100 --out results/quick
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/mypy
+
+test: lint
+	$(BIN)/python -m pytest
+
+bench: $(STAMP)
+	$(BIN)/python -m benchmarks.run_all
+
+clean:
+	rm -rf $(VENV) results .pytest_cache .mypy_cache .ruff_cache

@@ -1,0 +1,347 @@
+"""HexWorld: the paper's discrete predator-prey world (Sec. III-A), pure, seeded and fast.
+
+One decision (the ``paper`` schedule): the prey makes two moves of one tile toward
+the action's target (each to the neighbour that best approximates the direction;
+blocked -> the best free neighbour, else stay), then the predator makes one move of
+one tile along the hex line toward the prey (it never enters the prey's tile). The
+prey is thus twice as fast. Under the ``alternating`` schedule the prey makes one
+move per decision and the predator moves every second decision.
+
+After the moves: the reward is the fear at the new distance; the episode ends when
+the distance exceeds the escape distance, when the prey is hidden (no line of
+sight), or when the step limit is reached.
+
+Everything a step needs is precomputed per (map, resolution) into flat tables that
+plain Python indexes quickly (see :class:`WorldTables`); the batch world and the
+numba kernels use the same tables as arrays.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from array import array
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from robotsim import areas as A
+from robotsim.config import ConfigError, check_range
+from robotsim.hexgrid import DEFAULT_TILES_ACROSS, HexGrid, hex_grid
+from robotsim.maps import Map, MapError, load_map
+from robotsim.percept import Percept, Termination
+
+Schedule = Literal["paper", "alternating"]
+RewardMode = Literal["fear", "reversed", "neutral"]
+
+#: Padded target cells: area columns/rows -1..7, so that targets outside the arena exist.
+_PAD = A.AREAS_PER_SIDE + 2
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Parameters of the predator-avoidance task (shared by the hex and physics worlds)."""
+
+    map: str = "paper"
+    """Built-in map name or path to a map TOML file."""
+    tiles_across: int = DEFAULT_TILES_ACROSS
+    """Hex tiles per row; 42 makes each 7x7 area about 6 tiles across."""
+    max_steps: int = 200
+    """Decisions before an episode times out (the paper gives no limit; 0 = no limit)."""
+    escape_distance: float = 0.5
+    """Escape when the distance exceeds this fraction of the map side (Sec. III-A: 1/2)."""
+    start_max_distance: float = 0.5
+    """Starts have prey-predator distance <= this fraction of l (Sec. III-A: 1/2)."""
+    schedule: Schedule = "paper"
+    """``paper``: 2 prey moves + 1 predator move per decision; ``alternating``: 1 prey
+    move per decision, the predator moving every second decision."""
+    predator_wins_area: bool = False
+    """When an area is both >= 20% obstacle and holds the predator: ``False`` (the
+    paper's order) calls it ``obstacle``, ``True`` calls it ``predator``."""
+    reward: RewardMode = "fear"
+    """``fear``: Sec. III-A; ``reversed``: sign flipped (the OCD test, Sec. IV);
+    ``neutral``: always 0 (devaluation)."""
+
+    def __post_init__(self) -> None:
+        check_range(self, "tiles_across", 7, 200)
+        check_range(self, "max_steps", 0)
+        check_range(self, "escape_distance", 0.0, 2.0, low_open=True)
+        check_range(self, "start_max_distance", 0.0, 2.0, low_open=True)
+        if self.schedule not in ("paper", "alternating"):
+            raise ConfigError(
+                f"WorldConfig.schedule must be 'paper' or 'alternating', got {self.schedule!r}"
+            )
+        if self.reward not in ("fear", "reversed", "neutral"):
+            raise ConfigError(
+                f"WorldConfig.reward must be 'fear', 'reversed' or 'neutral', got {self.reward!r}"
+            )
+
+    @property
+    def arena(self) -> Map:
+        return load_map(self.map)
+
+    @property
+    def grid(self) -> HexGrid:
+        return hex_grid(self.arena, self.tiles_across)
+
+    @property
+    def reward_levels(self) -> tuple[float, ...]:
+        """Reward of each fear band under this config's reward mode."""
+        if self.reward == "fear":
+            return A.FEAR_LEVELS
+        if self.reward == "reversed":
+            return tuple(-v + 0.0 for v in A.FEAR_LEVELS)
+        return (0.0,) * len(A.FEAR_LEVELS)
+
+
+class WorldTables:
+    """Precomputed tables of one (grid, start distance, area rule), shared by all worlds.
+
+    Arrays (numpy, read-only) for the batch world and numba kernels, and flat
+    Python ``bytes``/``array`` copies for the scalar :class:`HexWorld`.
+    """
+
+    def __init__(self, grid: HexGrid, start_max_distance: float, predator_wins_area: bool) -> None:
+        self.grid = grid
+        side = grid.side
+        n = grid.n_tiles
+        self.n_tiles = n
+        c = grid.centres
+        self.tile_area = grid.tile_area
+        self.area_is_obstacle = A.obstacle_areas(self.tile_area, grid.obstacle)
+        self.neighbourhood = A.neighbourhood_table(self.area_is_obstacle, predator_wins_area)
+
+        dx = c[None, :, 0] - c[:, None, 0]  # [prey, predator]: predator - prey
+        dy = c[None, :, 1] - c[:, None, 1]
+        dist = np.hypot(dx, dy)
+        self.fear_band = A.fear_band(dist, side)
+        self.pair_code = (
+            A.direction_sector(dx, dy) * A.N_DISTANCE_BANDS + A.distance_band(dist, side)
+        ).astype(np.uint8)
+        free = ~grid.obstacle
+        ok = (
+            (grid.los.astype(bool))
+            & (dist <= start_max_distance * side)
+            & free[:, None]
+            & free[None, :]
+        )
+        np.fill_diagonal(ok, False)
+        self.start_ok = ok
+        self.start_prey = np.flatnonzero(ok.any(axis=1))
+        if len(self.start_prey) == 0:
+            raise MapError(
+                f"map {grid.map.name!r}: no valid episode start (no two free tiles in sight "
+                f"within {start_max_distance} l)"
+            )
+        self.prey_order, self.prey_step = self._prey_move_tables(grid)
+
+        # Flat copies for fast scalar indexing in pure Python.
+        self.py_tile_area = self.tile_area.tolist()
+        self.py_cx = c[:, 0].tolist()
+        self.py_cy = c[:, 1].tolist()
+        self.py_los = grid.los.tobytes()
+        self.py_fear_band = self.fear_band.tobytes()
+        self.py_pair_code = self.pair_code.tobytes()
+        self.py_chase = array("i", grid.chase.astype(np.int32).tobytes())
+        self.py_prey_step = array("i", self.prey_step.astype(np.int32).tobytes())
+        self.py_target = [
+            (a // A.AREAS_PER_SIDE + dy + 1) * _PAD + (a % A.AREAS_PER_SIDE + dx + 1)
+            for a in range(A.N_AREAS)
+            for dx, dy in A.MOORE_OFFSETS
+        ]
+        nb = self.neighbourhood.reshape(A.N_AREAS * A.N_AREAS, A.NEIGHBOURHOOD_SIZE)
+        self.py_neighbourhood = [nb[k] for k in range(len(nb))]
+
+    @staticmethod
+    def _prey_move_tables(grid: HexGrid) -> tuple[np.ndarray, np.ndarray]:
+        """Neighbour preference order and obstacle-aware single move toward each target.
+
+        ``order[t, g]``: the 6 neighbour slots of tile ``t`` by increasing distance to
+        target cell ``g`` (the best approximation of the direction first), or all -1
+        when the prey is already at the tile nearest the target.
+        ``step[t, g]``: the move ignoring the predator (first free slot, else stay).
+        """
+        side, cell = grid.side, grid.side / A.AREAS_PER_SIDE
+        ax = np.arange(-1, A.AREAS_PER_SIDE + 1)
+        tx, ty = np.meshgrid((ax + 0.5) * cell, (ax + 0.5) * cell)  # [row=ay, col=ax]
+        targets = np.stack([tx.ravel(), ty.ravel()], axis=1)  # (81, 2), index (ay+1)*9 + ax+1
+        del side
+        nbr = grid.neighbours
+        exists = nbr >= 0
+        nb_c = np.where(exists[..., None], grid.centres[np.maximum(nbr, 0)], np.nan)
+        d_nb = np.linalg.norm(nb_c[:, None, :, :] - targets[None, :, None, :], axis=3)
+        d_nb = np.where(np.isnan(d_nb), np.inf, d_nb)
+        d_here = np.linalg.norm(grid.centres[:, None, :] - targets[None, :, :], axis=2)
+        order = np.argsort(d_nb, axis=2, kind="stable")
+        best = np.take_along_axis(d_nb, order[..., :1], axis=2)[..., 0]
+        arrived = ~(best < d_here - 1e-9)
+        order = np.where(arrived[..., None], -1, order)
+        slot_tile = np.take_along_axis(
+            np.broadcast_to(nbr[:, None, :], order.shape), np.maximum(order, 0), axis=2
+        )
+        usable = (order >= 0) & (slot_tile >= 0)
+        usable &= ~grid.obstacle[np.maximum(slot_tile, 0)]
+        first = np.argmax(usable, axis=2)
+        any_usable = usable.any(axis=2)
+        here = np.broadcast_to(np.arange(grid.n_tiles)[:, None], first.shape)
+        step = np.where(
+            any_usable, np.take_along_axis(slot_tile, first[..., None], axis=2)[..., 0], here
+        )
+        order = order.astype(np.int8)
+        order.setflags(write=False)
+        step = step.astype(np.int32)
+        step.setflags(write=False)
+        return order, step
+
+
+@functools.lru_cache(maxsize=8)
+def world_tables(grid: HexGrid, start_max_distance: float, predator_wins_area: bool) -> WorldTables:
+    """The cached :class:`WorldTables` for a grid and task settings."""
+    return WorldTables(grid, start_max_distance, predator_wins_area)
+
+
+class HexWorld:
+    """The paper's discrete world: a prey and a predator on hex tiles (Sec. III-A).
+
+    ``reset()`` draws a start from the world's generator (free tiles, distance <=
+    ``start_max_distance * l``, in sight); ``step(action)`` takes one decision and
+    returns the new :class:`Percept`. Stepping a finished episode is an error.
+    """
+
+    def __init__(self, config: WorldConfig, rng: np.random.Generator) -> None:
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        self.config = config
+        self.rng = rng
+        self.grid = config.grid
+        self.side = self.grid.side
+        self.tables = world_tables(self.grid, config.start_max_distance, config.predator_wins_area)
+        self._levels = config.reward_levels
+        self._escape = config.escape_distance * self.side
+        self._max_steps = config.max_steps
+        self._prey_moves = 2 if config.schedule == "paper" else 1
+        self._alternating = config.schedule == "alternating"
+        self.prey = -1
+        self.predator = -1
+        self.steps = 0
+        self.reason = Termination.NONE
+        self.last_action = -1
+        self.percept: Percept | None = None
+
+    # -- episode control -------------------------------------------------------------
+    def reset(self, start: tuple[int, int] | None = None) -> Percept:
+        """Start a new episode at a random valid start, or at ``start = (prey, predator)``."""
+        t = self.tables
+        if start is None:
+            prey = int(t.start_prey[self.rng.integers(len(t.start_prey))])
+            candidates = np.flatnonzero(t.start_ok[prey])
+            predator = int(candidates[self.rng.integers(len(candidates))])
+        else:
+            prey, predator = (int(v) for v in start)
+            for name, tile in (("prey", prey), ("predator", predator)):
+                if not 0 <= tile < t.n_tiles or self.grid.obstacle[tile]:
+                    raise ValueError(f"start {name} tile {tile} is not a free tile of the map")
+            if prey == predator:
+                raise ValueError("start: prey and predator cannot share a tile")
+        self.prey, self.predator = prey, predator
+        self.steps = 0
+        self.last_action = -1
+        self.reason = Termination.NONE
+        self.percept = self._observe(check_end=False)
+        return self.percept
+
+    def draw_starts(self, n: int) -> np.ndarray:
+        """``n`` random valid starts as an ``(n, 2)`` array of (prey, predator) tiles."""
+        out = np.empty((n, 2), dtype=np.int64)
+        t = self.tables
+        for i in range(n):
+            prey = int(t.start_prey[self.rng.integers(len(t.start_prey))])
+            cand = np.flatnonzero(t.start_ok[prey])
+            out[i] = prey, cand[self.rng.integers(len(cand))]
+        return out
+
+    def step(self, action: int) -> Percept:
+        """Take one decision: the prey heads for Moore cell ``action`` (0..8)."""
+        if action.__class__ is not int:
+            action = _as_action(action)
+        if not 0 <= action < 9:
+            raise ValueError(f"action must be an integer in 0..8 (a Moore cell), got {action!r}")
+        if self.reason:
+            raise RuntimeError("the episode has ended; call reset() before step()")
+        t = self.tables
+        prey, predator = self.prey, self.predator
+        target = t.py_target[t.py_tile_area[prey] * 9 + action]
+        step_table = t.py_prey_step
+        for _ in range(self._prey_moves):
+            nxt = step_table[prey * 81 + target]
+            if nxt == predator:
+                nxt = self._prey_move_around(prey, target, predator)
+            prey = nxt
+        if not self._alternating or self.steps & 1:
+            predator = t.py_chase[predator * t.n_tiles + prey]
+        self.prey, self.predator = prey, predator
+        self.steps += 1
+        self.last_action = action
+        self.percept = self._observe(check_end=True)
+        return self.percept
+
+    # -- internals -----------------------------------------------------------------------
+    def _prey_move_around(self, prey: int, target: int, predator: int) -> int:
+        """The prey's move when its first choice is the predator's tile (rare)."""
+        order = self.tables.prey_order[prey, target]
+        nbr = self.grid.neighbours[prey]
+        for slot in order:
+            if slot < 0:
+                break
+            tile = int(nbr[slot])
+            if tile >= 0 and tile != predator and not self.grid.obstacle[tile]:
+                return tile
+        return prey
+
+    def _observe(self, check_end: bool) -> Percept:
+        t = self.tables
+        prey, predator = self.prey, self.predator
+        k = prey * t.n_tiles + predator
+        distance = math.hypot(t.py_cx[prey] - t.py_cx[predator], t.py_cy[prey] - t.py_cy[predator])
+        reason = Termination.NONE
+        if check_end:
+            if distance > self._escape:
+                reason = Termination.ESCAPED_DISTANCE
+            elif not t.py_los[k]:
+                reason = Termination.ESCAPED_HIDDEN
+            elif self.steps == self._max_steps:
+                reason = Termination.TIMEOUT
+            self.reason = reason
+        prey_area = t.py_tile_area[prey]
+        predator_area = t.py_tile_area[predator]
+        return Percept(
+            prey_area * 24 + t.py_pair_code[k],
+            t.py_neighbourhood[prey_area * 49 + predator_area],
+            self._levels[t.py_fear_band[k]],
+            distance,
+            prey,
+            predator,
+            prey_area,
+            predator_area,
+            reason,
+            self.steps,
+        )
+
+
+def _as_action(action: object) -> int:
+    """Accept Python and numpy integers; anything else is a clear error."""
+    if isinstance(action, bool) or not isinstance(action, int | np.integer):
+        if (
+            isinstance(action, np.ndarray)
+            and action.shape == ()
+            and np.issubdtype(action.dtype, np.integer)
+        ):
+            return int(action)
+        raise ValueError(f"action must be an integer in 0..8 (a Moore cell), got {action!r}")
+    return int(action)
+
+
+def build_world(config: WorldConfig, rng: np.random.Generator) -> HexWorld:
+    """A fresh :class:`HexWorld` for ``config`` drawing from ``rng``."""
+    return HexWorld(config, rng)

@@ -1,0 +1,104 @@
+"""The ``robotsim`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from robotsim.config import ConfigError
+from robotsim.maps import MapError
+
+Handler = Callable[[argparse.Namespace], int]
+
+
+def _cmd_map_list(args: argparse.Namespace) -> int:
+    from robotsim import builtin_maps, hex_grid, load_map
+
+    for name in builtin_maps():
+        m = load_map(name)
+        g = hex_grid(m)
+        print(
+            f"{name:8s} side {m.side:g} m, {len(m.obstacles):2d} obstacles, "
+            f"{g.obstacle.mean():5.1%} obstacle tiles  {m.description}"
+        )
+    return 0
+
+
+def _cmd_map_show(args: argparse.Namespace) -> int:
+    import cv2
+
+    from robotsim import hex_grid, load_map
+    from robotsim.render import static_layer
+
+    out = Path(args.out)
+    _check_writable(out)
+    img = static_layer(hex_grid(load_map(args.name)), args.size)
+    if not cv2.imwrite(str(out), img):
+        raise OSError(f"could not write {out}")
+    print(f"wrote {out}")
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from scenarios.demo import run_demo
+
+    run_demo(Path(args.out), episodes=args.episodes, seed=args.seed)
+    return 0
+
+
+def _check_writable(path: Path) -> None:
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.exists():
+        parent.mkdir(parents=True, exist_ok=True)
+    if not parent.is_dir():
+        raise OSError(f"cannot write {path}: {parent} is not a folder")
+    import os
+
+    if not os.access(parent, os.W_OK):
+        raise OSError(f"cannot write {path}: {parent} is not writable")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="robotsim",
+        description="A prey robot escaping a predator with a three-system brain.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p_map = sub.add_parser("map", help="list or draw the built-in maps")
+    map_sub = p_map.add_subparsers(dest="map_command", required=True)
+    map_sub.add_parser("list", help="list the built-in maps").set_defaults(func=_cmd_map_list)
+    p_show = map_sub.add_parser("show", help="draw a map to a PNG")
+    p_show.add_argument("name", help="built-in map name or map TOML path")
+    p_show.add_argument("--out", required=True, help="PNG file to write")
+    p_show.add_argument("--size", type=int, default=640, help="image side in pixels")
+    p_show.set_defaults(func=_cmd_map_show)
+
+    p_demo = sub.add_parser(
+        "demo", help="end-to-end demo: hand-written escape policy vs random on every map"
+    )
+    p_demo.add_argument("--out", default="results/demo", help="output folder")
+    p_demo.add_argument("--episodes", type=int, default=1000, help="episodes per policy and map")
+    p_demo.add_argument("--seed", type=int, default=0, help="random seed")
+    p_demo.set_defaults(func=_cmd_demo)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    func: Handler = args.func
+    try:
+        return func(args)
+    except (ConfigError, MapError, OSError, ValueError) as exc:
+        print(f"robotsim: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("robotsim: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,66 @@
+"""The end-to-end demo ``make paper`` runs until the full reproduction lands.
+
+For every built-in map it plays the hand-written escape heuristic and a random
+prey for the same number of episodes and writes a tidy CSV (one row per episode)
+and a short summary.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from controllers.base import Controller, RandomController
+from controllers.heuristic import EscapeHeuristic
+from robotsim.hexworld import HexWorld, WorldConfig
+from robotsim.maps import builtin_maps
+from scenarios.rollout import run_episodes
+
+
+def run_demo(out: Path, episodes: int = 1000, seed: int = 0) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list[dict[str, object]] = []
+    jobs = [(m, p) for m in builtin_maps() for p in ("random", "heuristic")]
+    for map_name, policy in tqdm(jobs, desc="demo", unit="run"):
+        cfg = WorldConfig(map=map_name)
+        world_seed, policy_seed = np.random.SeedSequence(seed).spawn(2)
+        world = HexWorld(cfg, np.random.default_rng(world_seed))
+        controller: Controller = (
+            RandomController(np.random.default_rng(policy_seed))
+            if policy == "random"
+            else EscapeHeuristic(cfg)
+        )
+        for s in run_episodes(world, controller, episodes):
+            rows.append(
+                {
+                    "map": map_name,
+                    "policy": policy,
+                    "seed": seed,
+                    "episode": s.episode,
+                    "steps": s.steps,
+                    "mean_fear": s.mean_fear,
+                    "reason": s.reason,
+                }
+            )
+    csv_path = out / "demo_episodes.csv"
+    tmp = csv_path.with_suffix(".csv.tmp")
+    with tmp.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    tmp.replace(csv_path)
+    lines = ["map       policy      mean fear/step  escaped  timeout"]
+    for map_name, policy in jobs:
+        sel = [r for r in rows if r["map"] == map_name and r["policy"] == policy]
+        fear = float(np.mean([float(r["mean_fear"]) for r in sel]))  # type: ignore[arg-type]
+        esc = np.mean([str(r["reason"]).startswith("escaped") for r in sel])
+        tmo = np.mean([r["reason"] == "timeout" for r in sel])
+        lines.append(f"{map_name:9s} {policy:10s} {fear:15.3f} {esc:8.1%} {tmo:8.1%}")
+    summary = "\n".join(lines)
+    (out / "summary.txt").write_text(summary + "\n")
+    print(summary)
+    print(f"results written to {out}")
+    return out
