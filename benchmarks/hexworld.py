@@ -11,6 +11,7 @@ import time
 
 import gymnasium as gym
 import numpy as np
+
 import robotsim
 from robotsim import HexWorld, WorldConfig
 

@@ -10,7 +10,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 FORBIDDEN = re.compile(
     r"np\.random\.(rand|randn|randint|random|choice|seed|normal|uniform|shuffle|permutation|"
-    r"integers|get_state|set_state)\(|^\s*import random\b|^\s*from random import|torch\.manual_seed|"
+    r"integers|get_state|set_state)\(|^\s*import random\b|^\s*from random import|"
+    r"torch\.manual_seed|"
     r"np\.random\.default_rng\(\)"
 )
 
