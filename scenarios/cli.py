@@ -48,6 +48,45 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_train(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from scenarios.train import TrainConfig, train_to_folder
+
+    if args.config:
+        cfg = TrainConfig.from_toml(args.config)
+    else:
+        cfg = TrainConfig()
+    world = cfg.world
+    if args.map is not None:
+        world = dataclasses.replace(world, map=args.map)
+    if args.max_steps is not None:
+        world = dataclasses.replace(world, max_steps=args.max_steps)
+    brain = cfg.brain
+    if args.systems is not None:
+        brain = dataclasses.replace(brain, systems=tuple(s.strip() for s in args.systems.split(",") if s.strip()))
+    if args.pavlovian is not None:
+        brain = dataclasses.replace(brain, pavlovian=dataclasses.replace(brain.pavlovian, weights=args.pavlovian))
+    overrides: dict[str, object] = {"world": world, "brain": brain}
+    if args.episodes is not None:
+        overrides["episodes"] = args.episodes
+    if args.seed is not None:
+        overrides["seed"] = args.seed
+    if args.world is not None:
+        overrides["backend"] = args.world
+    cfg = dataclasses.replace(cfg, **overrides)  # type: ignore[arg-type]
+    out = Path(args.out)
+    _check_writable(out / "episodes.csv")
+    result = train_to_folder(cfg, out)
+    e = result.episodes
+    tenth = max(1, len(e.steps) // 10)
+    print(
+        f"{len(e.steps)} episodes, mean fear/step first 10% {e.mean_fear[:tenth].mean():.3f}, "
+        f"last 10% {e.mean_fear[-tenth:].mean():.3f}; wrote {out}/episodes.csv, tables.npz, config.toml"
+    )
+    return 0
+
+
 def _check_writable(path: Path) -> None:
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.exists():
@@ -76,6 +115,18 @@ def build_parser() -> argparse.ArgumentParser:
     p_show.add_argument("--size", type=int, default=640, help="image side in pixels")
     p_show.set_defaults(func=_cmd_map_show)
 
+    p_train = sub.add_parser("train", help="let a prey learn and write a tidy CSV and its tables")
+    p_train.add_argument("--config", help="TrainConfig TOML (flags below override it)")
+    p_train.add_argument("--systems", help="comma-separated subset of pav,mf,mb (default all)")
+    p_train.add_argument("--map", help="built-in map or map TOML (default paper)")
+    p_train.add_argument("--world", choices=["hex", "physics"], help="world backend (default hex)")
+    p_train.add_argument("--episodes", type=int, help="episodes to learn for (default 1000)")
+    p_train.add_argument("--max-steps", type=int, help="decisions per episode before timeout (200)")
+    p_train.add_argument("--seed", type=int, help="random seed (default 0)")
+    p_train.add_argument("--pavlovian", help="Pavlovian weights: shipped, random or a genome .npz")
+    p_train.add_argument("--out", required=True, help="output folder")
+    p_train.set_defaults(func=_cmd_train)
+
     p_demo = sub.add_parser(
         "demo", help="end-to-end demo: hand-written escape policy vs random on every map"
     )
@@ -92,7 +143,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     func: Handler = args.func
     try:
         return func(args)
-    except (ConfigError, MapError, OSError, ValueError) as exc:
+    except (ConfigError, MapError, OSError, ValueError) as exc:  # WeightsError is a ValueError
         print(f"robotsim: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -1,0 +1,257 @@
+"""The composed brain: any subset of the three systems under an arbitrator (Sec. III-E).
+
+Every learner observes every transition, whichever system acted, with the executed
+action; the same TD error (Eq. 1) feeds the critic, the actor and the surprise
+filters. The critic is kept whatever the subset, because the arbitrator's surprise
+is its TD error; the actor only exists with the model-free system. V(terminal) = 0,
+no TD error spans a reset, and the filters carry over between episodes unless
+``reset_filters`` is set. Each step is recorded: which system acted, the TD error,
+both filters and the reward.
+"""
+
+from __future__ import annotations
+
+from array import array
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from controllers.actor_critic import ActorCritic, ActorCriticConfig, ac_update
+from controllers.arbitration import ArbitratorConfig, PaperArbitrator, System
+from controllers.base import Transition
+from controllers.pavlovian import PavlovianNet, load_genome, shipped_weights_path
+from controllers.planner import MonteCarloPlanner, PlannerConfig
+from robotsim.config import ConfigError, check_range
+from robotsim.percept import Percept
+
+
+@dataclass(frozen=True)
+class PavlovianConfig:
+    """Where the Pavlovian net's weights come from (Sec. III-B)."""
+
+    weights: str = "shipped"
+    """``shipped`` (the evolved genome in the package), ``random`` (U[-init_scale,
+    init_scale], from the run's seed) or a path to a genome ``.npz``."""
+    hidden_layers: tuple[int, ...] = (10,)
+    """Hidden layer sizes; the paper uses one layer whose size it does not give."""
+    init_scale: float = 0.1
+    """Half-width of the uniform range of random weights (Sec. III-B: 0.1)."""
+
+    def __post_init__(self) -> None:
+        check_range(self, "init_scale", 0.0, low_open=True)
+        if any(h <= 0 for h in self.hidden_layers):
+            raise ConfigError(f"PavlovianConfig.hidden_layers must be positive, got {self.hidden_layers}")
+
+
+@dataclass(frozen=True)
+class BrainConfig:
+    """Which systems the prey has and the parameters of each."""
+
+    systems: tuple[str, ...] = ("pav", "mf", "mb")
+    """Any non-empty subset of ``pav``, ``mf``, ``mb``."""
+    actor_critic: ActorCriticConfig = field(default_factory=ActorCriticConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    arbitrator: ArbitratorConfig = field(default_factory=ArbitratorConfig)
+    pavlovian: PavlovianConfig = field(default_factory=PavlovianConfig)
+
+    def __post_init__(self) -> None:
+        if not self.systems:
+            raise ConfigError("BrainConfig.systems must name at least one of pav, mf, mb")
+        for name in self.systems:
+            System.parse(name)
+        if len(set(self.systems)) != len(self.systems):
+            raise ConfigError(f"BrainConfig.systems lists a system twice: {self.systems}")
+
+    @property
+    def system_set(self) -> frozenset[System]:
+        return frozenset(System.parse(s) for s in self.systems)
+
+
+def build_pavlovian(config: PavlovianConfig, rng: np.random.Generator) -> PavlovianNet:
+    """The Pavlovian net a config asks for."""
+    if config.weights == "random":
+        return PavlovianNet.random(rng, config.hidden_layers, config.init_scale)
+    path = shipped_weights_path() if config.weights == "shipped" else Path(config.weights)
+    genome, hidden, _ = load_genome(path, config.hidden_layers)
+    return PavlovianNet(genome, hidden)
+
+
+class StepLog:
+    """Per-step record of an agent: system, TD error, both filters, reward (compact arrays)."""
+
+    def __init__(self) -> None:
+        self.system = array("b")
+        self.delta = array("d")
+        self.d_pos = array("d")
+        self.d_neg = array("d")
+        self.reward = array("d")
+
+    def __len__(self) -> int:
+        return len(self.system)
+
+    def as_arrays(self) -> dict[str, np.ndarray]:
+        return {
+            "system": np.frombuffer(self.system, dtype=np.int8).copy(),
+            "delta": np.frombuffer(self.delta, dtype=np.float64).copy(),
+            "d_pos": np.frombuffer(self.d_pos, dtype=np.float64).copy(),
+            "d_neg": np.frombuffer(self.d_neg, dtype=np.float64).copy(),
+            "reward": np.frombuffer(self.reward, dtype=np.float64).copy(),
+        }
+
+
+class Agent:
+    """Pavlovian, model-free and model-based systems under the paper's arbitrator.
+
+    ``rngs``: one generator per stochastic system (``mf``, ``mb``; ``pav`` for a
+    random-weight net), e.g. from :func:`agent_rngs`.
+    """
+
+    def __init__(
+        self,
+        config: BrainConfig,
+        rngs: dict[str, np.random.Generator],
+        pavlovian: PavlovianNet | None = None,
+        record: bool = True,
+    ) -> None:
+        self.config = config
+        systems = config.system_set
+        self.systems = systems
+        # The critic (and, with mf, the actor) always exists: its TD error is the surprise.
+        self.actor_critic = ActorCritic(config.actor_critic, rngs["mf"])
+        self.planner = (
+            MonteCarloPlanner(config.planner, rngs["mb"]) if System.MODEL_BASED in systems else None
+        )
+        self.pavlovian: PavlovianNet | None = None
+        if System.PAVLOVIAN in systems:
+            self.pavlovian = pavlovian or build_pavlovian(config.pavlovian, rngs["pav"])
+        self.arbitrator = PaperArbitrator(config.arbitrator, systems)
+        self._has_mf = System.MODEL_FREE in systems
+        self.log = StepLog() if record else None
+        self.last_system = System.MODEL_FREE
+        self.last_delta = 0.0
+
+    def episode_start(self) -> None:
+        """Call at each reset (the filters may be reset)."""
+        self.arbitrator.episode_start()
+
+    def act(self, percept: Percept) -> int:
+        """Arbitrate (Eq. 5) from the filters and the last reward, then ask that system."""
+        system = self.arbitrator.choose(percept.reward)
+        self.last_system = system
+        if system == System.PAVLOVIAN:
+            assert self.pavlovian is not None
+            return self.pavlovian.act(percept)
+        if system == System.MODEL_BASED:
+            assert self.planner is not None
+            return self.planner.act(percept)
+        return self.actor_critic.act(percept)
+
+    def observe(self, transition: Transition) -> float:
+        """Every learner learns from the transition; returns the TD error."""
+        ac = self.actor_critic
+        delta = ac.td_error(transition)
+        c = ac.config
+        ac_update(
+            ac.v, ac.pref, transition.percept.state, transition.action, delta, c.alpha, c.beta, self._has_mf
+        )
+        if self.planner is not None:
+            self.planner.observe(transition)
+        self.arbitrator.update(delta)
+        self.last_delta = delta
+        if self.log is not None:
+            log = self.log
+            log.system.append(int(self.last_system))
+            log.delta.append(delta)
+            log.d_pos.append(self.arbitrator.d_pos)
+            log.d_neg.append(self.arbitrator.d_neg)
+            log.reward.append(transition.next_percept.reward)
+        return delta
+
+
+def agent_rngs(seed_sequence: np.random.SeedSequence) -> dict[str, np.random.Generator]:
+    """Independent generators for the stochastic systems, split from one seed."""
+    mf, mb, pav = seed_sequence.spawn(3)
+    return {"mf": np.random.default_rng(mf), "mb": np.random.default_rng(mb), "pav": np.random.default_rng(pav)}
+
+
+# -- learned tables on disk ---------------------------------------------------------------
+TABLES_FORMAT = "robotsim-agent-tables/1"
+
+
+def save_tables(agent: Agent, path: str | Path) -> None:
+    """Write the agent's learned tables (critic, actor, planner memory, filters) as ``.npz``."""
+    import json
+
+    arrays: dict[str, np.ndarray] = {
+        "format": np.array(TABLES_FORMAT),
+        "systems": np.array(json.dumps(sorted(s.short for s in agent.systems))),
+        "v": agent.actor_critic.v,
+        "pref": agent.actor_critic.pref,
+        "filters": np.array([agent.arbitrator.d_pos, agent.arbitrator.d_neg]),
+    }
+    if agent.planner is not None:
+        p = agent.planner
+        arrays.update(
+            mem_next=p.mem_next, mem_r=p.mem_r, mem_n=p.mem_n, mem_head=p.mem_head, mem_mean=p.mem_mean
+        )
+    if agent.pavlovian is not None:
+        arrays["pav_genome"] = agent.pavlovian.genome()
+        arrays["pav_hidden"] = np.asarray(agent.pavlovian.hidden, dtype=np.int64)
+    target = Path(path)
+    tmp = target.with_name(target.name + ".tmp")
+    with tmp.open("wb") as fh:
+        np.savez(fh, **arrays)  # type: ignore[arg-type]
+    tmp.replace(target)
+
+
+def load_tables(agent: Agent, path: str | Path) -> None:
+    """Load tables written by :func:`save_tables` into ``agent`` (same systems); never unpickles."""
+    import json
+    import zipfile
+
+    from controllers.pavlovian import WeightsError
+
+    p = Path(path)
+    if not p.is_file():
+        raise WeightsError(f"tables file not found: {p}")
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            data = {name: np.array(z[name]) for name in z.files}
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
+        raise WeightsError(f"{p}: corrupted or not an .npz tables file ({exc})") from None
+    if str(data.get("format", "")) != TABLES_FORMAT:
+        raise WeightsError(f"{p}: not an agent tables file (format {data.get('format')!r})")
+    try:
+        systems = set(json.loads(str(data["systems"])))
+    except (KeyError, ValueError) as exc:
+        raise WeightsError(f"{p}: unreadable 'systems' entry ({exc})") from None
+    want = {s.short for s in agent.systems}
+    if systems != want:
+        raise WeightsError(f"{p}: tables are for systems {sorted(systems)}, the agent has {sorted(want)}")
+
+    def take(name: str, like: np.ndarray) -> np.ndarray:
+        if name not in data:
+            raise WeightsError(f"{p}: missing array {name!r}")
+        arr = data[name]
+        if arr.shape != like.shape:
+            raise WeightsError(f"{p}: {name!r} has shape {arr.shape}, expected {like.shape}")
+        if arr.dtype.kind == "f" and not np.isfinite(arr).all():
+            raise WeightsError(f"{p}: {name!r} holds NaN or infinite values")
+        return arr.astype(like.dtype)
+
+    ac = agent.actor_critic
+    new_v, new_pref = take("v", ac.v), take("pref", ac.pref)
+    filters = take("filters", np.zeros(2))
+    planner_arrays = {}
+    if agent.planner is not None:
+        pl = agent.planner
+        for name in ("mem_next", "mem_r", "mem_n", "mem_head", "mem_mean"):
+            planner_arrays[name] = take(name, getattr(pl, name))
+        n = planner_arrays["mem_n"]
+        if (n < 0).any() or (n > pl.config.memory).any():
+            raise WeightsError(f"{p}: 'mem_n' outside 0..{pl.config.memory}")
+    ac.v[:], ac.pref[:] = new_v, new_pref
+    agent.arbitrator.d_pos, agent.arbitrator.d_neg = float(filters[0]), float(filters[1])
+    for name, arr in planner_arrays.items():
+        getattr(agent.planner, name)[...] = arr

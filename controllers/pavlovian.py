@@ -1,0 +1,246 @@
+"""The Pavlovian (innate) system: a small feed-forward net, weights from evolution (Sec. III-B).
+
+Input: the 27-value 1-of-3 coded categories of the prey's Moore neighbourhood.
+Output: 9 neurons, one per neighbouring area; the most active one is the action.
+One hidden layer of H sigmoid units (H is not given in the paper: 10 by default).
+
+The genome is the flat weight vector in the paper's order, neuron by neuron: for
+each hidden neuron its in-weights and bias, then its out-weights; the output
+biases come last. So a single-point crossover at a neuron boundary swaps whole
+hidden "features" (Sec. III-B). Other depths generalise the same rule: the last
+hidden layer is laid out as above, earlier layers neuron by neuron (in-weights and
+bias), and with no hidden layer (a linear map) each output neuron's in-weights and
+bias.
+
+Genomes are stored as ``.npz`` files (no pickle) whose shape and layer sizes are
+checked on load.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from collections.abc import Sequence
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from controllers.base import Transition
+from robotsim.areas import N_ACTIONS, NEIGHBOURHOOD_SIZE
+from robotsim.percept import Percept
+
+FORMAT = "robotsim-pavlovian-genome/1"
+
+
+class WeightsError(ValueError):
+    """A weights/genome file is missing, corrupted or of the wrong shape."""
+
+
+Layers = tuple[tuple[np.ndarray, np.ndarray], ...]  # ((W, b), ...) with W of shape (out, in)
+
+
+def layer_sizes(hidden: Sequence[int]) -> list[int]:
+    """[27, *hidden, 9]."""
+    return [NEIGHBOURHOOD_SIZE, *hidden, N_ACTIONS]
+
+
+def genome_length(hidden: Sequence[int] = (10,)) -> int:
+    """Number of genes of a net with these hidden layer sizes (37 H + 9 for one layer)."""
+    sizes = layer_sizes(hidden)
+    return sum((sizes[i] + 1) * sizes[i + 1] for i in range(len(sizes) - 1))
+
+
+def genome_to_layers(genome: np.ndarray, hidden: Sequence[int] = (10,)) -> Layers:
+    """Unpack a genome (the paper's neuron-by-neuron order) into ``((W, b), ...)``."""
+    g = np.asarray(genome, dtype=np.float64)
+    if g.shape != (genome_length(hidden),):
+        raise WeightsError(
+            f"genome has shape {g.shape}; hidden layers {tuple(hidden)} need ({genome_length(hidden)},)"
+        )
+    sizes = layer_sizes(hidden)
+    layers = [(np.zeros((sizes[i + 1], sizes[i])), np.zeros(sizes[i + 1])) for i in range(len(sizes) - 1)]
+    pos = 0
+    if not hidden:  # linear map: each output neuron's in-weights and bias
+        w, b = layers[0]
+        for j in range(N_ACTIONS):
+            w[j] = g[pos : pos + NEIGHBOURHOOD_SIZE]
+            b[j] = g[pos + NEIGHBOURHOOD_SIZE]
+            pos += NEIGHBOURHOOD_SIZE + 1
+        return tuple(layers)
+    for li in range(len(hidden)):
+        w_in, b_in = layers[li]
+        n_in = sizes[li]
+        last = li == len(hidden) - 1
+        for j in range(hidden[li]):
+            w_in[j] = g[pos : pos + n_in]
+            b_in[j] = g[pos + n_in]
+            pos += n_in + 1
+            if last:
+                w_out = layers[li + 1][0]
+                w_out[:, j] = g[pos : pos + N_ACTIONS]
+                pos += N_ACTIONS
+    layers[-1][1][:] = g[pos : pos + N_ACTIONS]
+    pos += N_ACTIONS
+    assert pos == len(g)
+    return tuple(layers)
+
+
+def layers_to_genome(layers: Layers) -> np.ndarray:
+    """Inverse of :func:`genome_to_layers`."""
+    hidden = [w.shape[0] for w, _ in layers[:-1]]
+    out: list[np.ndarray] = []
+    if not hidden:
+        w, b = layers[0]
+        for j in range(N_ACTIONS):
+            out += [w[j], b[j : j + 1]]
+        return np.concatenate(out).astype(np.float64)
+    for li in range(len(hidden)):
+        w_in, b_in = layers[li]
+        last = li == len(hidden) - 1
+        for j in range(hidden[li]):
+            out += [w_in[j], b_in[j : j + 1]]
+            if last:
+                out.append(layers[li + 1][0][:, j])
+    out.append(layers[-1][1])
+    return np.concatenate(out).astype(np.float64)
+
+
+def neuron_boundaries(hidden: Sequence[int] = (10,)) -> list[int]:
+    """Gene indices where a hidden neuron's block starts (cut points that swap whole neurons)."""
+    if not hidden:
+        return [j * (NEIGHBOURHOOD_SIZE + 1) for j in range(N_ACTIONS + 1)]
+    sizes = layer_sizes(hidden)
+    cuts, pos = [0], 0
+    for li in range(len(hidden)):
+        block = sizes[li] + 1 + (N_ACTIONS if li == len(hidden) - 1 else 0)
+        for _ in range(hidden[li]):
+            pos += block
+            cuts.append(pos)
+    return cuts
+
+
+class PavlovianNet(torch.nn.Module):
+    """Feed-forward net 27 -> H sigmoid -> 9 whose argmax is the innate response (Sec. III-B).
+
+    Its weights are fixed (evolved once, then frozen): ``observe`` does nothing.
+    """
+
+    def __init__(self, genome: np.ndarray, hidden: Sequence[int] = (10,)) -> None:
+        super().__init__()
+        self.hidden = tuple(int(h) for h in hidden)
+        layers = genome_to_layers(genome, self.hidden)
+        self.linears = torch.nn.ModuleList()
+        for w, b in layers:
+            lin = torch.nn.Linear(w.shape[1], w.shape[0], dtype=torch.float64)
+            with torch.no_grad():
+                lin.weight.copy_(torch.from_numpy(w))
+                lin.bias.copy_(torch.from_numpy(b))
+            lin.requires_grad_(False)
+            self.linears.append(lin)
+        self._memo: dict[bytes, int] = {}
+
+    @classmethod
+    def random(cls, rng: np.random.Generator, hidden: Sequence[int] = (10,), scale: float = 0.1) -> PavlovianNet:
+        """A net with genes drawn from U[-scale, scale] (the GA's initial population)."""
+        return cls(rng.uniform(-scale, scale, genome_length(hidden)), hidden)
+
+    def genome(self) -> np.ndarray:
+        """The weights as a genome (the paper's order)."""
+        layers = tuple(
+            (lin.weight.detach().numpy().copy(), lin.bias.detach().numpy().copy()) for lin in self.linears
+        )
+        return layers_to_genome(layers)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        for lin in self.linears[:-1]:
+            x = torch.sigmoid(lin(x))
+        return self.linears[-1](x)
+
+    def scores(self, neighbourhood: np.ndarray) -> np.ndarray:
+        """The 9 output activations for one or many 27-value inputs."""
+        with torch.no_grad():
+            x = torch.as_tensor(np.asarray(neighbourhood, dtype=np.float64))
+            return self.forward(x).numpy()
+
+    def act(self, percept: Percept) -> int:
+        """The most strongly activated output neuron (the first on ties)."""
+        key = percept.neighbourhood.tobytes()
+        action = self._memo.get(key)
+        if action is None:
+            action = int(np.argmax(self.scores(percept.neighbourhood)))
+            self._memo[key] = action
+        return action
+
+    def observe(self, transition: Transition) -> None:
+        return None
+
+    def policy_table(self, neighbourhood_table: np.ndarray) -> np.ndarray:
+        """The action for every (prey area, predator area) of a map: int64 ``(49 * 49,)``.
+
+        On a static map the net's input depends on these two areas only, so this
+        table is the whole policy.
+        """
+        x = neighbourhood_table.reshape(-1, NEIGHBOURHOOD_SIZE)
+        return np.argmax(self.scores(x), axis=1).astype(np.int64)
+
+
+# -- files ------------------------------------------------------------------------------------
+def save_genome(path: str | Path, genome: np.ndarray, hidden: Sequence[int], meta: dict[str, Any] | None = None) -> None:
+    """Write a genome as ``.npz`` (arrays only; metadata as JSON text)."""
+    g = np.asarray(genome, dtype=np.float64)
+    if g.shape != (genome_length(hidden),):
+        raise WeightsError(f"genome of shape {g.shape} does not fit hidden layers {tuple(hidden)}")
+    p = Path(path)
+    tmp = p.with_name(p.name + ".tmp")
+    with tmp.open("wb") as fh:
+        np.savez(
+            fh,
+            format=np.array(FORMAT),
+            genome=g,
+            hidden=np.asarray(hidden, dtype=np.int64),
+            meta=np.array(json.dumps(meta or {}, sort_keys=True)),
+        )
+    tmp.replace(p)
+
+
+def load_genome(path: str | Path, hidden: Sequence[int] | None = None) -> tuple[np.ndarray, tuple[int, ...], dict[str, Any]]:
+    """Read and validate a genome file: ``(genome, hidden, meta)``. Never unpickles."""
+    p = Path(path)
+    if not p.is_file():
+        raise WeightsError(f"weights file not found: {p}")
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            names = set(z.files)
+            missing = {"format", "genome", "hidden"} - names
+            if missing:
+                raise WeightsError(f"{p}: not a Pavlovian genome file (missing {sorted(missing)})")
+            fmt = str(z["format"])
+            genome = np.array(z["genome"], dtype=np.float64)
+            file_hidden = tuple(int(h) for h in np.asarray(z["hidden"]).reshape(-1))
+            meta = json.loads(str(z["meta"])) if "meta" in names else {}
+    except WeightsError:
+        raise
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as exc:
+        raise WeightsError(f"{p}: corrupted or not an .npz weights file ({exc})") from None
+    if fmt != FORMAT:
+        raise WeightsError(f"{p}: unknown format {fmt!r} (expected {FORMAT!r})")
+    if any(h <= 0 for h in file_hidden):
+        raise WeightsError(f"{p}: hidden layer sizes must be positive, got {file_hidden}")
+    if hidden is not None and tuple(hidden) != file_hidden:
+        raise WeightsError(f"{p}: genome is for hidden layers {file_hidden}, expected {tuple(hidden)}")
+    if genome.shape != (genome_length(file_hidden),):
+        raise WeightsError(
+            f"{p}: genome has shape {genome.shape}, hidden layers {file_hidden} need "
+            f"({genome_length(file_hidden)},)"
+        )
+    if not np.isfinite(genome).all():
+        raise WeightsError(f"{p}: genome holds NaN or infinite values")
+    return genome, file_hidden, meta
+
+
+def shipped_weights_path() -> Path:
+    """The evolved genome that ships with the package (``controllers/weights/``)."""
+    return Path(str(resources.files("controllers") / "weights" / "pavlovian_paper.npz"))

@@ -1,0 +1,195 @@
+"""The model-based (goal-directed) system: Monte-Carlo planning over a short memory (Sec. III-D).
+
+For every (state, action) the planner keeps the last L outcomes (next state,
+reward) it experienced: its model of transitions and rewards. To decide in state
+s it scores each first action a by K Monte-Carlo rollouts of M steps through that
+model: step i adds gamma_M^i times the reward of an outcome drawn uniformly from
+the memory of the pair; after the first step, actions are epsilon_M-greedy on the
+expected immediate reward (the mean of the pair's memory). A pair never explored
+is worth 0 (the highest value: rewards are <= 0) and ends the rollout, which
+favours exploration; an outcome that ended the episode ends it too. The best
+first action is taken with probability 1 - epsilon_G, a random one otherwise.
+Paper values: L = 4, K = 10, M = 5, epsilon_M = epsilon_G = 0.1, gamma_M = 0.99.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from controllers.actor_critic import greedy
+from controllers.base import Transition
+from robotsim.areas import N_ACTIONS, N_STATES
+from robotsim.config import check_range
+from robotsim.percept import Percept
+
+#: Next-state code of an outcome that ended the episode by escape (terminal).
+TERMINAL = -1
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Parameters of the Monte-Carlo planner (Sec. III-D)."""
+
+    memory: int = 4
+    """L: outcomes kept per (state, action)."""
+    rollouts: int = 10
+    """K: Monte-Carlo simulations per first action."""
+    horizon: int = 5
+    """M: steps per simulation."""
+    epsilon_m: float = 0.1
+    """Random-action probability inside a simulation."""
+    epsilon_g: float = 0.1
+    """Random-action probability of the final choice."""
+    gamma_m: float = 0.99
+    """Discount inside a simulation."""
+
+    def __post_init__(self) -> None:
+        check_range(self, "memory", 1, 1000)
+        check_range(self, "rollouts", 1, 10000)
+        check_range(self, "horizon", 1, 1000)
+        check_range(self, "epsilon_m", 0.0, 1.0)
+        check_range(self, "epsilon_g", 0.0, 1.0)
+        check_range(self, "gamma_m", 0.0, 1.0)
+
+
+@numba.njit(cache=True)
+def record(
+    mem_next: np.ndarray,
+    mem_r: np.ndarray,
+    mem_n: np.ndarray,
+    mem_head: np.ndarray,
+    mem_mean: np.ndarray,
+    s: int,
+    a: int,
+    s2: int,
+    r: float,
+) -> None:
+    """Store outcome (s2, r) of (s, a), dropping the oldest beyond L."""
+    L = mem_next.shape[2]
+    h = mem_head[s, a]
+    mem_next[s, a, h] = s2
+    mem_r[s, a, h] = r
+    mem_head[s, a] = (h + 1) % L
+    n = min(mem_n[s, a] + 1, L)
+    mem_n[s, a] = n
+    total = 0.0
+    for j in range(n):
+        total += mem_r[s, a, j]
+    mem_mean[s, a] = total / n
+
+
+@numba.njit(cache=True)
+def rollout_value(
+    mem_next: np.ndarray,
+    mem_r: np.ndarray,
+    mem_n: np.ndarray,
+    mem_mean: np.ndarray,
+    s: int,
+    a: int,
+    rollouts: int,
+    horizon: int,
+    epsilon_m: float,
+    gamma_m: float,
+    rng: np.random.Generator,
+) -> float:
+    """Mean discounted reward of ``rollouts`` simulations starting with (s, a)."""
+    if mem_n[s, a] == 0:
+        return 0.0  # never explored: worth 0 and no simulation to run
+    total = 0.0
+    for _ in range(rollouts):
+        state, action, disc, ret = s, a, 1.0, 0.0
+        for i in range(horizon):
+            if i > 0:
+                if rng.random() < epsilon_m:
+                    action = rng.integers(0, N_ACTIONS)
+                else:
+                    action = greedy(mem_mean[state], rng)
+            n = mem_n[state, action]
+            if n == 0:
+                break  # unexplored pair: worth 0, ends the rollout
+            j = rng.integers(0, n) if n > 1 else 0
+            ret += disc * mem_r[state, action, j]
+            nxt = mem_next[state, action, j]
+            if nxt < 0:
+                break  # the episode ended there
+            state = nxt
+            disc *= gamma_m
+        total += ret
+    return total / rollouts
+
+
+@numba.njit(cache=True)
+def plan(
+    mem_next: np.ndarray,
+    mem_r: np.ndarray,
+    mem_n: np.ndarray,
+    mem_mean: np.ndarray,
+    s: int,
+    rollouts: int,
+    horizon: int,
+    epsilon_m: float,
+    epsilon_g: float,
+    gamma_m: float,
+    rng: np.random.Generator,
+    values: np.ndarray,
+) -> int:
+    """The planner's action in state ``s``; ``values`` receives each first action's score.
+
+    The epsilon_G draw comes first so that a random choice skips the simulations
+    (the same distribution of actions as drawing after them).
+    """
+    if rng.random() < epsilon_g:
+        values[:] = np.nan
+        return rng.integers(0, N_ACTIONS)
+    for a in range(N_ACTIONS):
+        values[a] = rollout_value(
+            mem_next, mem_r, mem_n, mem_mean, s, a, rollouts, horizon, epsilon_m, gamma_m, rng
+        )
+    return greedy(values, rng)
+
+
+class MonteCarloPlanner:
+    """Model-based control by Monte-Carlo rollouts over the last L outcomes (Sec. III-D)."""
+
+    def __init__(self, config: PlannerConfig, rng: np.random.Generator) -> None:
+        self.config = config
+        self.rng = rng
+        L = config.memory
+        self.mem_next = np.full((N_STATES, N_ACTIONS, L), TERMINAL, dtype=np.int32)
+        """Next state of each stored outcome (``TERMINAL`` when the episode ended)."""
+        self.mem_r = np.zeros((N_STATES, N_ACTIONS, L), dtype=np.float64)
+        """Reward of each stored outcome."""
+        self.mem_n = np.zeros((N_STATES, N_ACTIONS), dtype=np.int32)
+        """Outcomes stored per pair (at most L)."""
+        self.mem_head = np.zeros((N_STATES, N_ACTIONS), dtype=np.int32)
+        """Ring-buffer slot the next outcome of a pair goes to."""
+        self.mem_mean = np.zeros((N_STATES, N_ACTIONS), dtype=np.float64)
+        """Expected immediate reward per pair (0 when never explored)."""
+        self.values = np.zeros(N_ACTIONS, dtype=np.float64)
+        """Scores of the first actions at the last decision (NaN after a random one)."""
+
+    def act(self, percept: Percept) -> int:
+        c = self.config
+        return int(
+            plan(
+                self.mem_next, self.mem_r, self.mem_n, self.mem_mean, percept.state,
+                c.rollouts, c.horizon, c.epsilon_m, c.epsilon_g, c.gamma_m, self.rng, self.values,
+            )
+        )  # fmt: skip
+
+    def observe(self, transition: Transition) -> None:
+        p, nxt = transition.percept, transition.next_percept
+        s2 = TERMINAL if nxt.terminated else nxt.state
+        record(
+            self.mem_next, self.mem_r, self.mem_n, self.mem_head, self.mem_mean,
+            p.state, transition.action, s2, nxt.reward,
+        )  # fmt: skip
+
+    def outcomes(self, state: int, action: int) -> list[tuple[int, float]]:
+        """The stored (next state, reward) outcomes of a pair, oldest first."""
+        n, L, h = int(self.mem_n[state, action]), self.config.memory, int(self.mem_head[state, action])
+        slots = range(n) if n < L else [(h + j) % L for j in range(L)]
+        return [(int(self.mem_next[state, action, j]), float(self.mem_r[state, action, j])) for j in slots]

@@ -1,0 +1,198 @@
+"""The fused hex-world engine: world and brain in one numba loop, same numbers as the objects.
+
+:func:`run_hex` plays episodes of the :class:`~robotsim.hexworld.HexWorld` with an
+:class:`~controllers.agent.Agent`, entirely inside numba, reading and writing the
+agent's own tables (critic, actor, planner memory, filters) and drawing from the
+same generators in the same order as ``HexWorld`` + ``Agent.act/observe`` would.
+A test proves the two give identical episodes; this one is ~100x faster, which is
+what makes paper-scale experiments take minutes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from controllers.actor_critic import ac_update, epsilon_greedy, td_error
+from controllers.agent import Agent
+from controllers.arbitration import System, choose, filter_surprise
+from controllers.planner import TERMINAL, plan, record
+from robotsim import hexkernel as K
+from robotsim.areas import N_AREAS, N_STATES
+from robotsim.hexworld import WorldConfig, world_tables
+
+
+@dataclass
+class EpisodeTable:
+    """Per-episode results of a run (arrays of equal length)."""
+
+    steps: np.ndarray  # int64
+    reward_sum: np.ndarray  # float64
+    reason: np.ndarray  # int64 Termination code
+    system_steps: np.ndarray  # int64 (n, 3): steps controlled by pav, mf, mb
+
+    @property
+    def mean_fear(self) -> np.ndarray:
+        return self.reward_sum / np.maximum(self.steps, 1)
+
+
+@dataclass
+class StepTable:
+    """Per-step log of a run: system that acted, TD error, filters, reward."""
+
+    system: np.ndarray  # int8
+    delta: np.ndarray
+    d_pos: np.ndarray
+    d_neg: np.ndarray
+    reward: np.ndarray
+
+
+@numba.njit(cache=True)
+def _run(
+    k,
+    world_rng,
+    ac_rng,
+    mb_rng,
+    flags,  # (has_pav, has_mf, has_mb, literal, reset_filters, log_steps)
+    ac_params,  # (alpha, beta, gamma, epsilon)
+    mb_params,  # (rollouts, horizon) ints
+    mb_eps,  # (epsilon_m, epsilon_g, gamma_m)
+    kappas,  # (rho, k_pav_dneg, k_pav_r, k_modb_neg, k_modb_pos)
+    filters,  # float64[2]: d_pos, d_neg (updated in place)
+    v,
+    pref,
+    mem_next,
+    mem_r,
+    mem_n,
+    mem_head,
+    mem_mean,
+    pav_table,
+    n_episodes,
+    ep_steps,
+    ep_reward,
+    ep_reason,
+    ep_system,
+    log_system,
+    log_delta,
+    log_dpos,
+    log_dneg,
+    log_reward,
+):
+    has_pav, has_mf, has_mb, literal, reset_filters, log_steps = flags
+    alpha, beta, gamma, epsilon = ac_params
+    rollouts, horizon = mb_params
+    eps_m, eps_g, gamma_m = mb_eps
+    rho, k_pd, k_pr, k_mn, k_mp = kappas
+    d_pos, d_neg = filters[0], filters[1]
+    values = np.zeros(9)
+    t = 0
+    for e in range(n_episodes):
+        if reset_filters:
+            d_pos = 0.0
+            d_neg = 0.0
+        prey, pred = K.draw_start(k, world_rng)
+        s = K.state_of(k, prey, pred)
+        last_r = K.reward_of(k, prey, pred)
+        steps = 0
+        total = 0.0
+        code = 0
+        while code == 0:
+            system = choose(has_pav, has_mf, has_mb, d_pos, d_neg, last_r, k_pd, k_pr, k_mn, k_mp, literal)
+            if system == 0:
+                a = pav_table[k.tile_area[prey] * N_AREAS + k.tile_area[pred]]
+            elif system == 1:
+                a = epsilon_greedy(pref[s], epsilon, ac_rng)
+            else:
+                a = plan(mem_next, mem_r, mem_n, mem_mean, s, rollouts, horizon, eps_m, eps_g, gamma_m, mb_rng, values)
+            prey, pred, code = K.step(k, prey, pred, steps, a)
+            steps += 1
+            r = K.reward_of(k, prey, pred)
+            s2 = K.state_of(k, prey, pred)
+            terminal = code == K.ESCAPED_DISTANCE or code == K.ESCAPED_HIDDEN
+            delta = td_error(v, s, r, s2, terminal, gamma)
+            ac_update(v, pref, s, a, delta, alpha, beta, has_mf)
+            if has_mb:
+                record(mem_next, mem_r, mem_n, mem_head, mem_mean, s, a, TERMINAL if terminal else s2, r)
+            d_pos, d_neg = filter_surprise(d_pos, d_neg, delta, rho)
+            ep_system[e, system] += 1
+            if log_steps:
+                log_system[t] = system
+                log_delta[t] = delta
+                log_dpos[t] = d_pos
+                log_dneg[t] = d_neg
+                log_reward[t] = r
+            t += 1
+            total += r
+            s = s2
+            last_r = r
+        ep_steps[e] = steps
+        ep_reward[e] = total
+        ep_reason[e] = code
+    filters[0] = d_pos
+    filters[1] = d_neg
+    return t
+
+
+def pavlovian_table(agent: Agent, config: WorldConfig) -> np.ndarray:
+    """The agent's Pavlovian policy over (prey area, predator area) of a world's map."""
+    if agent.pavlovian is None:
+        return np.zeros(N_AREAS * N_AREAS, dtype=np.int64)
+    t = world_tables(config.grid, config.start_max_distance, config.predator_wins_area)
+    return agent.pavlovian.policy_table(t.neighbourhood)
+
+
+def run_hex(
+    agent: Agent,
+    config: WorldConfig,
+    world_rng: np.random.Generator,
+    episodes: int,
+    log_steps: bool = False,
+    kernel: K.HexKernel | None = None,
+    pav_table: np.ndarray | None = None,
+) -> tuple[EpisodeTable, StepTable | None]:
+    """Play ``episodes`` episodes of the hex world with ``agent`` (learning as it goes)."""
+    if config.max_steps <= 0:
+        raise ValueError("run_hex needs a step limit (WorldConfig.max_steps > 0)")
+    if agent.planner is None:
+        dummy_i = np.zeros((1, 1, 1), dtype=np.int32)
+        mem = (dummy_i, np.zeros((1, 1, 1)), np.zeros((1, 1), np.int32), np.zeros((1, 1), np.int32), np.zeros((1, 1)))
+        mb_params, mb_eps = (1, 1), (0.0, 0.0, 0.0)
+    else:
+        p = agent.planner
+        mem = (p.mem_next, p.mem_r, p.mem_n, p.mem_head, p.mem_mean)
+        c = p.config
+        mb_params, mb_eps = (c.rollouts, c.horizon), (c.epsilon_m, c.epsilon_g, c.gamma_m)
+    k = kernel if kernel is not None else K.make_kernel(config)
+    table = pav_table if pav_table is not None else pavlovian_table(agent, config)
+    ac = agent.actor_critic
+    arb = agent.arbitrator
+    a_cfg = arb.config
+    systems = agent.systems
+    flags = (
+        System.PAVLOVIAN in systems,
+        System.MODEL_FREE in systems,
+        System.MODEL_BASED in systems,
+        a_cfg.second_test == "literal",
+        a_cfg.reset_filters,
+        log_steps,
+    )
+    filters = np.array([arb.d_pos, arb.d_neg])
+    n_log = episodes * config.max_steps if log_steps else 1
+    ep_steps = np.zeros(episodes, dtype=np.int64)
+    ep_reward = np.zeros(episodes)
+    ep_reason = np.zeros(episodes, dtype=np.int64)
+    ep_system = np.zeros((episodes, 3), dtype=np.int64)
+    logs = (np.zeros(n_log, np.int8), np.zeros(n_log), np.zeros(n_log), np.zeros(n_log), np.zeros(n_log))
+    acc = ac.config
+    n = _run(
+        k, world_rng, ac.rng, agent.planner.rng if agent.planner is not None else ac.rng, flags,
+        (acc.alpha, acc.beta, acc.gamma, acc.epsilon), mb_params, mb_eps,
+        (a_cfg.rho, a_cfg.kappa_pav_dneg, a_cfg.kappa_pav_r, a_cfg.kappa_modb_neg, a_cfg.kappa_modb_pos),
+        filters, ac.v, ac.pref, *mem, table, episodes, ep_steps, ep_reward, ep_reason, ep_system, *logs,
+    )  # fmt: skip
+    arb.d_pos, arb.d_neg = float(filters[0]), float(filters[1])
+    assert ac.v.shape == (N_STATES,)
+    steps = StepTable(*(a[:n] for a in logs)) if log_steps else None
+    return EpisodeTable(ep_steps, ep_reward, ep_reason, ep_system), steps

@@ -1,0 +1,223 @@
+"""Learning runs: one config + one seed -> a tidy table (one row per episode) and learned tables."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import tomllib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from tqdm import tqdm
+
+from controllers.agent import Agent, BrainConfig, agent_rngs, save_tables
+from controllers.arbitration import System
+from controllers.base import Transition
+from robotsim.config import ConfigError, check_range, from_mapping, to_mapping
+from robotsim.hexworld import HexWorld, WorldConfig
+from robotsim.percept import Termination
+from scenarios.engine import EpisodeTable, StepTable, run_hex
+
+CSV_FIELDS = ("seed", "episode", "steps", "mean_fear", "reason", "share_pav", "share_mf", "share_mb")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One learning run: a world, a brain, how long, which seed."""
+
+    world: WorldConfig = field(default_factory=WorldConfig)
+    brain: BrainConfig = field(default_factory=BrainConfig)
+    episodes: int = 1000
+    """Episodes to learn for."""
+    seed: int = 0
+    """Seed of everything random in the run (world starts, each learner)."""
+    backend: Literal["hex", "physics"] = "hex"
+    """Which world: the paper's hex grid or the pymunk robots."""
+    engine: Literal["fused", "python"] = "fused"
+    """Hex world only: ``fused`` (numba, fast) or ``python`` (HexWorld + Agent objects);
+    both give identical numbers."""
+
+    def __post_init__(self) -> None:
+        check_range(self, "episodes", 1)
+        check_range(self, "seed", 0)
+        if self.world.max_steps <= 0:
+            raise ConfigError("TrainConfig.world.max_steps must be > 0 for learning runs")
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> TrainConfig:
+        p = Path(path)
+        try:
+            data = tomllib.loads(p.read_text())
+        except FileNotFoundError:
+            raise ConfigError(f"config file not found: {p}") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"{p}: not valid TOML: {exc}") from None
+        return from_mapping(cls, data, where=p.name)
+
+
+@dataclass
+class RunResult:
+    """What a run returns: the per-episode table, the step log (if asked) and the agent."""
+
+    config: TrainConfig
+    episodes: EpisodeTable
+    steps: StepTable | None
+    agent: Agent
+
+    def rows(self) -> list[dict[str, Any]]:
+        """The tidy table: one row per episode."""
+        e = self.episodes
+        shares = e.system_steps / np.maximum(e.steps, 1)[:, None]
+        return [
+            {
+                "seed": self.config.seed,
+                "episode": i,
+                "steps": int(e.steps[i]),
+                "mean_fear": float(e.mean_fear[i]),
+                "reason": Termination(int(e.reason[i])).label,
+                "share_pav": float(shares[i, System.PAVLOVIAN]),
+                "share_mf": float(shares[i, System.MODEL_FREE]),
+                "share_mb": float(shares[i, System.MODEL_BASED]),
+            }
+            for i in range(len(e.steps))
+        ]
+
+
+def make_agent(cfg: TrainConfig) -> tuple[Agent, np.random.Generator]:
+    """A fresh agent and world generator, split from the run's seed."""
+    world_ss, agent_ss = np.random.SeedSequence(cfg.seed).spawn(2)
+    return Agent(cfg.brain, agent_rngs(agent_ss), record=False), np.random.default_rng(world_ss)
+
+
+def _python_hex(
+    agent: Agent, cfg: TrainConfig, rng: np.random.Generator, episodes: int, log_steps: bool
+) -> tuple[EpisodeTable, StepTable | None]:
+    world = HexWorld(cfg.world, rng)
+    if log_steps:
+        from controllers.agent import StepLog
+
+        agent.log = StepLog()
+    steps = np.zeros(episodes, np.int64)
+    total = np.zeros(episodes)
+    reason = np.zeros(episodes, np.int64)
+    sys_steps = np.zeros((episodes, 3), np.int64)
+    for e in range(episodes):
+        p = world.reset()
+        agent.episode_start()
+        while not p.done:
+            a = agent.act(p)
+            nxt = world.step(a)
+            agent.observe(Transition(p, a, nxt))
+            steps[e] += 1
+            total[e] += nxt.reward
+            sys_steps[e, agent.last_system] += 1
+            p = nxt
+        reason[e] = int(p.reason)
+    log = None
+    if log_steps and agent.log is not None:
+        arr = agent.log.as_arrays()
+        log = StepTable(arr["system"], arr["delta"], arr["d_pos"], arr["d_neg"], arr["reward"])
+        agent.log = None
+    return EpisodeTable(steps, total, reason, sys_steps), log
+
+
+def train(
+    cfg: TrainConfig,
+    *,
+    log_steps: bool = False,
+    progress: bool | str = False,
+    chunk: int = 250,
+    on_chunk: Callable[[int], None] | None = None,
+) -> RunResult:
+    """Run ``cfg`` and return its tables; the same config and seed give the same numbers."""
+    if cfg.backend != "hex":
+        raise ConfigError(f"TrainConfig.backend {cfg.backend!r} is not available yet (use 'hex')")
+    agent, rng = make_agent(cfg)
+    parts: list[tuple[EpisodeTable, StepTable | None]] = []
+    desc = progress if isinstance(progress, str) else "train"
+    bar = tqdm(total=cfg.episodes, desc=desc, unit="ep", disable=not progress, leave=False)
+    from robotsim import hexkernel as K
+    from scenarios.engine import pavlovian_table
+
+    kernel = K.make_kernel(cfg.world)
+    table = pavlovian_table(agent, cfg.world)
+    done = 0
+    while done < cfg.episodes:
+        n = min(chunk, cfg.episodes - done)
+        if cfg.engine == "fused":
+            part = run_hex(agent, cfg.world, rng, n, log_steps, kernel=kernel, pav_table=table)
+        else:
+            part = _python_hex(agent, cfg, rng, n, log_steps)
+        parts.append(part)
+        done += n
+        bar.update(n)
+        if len(parts[-1][0].steps):
+            bar.set_postfix(fear=f"{float(part[0].mean_fear.mean()):.2f}")
+        if on_chunk is not None:
+            on_chunk(done)
+    bar.close()
+    episodes = EpisodeTable(
+        *(np.concatenate([getattr(p[0], f.name) for p in parts]) for f in dataclasses.fields(EpisodeTable))
+    )
+    steps = None
+    if log_steps:
+        steps = StepTable(
+            *(np.concatenate([getattr(p[1], f.name) for p in parts]) for f in dataclasses.fields(StepTable))  # type: ignore[arg-type]
+        )
+    return RunResult(cfg, episodes, steps, agent)
+
+
+def write_csv(rows: list[Mapping[str, Any]], path: Path, fields: tuple[str, ...] = CSV_FIELDS) -> None:
+    """Write rows atomically (temp file + rename); floats as shortest round-trip reprs."""
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(fields)
+        for row in rows:
+            w.writerow([repr(v) if isinstance(v, float) else v for v in (row[f] for f in fields)])
+    tmp.replace(path)
+
+
+def write_toml(data: Mapping[str, Any], path: Path) -> None:
+    """A minimal TOML writer for configs (tables, scalars, lists of scalars)."""
+
+    def scalar(v: Any) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, list | tuple):
+            return "[" + ", ".join(scalar(x) for x in v) + "]"
+        return repr(v)
+
+    lines: list[str] = []
+
+    def emit(table: Mapping[str, Any], prefix: str) -> None:
+        plain = {k: v for k, v in table.items() if not isinstance(v, Mapping)}
+        nested = {k: v for k, v in table.items() if isinstance(v, Mapping)}
+        if prefix and plain:
+            lines.append(f"[{prefix}]")
+        for k, v in plain.items():
+            lines.append(f"{k} = {scalar(v)}")
+        if plain:
+            lines.append("")
+        for k, v in nested.items():
+            emit(v, f"{prefix}.{k}" if prefix else k)
+
+    emit(data, "")
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text("\n".join(lines))
+    tmp.replace(path)
+
+
+def train_to_folder(cfg: TrainConfig, out: Path, progress: bool = True) -> RunResult:
+    """Run and write ``episodes.csv``, ``tables.npz`` and ``config.toml`` into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    result = train(cfg, progress=progress)
+    write_csv(result.rows(), out / "episodes.csv")
+    save_tables(result.agent, out / "tables.npz")
+    write_toml(to_mapping(cfg), out / "config.toml")
+    return result
