@@ -70,7 +70,7 @@ def greedy(row: np.ndarray, rng: np.random.Generator) -> int:
 def epsilon_greedy(row: np.ndarray, epsilon: float, rng: np.random.Generator) -> int:
     """With probability ``epsilon`` a uniform action, else :func:`greedy`."""
     if rng.random() < epsilon:
-        return rng.integers(0, len(row))
+        return int(rng.integers(0, len(row)))
     return greedy(row, rng)
 
 
@@ -129,6 +129,13 @@ class ActorCritic:
         delta = self.td_error(transition)
         c = self.config
         ac_update(
-            self.v, self.pref, transition.percept.state, transition.action, delta, c.alpha, c.beta, True
+            self.v,
+            self.pref,
+            transition.percept.state,
+            transition.action,
+            delta,
+            c.alpha,
+            c.beta,
+            True,
         )
         return delta

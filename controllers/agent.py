@@ -41,7 +41,9 @@ class PavlovianConfig:
     def __post_init__(self) -> None:
         check_range(self, "init_scale", 0.0, low_open=True)
         if any(h <= 0 for h in self.hidden_layers):
-            raise ConfigError(f"PavlovianConfig.hidden_layers must be positive, got {self.hidden_layers}")
+            raise ConfigError(
+                f"PavlovianConfig.hidden_layers must be positive, got {self.hidden_layers}"
+            )
 
 
 @dataclass(frozen=True)
@@ -153,7 +155,14 @@ class Agent:
         delta = ac.td_error(transition)
         c = ac.config
         ac_update(
-            ac.v, ac.pref, transition.percept.state, transition.action, delta, c.alpha, c.beta, self._has_mf
+            ac.v,
+            ac.pref,
+            transition.percept.state,
+            transition.action,
+            delta,
+            c.alpha,
+            c.beta,
+            self._has_mf,
         )
         if self.planner is not None:
             self.planner.observe(transition)
@@ -172,7 +181,11 @@ class Agent:
 def agent_rngs(seed_sequence: np.random.SeedSequence) -> dict[str, np.random.Generator]:
     """Independent generators for the stochastic systems, split from one seed."""
     mf, mb, pav = seed_sequence.spawn(3)
-    return {"mf": np.random.default_rng(mf), "mb": np.random.default_rng(mb), "pav": np.random.default_rng(pav)}
+    return {
+        "mf": np.random.default_rng(mf),
+        "mb": np.random.default_rng(mb),
+        "pav": np.random.default_rng(pav),
+    }
 
 
 # -- learned tables on disk ---------------------------------------------------------------
@@ -193,7 +206,11 @@ def save_tables(agent: Agent, path: str | Path) -> None:
     if agent.planner is not None:
         p = agent.planner
         arrays.update(
-            mem_next=p.mem_next, mem_r=p.mem_r, mem_n=p.mem_n, mem_head=p.mem_head, mem_mean=p.mem_mean
+            mem_next=p.mem_next,
+            mem_r=p.mem_r,
+            mem_n=p.mem_n,
+            mem_head=p.mem_head,
+            mem_mean=p.mem_mean,
         )
     if agent.pavlovian is not None:
         arrays["pav_genome"] = agent.pavlovian.genome()
@@ -228,7 +245,9 @@ def load_tables(agent: Agent, path: str | Path) -> None:
         raise WeightsError(f"{p}: unreadable 'systems' entry ({exc})") from None
     want = {s.short for s in agent.systems}
     if systems != want:
-        raise WeightsError(f"{p}: tables are for systems {sorted(systems)}, the agent has {sorted(want)}")
+        raise WeightsError(
+            f"{p}: tables are for systems {sorted(systems)}, the agent has {sorted(want)}"
+        )
 
     def take(name: str, like: np.ndarray) -> np.ndarray:
         if name not in data:

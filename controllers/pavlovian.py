@@ -61,7 +61,9 @@ def genome_to_layers(genome: np.ndarray, hidden: Sequence[int] = (10,)) -> Layer
             f"genome has shape {g.shape}; hidden layers {tuple(hidden)} need ({genome_length(hidden)},)"
         )
     sizes = layer_sizes(hidden)
-    layers = [(np.zeros((sizes[i + 1], sizes[i])), np.zeros(sizes[i + 1])) for i in range(len(sizes) - 1)]
+    layers = [
+        (np.zeros((sizes[i + 1], sizes[i])), np.zeros(sizes[i + 1])) for i in range(len(sizes) - 1)
+    ]
     pos = 0
     if not hidden:  # linear map: each output neuron's in-weights and bias
         w, b = layers[0]
@@ -132,32 +134,38 @@ class PavlovianNet(torch.nn.Module):
         super().__init__()
         self.hidden = tuple(int(h) for h in hidden)
         layers = genome_to_layers(genome, self.hidden)
-        self.linears = torch.nn.ModuleList()
+        lins: list[torch.nn.Linear] = []
         for w, b in layers:
             lin = torch.nn.Linear(w.shape[1], w.shape[0], dtype=torch.float64)
             with torch.no_grad():
                 lin.weight.copy_(torch.from_numpy(w))
                 lin.bias.copy_(torch.from_numpy(b))
             lin.requires_grad_(False)
-            self.linears.append(lin)
+            lins.append(lin)
+        self._lins = lins
+        self.linears = torch.nn.ModuleList(lins)
         self._memo: dict[bytes, int] = {}
 
     @classmethod
-    def random(cls, rng: np.random.Generator, hidden: Sequence[int] = (10,), scale: float = 0.1) -> PavlovianNet:
+    def random(
+        cls, rng: np.random.Generator, hidden: Sequence[int] = (10,), scale: float = 0.1
+    ) -> PavlovianNet:
         """A net with genes drawn from U[-scale, scale] (the GA's initial population)."""
         return cls(rng.uniform(-scale, scale, genome_length(hidden)), hidden)
 
     def genome(self) -> np.ndarray:
         """The weights as a genome (the paper's order)."""
         layers = tuple(
-            (lin.weight.detach().numpy().copy(), lin.bias.detach().numpy().copy()) for lin in self.linears
+            (lin.weight.detach().numpy().copy(), lin.bias.detach().numpy().copy())
+            for lin in self._lins
         )
         return layers_to_genome(layers)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        for lin in self.linears[:-1]:
+        for lin in self._lins[:-1]:
             x = torch.sigmoid(lin(x))
-        return self.linears[-1](x)
+        out: torch.Tensor = self._lins[-1](x)
+        return out
 
     def scores(self, neighbourhood: np.ndarray) -> np.ndarray:
         """The 9 output activations for one or many 27-value inputs."""
@@ -188,7 +196,9 @@ class PavlovianNet(torch.nn.Module):
 
 
 # -- files ------------------------------------------------------------------------------------
-def save_genome(path: str | Path, genome: np.ndarray, hidden: Sequence[int], meta: dict[str, Any] | None = None) -> None:
+def save_genome(
+    path: str | Path, genome: np.ndarray, hidden: Sequence[int], meta: dict[str, Any] | None = None
+) -> None:
     """Write a genome as ``.npz`` (arrays only; metadata as JSON text)."""
     g = np.asarray(genome, dtype=np.float64)
     if g.shape != (genome_length(hidden),):
@@ -206,7 +216,9 @@ def save_genome(path: str | Path, genome: np.ndarray, hidden: Sequence[int], met
     tmp.replace(p)
 
 
-def load_genome(path: str | Path, hidden: Sequence[int] | None = None) -> tuple[np.ndarray, tuple[int, ...], dict[str, Any]]:
+def load_genome(
+    path: str | Path, hidden: Sequence[int] | None = None
+) -> tuple[np.ndarray, tuple[int, ...], dict[str, Any]]:
     """Read and validate a genome file: ``(genome, hidden, meta)``. Never unpickles."""
     p = Path(path)
     if not p.is_file():
@@ -230,7 +242,9 @@ def load_genome(path: str | Path, hidden: Sequence[int] | None = None) -> tuple[
     if any(h <= 0 for h in file_hidden):
         raise WeightsError(f"{p}: hidden layer sizes must be positive, got {file_hidden}")
     if hidden is not None and tuple(hidden) != file_hidden:
-        raise WeightsError(f"{p}: genome is for hidden layers {file_hidden}, expected {tuple(hidden)}")
+        raise WeightsError(
+            f"{p}: genome is for hidden layers {file_hidden}, expected {tuple(hidden)}"
+        )
     if genome.shape != (genome_length(file_hidden),):
         raise WeightsError(
             f"{p}: genome has shape {genome.shape}, hidden layers {file_hidden} need "

@@ -104,7 +104,7 @@ def rollout_value(
         for i in range(horizon):
             if i > 0:
                 if rng.random() < epsilon_m:
-                    action = rng.integers(0, N_ACTIONS)
+                    action = int(rng.integers(0, N_ACTIONS))
                 else:
                     action = greedy(mem_mean[state], rng)
             n = mem_n[state, action]
@@ -143,7 +143,7 @@ def plan(
     """
     if rng.random() < epsilon_g:
         values[:] = np.nan
-        return rng.integers(0, N_ACTIONS)
+        return int(rng.integers(0, N_ACTIONS))
     for a in range(N_ACTIONS):
         values[a] = rollout_value(
             mem_next, mem_r, mem_n, mem_mean, s, a, rollouts, horizon, epsilon_m, gamma_m, rng
@@ -190,6 +190,13 @@ class MonteCarloPlanner:
 
     def outcomes(self, state: int, action: int) -> list[tuple[int, float]]:
         """The stored (next state, reward) outcomes of a pair, oldest first."""
-        n, L, h = int(self.mem_n[state, action]), self.config.memory, int(self.mem_head[state, action])
+        n, L, h = (
+            int(self.mem_n[state, action]),
+            self.config.memory,
+            int(self.mem_head[state, action]),
+        )
         slots = range(n) if n < L else [(h + j) % L for j in range(L)]
-        return [(int(self.mem_next[state, action, j]), float(self.mem_r[state, action, j])) for j in slots]
+        return [
+            (int(self.mem_next[state, action, j]), float(self.mem_r[state, action, j]))
+            for j in slots
+        ]

@@ -76,6 +76,7 @@ class WorldConfig:
             raise ConfigError(
                 f"WorldConfig.reward must be 'fear', 'reversed' or 'neutral', got {self.reward!r}"
             )
+        load_map(self.map)  # a bad map is reported when the config is made, not mid-run
 
     @property
     def arena(self) -> Map:

@@ -64,9 +64,13 @@ def _cmd_train(args: argparse.Namespace) -> int:
         world = dataclasses.replace(world, max_steps=args.max_steps)
     brain = cfg.brain
     if args.systems is not None:
-        brain = dataclasses.replace(brain, systems=tuple(s.strip() for s in args.systems.split(",") if s.strip()))
+        brain = dataclasses.replace(
+            brain, systems=tuple(s.strip() for s in args.systems.split(",") if s.strip())
+        )
     if args.pavlovian is not None:
-        brain = dataclasses.replace(brain, pavlovian=dataclasses.replace(brain.pavlovian, weights=args.pavlovian))
+        brain = dataclasses.replace(
+            brain, pavlovian=dataclasses.replace(brain.pavlovian, weights=args.pavlovian)
+        )
     overrides: dict[str, object] = {"world": world, "brain": brain}
     if args.episodes is not None:
         overrides["episodes"] = args.episodes

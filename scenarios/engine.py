@@ -99,13 +99,28 @@ def _run(
         total = 0.0
         code = 0
         while code == 0:
-            system = choose(has_pav, has_mf, has_mb, d_pos, d_neg, last_r, k_pd, k_pr, k_mn, k_mp, literal)
+            system = choose(
+                has_pav, has_mf, has_mb, d_pos, d_neg, last_r, k_pd, k_pr, k_mn, k_mp, literal
+            )
             if system == 0:
                 a = pav_table[k.tile_area[prey] * N_AREAS + k.tile_area[pred]]
             elif system == 1:
                 a = epsilon_greedy(pref[s], epsilon, ac_rng)
             else:
-                a = plan(mem_next, mem_r, mem_n, mem_mean, s, rollouts, horizon, eps_m, eps_g, gamma_m, mb_rng, values)
+                a = plan(
+                    mem_next,
+                    mem_r,
+                    mem_n,
+                    mem_mean,
+                    s,
+                    rollouts,
+                    horizon,
+                    eps_m,
+                    eps_g,
+                    gamma_m,
+                    mb_rng,
+                    values,
+                )
             prey, pred, code = K.step(k, prey, pred, steps, a)
             steps += 1
             r = K.reward_of(k, prey, pred)
@@ -114,7 +129,17 @@ def _run(
             delta = td_error(v, s, r, s2, terminal, gamma)
             ac_update(v, pref, s, a, delta, alpha, beta, has_mf)
             if has_mb:
-                record(mem_next, mem_r, mem_n, mem_head, mem_mean, s, a, TERMINAL if terminal else s2, r)
+                record(
+                    mem_next,
+                    mem_r,
+                    mem_n,
+                    mem_head,
+                    mem_mean,
+                    s,
+                    a,
+                    TERMINAL if terminal else s2,
+                    r,
+                )
             d_pos, d_neg = filter_surprise(d_pos, d_neg, delta, rho)
             ep_system[e, system] += 1
             if log_steps:
@@ -157,7 +182,13 @@ def run_hex(
         raise ValueError("run_hex needs a step limit (WorldConfig.max_steps > 0)")
     if agent.planner is None:
         dummy_i = np.zeros((1, 1, 1), dtype=np.int32)
-        mem = (dummy_i, np.zeros((1, 1, 1)), np.zeros((1, 1), np.int32), np.zeros((1, 1), np.int32), np.zeros((1, 1)))
+        mem = (
+            dummy_i,
+            np.zeros((1, 1, 1)),
+            np.zeros((1, 1), np.int32),
+            np.zeros((1, 1), np.int32),
+            np.zeros((1, 1)),
+        )
         mb_params, mb_eps = (1, 1), (0.0, 0.0, 0.0)
     else:
         p = agent.planner
@@ -184,7 +215,13 @@ def run_hex(
     ep_reward = np.zeros(episodes)
     ep_reason = np.zeros(episodes, dtype=np.int64)
     ep_system = np.zeros((episodes, 3), dtype=np.int64)
-    logs = (np.zeros(n_log, np.int8), np.zeros(n_log), np.zeros(n_log), np.zeros(n_log), np.zeros(n_log))
+    logs = (
+        np.zeros(n_log, np.int8),
+        np.zeros(n_log),
+        np.zeros(n_log),
+        np.zeros(n_log),
+        np.zeros(n_log),
+    )
     acc = ac.config
     n = _run(
         k, world_rng, ac.rng, agent.planner.rng if agent.planner is not None else ac.rng, flags,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -21,7 +21,16 @@ from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.percept import Termination
 from scenarios.engine import EpisodeTable, StepTable, run_hex
 
-CSV_FIELDS = ("seed", "episode", "steps", "mean_fear", "reason", "share_pav", "share_mf", "share_mb")
+CSV_FIELDS = (
+    "seed",
+    "episode",
+    "steps",
+    "mean_fear",
+    "reason",
+    "share_pav",
+    "share_mf",
+    "share_mb",
+)
 
 
 @dataclass(frozen=True)
@@ -160,17 +169,25 @@ def train(
             on_chunk(done)
     bar.close()
     episodes = EpisodeTable(
-        *(np.concatenate([getattr(p[0], f.name) for p in parts]) for f in dataclasses.fields(EpisodeTable))
+        *(
+            np.concatenate([getattr(p[0], f.name) for p in parts])
+            for f in dataclasses.fields(EpisodeTable)
+        )
     )
     steps = None
     if log_steps:
         steps = StepTable(
-            *(np.concatenate([getattr(p[1], f.name) for p in parts]) for f in dataclasses.fields(StepTable))  # type: ignore[arg-type]
+            *(
+                np.concatenate([getattr(p[1], f.name) for p in parts])
+                for f in dataclasses.fields(StepTable)
+            )
         )
     return RunResult(cfg, episodes, steps, agent)
 
 
-def write_csv(rows: list[Mapping[str, Any]], path: Path, fields: tuple[str, ...] = CSV_FIELDS) -> None:
+def write_csv(
+    rows: Sequence[Mapping[str, Any]], path: Path, fields: tuple[str, ...] = CSV_FIELDS
+) -> None:
     """Write rows atomically (temp file + rename); floats as shortest round-trip reprs."""
     tmp = path.with_name(path.name + ".tmp")
     with tmp.open("w", newline="") as fh:

@@ -1,0 +1,94 @@
+"""Learning on the paper map with fixed seeds; fused engine == objects; determinism."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from controllers.agent import BrainConfig, PavlovianConfig
+from controllers.base import RandomController
+from robotsim import HexWorld, WorldConfig
+from scenarios.rollout import run_episodes
+from scenarios.train import TrainConfig, train, train_to_folder
+
+RANDOM_PAV = PavlovianConfig(weights="random")
+
+
+def cfg(systems: tuple[str, ...], episodes: int, seed: int = 0, **kw: object) -> TrainConfig:
+    return TrainConfig(
+        brain=BrainConfig(systems=systems, pavlovian=RANDOM_PAV), episodes=episodes, seed=seed, **kw
+    )  # type: ignore[arg-type]
+
+
+def random_fear(episodes: int, seed: int = 0) -> float:
+    world = HexWorld(WorldConfig(), np.random.default_rng(seed))
+    stats = run_episodes(world, RandomController(np.random.default_rng(seed + 1)), episodes)
+    return float(np.mean([s.mean_fear for s in stats]))
+
+
+def test_model_free_alone_improves() -> None:
+    f = train(cfg(("mf",), 3000)).episodes.mean_fear
+    first, last = f[:300].mean(), f[-300:].mean()
+    # Measured (seed 0): first 10% -4.21, last 10% -3.52.
+    assert last - first > 0.4, (first, last)
+
+
+def test_model_based_alone_beats_random_early() -> None:
+    f = train(cfg(("mb",), 200)).episodes.mean_fear
+    rnd = random_fear(200)
+    # Measured (seed 0): planner -4.07 over its first 200 episodes, random -4.27.
+    assert f.mean() - rnd > 0.1, (f.mean(), rnd)
+
+
+def test_three_systems_all_act() -> None:
+    r = train(cfg(("pav", "mf", "mb"), 3000), log_steps=True)
+    counts = np.bincount(r.steps.system, minlength=3)  # type: ignore[union-attr]
+    assert (counts > 0).all(), counts
+    assert counts.sum() == r.episodes.steps.sum()
+    assert np.isfinite(r.steps.delta).all()  # type: ignore[union-attr]
+
+
+@pytest.mark.parametrize(
+    "systems",
+    [("mf",), ("mb",), ("pav",), ("pav", "mf"), ("mf", "mb"), ("pav", "mb"), ("pav", "mf", "mb")],
+)
+def test_fused_engine_equals_objects(systems: tuple[str, ...]) -> None:
+    a = train(cfg(systems, 120, seed=3), log_steps=True)
+    b = train(cfg(systems, 120, seed=3, engine="python"), log_steps=True)
+    assert a.rows() == b.rows()
+    for name in ("system", "delta", "d_pos", "d_neg", "reward"):
+        assert np.array_equal(getattr(a.steps, name), getattr(b.steps, name)), name
+    assert np.array_equal(a.agent.actor_critic.v, b.agent.actor_critic.v)
+    assert np.array_equal(a.agent.actor_critic.pref, b.agent.actor_critic.pref)
+
+
+def test_fused_engine_equals_objects_with_options() -> None:
+    brain = BrainConfig(pavlovian=RANDOM_PAV)
+    brain = dataclasses.replace(
+        brain,
+        arbitrator=dataclasses.replace(brain.arbitrator, second_test="literal", reset_filters=True),
+    )
+    world = WorldConfig(map="forest", schedule="alternating", reward="reversed", max_steps=60)
+    a = train(TrainConfig(world=world, brain=brain, episodes=80, seed=5))
+    b = train(TrainConfig(world=world, brain=brain, episodes=80, seed=5, engine="python"))
+    assert a.rows() == b.rows()
+
+
+def test_chunking_does_not_change_results() -> None:
+    c = cfg(("pav", "mf", "mb"), 300, seed=2)
+    assert train(c, chunk=300).rows() == train(c, chunk=37).rows()
+
+
+def test_same_config_and_seed_same_csv(tmp_path: Path) -> None:
+    c = cfg(("pav", "mf", "mb"), 400, seed=7)
+    train_to_folder(c, tmp_path / "a", progress=False)
+    train_to_folder(c, tmp_path / "b", progress=False)
+    a = (tmp_path / "a" / "episodes.csv").read_bytes()
+    assert a == (tmp_path / "b" / "episodes.csv").read_bytes()
+    assert a.splitlines()[0] == b"seed,episode,steps,mean_fear,reason,share_pav,share_mf,share_mb"
+    assert len(a.splitlines()) == 401
+    train_to_folder(dataclasses.replace(c, seed=8), tmp_path / "c", progress=False)
+    assert a != (tmp_path / "c" / "episodes.csv").read_bytes()
