@@ -91,6 +91,78 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_evolve(args: argparse.Namespace) -> int:
+    import time
+
+    from controllers.evolution import EvolutionConfig, evolve
+
+    hidden = tuple(int(h) for h in args.hidden.split(",") if h.strip()) if args.hidden else ()
+    cfg = EvolutionConfig(
+        population=args.population,
+        generations=args.generations,
+        map=args.map,
+        seed=args.seed,
+        hidden_layers=hidden,
+        checkpoint_every=args.checkpoint_every,
+    )
+    out = Path(args.out)
+    _check_writable(out / "checkpoint.npz")
+    t0 = time.perf_counter()
+    state = evolve(cfg, out, resume=args.resume)
+    print(
+        f"generation {state.generation}/{cfg.generations}: best fitness {state.best_fitness:.4f} "
+        f"(mean reward per step); {time.perf_counter() - t0:.1f} s; wrote {out}/best_genome.npz, history.csv"
+    )
+    return 0
+
+
+def _cmd_assess(args: argparse.Namespace) -> int:
+    import json
+
+    from controllers.pavlovian import shipped_weights_path
+    from scenarios.pavlovian_report import genome_summary
+
+    path = shipped_weights_path() if args.weights == "shipped" else Path(args.weights)
+    res = genome_summary(path, n=args.starts)
+    print(f"{'prey':24s} {'fitness':>9s} {'fear/step':>10s} {'escaped':>8s} {'steps':>6s}")
+    for name in ("pavlovian_training", "pavlovian", "heuristic", "random"):
+        r = res[name]
+        label = {
+            "pavlovian_training": "net, 28 training starts",
+            "pavlovian": f"net, {args.starts} held-out",
+        }.get(name, name)
+        print(
+            f"{label:24s} {r['fitness']:9.4f} {r['mean_fear_per_step']:10.3f} "
+            f"{r['escape_rate']:8.1%} {r['mean_steps']:6.1f}"
+        )
+    if args.out:
+        out = Path(args.out)
+        _check_writable(out)
+        out.write_text(json.dumps(res, indent=1))
+        print(f"wrote {out}")
+    return 0
+
+
+def _cmd_depth(args: argparse.Namespace) -> int:
+    import json
+
+    from scenarios.pavlovian_report import depth_study
+
+    out = Path(args.out)
+    _check_writable(out / "depth.json")
+    rows = depth_study(out, args.population, args.generations, args.seed)
+    print(
+        f"{'net':26s} {'genes':>5s} {'train fit':>9s} {'held-out fit':>12s} {'fear/step':>9s} {'escaped':>8s}"
+    )
+    for r in rows:
+        print(
+            f"{r['net']:26s} {r['genes']:5d} {r['training_fitness']:9.4f} {r['held_out_fitness']:12.4f} "
+            f"{r['held_out_mean_fear']:9.3f} {r['held_out_escape_rate']:8.1%}"
+        )
+    (out / "depth.json").write_text(json.dumps(rows, indent=1))
+    return 0
+
+
 def _check_writable(path: Path) -> None:
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.exists():
@@ -130,6 +202,42 @@ def build_parser() -> argparse.ArgumentParser:
     p_train.add_argument("--pavlovian", help="Pavlovian weights: shipped, random or a genome .npz")
     p_train.add_argument("--out", required=True, help="output folder")
     p_train.set_defaults(func=_cmd_train)
+
+    p_evo = sub.add_parser(
+        "evolve", help="evolve the Pavlovian net with the paper's genetic algorithm"
+    )
+    p_evo.add_argument("--population", type=int, default=500, help="individuals (paper: 500)")
+    p_evo.add_argument("--generations", type=int, default=15000, help="generations (paper: 15000)")
+    p_evo.add_argument("--map", default="paper", help="built-in map or map TOML")
+    p_evo.add_argument("--seed", type=int, default=0, help="random seed")
+    p_evo.add_argument(
+        "--hidden", default="10", help="hidden layer sizes, e.g. 10 or 10,10; '' = linear"
+    )
+    p_evo.add_argument(
+        "--checkpoint-every", type=int, default=250, help="generations between checkpoints"
+    )
+    p_evo.add_argument(
+        "--resume", action="store_true", help="continue from the checkpoint in --out"
+    )
+    p_evo.add_argument("--out", required=True, help="output folder")
+    p_evo.set_defaults(func=_cmd_evolve)
+
+    p_as = sub.add_parser(
+        "assess-pavlovian", help="an evolved net vs random and the heuristic on held-out starts"
+    )
+    p_as.add_argument("--weights", default="shipped", help="genome .npz, or 'shipped'")
+    p_as.add_argument("--starts", type=int, default=1000, help="held-out starts")
+    p_as.add_argument("--out", help="JSON file to write")
+    p_as.set_defaults(func=_cmd_assess)
+
+    p_depth = sub.add_parser(
+        "depth-study", help="evolve linear / 1-layer / 2-layer nets and compare them"
+    )
+    p_depth.add_argument("--population", type=int, default=500)
+    p_depth.add_argument("--generations", type=int, default=15000)
+    p_depth.add_argument("--seed", type=int, default=0)
+    p_depth.add_argument("--out", required=True, help="output folder (resumable)")
+    p_depth.set_defaults(func=_cmd_depth)
 
     p_demo = sub.add_parser(
         "demo", help="end-to-end demo: hand-written escape policy vs random on every map"

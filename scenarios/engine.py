@@ -86,15 +86,30 @@ def _run(
     eps_m, eps_g, gamma_m = mb_eps
     rho, k_pd, k_pr, k_mn, k_mp = kappas
     d_pos, d_neg = filters[0], filters[1]
+    (
+        tiles,
+        pairs,
+        centres,
+        target,
+        levels,
+        sp,
+        sptr,
+        sidx,
+        escape,
+        max_steps,
+        prey_moves,
+        alternating,
+    ) = k
     values = np.zeros(9)
     t = 0
     for e in range(n_episodes):
         if reset_filters:
             d_pos = 0.0
             d_neg = 0.0
-        prey, pred = K.draw_start(k, world_rng)
-        s = K.state_of(k, prey, pred)
-        last_r = K.reward_of(k, prey, pred)
+        prey, pred = K.draw_start(sp, sptr, sidx, world_rng)
+        word = pairs[prey, pred]
+        s = K.state_of(tiles, prey, word)
+        last_r = K.reward_of(levels, word)
         steps = 0
         total = 0.0
         code = 0
@@ -103,7 +118,7 @@ def _run(
                 has_pav, has_mf, has_mb, d_pos, d_neg, last_r, k_pd, k_pr, k_mn, k_mp, literal
             )
             if system == 0:
-                a = pav_table[k.tile_area[prey] * N_AREAS + k.tile_area[pred]]
+                a = pav_table[tiles[prey, 0] * N_AREAS + tiles[pred, 0]]
             elif system == 1:
                 a = epsilon_greedy(pref[s], epsilon, ac_rng)
             else:
@@ -121,10 +136,23 @@ def _run(
                     mb_rng,
                     values,
                 )
-            prey, pred, code = K.step(k, prey, pred, steps, a)
+            prey, pred, code, word = K.step(
+                tiles,
+                pairs,
+                centres,
+                target,
+                escape,
+                max_steps,
+                prey_moves,
+                alternating,
+                prey,
+                pred,
+                steps,
+                a,
+            )
             steps += 1
-            r = K.reward_of(k, prey, pred)
-            s2 = K.state_of(k, prey, pred)
+            r = K.reward_of(levels, word)
+            s2 = K.state_of(tiles, prey, word)
             terminal = code == K.ESCAPED_DISTANCE or code == K.ESCAPED_HIDDEN
             delta = td_error(v, s, r, s2, terminal, gamma)
             ac_update(v, pref, s, a, delta, alpha, beta, has_mf)

@@ -14,15 +14,22 @@ from robotsim import hexkernel as K
 def _kernel_rollouts(k, rng, actions):
     n_ep, n_steps = actions.shape
     out = np.full((n_ep, n_steps + 1, 4), -1, dtype=np.int64)
+    rewards = np.zeros((n_ep, n_steps + 1))
     for e in range(n_ep):
-        prey, pred = K.draw_start(k, rng)
-        out[e, 0] = prey, pred, K.state_of(k, prey, pred), 0
+        prey, pred = K.draw_start(k.start_prey, k.start_ptr, k.start_idx, rng)
+        word = k.pairs[prey, pred]
+        out[e, 0] = prey, pred, K.state_of(k.tiles, prey, word), 0
+        rewards[e, 0] = K.reward_of(k.levels, word)
         for s in range(n_steps):
-            prey, pred, code = K.step(k, prey, pred, s, actions[e, s])
-            out[e, s + 1] = prey, pred, K.state_of(k, prey, pred), code
+            prey, pred, code, word = K.step(
+                k.tiles, k.pairs, k.centres, k.target, k.escape, k.max_steps, k.prey_moves,
+                k.alternating, prey, pred, s, actions[e, s],
+            )  # fmt: skip
+            out[e, s + 1] = prey, pred, K.state_of(k.tiles, prey, word), code
+            rewards[e, s + 1] = K.reward_of(k.levels, word)
             if code != 0:
                 break
-    return out
+    return out, rewards
 
 
 @pytest.mark.parametrize(
@@ -38,14 +45,15 @@ def test_kernel_equals_hexworld(cfg: WorldConfig) -> None:
     n_ep, n_steps = 600, 120
     actions = np.random.default_rng(9).integers(0, 9, size=(n_ep, n_steps))
     k = K.make_kernel(cfg)
-    fast = _kernel_rollouts(k, np.random.default_rng(4), actions)
+    fast, rewards = _kernel_rollouts(k, np.random.default_rng(4), actions)
     world = HexWorld(cfg, np.random.default_rng(4))
     for e in range(n_ep):
         p = world.reset()
         assert tuple(fast[e, 0, :3]) == (p.prey_tile, p.predator_tile, p.state)
+        assert rewards[e, 0] == p.reward
         for s in range(n_steps):
             p = world.step(int(actions[e, s]))
             assert tuple(fast[e, s + 1]) == (p.prey_tile, p.predator_tile, p.state, int(p.reason))
-            assert K.reward_of(k, p.prey_tile, p.predator_tile) == p.reward
+            assert rewards[e, s + 1] == p.reward
             if p.done:
                 break

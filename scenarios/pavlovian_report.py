@@ -1,0 +1,146 @@
+"""How good is an evolved Pavlovian net? Held-out starts, baselines, the fitness curve, depth.
+
+* :func:`held_out` plays the net, a random prey and the hand-written heuristic on
+  the same held-out starts (not the GA's 28 training starts), episodes of the GA's
+  length, and reports the GA's fitness (mean reward over all 80 step slots, slots
+  after an escape count 0) and the mean fear per step actually played.
+* :func:`plot_history` draws the GA's convergence like the left panel of Fig. 3.
+* :func:`depth_study` evolves nets without a hidden layer, with the default one and
+  with two, at one scale, and compares them on training and held-out starts (the
+  paper's two side remarks at the end of Sec. III-B).
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from controllers.base import Controller, RandomController
+from controllers.evolution import EvolutionConfig, FitnessEvaluator, evaluation_starts, evolve
+from controllers.heuristic import EscapeHeuristic
+from controllers.pavlovian import PavlovianNet, load_genome
+from robotsim.hexworld import HexWorld, WorldConfig
+
+
+def held_out_starts(config: WorldConfig, n: int, seed: int) -> np.ndarray:
+    """``n`` starts drawn from a stream distinct from the GA's training starts."""
+    return HexWorld(
+        config, np.random.default_rng(np.random.SeedSequence([seed, 1000]))
+    ).draw_starts(n)
+
+
+def play(controller: Controller, config: WorldConfig, starts: np.ndarray) -> dict[str, float]:
+    """Play one episode from each start; the GA's fitness and plain episode statistics."""
+    world = HexWorld(config, np.random.default_rng(0))
+    total, steps, escaped = 0.0, 0, 0
+    per_episode = []
+    for s in starts:
+        p = world.reset(start=(int(s[0]), int(s[1])))
+        ep_total, ep_steps = 0.0, 0
+        while not p.done:
+            p = world.step(controller.act(p))
+            ep_total += p.reward
+            ep_steps += 1
+        total += ep_total
+        steps += ep_steps
+        escaped += p.reason.escaped
+        per_episode.append(ep_total / ep_steps)
+    return {
+        "fitness": total / (len(starts) * config.max_steps),
+        "mean_fear_per_step": float(np.mean(per_episode)),
+        "escape_rate": escaped / len(starts),
+        "mean_steps": steps / len(starts),
+    }
+
+
+def held_out(
+    genome: np.ndarray, hidden: Sequence[int], cfg: EvolutionConfig, n: int = 1000
+) -> dict[str, dict[str, float]]:
+    """The net against a random prey and the heuristic on ``n`` held-out starts, plus its training fitness."""
+    world = cfg.world_config
+    starts = held_out_starts(world, n, cfg.seed)
+    net = PavlovianNet(genome, hidden)
+    out = {
+        "pavlovian": play(net, world, starts),
+        "random": play(RandomController(np.random.default_rng(cfg.seed + 7)), world, starts),
+        "heuristic": play(EscapeHeuristic(world), world, starts),
+    }
+    out["pavlovian_training"] = play(net, world, evaluation_starts(cfg))
+    return out
+
+
+def read_history(path: Path) -> np.ndarray:
+    with path.open() as fh:
+        rows = list(csv.DictReader(fh))
+    return np.array([[float(r["best"]), float(r["mean"]), float(r["worst"])] for r in rows])
+
+
+def plot_history(
+    history: np.ndarray, out: Path, title: str = "Pavlovian module (neuroevolution)"
+) -> None:
+    """Fitness per generation (best and population mean), like the left panel of Fig. 3."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(4.2, 3.2), dpi=110)
+    gens = np.arange(len(history))
+    ax.plot(gens, history[:, 1], color="#9ecae1", lw=1.0, label="population mean")
+    ax.plot(gens, history[:, 0], color="#08519c", lw=1.2, label="best")
+    ax.set_xlabel("generation")
+    ax.set_ylabel("fitness (mean reward per step)")
+    ax.set_title(title, fontsize=10)
+    ax.legend(loc="lower right", fontsize=8, frameon=False)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    tmp = out.with_name(out.stem + ".tmp.png")
+    fig.savefig(tmp)
+    plt.close(fig)
+    tmp.replace(out)
+
+
+def depth_study(
+    out: Path, population: int, generations: int, seed: int = 0, progress: bool = True
+) -> list[dict[str, Any]]:
+    """Evolve linear, one-hidden-layer and two-hidden-layer nets at one scale and compare them."""
+    rows = []
+    for name, hidden in (
+        ("linear (no hidden layer)", ()),
+        ("1 hidden layer (10)", (10,)),
+        ("2 hidden layers (10, 10)", (10, 10)),
+    ):
+        cfg = EvolutionConfig(
+            population=population, generations=generations, seed=seed, hidden_layers=hidden
+        )
+        folder = out / ("h" + "-".join(map(str, hidden)) if hidden else "linear")
+        resume = (folder / "checkpoint.npz").exists()
+        state = evolve(cfg, folder, resume=resume, progress=progress)
+        res = held_out(state.best_genome, hidden, cfg)
+        rows.append(
+            {
+                "net": name,
+                "genes": cfg.genome_length,
+                "training_fitness": state.best_fitness,
+                "held_out_fitness": res["pavlovian"]["fitness"],
+                "held_out_mean_fear": res["pavlovian"]["mean_fear_per_step"],
+                "held_out_escape_rate": res["pavlovian"]["escape_rate"],
+            }
+        )
+    return rows
+
+
+def genome_summary(path: Path, n: int = 1000) -> dict[str, Any]:
+    genome, hidden, meta = load_genome(path)
+    cfg = EvolutionConfig(
+        hidden_layers=hidden, seed=int(meta.get("seed", 0)), map=str(meta.get("map", "paper"))
+    )
+    res = held_out(genome, hidden, cfg, n)
+    res["meta"] = meta
+    fit = FitnessEvaluator(cfg)(genome[None, :])[0]
+    res["check"] = {"training_fitness_recomputed": float(fit)}
+    return res
