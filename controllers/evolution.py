@@ -472,7 +472,9 @@ def evolve(
         if stopping:
             break
     bar.close()
-    state = EvolutionState(gen, pop, dict(rng.bit_generator.state), best_g, best_f, np.asarray(history))
+    state = EvolutionState(
+        gen, pop, dict(rng.bit_generator.state), best_g, best_f, np.asarray(history)
+    )
     if gen == cfg.generations:
         meta = {
             "fitness": best_f,

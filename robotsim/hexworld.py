@@ -154,6 +154,31 @@ class WorldTables:
         nb = self.neighbourhood.reshape(A.N_AREAS * A.N_AREAS, A.NEIGHBOURHOOD_SIZE)
         self.py_neighbourhood = [nb[k] for k in range(len(nb))]
 
+    def percept(
+        self,
+        prey: int,
+        predator: int,
+        reward: float,
+        distance: float,
+        reason: Termination,
+        step: int,
+    ) -> Percept:
+        """The :class:`Percept` of two tiles (the discretisation layer's last step)."""
+        k = prey * self.n_tiles + predator
+        pa, qa = self.py_tile_area[prey], self.py_tile_area[predator]
+        return Percept(
+            pa * 24 + self.py_pair_code[k],
+            self.py_neighbourhood[pa * 49 + qa],
+            reward,
+            distance,
+            prey,
+            predator,
+            pa,
+            qa,
+            reason,
+            step,
+        )
+
     @staticmethod
     def _prey_move_tables(grid: HexGrid) -> tuple[np.ndarray, np.ndarray]:
         """Neighbour preference order and obstacle-aware single move toward each target.

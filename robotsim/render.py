@@ -72,3 +72,21 @@ def render_hex_rgb(world: object, size: int = 480) -> np.ndarray:
     """RGB frame of a :class:`~robotsim.hexworld.HexWorld` (for Gymnasium's ``rgb_array``)."""
     snap = HexSnapshot(world.grid, world.prey, world.predator)  # type: ignore[attr-defined]
     return cv2.cvtColor(render_hex(snap, size), cv2.COLOR_BGR2RGB)
+
+
+def render_rgb(world: object, size: int = 480) -> np.ndarray:
+    """RGB frame of either world (hex tiles, or the physics robots drawn on the tiles)."""
+    if hasattr(world, "robot_states"):
+        grid = world.grid  # type: ignore[attr-defined]
+        img = static_layer(grid, size).copy()
+        scale = size / grid.side
+        prey, pred = world.robot_states()
+        phys = world.physics  # type: ignore[attr-defined]
+        for state, radius, colour in (
+            (pred, phys.predator.radius, PREDATOR),
+            (prey, phys.prey.radius, PREY),
+        ):
+            c = (round(state.x * scale), round(size - state.y * scale))
+            cv2.circle(img, c, max(2, int(radius * scale)), colour, -1, lineType=cv2.LINE_AA)
+        return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+    return render_hex_rgb(world, size)
