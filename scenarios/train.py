@@ -19,6 +19,7 @@ from controllers.base import Transition
 from robotsim.config import ConfigError, check_range, from_mapping, to_mapping
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.percept import Termination
+from robotsim.physics import PhysicsConfig, PhysicsWorld
 from scenarios.engine import EpisodeTable, StepTable, run_hex
 
 CSV_FIELDS = (
@@ -47,7 +48,9 @@ class TrainConfig:
     """Which world: the paper's hex grid or the pymunk robots."""
     engine: Literal["fused", "python"] = "fused"
     """Hex world only: ``fused`` (numba, fast) or ``python`` (HexWorld + Agent objects);
-    both give identical numbers."""
+    both give identical numbers. The physics world always runs the objects."""
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    """The robots, time steps and noise of the physics world."""
 
     def __post_init__(self) -> None:
         check_range(self, "episodes", 1)
@@ -101,10 +104,10 @@ def make_agent(cfg: TrainConfig) -> tuple[Agent, np.random.Generator]:
     return Agent(cfg.brain, agent_rngs(agent_ss), record=False), np.random.default_rng(world_ss)
 
 
-def _python_hex(
-    agent: Agent, cfg: TrainConfig, rng: np.random.Generator, episodes: int, log_steps: bool
+def _python_world(
+    agent: Agent, world: HexWorld | PhysicsWorld, episodes: int, log_steps: bool
 ) -> tuple[EpisodeTable, StepTable | None]:
-    world = HexWorld(cfg.world, rng)
+    """Play episodes with the objects: ``world.step`` and ``agent.act``/``observe``."""
     if log_steps:
         from controllers.agent import StepLog
 
@@ -142,8 +145,6 @@ def train(
     on_chunk: Callable[[int], None] | None = None,
 ) -> RunResult:
     """Run ``cfg`` and return its tables; the same config and seed give the same numbers."""
-    if cfg.backend != "hex":
-        raise ConfigError(f"TrainConfig.backend {cfg.backend!r} is not available yet (use 'hex')")
     agent, rng = make_agent(cfg)
     parts: list[tuple[EpisodeTable, StepTable | None]] = []
     desc = progress if isinstance(progress, str) else "train"
@@ -151,15 +152,22 @@ def train(
     from robotsim import hexkernel as K
     from scenarios.engine import pavlovian_table
 
-    kernel = K.make_kernel(cfg.world)
-    table = pavlovian_table(agent, cfg.world)
+    fused = cfg.backend == "hex" and cfg.engine == "fused"
+    if fused:
+        kernel = K.make_kernel(cfg.world)
+        table = pavlovian_table(agent, cfg.world)
+    world: HexWorld | PhysicsWorld = (
+        PhysicsWorld(cfg.world, cfg.physics, rng)
+        if cfg.backend == "physics"
+        else HexWorld(cfg.world, rng)
+    )
     done = 0
     while done < cfg.episodes:
         n = min(chunk, cfg.episodes - done)
-        if cfg.engine == "fused":
+        if fused:
             part = run_hex(agent, cfg.world, rng, n, log_steps, kernel=kernel, pav_table=table)
         else:
-            part = _python_hex(agent, cfg, rng, n, log_steps)
+            part = _python_world(agent, world, n, log_steps)
         parts.append(part)
         done += n
         bar.update(n)
