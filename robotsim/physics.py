@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -286,6 +287,9 @@ class PhysicsWorld:
         self.percept: Percept | None = None
         self._queue: deque[tuple[float, float]] = deque()
         self._predator_scale = 1.0
+        self.on_tick: Callable[[PhysicsWorld], None] | None = None
+        """Called after every control period (e.g. to record video frames); must not
+        change the world."""
 
     # -- episodes ---------------------------------------------------------------------------
     def reset(self, start: tuple[int, int] | None = None) -> Percept:
@@ -419,6 +423,8 @@ class PhysicsWorld:
             pred.drive(*pred.wheels, *slips[1])
             for _ in range(n_sub):
                 space.step(dt)
+            if self.on_tick is not None:
+                self.on_tick(self)
         self.steps += 1
         self.percept = self._observe(check_end=True)
         return self.percept

@@ -1,92 +1,469 @@
-"""Off-screen OpenCV rendering: a pure function of a read-only snapshot -> BGR frame.
+"""Off-screen OpenCV rendering: a pure function of a read-only :class:`Frame` -> BGR image.
 
-The static map layer (tiles, obstacles) is drawn once per (grid, size) and reused;
-each frame copies it and draws the agents. Colours follow the paper's Fig. 2:
-blue free tiles, grey obstacles, yellow prey, black predator.
+The static map layer (tiles, obstacle tiles, the 7x7 grid and the areas that are
+``obstacle`` by the 20% rule) is drawn once per (grid, size, style) and reused; each
+frame copies it and draws the dynamic parts: the predator's area, the prey's
+target area, fading trails, the robots (in the physics world with their heading
+and wheel-speed arrows) and the HUD (episode, step, fear bar, which system is in
+control with its share so far, both surprise filters). Rendering reads a frame
+snapshot only, so turning it on never changes a trajectory (a test checks this).
+Colours follow the paper's Fig. 2 by default: blue free tiles, grey obstacles,
+yellow prey, black predator.
 """
 
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
 
 import cv2
 import numpy as np
 
+from robotsim import areas as A
+from robotsim.config import ConfigError, check_range, from_mapping, load_toml
 from robotsim.hexgrid import HexGrid
 
-# BGR colours (Fig. 2 of the paper).
-FREE = (200, 120, 40)
-OBSTACLE = (128, 128, 128)
-PREY = (0, 220, 255)
-PREDATOR = (0, 0, 0)
-EDGE = (150, 90, 30)
+BGR = tuple[int, int, int]
+SYSTEM_NAMES = ("Pavlovian", "model-free", "model-based")
 
 
 @dataclass(frozen=True)
-class HexSnapshot:
-    """What a frame of the hex world shows: the grid and the two agents' tiles."""
+class RenderStyle:
+    """Size and look of the frames (BGR colours)."""
+
+    width: int = 640
+    """Frame width in pixels."""
+    height: int = 640
+    """Frame height in pixels. The map is a square of this side (minus the HUD band
+    when the frame is not wider than tall)."""
+    free: BGR = (200, 120, 40)
+    obstacle: BGR = (128, 128, 128)
+    prey: BGR = (0, 220, 255)
+    predator: BGR = (0, 0, 0)
+    tile_edge: BGR = (160, 95, 30)
+    background: BGR = (40, 32, 28)
+    text: BGR = (245, 245, 245)
+    pavlovian: BGR = (60, 60, 230)
+    """Colour of the Pavlovian system in the HUD (red)."""
+    model_free: BGR = (80, 190, 60)
+    """Colour of the model-free system (green)."""
+    model_based: BGR = (230, 150, 40)
+    """Colour of the model-based system (blue)."""
+    show_areas: bool = True
+    """Draw the 7x7 areas: grid lines, obstacle areas hatched, the predator's area framed."""
+    show_target: bool = True
+    """Frame the area the prey is heading for."""
+    trail: int = 40
+    """Trail length in frames (0: none)."""
+    hud: bool = True
+    font_scale: float = 0.5
+
+    def __post_init__(self) -> None:
+        check_range(self, "width", 64, 8192)
+        check_range(self, "height", 64, 8192)
+        check_range(self, "trail", 0, 10000)
+        check_range(self, "font_scale", 0.1, 10.0)
+        for name in ("free", "obstacle", "prey", "predator", "tile_edge", "background", "text",
+                     "pavlovian", "model_free", "model_based"):  # fmt: skip
+            c = getattr(self, name)
+            if len(c) != 3 or not all(0 <= v <= 255 for v in c):
+                raise ConfigError(
+                    f"RenderStyle.{name} must be three integers 0..255 (B, G, R), got {c}"
+                )
+
+    @property
+    def system_colours(self) -> tuple[BGR, BGR, BGR]:
+        return (self.pavlovian, self.model_free, self.model_based)
+
+    @classmethod
+    def load(cls, source: str | Mapping[str, Any]) -> RenderStyle:
+        """A style from a TOML file or a mapping; unknown keys are an error naming them."""
+        data = load_toml(source) if isinstance(source, str) else dict(source)
+        return from_mapping(cls, data, where="style")
+
+
+@dataclass(frozen=True)
+class Robot:
+    """What a frame shows of one agent: position (m), heading (rad), wheel speeds (rad/s)."""
+
+    x: float
+    y: float
+    heading: float | None = None
+    wheels: tuple[float, float] | None = None
+    radius: float = 0.0
+    max_wheel_speed: float = 1.0
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A read-only snapshot of one moment of an episode, all a frame needs."""
 
     grid: HexGrid
+    prey: Robot
+    predator: Robot
     prey_tile: int
     predator_tile: int
+    episode: int = 0
+    step: int = 0
+    fear: float = 0.0
+    system: int | None = None
+    """The system that chose the current action (0 Pavlovian, 1 model-free, 2 model-based)."""
+    shares: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Share of steps each system has controlled so far."""
+    d_pos: float = 0.0
+    d_neg: float = 0.0
+    target: tuple[float, float] | None = None
+    trail_prey: tuple[tuple[float, float], ...] = ()
+    trail_predator: tuple[tuple[float, float], ...] = ()
+    label: str = ""
+    """Free text for the HUD (e.g. the world and map)."""
+    status: str = ""
+    """The episode's state: running, escaped_hidden, ..."""
+    extra: dict[str, float] = field(default_factory=dict)
 
 
-def _hex_corners(grid: HexGrid, scale: float, height: int) -> np.ndarray:
-    """Pixel corners ``(n, 6, 2)`` of every tile (y flipped so +y is up)."""
+@dataclass(frozen=True)
+class Layout:
+    """Where the map and the HUD go in the frame."""
+
+    map_x: int
+    map_y: int
+    map_size: int
+    hud_x: int
+    hud_y: int
+    hud_w: int
+    hud_h: int
+
+
+def layout(style: RenderStyle) -> Layout:
+    w, h = style.width, style.height
+    if not style.hud:
+        side = min(w, h)
+        return Layout((w - side) // 2, (h - side) // 2, side, 0, 0, 0, 0)
+    if w - h >= 220:  # a side panel
+        return Layout(0, 0, h, h, 0, w - h, h)
+    band = max(56, int(h * 0.11))  # a band on top
+    side = min(w, h - band)
+    return Layout((w - side) // 2, band, side, 0, 0, w, band)
+
+
+def _hex_corners(grid: HexGrid, scale: float, size: int) -> np.ndarray:
+    """Pixel corners ``(n, 6, 2)`` of every tile, 4 fractional bits (y flipped: +y up)."""
     angles = np.deg2rad(30.0 + 60.0 * np.arange(6))
     cx = grid.centres[:, 0:1] + grid.size * np.cos(angles)[None, :]
     cy = grid.centres[:, 1:2] + grid.size * np.sin(angles)[None, :]
-    px = cx * scale
-    py = height - cy * scale
-    return np.round(np.stack([px, py], axis=2) * 16).astype(np.int32)  # 4 fractional bits
+    return np.round(np.stack([cx * scale, size - cy * scale], axis=2) * 16).astype(np.int32)
 
 
 @functools.lru_cache(maxsize=16)
-def static_layer(grid: HexGrid, size: int) -> np.ndarray:
-    """The map drawn once: free tiles blue, obstacle tiles grey (read-only BGR image)."""
+def static_layer(grid: HexGrid, size: int, style: RenderStyle | None = None) -> np.ndarray:
+    """The map drawn once (``size`` x ``size``): tiles, obstacles, static area overlay (read-only)."""
+    style = style or RenderStyle()
     scale = size / grid.side
     img = np.full((size, size, 3), 255, dtype=np.uint8)
     corners = _hex_corners(grid, scale, size)
-    for mask, colour in ((~grid.obstacle, FREE), (grid.obstacle, OBSTACLE)):
+    for mask, colour in ((~grid.obstacle, style.free), (grid.obstacle, style.obstacle)):
         polys = list(corners[mask])
         if polys:
             cv2.fillPoly(img, polys, colour, lineType=cv2.LINE_AA, shift=4)
     if scale * grid.size > 4:
-        cv2.polylines(img, list(corners), True, EDGE, 1, lineType=cv2.LINE_AA, shift=4)
+        cv2.polylines(img, list(corners), True, style.tile_edge, 1, lineType=cv2.LINE_AA, shift=4)
+    if style.show_areas:
+        from robotsim.hexworld import world_tables
+
+        blocked = world_tables(grid, 0.5, False).area_is_obstacle
+        cell = size / A.AREAS_PER_SIDE
+        hatch = img.copy()
+        for a in np.flatnonzero(blocked):
+            x0, y1 = (a % 7) * cell, size - (a // 7) * cell
+            x1, y0 = x0 + cell, y1 - cell
+            for k in range(-int(cell), int(cell), 8):
+                cv2.line(
+                    hatch,
+                    (int(x0 + k), int(y1)),
+                    (int(x0 + k + cell), int(y0)),
+                    (90, 90, 90),
+                    1,
+                    cv2.LINE_AA,
+                )
+            cv2.rectangle(hatch, (int(x0), int(y0)), (int(x1), int(y1)), (90, 90, 90), -1)
+        img = np.asarray(cv2.addWeighted(hatch, 0.18, img, 0.82, 0), dtype=np.uint8)
+        for i in range(1, A.AREAS_PER_SIDE):
+            p = round(i * cell)
+            cv2.line(img, (p, 0), (p, size), (255, 255, 255), 1, cv2.LINE_AA)
+            cv2.line(img, (0, p), (size, p), (255, 255, 255), 1, cv2.LINE_AA)
     img.setflags(write=False)
     return img
 
 
-def render_hex(snapshot: HexSnapshot, size: int = 480) -> np.ndarray:
-    """A BGR frame of the hex world: the static layer plus the prey and predator tiles."""
-    grid = snapshot.grid
-    img = static_layer(grid, size).copy()
-    corners = _hex_corners(grid, size / grid.side, size)
-    cv2.fillPoly(img, [corners[snapshot.predator_tile]], PREDATOR, lineType=cv2.LINE_AA, shift=4)
-    cv2.fillPoly(img, [corners[snapshot.prey_tile]], PREY, lineType=cv2.LINE_AA, shift=4)
+@functools.lru_cache(maxsize=16)
+def _base(grid: HexGrid, style: RenderStyle) -> np.ndarray:
+    """The whole static frame: background, map layer in place, HUD panel background."""
+    lay = layout(style)
+    img = np.full((style.height, style.width, 3), style.background, dtype=np.uint8)
+    img[lay.map_y : lay.map_y + lay.map_size, lay.map_x : lay.map_x + lay.map_size] = static_layer(
+        grid, lay.map_size, style
+    )
+    img.setflags(write=False)
     return img
 
 
-def render_hex_rgb(world: object, size: int = 480) -> np.ndarray:
-    """RGB frame of a :class:`~robotsim.hexworld.HexWorld` (for Gymnasium's ``rgb_array``)."""
-    snap = HexSnapshot(world.grid, world.prey, world.predator)  # type: ignore[attr-defined]
-    return cv2.cvtColor(render_hex(snap, size), cv2.COLOR_BGR2RGB)
+def _px(lay: Layout, grid: HexGrid, x: float, y: float) -> tuple[int, int]:
+    s = lay.map_size / grid.side
+    return round(lay.map_x + x * s), round(lay.map_y + lay.map_size - y * s)
 
 
-def render_rgb(world: object, size: int = 480) -> np.ndarray:
-    """RGB frame of either world (hex tiles, or the physics robots drawn on the tiles)."""
+def _area_rect(lay: Layout, area_x: int, area_y: int) -> tuple[tuple[int, int], tuple[int, int]]:
+    cell = lay.map_size / A.AREAS_PER_SIDE
+    x0 = lay.map_x + area_x * cell
+    y1 = lay.map_y + lay.map_size - area_y * cell
+    return (round(x0), round(y1 - cell)), (round(x0 + cell), round(y1))
+
+
+def _trail(
+    img: np.ndarray, lay: Layout, grid: HexGrid, pts: tuple[tuple[float, float], ...], colour: BGR
+) -> None:
+    n = len(pts)
+    if n < 2:
+        return
+    px = [_px(lay, grid, x, y) for x, y in pts]
+    for i in range(1, n):
+        f = i / n  # older segments fade toward the background
+        c = tuple(int(v * f + 255 * (1 - f) * 0.6) for v in colour)
+        cv2.line(img, px[i - 1], px[i], c, 2, cv2.LINE_AA)
+
+
+def _robot(
+    img: np.ndarray, lay: Layout, grid: HexGrid, r: Robot, tile: int, colour: BGR, edge: BGR
+) -> None:
+    s = lay.map_size / grid.side
+    if r.heading is None:  # the hex world: fill the agent's tile
+        corners = _hex_corners(grid, s, lay.map_size)[tile].copy()
+        corners[:, 0] += lay.map_x * 16
+        corners[:, 1] += lay.map_y * 16
+        cv2.fillPoly(img, [corners], colour, lineType=cv2.LINE_AA, shift=4)
+        return
+    c = _px(lay, grid, r.x, r.y)
+    rad = max(3, round(r.radius * s))
+    cv2.circle(img, c, rad, colour, -1, cv2.LINE_AA)
+    cv2.circle(img, c, rad, edge, 1, cv2.LINE_AA)
+    hx, hy = math.cos(r.heading), math.sin(r.heading)
+    tip = (round(c[0] + hx * rad * 1.4), round(c[1] - hy * rad * 1.4))
+    cv2.line(img, c, tip, edge, 2, cv2.LINE_AA)
+    if r.wheels is not None:  # an arrow per wheel, length ~ wheel speed
+        for side, w in ((1.0, r.wheels[0]), (-1.0, r.wheels[1])):
+            wx, wy = r.x - hy * side * r.radius * 0.7, r.y + hx * side * r.radius * 0.7
+            base = _px(lay, grid, wx, wy)
+            length = rad * 1.6 * w / max(r.max_wheel_speed, 1e-9)
+            end = (round(base[0] + hx * length), round(base[1] - hy * length))
+            cv2.arrowedLine(img, base, end, (40, 40, 220), 1, cv2.LINE_AA, tipLength=0.35)
+
+
+def _text(
+    img: np.ndarray,
+    s: str,
+    org: tuple[int, int],
+    style: RenderStyle,
+    colour: BGR | None = None,
+    scale: float = 1.0,
+) -> None:
+    cv2.putText(
+        img,
+        s,
+        org,
+        cv2.FONT_HERSHEY_SIMPLEX,
+        style.font_scale * scale,
+        colour or style.text,
+        1,
+        cv2.LINE_AA,
+    )
+
+
+def _bar(img: np.ndarray, x: int, y: int, w: int, h: int, frac: float, colour: BGR) -> None:
+    cv2.rectangle(img, (x, y), (x + w, y + h), (90, 90, 90), 1)
+    fill = round(max(0.0, min(1.0, frac)) * (w - 2))
+    if fill > 0:
+        cv2.rectangle(img, (x + 1, y + 1), (x + 1 + fill, y + h - 1), colour, -1)
+
+
+def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
+    x0, y0, w = lay.hud_x + 10, lay.hud_y, lay.hud_w - 20
+    line = int(22 * style.font_scale / 0.5)
+    names = SYSTEM_NAMES
+    cols = style.system_colours
+    fear_frac = min(1.0, abs(f.fear) / 5.0)
+    if lay.hud_h >= 240:  # side panel
+        y = y0 + line
+        if f.label:
+            _text(img, f.label, (x0, y), style)
+            y += line
+        _text(img, f"episode {f.episode}   step {f.step}", (x0, y), style)
+        y += line
+        if f.status and f.status != "running":
+            _text(img, f.status.replace("_", " "), (x0, y), style, (80, 220, 255))
+        y += line
+        _text(img, f"fear {f.fear:+.0f}", (x0, y), style)
+        _bar(img, x0 + 80, y - line // 2 - 2, w - 80, line // 2 + 4, fear_frac, (40, 40, 230))
+        y += int(line * 1.6)
+        _text(img, "in control:", (x0, y), style)
+        y += line
+        if f.system is not None:
+            _text(img, names[f.system], (x0, y + 4), style, cols[f.system], 1.5)
+        y += int(line * 1.6)
+        _text(img, "share of steps so far", (x0, y), style)
+        y += line // 2
+        for k in range(3):
+            y += line
+            _text(img, names[k], (x0, y), style, cols[k])
+            _bar(img, x0 + 110, y - line // 2, w - 160, line // 2 + 2, f.shares[k], cols[k])
+            _text(img, f"{f.shares[k]:4.0%}", (x0 + w - 45, y), style)
+        y += int(line * 1.8)
+        _text(img, "surprise filters (Eq. 4)", (x0, y), style)
+        y += line
+        _text(img, f"d_pos {f.d_pos:+7.2f}", (x0, y), style)
+        _bar(img, x0 + 120, y - line // 2, w - 120, line // 2 + 2, f.d_pos / 3.0, (80, 190, 60))
+        y += line
+        _text(img, f"d_neg {f.d_neg:+7.2f}", (x0, y), style)
+        _bar(img, x0 + 120, y - line // 2, w - 120, line // 2 + 2, -f.d_neg / 10.0, (60, 60, 230))
+        return
+    # a compact band on top
+    y = y0 + line
+    sys_name = names[f.system] if f.system is not None else "-"
+    head = f"ep {f.episode}  step {f.step}  {f.label}"
+    _text(img, head, (x0, y), style)
+    _text(
+        img,
+        sys_name,
+        (x0 + w // 2 + 20, y),
+        style,
+        cols[f.system] if f.system is not None else None,
+        1.2,
+    )
+    y += line
+    _text(img, f"fear {f.fear:+.0f}", (x0, y), style)
+    _bar(img, x0 + 70, y - line // 2, w // 2 - 90, line // 2 + 2, fear_frac, (40, 40, 230))
+    _text(img, f"d+ {f.d_pos:+.1f} d- {f.d_neg:+.1f}", (x0 + w // 2 + 20, y), style)
+    y += 6
+    bx = x0
+    for k in range(3):  # stacked share bar
+        seg = round(f.shares[k] * w)
+        if seg > 0:
+            cv2.rectangle(img, (bx, y), (bx + seg, y + 5), cols[k], -1)
+        bx += seg
+
+
+def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
+    """The BGR image of a frame (a fresh array; the inputs are not modified)."""
+    style = style or RenderStyle()
+    grid = frame.grid
+    lay = layout(style)
+    img = _base(grid, style).copy()
+    if style.show_areas:
+        pa = int(grid.tile_area[frame.predator_tile])
+        a, b = _area_rect(lay, pa % 7, pa // 7)
+        cv2.rectangle(img, a, b, style.predator, 2)
+    if style.show_target and frame.target is not None:
+        tx, ty = frame.target
+        ax = min(max(int(tx * A.AREAS_PER_SIDE // grid.side), -1), A.AREAS_PER_SIDE)
+        ay = min(max(int(ty * A.AREAS_PER_SIDE // grid.side), -1), A.AREAS_PER_SIDE)
+        a, b = _area_rect(lay, ax, ay)
+        cv2.rectangle(img, (a[0] + 3, a[1] + 3), (b[0] - 3, b[1] - 3), style.prey, 1, cv2.LINE_AA)
+        cv2.drawMarker(img, _px(lay, grid, tx, ty), style.prey, cv2.MARKER_CROSS, 10, 2)
+    if style.trail:
+        _trail(img, lay, grid, frame.trail_predator[-style.trail :], (20, 20, 20))
+        _trail(img, lay, grid, frame.trail_prey[-style.trail :], style.prey)
+    _robot(img, lay, grid, frame.predator, frame.predator_tile, style.predator, (200, 200, 200))
+    _robot(img, lay, grid, frame.prey, frame.prey_tile, style.prey, (0, 0, 0))
+    if style.hud:
+        _hud(img, lay, frame, style)
+    return img
+
+
+# -- conveniences --------------------------------------------------------------------------------
+def frame_of(world: Any, **hud: Any) -> Frame:
+    """A :class:`Frame` of a HexWorld or PhysicsWorld's current state (plus HUD fields)."""
+    grid = world.grid
+    p = world.percept
     if hasattr(world, "robot_states"):
-        grid = world.grid  # type: ignore[attr-defined]
-        img = static_layer(grid, size).copy()
-        scale = size / grid.side
         prey, pred = world.robot_states()
-        phys = world.physics  # type: ignore[attr-defined]
-        for state, radius, colour in (
-            (pred, phys.predator.radius, PREDATOR),
-            (prey, phys.prey.radius, PREY),
-        ):
-            c = (round(state.x * scale), round(size - state.y * scale))
-            cv2.circle(img, c, max(2, int(radius * scale)), colour, -1, lineType=cv2.LINE_AA)
-        return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
-    return render_hex_rgb(world, size)
+        ph = world.physics
+        r1 = Robot(
+            prey.x,
+            prey.y,
+            prey.heading,
+            (prey.w_left, prey.w_right),
+            ph.prey.radius,
+            ph.prey.max_wheel_speed,
+        )
+        r2 = Robot(
+            pred.x,
+            pred.y,
+            pred.heading,
+            (pred.w_left, pred.w_right),
+            ph.predator.radius,
+            ph.prey.max_wheel_speed,
+        )
+        target = world.target
+    else:
+        c = grid.centres
+        r1 = Robot(float(c[world.prey, 0]), float(c[world.prey, 1]))
+        r2 = Robot(float(c[world.predator, 0]), float(c[world.predator, 1]))
+        target = None
+        if p is not None and world.last_action >= 0 and hud.get("prev_area") is not None:
+            target = A.action_target(hud.pop("prev_area"), world.last_action, grid.side)
+        hud.pop("prev_area", None)
+    return Frame(
+        grid=grid,
+        prey=r1,
+        predator=r2,
+        prey_tile=p.prey_tile if p is not None else 0,
+        predator_tile=p.predator_tile if p is not None else 0,
+        fear=p.reward if p is not None else 0.0,
+        step=p.step if p is not None else 0,
+        status=p.reason.label if p is not None else "",
+        target=hud.pop("target", target),
+        **hud,
+    )
+
+
+def render_rgb(world: Any, size: int = 480) -> np.ndarray:
+    """RGB image of a world without HUD (Gymnasium's ``rgb_array``)."""
+    style = _env_style(size)
+    return cv2.cvtColor(render(frame_of(world), style), cv2.COLOR_BGR2RGB)
+
+
+@functools.lru_cache(maxsize=4)
+def _env_style(size: int) -> RenderStyle:
+    return RenderStyle(width=size, height=size, hud=False, trail=0)
+
+
+def map_picture(grid: HexGrid, size: int = 640, style: RenderStyle | None = None) -> np.ndarray:
+    """A map with its 7x7 areas, each labelled with its category (O obstacle, E empty) and fraction."""
+    from robotsim.hexworld import world_tables
+
+    style = style or RenderStyle()
+    img = static_layer(grid, size, style).copy()
+    t = world_tables(grid, 0.5, False)
+    total = np.bincount(t.tile_area, minlength=A.N_AREAS)
+    blocked = np.bincount(t.tile_area, weights=grid.obstacle.astype(float), minlength=A.N_AREAS)
+    cell = size / A.AREAS_PER_SIDE
+    for a in range(A.N_AREAS):
+        x, y = int((a % 7) * cell) + 4, int(size - (a // 7) * cell) - 6
+        frac = blocked[a] / max(total[a], 1)
+        label = f"{'O' if t.area_is_obstacle[a] else 'E'} {frac:.0%}"
+        cv2.putText(
+            img,
+            label,
+            (x, y),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.32 * size / 480,
+            (255, 255, 255),
+            1,
+            cv2.LINE_AA,
+        )
+    cv2.putText(img, f"{grid.map.name}: O = obstacle area (>= 20% obstacle tiles), E = empty", (6, 14),
+                cv2.FONT_HERSHEY_SIMPLEX, 0.4 * size / 480, (255, 255, 255), 1, cv2.LINE_AA)  # fmt: skip
+    return img

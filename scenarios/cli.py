@@ -30,11 +30,11 @@ def _cmd_map_show(args: argparse.Namespace) -> int:
     import cv2
 
     from robotsim import hex_grid, load_map
-    from robotsim.render import static_layer
+    from robotsim.render import map_picture
 
     out = Path(args.out)
     _check_writable(out)
-    img = static_layer(hex_grid(load_map(args.name)), args.size)
+    img = map_picture(hex_grid(load_map(args.name)), args.size)
     if not cv2.imwrite(str(out), img):
         raise OSError(f"could not write {out}")
     print(f"wrote {out}")
@@ -163,6 +163,39 @@ def _cmd_depth(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_video(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from robotsim.render import RenderStyle
+    from scenarios.video import VideoConfig, make_video
+
+    style = RenderStyle.load(args.style) if args.style else RenderStyle()
+    if args.size:
+        try:
+            w, h = (int(v) for v in args.size.lower().split("x"))
+        except ValueError:
+            raise ValueError(f"--size must look like 640x640, got {args.size!r}") from None
+        style = dataclasses.replace(style, width=w, height=h)
+    cfg = VideoConfig(
+        world=args.world,
+        map=args.map,
+        systems=tuple(s.strip() for s in args.systems.split(",") if s.strip()),
+        train_episodes=args.train_episodes,
+        episodes=args.episodes,
+        max_steps=args.max_steps,
+        seed=args.seed,
+        tables=args.tables or "",
+        fps=args.fps,
+        style=style,
+    )
+    res = make_video(cfg, args.out, gif=args.gif, frames_dir=args.frames)
+    where = ", ".join(str(res[k]) for k in ("mp4", "gif") if k in res)
+    print(
+        f"{res['frames']} frames at {res['fps']:g} fps; outcomes {res['outcomes']}; wrote {where or args.frames}"
+    )
+    return 0
+
+
 def _check_writable(path: Path) -> None:
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.exists():
@@ -238,6 +271,27 @@ def build_parser() -> argparse.ArgumentParser:
     p_depth.add_argument("--seed", type=int, default=0)
     p_depth.add_argument("--out", required=True, help="output folder (resumable)")
     p_depth.set_defaults(func=_cmd_depth)
+
+    p_vid = sub.add_parser("video", help="record an escape video (MP4, GIF or PNG frames)")
+    p_vid.add_argument("--world", choices=["hex", "physics"], default="physics")
+    p_vid.add_argument("--systems", default="pav,mf,mb", help="comma-separated subset of pav,mf,mb")
+    p_vid.add_argument("--map", default="paper")
+    p_vid.add_argument(
+        "--train-episodes", type=int, default=3000, help="hex-grid learning before recording"
+    )
+    p_vid.add_argument(
+        "--tables", help="load learned tables (tables.npz from robotsim train) instead"
+    )
+    p_vid.add_argument("--episodes", type=int, default=3, help="episodes to record")
+    p_vid.add_argument("--max-steps", type=int, default=60, help="decisions per recorded episode")
+    p_vid.add_argument("--seed", type=int, default=0)
+    p_vid.add_argument("--fps", type=float, default=0.0, help="0 = real time (physics) / 4 (hex)")
+    p_vid.add_argument("--size", help="frame size WxH, e.g. 1280x720 (default 640x640)")
+    p_vid.add_argument("--style", help="RenderStyle TOML file")
+    p_vid.add_argument("--out", help="MP4 file to write")
+    p_vid.add_argument("--gif", help="also write a GIF (half size, ~10 fps) for slides")
+    p_vid.add_argument("--frames", help="also write every frame as PNG into this folder")
+    p_vid.set_defaults(func=_cmd_video)
 
     p_demo = sub.add_parser(
         "demo", help="end-to-end demo: hand-written escape policy vs random on every map"

@@ -242,8 +242,12 @@ def test_agent_trained_on_hex_continues_in_physics_with_all_systems() -> None:
     # The same Agent object: 3000 episodes on the hex grid, then 200 on the robots.
     agent = Agent(BrainConfig(), agent_rngs(np.random.SeedSequence(0)))
     run_hex(agent, WorldConfig(), np.random.default_rng(1), 3000)
-    world = PhysicsWorld(WorldConfig(max_steps=60), PhysicsConfig(sim_dt=1 / 60, ctrl_dt=0.1), np.random.default_rng(2))
-    episodes, log = _python_world(agent, world, 200, log_steps=True)
+    world = PhysicsWorld(
+        WorldConfig(max_steps=60),
+        PhysicsConfig(sim_dt=1 / 60, ctrl_dt=0.1),
+        np.random.default_rng(2),
+    )
+    _, log = _python_world(agent, world, 200, log_steps=True)
     counts = np.bincount(log.system, minlength=3)  # type: ignore[union-attr]
     # Measured (seed 0): Pavlovian 5, model-free 253, model-based 6788 steps.
     assert (counts > 0).all(), counts

@@ -1,0 +1,233 @@
+"""Escape videos: train (or load) a prey, then record episodes as MP4, GIF or PNG frames.
+
+In the physics world a frame is drawn after every control period (30 frames per
+simulated second); in the hex world one per decision. The HUD shows the episode,
+the step, the fear, the system in control (with the share of steps so far) and
+both surprise filters.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from tqdm import tqdm
+
+from controllers.agent import Agent, BrainConfig, agent_rngs, load_tables
+from controllers.base import Transition
+from robotsim.config import ConfigError, check_range
+from robotsim.hexworld import HexWorld, WorldConfig
+from robotsim.physics import PhysicsConfig, PhysicsWorld
+from robotsim.render import Frame, RenderStyle, frame_of, render
+from robotsim.video import VideoWriter, check_output_path
+from scenarios.engine import run_hex
+
+
+@dataclass(frozen=True)
+class VideoConfig:
+    """What to record."""
+
+    world: Literal["hex", "physics"] = "physics"
+    map: str = "paper"
+    systems: tuple[str, ...] = ("pav", "mf", "mb")
+    train_episodes: int = 3000
+    """Episodes of learning on the hex grid (fused engine) before recording."""
+    episodes: int = 3
+    """Episodes to record."""
+    max_steps: int = 60
+    """Decision limit of a recorded episode."""
+    seed: int = 0
+    tables: str = ""
+    """Load learned tables (from ``robotsim train``) instead of training."""
+    fps: float = 0.0
+    """Frames per second; 0 = real time in physics (30), 4 in the hex world."""
+    style: RenderStyle = field(default_factory=RenderStyle)
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+
+    def __post_init__(self) -> None:
+        check_range(self, "train_episodes", 0)
+        check_range(self, "episodes", 1)
+        check_range(self, "max_steps", 1)
+        check_range(self, "fps", 0.0, 240.0)
+        if self.world not in ("hex", "physics"):
+            raise ConfigError(f"VideoConfig.world must be 'hex' or 'physics', got {self.world!r}")
+        if self.tables and not Path(self.tables).is_file():
+            raise ConfigError(f"VideoConfig.tables: no such file {self.tables}")
+
+
+class Recorder:
+    """Turns world states into frames (with trails and HUD) and hands them to sinks."""
+
+    def __init__(self, cfg: VideoConfig, agent: Agent, sinks: list[Any]) -> None:
+        self.cfg, self.agent, self.sinks = cfg, agent, sinks
+        self.episode = 0
+        self.counts = np.zeros(3, dtype=np.int64)
+        self.trail_prey: deque[tuple[float, float]] = deque(maxlen=max(1, cfg.style.trail))
+        self.trail_pred: deque[tuple[float, float]] = deque(maxlen=max(1, cfg.style.trail))
+        self.label = f"{cfg.world} world, map {cfg.map}"
+        self.prev_area: int | None = None
+        self.frames = 0
+
+    def new_episode(self, episode: int) -> None:
+        self.episode = episode
+        self.trail_prey.clear()
+        self.trail_pred.clear()
+
+    def snap(self, world: Any) -> Frame:
+        arb = self.agent.arbitrator
+        total = max(1, int(self.counts.sum()))
+        hud: dict[str, Any] = {
+            "episode": self.episode,
+            "system": int(self.agent.last_system) if self.counts.sum() else None,
+            "shares": tuple(float(c) / total for c in self.counts),
+            "d_pos": arb.d_pos,
+            "d_neg": arb.d_neg,
+            "label": self.label,
+        }
+        if isinstance(world, HexWorld):
+            hud["prev_area"] = self.prev_area
+        f = frame_of(world, **hud)
+        self.trail_prey.append((f.prey.x, f.prey.y))
+        self.trail_pred.append((f.predator.x, f.predator.y))
+        return dataclasses.replace(
+            f, trail_prey=tuple(self.trail_prey), trail_predator=tuple(self.trail_pred)
+        )
+
+    def emit(self, world: Any) -> None:
+        img = render(self.snap(world), self.cfg.style)
+        for sink in self.sinks:
+            sink(img)
+        self.frames += 1
+
+
+def prepare_agent(cfg: VideoConfig, progress: bool = True) -> Agent:
+    """An agent trained on the hex grid for ``train_episodes`` (or loaded from ``tables``)."""
+    world_cfg = WorldConfig(map=cfg.map)
+    agent_ss, world_ss = np.random.SeedSequence(cfg.seed).spawn(2)
+    agent = Agent(BrainConfig(systems=cfg.systems), agent_rngs(agent_ss), record=False)
+    if cfg.tables:
+        load_tables(agent, cfg.tables)
+    elif cfg.train_episodes:
+        rng = np.random.default_rng(world_ss)
+        bar = tqdm(
+            total=cfg.train_episodes, desc="train", unit="ep", disable=not progress, leave=False
+        )
+        left = cfg.train_episodes
+        while left:
+            n = min(500, left)
+            run_hex(agent, world_cfg, rng, n)
+            bar.update(n)
+            left -= n
+        bar.close()
+    return agent
+
+
+def record(
+    cfg: VideoConfig, agent: Agent, sinks: list[Any], progress: bool = True
+) -> dict[str, Any]:
+    """Play ``cfg.episodes`` episodes (the agent keeps learning) and send every frame to the sinks."""
+    world_cfg = WorldConfig(map=cfg.map, max_steps=cfg.max_steps)
+    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 77]))
+    world: HexWorld | PhysicsWorld
+    if cfg.world == "physics":
+        world = PhysicsWorld(world_cfg, cfg.physics, rng)
+    else:
+        world = HexWorld(world_cfg, rng)
+    rec = Recorder(cfg, agent, sinks)
+    if isinstance(world, PhysicsWorld):
+        world.on_tick = rec.emit
+    outcomes = []
+    bar = tqdm(total=cfg.episodes, desc="record", unit="ep", disable=not progress, leave=False)
+    for ep in range(cfg.episodes):
+        rec.new_episode(ep)
+        p = world.reset()
+        agent.episode_start()
+        rec.emit(world)
+        while not p.done:
+            rec.prev_area = p.prey_area
+            a = agent.act(p)
+            rec.counts[agent.last_system] += 1
+            nxt = world.step(a)
+            agent.observe(Transition(p, a, nxt))
+            if isinstance(world, HexWorld):
+                rec.emit(world)
+            p = nxt
+        for _ in range(8 if cfg.world == "physics" else 3):  # hold the last frame a moment
+            rec.emit(world)
+        outcomes.append(p.reason.label)
+        bar.update(1)
+    bar.close()
+    return {
+        "frames": rec.frames,
+        "outcomes": outcomes,
+        "shares": (rec.counts / max(1, rec.counts.sum())).tolist(),
+    }
+
+
+def make_video(
+    cfg: VideoConfig, out: str | Path | None, gif: str | Path | None = None, frames_dir: str | Path | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:  # fmt: skip
+    """Train or load, then record to an MP4 (``out``), a GIF and/or PNG frames. Checks paths first."""
+    if out is None and gif is None and frames_dir is None:
+        raise ValueError("nothing to write: give an MP4 path, --gif or --frames")
+    mp4 = check_output_path(out) if out is not None else None
+    gif_path = check_output_path(gif, (".gif",)) if gif is not None else None
+    frames_path = Path(frames_dir) if frames_dir is not None else None
+    if frames_path is not None:
+        frames_path.mkdir(parents=True, exist_ok=True)
+        check_output_path(frames_path / "frame_00000.png", (".png",))
+    WorldConfig(map=cfg.map)  # an unknown map fails here, before any work
+    agent = prepare_agent(cfg, progress)
+    fps = cfg.fps or (1.0 / cfg.physics.ctrl_dt if cfg.world == "physics" else 4.0)
+    sinks: list[Any] = []
+    writer = VideoWriter(mp4, cfg.style.width, cfg.style.height, fps) if mp4 is not None else None
+    gif_frames: list[np.ndarray] = []
+    try:
+        if writer is not None:
+            sinks.append(writer.write)
+        if gif_path is not None:
+            import cv2
+
+            step = max(1, round(fps / 10))  # ~10 frames per second in slides
+            counter = {"n": 0}
+
+            def to_gif(img: np.ndarray) -> None:
+                if counter["n"] % step == 0:
+                    small = cv2.resize(
+                        img, (img.shape[1] // 2, img.shape[0] // 2), interpolation=cv2.INTER_AREA
+                    )
+                    gif_frames.append(cv2.cvtColor(small, cv2.COLOR_BGR2RGB))
+                counter["n"] += 1
+
+            sinks.append(to_gif)
+        if frames_path is not None:
+            import cv2
+
+            idx = {"n": 0}
+
+            def to_png(img: np.ndarray) -> None:
+                cv2.imwrite(str(frames_path / f"frame_{idx['n']:05d}.png"), img)
+                idx["n"] += 1
+
+            sinks.append(to_png)
+        result = record(cfg, agent, sinks, progress)
+    except BaseException:
+        if writer is not None:
+            writer.abort()
+        raise
+    if writer is not None:
+        result["mp4"] = str(writer.close())
+    if gif_path is not None:
+        import imageio.v3 as iio
+
+        tmp = gif_path.with_name(f".{gif_path.stem}.partial.gif")
+        iio.imwrite(tmp, np.stack(gif_frames), extension=".gif", duration=100, loop=0)
+        tmp.replace(gif_path)
+        result["gif"] = str(gif_path)
+    result["fps"] = fps
+    return result

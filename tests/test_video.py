@@ -1,0 +1,264 @@
+"""Rendering and video: pure frames, trajectories untouched, H.264 that plays in a browser."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from robotsim import HexWorld, WorldConfig, hex_grid
+from robotsim.config import ConfigError
+from robotsim.maps import Map
+from robotsim.physics import PhysicsConfig, PhysicsWorld
+from robotsim.render import Frame, RenderStyle, Robot, layout, render
+from robotsim.video import VideoWriter, probe
+from scenarios.video import VideoConfig, make_video
+from tests.browser import console_errors, run_page, video_page
+
+TINY = Map(name="tiny", side=2.0, obstacles=(((0.9, 0.9), (1.3, 0.9), (1.3, 1.3), (0.9, 1.3)),))
+
+
+def tiny_frame(system: int | None = 1, **kw: object) -> tuple[Frame, RenderStyle]:
+    grid = hex_grid(TINY, 14)
+    free = grid.free_tiles
+    prey, pred = int(free[0]), int(free[-1])
+    c = grid.centres
+    f = Frame(
+        grid=grid, prey=Robot(*c[prey]), predator=Robot(*c[pred]), prey_tile=prey, predator_tile=pred,
+        system=system, shares=(0.2, 0.5, 0.3), fear=-4.0, **kw,  # type: ignore[arg-type]
+    )  # fmt: skip
+    return f, RenderStyle(width=800, height=480, trail=0, show_target=False)
+
+
+def px_of(style: RenderStyle, grid, x: float, y: float) -> tuple[int, int]:  # type: ignore[no-untyped-def]
+    lay = layout(style)
+    s = lay.map_size / grid.side
+    return round(lay.map_x + x * s), round(lay.map_y + lay.map_size - y * s)
+
+
+def test_frame_colours_on_tiny_map() -> None:
+    f, style = tiny_frame()
+    img = render(f, style)
+    grid = f.grid
+    col, row = px_of(style, grid, f.prey.x, f.prey.y)
+    assert tuple(img[row, col]) == style.prey  # yellow prey
+    col, row = px_of(style, grid, f.predator.x, f.predator.y)
+    assert tuple(img[row, col]) == style.predator  # black predator
+    obstacle = int(np.flatnonzero(grid.obstacle)[0])
+    col, row = px_of(style, grid, *grid.centres[obstacle])
+    b, g, r = (int(v) for v in img[row, col])
+    assert abs(b - g) < 12 and abs(g - r) < 12 and 100 < g < 160  # grey
+    free = int(grid.free_tiles[len(grid.free_tiles) // 2])
+    col, row = px_of(style, grid, *grid.centres[free])
+    assert img[row, col, 0] > img[row, col, 2] + 60  # blue
+
+
+SYSTEM_LABELS = {0: "Pavlovian", 1: "model-free", 2: "model-based"}
+
+
+@pytest.mark.parametrize("system", [0, 1, 2])
+def test_hud_names_the_system_that_acted(system: int) -> None:
+    f, style = tiny_frame(system)
+    img = render(f, style)
+    blank = render(tiny_frame(None)[0], style)
+    label = np.any(img != blank, axis=2)  # what the "in control" line adds
+    assert label.sum() > 100
+    # it is the name of that system, written in that system's colour
+    cols = style.system_colours
+    hits = [
+        int((np.abs(img[label].astype(int) - np.array(c)).sum(axis=1) < 40).sum()) for c in cols
+    ]
+    assert hits[system] > 5 * max(hits[k] for k in range(3) if k != system), hits
+    lay = layout(style)
+    _, xs = np.nonzero(label)
+    assert xs.min() >= lay.hud_x  # in the HUD, not on the map
+    # the label's width matches the rendered name of the system
+    (w, _), _ = cv2.getTextSize(
+        SYSTEM_LABELS[system], cv2.FONT_HERSHEY_SIMPLEX, style.font_scale * 1.5, 1
+    )
+    assert abs((xs.max() - xs.min() + 1) - w) <= 4
+    # and it differs from the same frame with another system in control
+    f2, _ = tiny_frame((system + 1) % 3)
+    assert not np.array_equal(img, render(f2, style))
+
+
+def test_render_does_not_modify_inputs_and_is_pure() -> None:
+    f, style = tiny_frame()
+    a, b = render(f, style), render(f, style)
+    assert np.array_equal(a, b)
+    a[:] = 0
+    assert not np.array_equal(a, render(f, style))
+
+
+def physics_trajectory(with_render: bool) -> list[tuple[float, ...]]:
+    from scenarios.video import Recorder
+
+    cfg = VideoConfig(train_episodes=0, episodes=1, max_steps=25)
+    world = PhysicsWorld(WorldConfig(max_steps=25), PhysicsConfig(), np.random.default_rng(4))
+    from controllers.agent import Agent, BrainConfig, PavlovianConfig, agent_rngs
+    from controllers.base import Transition
+
+    agent = Agent(
+        BrainConfig(pavlovian=PavlovianConfig(weights="random")),
+        agent_rngs(np.random.SeedSequence(1)),
+    )
+    frames: list[np.ndarray] = []
+    if with_render:
+        rec = Recorder(cfg, agent, [frames.append])
+        world.on_tick = rec.emit
+    out = []
+    p = world.reset()
+    while not p.done:
+        a = agent.act(p)
+        nxt = world.step(a)
+        agent.observe(Transition(p, a, nxt))
+        prey, pred = world.robot_states()
+        out.append((*prey, *pred, nxt.reward, a))
+        p = nxt
+    assert (len(frames) > 0) == with_render
+    return out
+
+
+def test_rendering_does_not_change_trajectories() -> None:
+    assert physics_trajectory(True) == physics_trajectory(False)
+
+
+def test_hex_rendering_does_not_change_trajectories(tmp_path: Path) -> None:
+    cfg = VideoConfig(
+        world="hex",
+        train_episodes=200,
+        episodes=2,
+        max_steps=40,
+        style=RenderStyle(width=320, height=320),
+    )
+    a = make_video(cfg, tmp_path / "a.mp4", progress=False)
+    b = make_video(
+        dataclasses.replace(cfg, style=RenderStyle(width=640, height=360)),
+        tmp_path / "b.mp4",
+        progress=False,
+    )
+    assert a["outcomes"] == b["outcomes"] and a["frames"] == b["frames"]
+
+
+@pytest.fixture(scope="module")
+def sample_video(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
+    folder = tmp_path_factory.mktemp("video")
+    cfg = VideoConfig(
+        train_episodes=300, episodes=1, max_steps=20, style=RenderStyle(width=640, height=360)
+    )
+    res = make_video(
+        cfg,
+        folder / "escape.mp4",
+        gif=folder / "escape.gif",
+        frames_dir=folder / "frames",
+        progress=False,
+    )
+    return folder / "escape.mp4", res
+
+
+def test_mp4_decodes_back_as_h264(sample_video: tuple[Path, dict]) -> None:
+    path, res = sample_video
+    info = probe(path)
+    assert info["codec"] == "h264" and info["pix_fmt_yuv420p"] and info["moov_first"]
+    assert (info["width"], info["height"]) == (640, 360)
+    assert info["frames"] == res["frames"]
+    cap = cv2.VideoCapture(str(path))
+    n = 0
+    while True:
+        ok, frame = cap.read()
+        if not ok:
+            break
+        assert frame.shape == (360, 640, 3)
+        n += 1
+    assert n == res["frames"]
+    assert len(list((path.parent / "frames").glob("*.png"))) == res["frames"]
+    assert (path.parent / "escape.gif").stat().st_size > 1000
+
+
+def test_video_plays_in_headless_chromium(sample_video: tuple[Path, dict]) -> None:
+    path, _ = sample_video
+    report, log = run_page(video_page(path.parent, path.name))
+    assert "error" not in report, report
+    assert report["duration"] > 0 and report["width"] == 640 and report["height"] == 360
+    assert report["ready"] >= 2 and report["brightness"] > 20  # a real picture was decoded
+    assert report["errors"] == [] and console_errors(log) == []
+
+
+def test_writer_rejects_bad_paths_before_work(tmp_path: Path) -> None:
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        if os.access(ro, os.W_OK):  # root ignores permissions: use a path under a file instead
+            target = tmp_path / "file"
+            target.write_text("x")
+            bad = target / "v.mp4"
+        else:
+            bad = ro / "v.mp4"
+        t0 = time.perf_counter()
+        with pytest.raises(OSError, match="cannot"):
+            make_video(VideoConfig(train_episodes=100000), bad, progress=False)
+        assert time.perf_counter() - t0 < 5  # failed before training
+    finally:
+        ro.chmod(0o700)
+    with pytest.raises(ValueError, match=r"must end in \.mp4"):
+        VideoWriter(tmp_path / "v.avi", 64, 64)
+
+
+def test_unknown_map_and_style_key(tmp_path: Path) -> None:
+    from robotsim import MapError
+
+    with pytest.raises(MapError, match="unknown map"):
+        make_video(
+            VideoConfig(map="atlantis", train_episodes=10**6), tmp_path / "v.mp4", progress=False
+        )
+    with pytest.raises(ConfigError, match="unknown key 'colour'"):
+        RenderStyle.load({"colour": [1, 2, 3]})
+    style = tmp_path / "s.toml"
+    style.write_text("width = 100\nprey = [0, 300, 0]\n")
+    with pytest.raises(ConfigError, match=r"RenderStyle\.prey"):
+        RenderStyle.load(str(style))
+    assert not (tmp_path / "v.mp4").exists()
+
+
+def test_interrupted_writer_leaves_no_file(tmp_path: Path) -> None:
+    target = tmp_path / "v.mp4"
+    with pytest.raises(KeyboardInterrupt), VideoWriter(target, 64, 64) as w:
+        for _ in range(5):
+            w.write(np.zeros((64, 64, 3), np.uint8))
+        raise KeyboardInterrupt
+    assert not target.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_killed_recording_leaves_no_file(tmp_path: Path) -> None:
+    target = tmp_path / "v.mp4"
+    cmd = [sys.executable, "-m", "scenarios.cli", "video", "--train-episodes", "0", "--episodes", "50",
+           "--max-steps", "200", "--out", str(target)]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while time.time() < deadline and not any(
+        p.name.endswith(".partial.mp4") for p in tmp_path.iterdir()
+    ):
+        time.sleep(0.2)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=60)
+    assert not target.exists()
+    assert [p for p in tmp_path.iterdir() if p.suffix == ".mp4"] == []
+
+
+def test_hex_world_frame_shows_tiles() -> None:
+    world = HexWorld(WorldConfig(), np.random.default_rng(0))
+    world.reset()
+    from robotsim.render import frame_of
+
+    img = render(frame_of(world), RenderStyle(width=1280, height=720))
+    assert img.shape == (720, 1280, 3)
