@@ -106,7 +106,22 @@ def rollout_value(
                 if rng.random() < epsilon_m:
                     action = int(rng.integers(0, N_ACTIONS))
                 else:
-                    action = greedy(mem_mean[state], rng)
+                    # greedy on the expected immediate reward, ties at random (inlined
+                    # ``greedy``: a call per step costs more than the loop)
+                    best, count = mem_mean[state, 0], 1
+                    for b in range(1, N_ACTIONS):
+                        m = mem_mean[state, b]
+                        if m > best:
+                            best, count = m, 1
+                        elif m == best:
+                            count += 1
+                    pick = int(rng.integers(0, count)) if count > 1 else 0
+                    for b in range(N_ACTIONS):
+                        if mem_mean[state, b] == best:
+                            if pick == 0:
+                                action = b
+                                break
+                            pick -= 1
             n = mem_n[state, action]
             if n == 0:
                 break  # unexplored pair: worth 0, ends the rollout
