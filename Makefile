@@ -17,10 +17,10 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 paper: $(STAMP)
-	$(BIN)/robotsim demo --out results/demo
+	$(BIN)/robotsim paper --out $(OUT)
 
 quick: $(STAMP)
-	$(BIN)/robotsim demo --episodes 100 --out results/quick
+	$(BIN)/robotsim paper --quick --out results/quick
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -158,7 +158,7 @@ def to_mapping(obj: Any) -> dict[str, Any]:
         if dataclasses.is_dataclass(value):
             value = to_mapping(value)
         elif isinstance(value, tuple):
-            value = list(value)
+            value = [to_mapping(v) if dataclasses.is_dataclass(v) else v for v in value]
         if value is not None:
             out[f.name] = value
     return out

@@ -196,6 +196,24 @@ def _cmd_video(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_paper(args: argparse.Namespace) -> int:
+    from scenarios.reproduce import reproduce
+
+    out = Path(args.out)
+    _check_writable(out / "report.html")
+    outcomes = reproduce(
+        out, quick=args.quick, only=args.only, backend=args.backend, address=args.address,
+        workers=args.workers, evolve=args.evolve,
+    )  # fmt: skip
+    print(f"{'experiment':62s} verdict")
+    for o in outcomes:
+        print(f"{o.title[:62]:62s} {'holds' if o.holds else 'does not hold'}")
+        for c in o.checks:
+            print(f"   {'+' if c.holds else '-'} {c.claim[:90]}")
+    print(f"report: {out / 'report.html'}")
+    return 0
+
+
 def _check_writable(path: Path) -> None:
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.exists():
@@ -292,6 +310,28 @@ def build_parser() -> argparse.ArgumentParser:
     p_vid.add_argument("--gif", help="also write a GIF (half size, ~10 fps) for slides")
     p_vid.add_argument("--frames", help="also write every frame as PNG into this folder")
     p_vid.set_defaults(func=_cmd_video)
+
+    p_paper = sub.add_parser(
+        "paper", help="reproduce the paper's Figures 3-8 and Table I, with a report"
+    )
+    p_paper.add_argument(
+        "--quick", action="store_true", help="a few-minute version (fewer episodes and runs)"
+    )
+    p_paper.add_argument(
+        "--only", help="comma-separated experiments: fig3,fig4,fig5,fig6,table1,fig7,fig8"
+    )
+    p_paper.add_argument(
+        "--backend", choices=["local", "ray"], default="local", help="where runs execute"
+    )
+    p_paper.add_argument("--address", help="Ray cluster address (with --backend ray)")
+    p_paper.add_argument("--workers", type=int, help="worker processes (default: all cores)")
+    p_paper.add_argument(
+        "--evolve", action="store_true", help="re-run the GA for Fig. 3 instead of the shipped run"
+    )
+    p_paper.add_argument(
+        "--out", default="results/paper", help="output folder (reruns reuse finished runs)"
+    )
+    p_paper.set_defaults(func=_cmd_paper)
 
     p_demo = sub.add_parser(
         "demo", help="end-to-end demo: hand-written escape policy vs random on every map"

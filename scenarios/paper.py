@@ -1,0 +1,663 @@
+"""The paper's experiments (Sec. IV): Figures 3 to 8 and Table I, with computed verdicts.
+
+Each experiment is one TOML file in ``scenarios/paper/`` (an :class:`ExperimentConfig`)
+and one analysis that turns the stored runs into a tidy CSV, a figure laid out like
+the paper's and a list of checks: the paper's claim as a test on the data, with the
+numbers it used. Nothing here is tuned to the paper's figures.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from controllers.agent import BrainConfig
+from controllers.arbitration import ArbitratorConfig
+from robotsim.config import ConfigError, check_range, from_mapping, load_toml, to_mapping
+from robotsim.hexworld import WorldConfig
+from scenarios.runner import RunSpec
+
+EXPERIMENTS = ("fig3", "fig4", "fig5", "fig6", "table1", "fig7", "fig8")
+#: Table I of the paper: average reward increase for the first e episodes.
+PAPER_TABLE1 = {100: 0.1375, 200: 0.1723, 300: 0.1891, 500: 0.1772, 750: 0.1565, 1000: 0.1283}
+DARK, LIGHT = "#08306b", "#6baed6"
+
+
+@dataclass(frozen=True)
+class ArmConfig:
+    """One prey of an experiment."""
+
+    name: str
+    systems: tuple[str, ...]
+    kappa_modb_pos: float = 1.0
+    """The arbitrator's positive-surprise threshold (raised for the "OCD" prey)."""
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """One figure of the paper: its arms, episode counts, seeds and plot settings."""
+
+    name: str
+    title: str
+    claim: str
+    """The paper's claim, quoted or closely paraphrased."""
+    kind: Literal["convergence", "comparison", "shares", "ocd"]
+    arms: tuple[ArmConfig, ...] = ()
+    episodes: int = 20000
+    """Episodes per run (the paper gives none; chosen so the curves flatten)."""
+    seeds: int = 10
+    """Independent runs per arm (the paper: 10)."""
+    window: int = 1000
+    """Moving-average width over episodes (the captions: 1000)."""
+    zoom_episodes: int = 2000
+    """The right-hand panels: the first this-many episodes ..."""
+    zoom_window: int = 100
+    """... with this moving average (1000 would hide the early part)."""
+    reversal_episodes: int = 0
+    """Fig. 8: episodes after the reward reversal."""
+    reversal_reward: Literal["reversed", "neutral"] = "reversed"
+    escape_distance: float = 0.5
+    start_max_distance: float = 0.5
+    max_steps: int = 200
+    sweep: tuple[float, ...] = ()
+    """Fig. 8: the kappa_modb_pos values of the sweep."""
+    sweep_seeds: int = 3
+    table_e: tuple[int, ...] = ()
+    share_window: int = 5000
+    quick_episodes: int = 2000
+    quick_seeds: int = 3
+    quick_reversal_episodes: int = 500
+
+    def __post_init__(self) -> None:
+        check_range(self, "episodes", 1)
+        check_range(self, "seeds", 1)
+        check_range(self, "window", 1)
+        check_range(self, "reversal_episodes", 0)
+        if self.kind == "ocd" and self.reversal_episodes == 0:
+            raise ConfigError(f"{self.name}: an 'ocd' experiment needs reversal_episodes > 0")
+        if not self.arms:
+            raise ConfigError(f"{self.name}: no arms")
+
+    def scaled(self, quick: bool) -> ExperimentConfig:
+        if not quick:
+            return self
+        return dataclasses.replace(
+            self,
+            episodes=self.quick_episodes,
+            seeds=min(self.seeds, self.quick_seeds),
+            reversal_episodes=self.quick_reversal_episodes if self.reversal_episodes else 0,
+            window=min(self.window, max(50, self.quick_episodes // 20)),
+            zoom_episodes=min(self.zoom_episodes, self.quick_episodes),
+            sweep_seeds=min(self.sweep_seeds, 2),
+            share_window=min(self.share_window, 2000),
+        )
+
+    @property
+    def digest(self) -> str:
+        return hashlib.sha256(json.dumps(to_mapping(self), sort_keys=True).encode()).hexdigest()[
+            :16
+        ]
+
+
+def load_experiment(name: str, folder: Path | None = None) -> ExperimentConfig:
+    """The config of one experiment (``table1`` is part of ``fig6``)."""
+    stem = "fig6" if name == "table1" else name
+    if stem not in EXPERIMENTS:
+        raise ConfigError(f"unknown experiment {name!r}; choose from {', '.join(EXPERIMENTS)}")
+    if folder is not None:
+        path = folder / f"{stem}.toml"
+        data = load_toml(path)
+        where = path.name
+    else:
+        text = (resources.files("scenarios") / "paper" / f"{stem}.toml").read_text()
+        import tomllib
+
+        data, where = tomllib.loads(text), f"scenarios/paper/{stem}.toml"
+    return from_mapping(ExperimentConfig, data, where=where)
+
+
+# -- the runs of an experiment ------------------------------------------------------------------
+def _world(cfg: ExperimentConfig) -> WorldConfig:
+    return WorldConfig(
+        escape_distance=cfg.escape_distance,
+        start_max_distance=cfg.start_max_distance,
+        max_steps=cfg.max_steps,
+    )
+
+
+def _brain(arm: ArmConfig) -> BrainConfig:
+    return BrainConfig(
+        systems=arm.systems, arbitrator=ArbitratorConfig(kappa_modb_pos=arm.kappa_modb_pos)
+    )
+
+
+def arm_specs(cfg: ExperimentConfig, arm: ArmConfig, seeds: Sequence[int]) -> list[RunSpec]:
+    world = _world(cfg)
+    reversal = (
+        dataclasses.replace(world, reward=cfg.reversal_reward) if cfg.reversal_episodes else None
+    )
+    return [
+        RunSpec(
+            _brain(arm),
+            world,
+            cfg.episodes,
+            seed,
+            cfg.reversal_episodes,
+            reversal,
+            f"{cfg.name}/{arm.name}/{seed}",
+        )
+        for seed in seeds
+    ]
+
+
+def sweep_arms(cfg: ExperimentConfig) -> list[ArmConfig]:
+    base = cfg.arms[0]
+    return [
+        dataclasses.replace(base, name=f"kappa_modb_pos={k:g}", kappa_modb_pos=k) for k in cfg.sweep
+    ]
+
+
+def experiment_specs(cfg: ExperimentConfig) -> list[RunSpec]:
+    specs = [s for arm in cfg.arms for s in arm_specs(cfg, arm, range(cfg.seeds))]
+    for arm in sweep_arms(cfg):
+        specs += arm_specs(cfg, arm, range(cfg.sweep_seeds))
+    return specs
+
+
+# -- statistics ---------------------------------------------------------------------------------
+def moving_average(x: np.ndarray, w: int) -> np.ndarray:
+    """Mean of each window of ``w`` consecutive values ('valid' part)."""
+    w = max(1, min(w, len(x)))
+    c = np.cumsum(np.insert(np.asarray(x, dtype=np.float64), 0, 0.0))
+    return (c[w:] - c[:-w]) / w
+
+
+def t95(n: int) -> float:
+    """Two-sided 95% Student-t quantile for n - 1 degrees of freedom."""
+    table = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262,
+             10: 2.228, 15: 2.131, 20: 2.086, 30: 2.042}  # fmt: skip
+    df = max(1, n - 1)
+    if df in table:
+        return table[df]
+    keys = sorted(table)
+    for lo, hi in itertools.pairwise(keys):
+        if lo < df < hi:
+            return table[lo] + (table[hi] - table[lo]) * (df - lo) / (hi - lo)
+    return 1.96
+
+
+def mean_ci(values: Sequence[float] | np.ndarray) -> tuple[float, float, float]:
+    """Mean and 95% confidence interval (t) of independent values."""
+    v = np.asarray(values, dtype=np.float64)
+    m = float(v.mean())
+    if len(v) < 2:
+        return m, math.nan, math.nan
+    half = t95(len(v)) * float(v.std(ddof=1)) / math.sqrt(len(v))
+    return m, m - half, m + half
+
+
+def fmt_ci(m: float, lo: float, hi: float, digits: int = 3) -> str:
+    return f"{m:+.{digits}f} [{lo:+.{digits}f}, {hi:+.{digits}f}]"
+
+
+@dataclass
+class Check:
+    """One claim tested on the data."""
+
+    claim: str
+    holds: bool
+    numbers: str
+
+    def __post_init__(self) -> None:
+        self.holds = bool(self.holds)  # numpy booleans -> JSON-able
+
+
+@dataclass
+class Outcome:
+    """An experiment's results: checks, the figure, tables and CSV paths."""
+
+    name: str
+    title: str
+    claim: str
+    checks: list[Check] = field(default_factory=list)
+    figure: str = ""
+    csv: str = ""
+    table: list[dict[str, Any]] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def holds(self) -> bool:
+        return all(c.holds for c in self.checks)
+
+
+# -- loading results ----------------------------------------------------------------------------
+def fear_matrix(results: list[dict[str, np.ndarray]]) -> np.ndarray:
+    """(seeds, episodes) mean fear per step."""
+    return np.stack([r["reward_sum"] / np.maximum(r["steps"], 1) for r in results])
+
+
+def write_rows(
+    path: Path,
+    experiment: str,
+    arm: str,
+    results: list[dict[str, np.ndarray]],
+    seeds: Sequence[int],
+) -> list[list[Any]]:
+    from robotsim.percept import Termination
+
+    rows = []
+    for seed, r in zip(seeds, results, strict=True):
+        shares = r["system_steps"] / np.maximum(r["steps"], 1)[:, None]
+        fear = r["reward_sum"] / np.maximum(r["steps"], 1)
+        for e in range(len(r["steps"])):
+            rows.append([experiment, arm, seed, e, int(r["steps"][e]), repr(float(fear[e])), Termination(int(r["reason"][e])).label,
+                         repr(float(shares[e, 0])), repr(float(shares[e, 1])), repr(float(shares[e, 2]))])  # fmt: skip
+    return rows
+
+
+CSV_HEADER = [
+    "experiment",
+    "arm",
+    "seed",
+    "episode",
+    "steps",
+    "mean_fear",
+    "reason",
+    "share_pav",
+    "share_mf",
+    "share_mb",
+]
+
+
+def save_csv(path: Path, rows: list[list[Any]]) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(CSV_HEADER)
+        w.writerows(rows)
+    tmp.replace(path)
+
+
+# -- figures --------------------------------------------------------------------------------------
+def _plt() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"font.size": 8, "axes.titlesize": 9, "axes.grid": True, "grid.alpha": 0.3})
+    return plt
+
+
+def _band(ax: Any, curves: np.ndarray, x0: int, colour: str, label: str) -> None:
+    """Mean over seeds with a 95% CI band."""
+    m = curves.mean(axis=0)
+    x = np.arange(len(m)) + x0
+    ax.plot(x, m, color=colour, lw=1.2, label=label)
+    if len(curves) > 1:
+        half = t95(len(curves)) * curves.std(axis=0, ddof=1) / math.sqrt(len(curves))
+        ax.fill_between(x, m - half, m + half, color=colour, alpha=0.2, lw=0)
+
+
+def _save(fig: Any, path: Path) -> str:
+    tmp = path.with_name(path.stem + ".tmp.png")
+    fig.savefig(tmp, dpi=120)
+    tmp.replace(path)
+    _plt().close(fig)
+    return path.name
+
+
+def _curves(fear: np.ndarray, w: int) -> np.ndarray:
+    return np.stack([moving_average(f, w) for f in fear])
+
+
+# -- analyses -------------------------------------------------------------------------------------
+def analyse_convergence(
+    cfg: ExperimentConfig,
+    results: dict[str, list[dict[str, np.ndarray]]],
+    out: Path,
+    evolution: np.ndarray | None,
+) -> Outcome:
+    plt = _plt()
+    o = Outcome(cfg.name, cfg.title, cfg.claim)
+    fig, axes = plt.subplots(1, 3, figsize=(10.5, 3.0))
+    if evolution is not None and len(evolution):
+        g = np.arange(len(evolution))
+        axes[0].plot(g, evolution[:, 1], color=LIGHT, lw=1, label="population mean")
+        axes[0].plot(g, evolution[:, 0], color=DARK, lw=1.2, label="best")
+        axes[0].set_xlabel("generation")
+        axes[0].set_ylabel("fitness (mean reward per step)")
+        axes[0].legend(loc="lower right", fontsize=7)
+        n = len(evolution)
+        total = evolution[-1, 0] - evolution[0, 0]
+        late = evolution[-1, 0] - evolution[int(0.8 * n), 0]
+        o.checks.append(Check(
+            "the neuroevolution converges (best fitness rises, then flattens: < 10% of the gain in the last 20% of generations)",
+            total > 0 and late <= 0.1 * total,
+            f"best fitness {evolution[0, 0]:.4f} -> {evolution[-1, 0]:.4f} over {n} generations; last 20%: {late:+.4f} of {total:+.4f}",
+        ))  # fmt: skip
+    axes[0].set_title("Pavlovian (neuroevolution)")
+    rows: list[list[Any]] = []
+    for ax, arm in zip(axes[1:], cfg.arms, strict=False):
+        res = results[arm.name]
+        fear = fear_matrix(res)
+        rows += write_rows(out, cfg.name, arm.name, res, range(len(res)))
+        _band(ax, _curves(fear, cfg.window), cfg.window, DARK, arm.name)
+        ax.set_title(arm.name)
+        ax.set_xlabel("episode")
+        ax.set_ylabel(f"mean fear per step (moving average {cfg.window})")
+        n = fear.shape[1]
+        first = mean_ci(fear[:, : n // 10].mean(axis=1))
+        last = mean_ci(fear[:, -n // 10 :].mean(axis=1))
+        mid = fear[:, int(0.7 * n) : int(0.8 * n)].mean(axis=1)
+        late = mean_ci(fear[:, -n // 10 :].mean(axis=1) - mid)
+        gain = last[0] - first[0]
+        o.checks.append(Check(
+            f"{arm.name}: learning improves (last 10% of episodes better than the first 10%) and converges "
+            "(the change from 70-80% to the last 10% is under a fifth of the gain)",
+            last[1] > first[2] and abs(late[0]) < 0.2 * abs(gain),
+            f"first 10% {fmt_ci(*first)}, last 10% {fmt_ci(*last)}; late change {fmt_ci(*late)} (gain {gain:+.3f}); {len(res)} runs x {n} episodes",
+        ))  # fmt: skip
+    fig.tight_layout()
+    o.figure = _save(fig, out / f"{cfg.name}.png")
+    o.csv = f"{cfg.name}.csv"
+    save_csv(out / o.csv, rows)
+    return o
+
+
+def analyse_comparison(
+    cfg: ExperimentConfig, results: dict[str, list[dict[str, np.ndarray]]], out: Path
+) -> tuple[Outcome, Outcome | None]:
+    plt = _plt()
+    base, other = cfg.arms[0], cfg.arms[1]
+    fb, fo = fear_matrix(results[base.name]), fear_matrix(results[other.name])
+    o = Outcome(cfg.name, cfg.title, cfg.claim)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9.0, 3.2))
+    # the paper: the baseline darker, the added system lighter (Fig. 6: the reverse)
+    dark_first = cfg.name != "fig6"
+    cb, co = (DARK, LIGHT) if dark_first else (LIGHT, DARK)
+    _band(ax1, _curves(fb, cfg.window), cfg.window, cb, base.name)
+    _band(ax1, _curves(fo, cfg.window), cfg.window, co, other.name)
+    ax1.set_xlabel("episode")
+    ax1.set_ylabel(f"mean fear per step (moving average {cfg.window})")
+    ax1.legend(loc="lower right", fontsize=7)
+    z = cfg.zoom_episodes
+    _band(ax2, _curves(fb[:, :z], cfg.zoom_window), cfg.zoom_window, cb, base.name)
+    _band(ax2, _curves(fo[:, :z], cfg.zoom_window), cfg.zoom_window, co, other.name)
+    ax2.set_xlabel("episode")
+    ax2.set_title(f"first {z} episodes (moving average {cfg.zoom_window})")
+    fig.suptitle(cfg.title, fontsize=9)
+    fig.tight_layout()
+    o.figure = _save(fig, out / f"{cfg.name}.png")
+    n = fb.shape[1]
+    diff = fo - fb  # paired by seed: same seeds for both arms
+    early_n = min(1000, n)
+    early = mean_ci(diff[:, :early_n].mean(axis=1))
+    late = mean_ci(diff[:, -n // 5 :].mean(axis=1))
+    o.checks.append(Check(
+        f"early advantage: over the first {early_n} episodes {other.name} feels less fear per step than {base.name}",
+        early[1] > 0,
+        f"difference (added - baseline) {fmt_ci(*early)} mean fear per step, {len(diff)} paired runs",
+    ))  # fmt: skip
+    o.checks.append(Check(
+        f"long-run cost: over the last 20% of episodes {other.name} does worse than {base.name}",
+        late[2] < 0,
+        f"difference {fmt_ci(*late)} over episodes {n - n // 5}-{n}",
+    ))  # fmt: skip
+    rows = write_rows(out, cfg.name, base.name, results[base.name], range(len(fb)))
+    rows += write_rows(out, cfg.name, other.name, results[other.name], range(len(fo)))
+    o.csv = f"{cfg.name}.csv"
+    save_csv(out / o.csv, rows)
+    table = None
+    if cfg.table_e:
+        table = Outcome(
+            "table1",
+            "Table I: advantage of adding the goal-based subsystem",
+            "Gain in average reward for the first e episodes, averaged over 10 independent runs: +0.1375 (100), +0.1723 (200), +0.1891 (300), +0.1772 (500), +0.1565 (750), +0.1283 (1000).",
+        )
+        for e in cfg.table_e:
+            e_ = min(e, n)
+            m, lo, hi = mean_ci(diff[:, :e_].mean(axis=1))
+            table.table.append(
+                {
+                    "e": e,
+                    "paper": PAPER_TABLE1.get(e, math.nan),
+                    "ours": m,
+                    "ci_low": lo,
+                    "ci_high": hi,
+                    "runs": len(diff),
+                }
+            )
+        gains = [r["ours"] for r in table.table]
+        lows = [r["ci_low"] for r in table.table]
+        table.checks.append(Check(
+            "the gain is positive for every e, with the 95% CI above 0",
+            all(lo > 0 for lo in lows),
+            "; ".join(f"e={r['e']}: {fmt_ci(r['ours'], r['ci_low'], r['ci_high'], 4)} (paper {r['paper']:+.4f})" for r in table.table),
+        ))  # fmt: skip
+        peak = int(np.argmax(gains))
+        table.checks.append(Check(
+            "the gain first grows, then shrinks with e (the paper peaks at e = 300)",
+            0 < peak < len(gains) - 1,
+            f"largest gain at e = {table.table[peak]['e']} ({gains[peak]:+.4f})",
+        ))  # fmt: skip
+        write_table_csv(out / "table1.csv", table.table)
+        table.csv = "table1.csv"
+    return o, table
+
+
+def write_table_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    tmp.replace(path)
+
+
+def analyse_shares(
+    cfg: ExperimentConfig, results: dict[str, list[dict[str, np.ndarray]]], out: Path
+) -> Outcome:
+    plt = _plt()
+    res = results[cfg.arms[0].name]
+    sample = res[0]["step_system"]
+    o = Outcome(cfg.name, cfg.title, cfg.claim)
+    fig, axes = plt.subplots(1, 3, figsize=(10.5, 3.0), sharey=True)
+    names = ("model-based", "model-free", "Pavlovian")
+    codes = (2, 1, 0)
+    w = min(cfg.share_window, len(sample))
+    for ax, name, code in zip(axes, names, codes, strict=True):
+        ax.plot(
+            np.arange(len(sample) - w + 1) + w,
+            100 * moving_average(sample == code, w),
+            color=DARK,
+            lw=1,
+        )
+        ax.set_title(name)
+        ax.set_xlabel("step")
+    axes[0].set_ylabel(f"% of steps in control (moving average {w})")
+    fig.tight_layout()
+    o.figure = _save(fig, out / f"{cfg.name}.png")
+    # the claim on all runs: the model-free share grows and ends the largest
+    early, late = [], []
+    for r in res:
+        s = r["step_system"]
+        k = len(s) // 10
+        early.append([(s[:k] == c).mean() for c in range(3)])
+        late.append([(s[-k:] == c).mean() for c in range(3)])
+    early_a, late_a = np.array(early), np.array(late)
+    mf_gain = mean_ci(late_a[:, 1] - early_a[:, 1])
+    o.checks.append(Check(
+        "control passes to the model-free system: its share of steps grows from the first to the last 10% of steps, and ends above 50%",
+        mf_gain[1] > 0 and late_a[:, 1].mean() > 0.5,
+        f"model-free share: first 10% {early_a[:, 1].mean():.1%}, last 10% {late_a[:, 1].mean():.1%} (change {fmt_ci(*mf_gain)}); "
+        f"model-based {early_a[:, 2].mean():.1%} -> {late_a[:, 2].mean():.1%}; Pavlovian {early_a[:, 0].mean():.2%} -> {late_a[:, 0].mean():.2%}; {len(res)} runs",
+    ))  # fmt: skip
+    o.checks.append(Check(
+        "the model-based and Pavlovian systems act more early than late",
+        (early_a[:, 2] + early_a[:, 0]).mean() > (late_a[:, 2] + late_a[:, 0]).mean(),
+        f"model-based + Pavlovian share: first 10% {(early_a[:, 2] + early_a[:, 0]).mean():.1%}, last 10% {(late_a[:, 2] + late_a[:, 0]).mean():.1%}",
+    ))  # fmt: skip
+    rows = []
+    for seed, r in enumerate(res):
+        s = r["step_system"]
+        k = len(s) // 10
+        rows.append([cfg.name, cfg.arms[0].name, seed, len(s), *(repr(float((s[:k] == c).mean())) for c in range(3)),
+                     *(repr(float((s[-k:] == c).mean())) for c in range(3))])  # fmt: skip
+    tmp = out / f"{cfg.name}.csv.tmp"
+    with tmp.open("w", newline="") as fh:
+        wr = csv.writer(fh)
+        wr.writerow(
+            [
+                "experiment",
+                "arm",
+                "seed",
+                "steps",
+                "first10_pav",
+                "first10_mf",
+                "first10_mb",
+                "last10_pav",
+                "last10_mf",
+                "last10_mb",
+            ]
+        )
+        wr.writerows(rows)
+    tmp.replace(out / f"{cfg.name}.csv")
+    o.csv = f"{cfg.name}.csv"
+    return o
+
+
+def analyse_ocd(
+    cfg: ExperimentConfig, results: dict[str, list[dict[str, np.ndarray]]], out: Path
+) -> Outcome:
+    plt = _plt()
+    from robotsim.percept import Termination
+
+    o = Outcome(cfg.name, cfg.title, cfg.claim)
+    healthy, ocd = cfg.arms[0], cfg.arms[1]
+
+    def time_to_escape(r: dict[str, np.ndarray]) -> np.ndarray:
+        t = r["steps"].astype(np.float64)
+        escaped = (r["reason"] == Termination.ESCAPED_DISTANCE) | (
+            r["reason"] == Termination.ESCAPED_HIDDEN
+        )
+        return np.where(escaped, t, float(cfg.max_steps))  # capped at the step limit
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9.5, 3.2), gridspec_kw={"width_ratios": [2, 1]})
+    n1 = cfg.episodes
+    tte = {arm.name: np.stack([time_to_escape(r) for r in results[arm.name]]) for arm in cfg.arms}
+    _band(
+        ax1,
+        _curves(tte[healthy.name], cfg.window),
+        cfg.window,
+        DARK,
+        f"healthy (kappa_modb_pos={healthy.kappa_modb_pos:g})",
+    )
+    _band(
+        ax1,
+        _curves(tte[ocd.name], cfg.window),
+        cfg.window,
+        LIGHT,
+        f"OCD (kappa_modb_pos={ocd.kappa_modb_pos:g})",
+    )
+    ax1.axvline(n1, color="k", lw=0.8, ls="--")
+    ax1.text(n1, ax1.get_ylim()[1] * 0.95, " rewards reversed", fontsize=7, va="top")
+    ax1.set_xlabel("episode")
+    ax1.set_ylabel(f"steps to escape (moving average {cfg.window}; cap {cfg.max_steps})")
+    ax1.legend(loc="center left", fontsize=7)
+    k = min(500, cfg.reversal_episodes)
+    before = {a: tte[a][:, max(0, n1 - 500) : n1].mean(axis=1) for a in tte}
+    after = {a: tte[a][:, n1 : n1 + k].mean(axis=1) for a in tte}
+    diff = mean_ci(after[healthy.name] - after[ocd.name])
+    o.checks.append(Check(
+        f"after the reversal the healthy prey takes longer to escape than the OCD prey (first {k} reversed episodes)",
+        diff[1] > 0,
+        f"healthy {after[healthy.name].mean():.1f}, OCD {after[ocd.name].mean():.1f} steps; difference {fmt_ci(*diff, 1)}, {len(after[ocd.name])} paired runs",
+    ))  # fmt: skip
+    o.checks.append(Check(
+        "before the reversal both escape quickly, and both take longer after it",
+        all(after[a].mean() > before[a].mean() for a in tte),
+        "; ".join(f"{a}: last 500 before {before[a].mean():.1f} -> first {k} after {after[a].mean():.1f} steps" for a in tte),
+    ))  # fmt: skip
+    # the sweep of kappa_modb_pos
+    xs, ys, lo, hi = [], [], [], []
+    for arm in sweep_arms(cfg):
+        vals = np.stack([time_to_escape(r) for r in results[arm.name]])[:, n1 : n1 + k].mean(axis=1)
+        m, a, b = mean_ci(vals)
+        xs.append(arm.kappa_modb_pos)
+        ys.append(m)
+        lo.append(a)
+        hi.append(b)
+        o.table.append(
+            {
+                "kappa_modb_pos": arm.kappa_modb_pos,
+                "steps_to_escape_after_reversal": m,
+                "ci_low": a,
+                "ci_high": b,
+                "runs": len(vals),
+            }
+        )
+    if xs:
+        ax2.errorbar(
+            xs,
+            ys,
+            yerr=[np.array(ys) - np.array(lo), np.array(hi) - np.array(ys)],
+            fmt="o-",
+            color=DARK,
+            capsize=3,
+        )
+        ax2.set_xscale("log")
+        ax2.set_xlabel("kappa_modb_pos")
+        ax2.set_ylabel(f"steps to escape, first {k} reversed episodes")
+        ax2.set_title("sweep of the OCD threshold")
+        o.notes.append(
+            "Sweep of kappa_modb_pos (not a claim of the paper; steps to escape over the first "
+            f"{k} reversed episodes, {cfg.sweep_seeds} runs each): "
+            + "; ".join(
+                f"{x:g}: {y:.1f} [{a:.1f}, {b:.1f}]"
+                for x, y, a, b in zip(xs, ys, lo, hi, strict=True)
+            )
+        )
+    whole = mean_ci(tte[healthy.name][:, n1:].mean(axis=1) - tte[ocd.name][:, n1:].mean(axis=1))
+    o.notes.append(
+        f"Over all {cfg.reversal_episodes} reversed episodes the healthy prey takes {fmt_ci(*whole, 1)} steps longer to escape than the OCD prey."
+    )
+    fig.tight_layout()
+    o.figure = _save(fig, out / f"{cfg.name}.png")
+    rows = []
+    for arm in cfg.arms:
+        rows += write_rows(
+            out, cfg.name, arm.name, results[arm.name], range(len(results[arm.name]))
+        )
+    save_csv(out / f"{cfg.name}.csv", rows)
+    o.csv = f"{cfg.name}.csv"
+    return o
+
+
+__all__ = [
+    "EXPERIMENTS",
+    "ArmConfig",
+    "Check",
+    "ExperimentConfig",
+    "Outcome",
+    "analyse_comparison",
+    "analyse_convergence",
+    "analyse_ocd",
+    "analyse_shares",
+    "arm_specs",
+    "experiment_specs",
+    "load_experiment",
+    "mean_ci",
+    "moving_average",
+]

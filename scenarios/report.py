@@ -1,0 +1,113 @@
+"""The HTML report: for each figure the paper's claim, our figure and a computed verdict."""
+
+from __future__ import annotations
+
+import html
+import math
+from pathlib import Path
+from typing import Any
+
+from scenarios.paper import Outcome
+
+
+def _verdict(o: Outcome) -> str:
+    ok = o.holds
+    cls = "holds" if ok else "fails"
+    word = "holds" if ok else "does not hold"
+    return f'<span class="{cls}">{word}</span>'
+
+
+def _checks(o: Outcome) -> str:
+    items = []
+    for c in o.checks:
+        mark = "&#10003;" if c.holds else "&#10007;"
+        cls = "holds" if c.holds else "fails"
+        items.append(
+            f'<li><span class="{cls}">{mark}</span> {html.escape(c.claim)}<br><code>{html.escape(c.numbers)}</code></li>'
+        )
+    return "<ul>" + "".join(items) + "</ul>"
+
+
+def _table1(o: Outcome) -> str:
+    rows = "".join(
+        f"<tr><td>{r['e']}</td><td>{r['paper']:+.4f}</td><td>{r['ours']:+.4f}</td>"
+        f"<td>[{r['ci_low']:+.4f}, {r['ci_high']:+.4f}]</td><td>{r['runs']}</td></tr>"
+        for r in o.table
+    )
+    return (
+        "<table><tr><th>e</th><th>paper</th><th>this reproduction</th><th>95% CI</th><th>runs</th></tr>"
+        + rows
+        + "</table>"
+    )
+
+
+def _sweep(o: Outcome) -> str:
+    if not o.table:
+        return ""
+    rows = "".join(
+        f"<tr><td>{r['kappa_modb_pos']:g}</td><td>{r['steps_to_escape_after_reversal']:.1f}</td>"
+        f"<td>[{r['ci_low']:.1f}, {r['ci_high']:.1f}]</td><td>{r['runs']}</td></tr>"
+        for r in o.table
+        if not math.isnan(r["ci_low"]) or True
+    )
+    return (
+        "<table><tr><th>kappa_modb_pos</th><th>steps to escape after reversal</th><th>95% CI</th><th>runs</th></tr>"
+        + rows
+        + "</table>"
+    )
+
+
+STYLE = """
+body { font-family: system-ui, sans-serif; max-width: 1100px; margin: 2em auto; color: #222; line-height: 1.4; }
+h1 { font-size: 1.5em; } h2 { font-size: 1.15em; margin-top: 2em; border-bottom: 1px solid #ccc; }
+.claim { background: #f4f6f8; padding: 0.6em 1em; border-left: 4px solid #6baed6; }
+.holds { color: #1a7f37; font-weight: bold; } .fails { color: #c62828; font-weight: bold; }
+img { max-width: 100%; border: 1px solid #ddd; } code { font-size: 0.85em; color: #444; }
+table { border-collapse: collapse; margin: 0.5em 0; } td, th { border: 1px solid #ccc; padding: 0.2em 0.6em; text-align: right; }
+.summary td:first-child { text-align: left; }
+"""
+
+
+def write_report(
+    out: Path, outcomes: list[Outcome], meta: dict[str, Any], video: str | None
+) -> Path:
+    """Write ``out/report.html`` (atomically) and return its path."""
+    summary = "".join(
+        f"<tr><td><a href='#{o.name}'>{html.escape(o.title)}</a></td><td>{_verdict(o)}</td></tr>"
+        for o in outcomes
+    )
+    parts = [
+        "<!doctype html><html><head><meta charset='utf-8'><title>robotsim: paper reproduction</title>",
+        f"<style>{STYLE}</style></head><body>",
+        "<h1>Pain and self-preservation in autonomous robots: reproduction</h1>",
+        f"<p>{html.escape(meta.get('description', ''))}</p>",
+        f"<table class='summary'><tr><th>experiment</th><th>verdict</th></tr>{summary}</table>",
+    ]
+    for o in outcomes:
+        parts.append(f"<h2 id='{o.name}'>{html.escape(o.title)} &mdash; {_verdict(o)}</h2>")
+        parts.append(f"<p class='claim'><b>The paper:</b> {html.escape(o.claim)}</p>")
+        if o.figure:
+            parts.append(f"<p><img src='{o.figure}' alt='{html.escape(o.title)}'></p>")
+        if o.name == "table1":
+            parts.append(_table1(o))
+        elif o.table:
+            parts.append(_sweep(o))
+        parts.append("<p><b>Tests on the data:</b></p>" + _checks(o))
+        for note in o.notes:
+            parts.append(f"<p>{html.escape(note)}</p>")
+        if o.csv:
+            parts.append(f"<p>Data: <a href='{o.csv}'>{o.csv}</a></p>")
+    if video:
+        parts.append("<h2 id='video'>A sample escape (physics world, three systems)</h2>")
+        parts.append(f"<video src='{video}' controls muted playsinline width='640'></video>")
+    parts.append(
+        "<h2>Run</h2><ul>"
+        + "".join(f"<li>{html.escape(str(k))}: {html.escape(str(v))}</li>" for k, v in meta.items())
+        + "</ul>"
+    )
+    parts.append("</body></html>")
+    path = out / "report.html"
+    tmp = out / "report.html.tmp"
+    tmp.write_text("\n".join(parts), encoding="utf-8")
+    tmp.replace(path)
+    return path

@@ -1,0 +1,170 @@
+"""``robotsim paper``: every experiment of the paper's Sec. IV, resumable, with a report."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robotsim.config import ConfigError
+from scenarios.paper import (
+    EXPERIMENTS,
+    ExperimentConfig,
+    Outcome,
+    analyse_comparison,
+    analyse_convergence,
+    analyse_ocd,
+    analyse_shares,
+    arm_specs,
+    experiment_specs,
+    load_experiment,
+    sweep_arms,
+)
+from scenarios.runner import RunStore, run_all
+
+
+def parse_only(only: str | None) -> list[str]:
+    if not only:
+        return list(EXPERIMENTS)
+    names = [s.strip() for s in only.split(",") if s.strip()]
+    for n in names:
+        if n not in EXPERIMENTS:
+            raise ConfigError(
+                f"--only: unknown experiment {n!r}; choose from {', '.join(EXPERIMENTS)}"
+            )
+    return names
+
+
+def shipped_evolution_history() -> np.ndarray:
+    text = (resources.files("controllers") / "weights" / "evolution_history.csv").read_text()
+    rows = [line.split(",") for line in text.strip().splitlines()[1:]]
+    return np.array([[float(r[1]), float(r[2]), float(r[3])] for r in rows])
+
+
+def check_manifest(out: Path, configs: dict[str, ExperimentConfig], quick: bool) -> None:
+    """Refuse an output folder that holds results of another config of the same experiment."""
+    path = out / "manifest.json"
+    old: dict[str, Any] = {}
+    if path.exists():
+        try:
+            old = json.loads(path.read_text())
+        except ValueError:
+            raise ConfigError(
+                f"{path} is corrupted; remove it or use another --out folder"
+            ) from None
+    for name, cfg in configs.items():
+        prev = old.get("experiments", {}).get(name)
+        if prev is not None and prev != cfg.digest:
+            raise ConfigError(
+                f"{out} holds results of another configuration of {name} ({prev}, now {cfg.digest}); "
+                "use another --out folder"
+            )
+    merged = {**old.get("experiments", {}), **{n: c.digest for n, c in configs.items()}}
+    tmp = path.with_name("manifest.json.tmp")
+    tmp.write_text(json.dumps({"experiments": merged, "quick": quick}, indent=1, sort_keys=True))
+    tmp.replace(path)
+
+
+def reproduce(
+    out: Path, quick: bool = False, only: str | None = None, backend: str = "local", address: str | None = None,
+    workers: int | None = None, progress: bool = True, video: bool = True, evolve: bool = False,
+    config_dir: Path | None = None,
+) -> list[Outcome]:  # fmt: skip
+    t0 = time.perf_counter()
+    names = parse_only(only)
+    stems = sorted({"fig6" if n == "table1" else n for n in names}, key=EXPERIMENTS.index)
+    configs = {s: load_experiment(s, config_dir).scaled(quick) for s in stems}
+    out.mkdir(parents=True, exist_ok=True)
+    check_manifest(out, configs, quick)
+    store = RunStore(out)
+    specs = [s for cfg in configs.values() for s in experiment_specs(cfg)]
+    report = run_all(
+        specs, store, backend=backend, address=address, workers=workers, progress=progress
+    )
+    if report.failed:
+        print(f"{len(report.failed)} run(s) failed; the others are stored. Rerun to retry them.")
+    evolution = shipped_evolution_history()
+    if evolve and "fig3" in configs:
+        from controllers.evolution import EvolutionConfig
+        from controllers.evolution import evolve as run_ga
+
+        ga = EvolutionConfig(population=100, generations=300) if quick else EvolutionConfig()
+        evolution = run_ga(
+            ga,
+            out / "evolution",
+            resume=(out / "evolution" / "checkpoint.npz").exists(),
+            progress=progress,
+        ).history
+    outcomes: list[Outcome] = []
+    for stem, cfg in configs.items():
+        results: dict[str, list[dict[str, np.ndarray]]] = {}
+        missing = False
+        for arm in (*cfg.arms, *sweep_arms(cfg)):
+            seeds = range(cfg.sweep_seeds) if arm not in cfg.arms else range(cfg.seeds)
+            arm_runs = arm_specs(cfg, arm, seeds)
+            if not all(store.has(s) for s in arm_runs):
+                missing = True
+                continue
+            results[arm.name] = [store.load(s) for s in arm_runs]
+        if missing:
+            print(f"{stem}: some runs failed; its analysis is skipped")
+            continue
+        if cfg.kind == "convergence":
+            outcomes.append(analyse_convergence(cfg, results, out, evolution))
+        elif cfg.kind == "comparison":
+            o, table = analyse_comparison(cfg, results, out)
+            if stem in names or stem != "fig6" or "fig6" in names:
+                outcomes.append(o)
+            if table is not None and "table1" in names:
+                outcomes.append(table)
+        elif cfg.kind == "shares":
+            outcomes.append(analyse_shares(cfg, results, out))
+        elif cfg.kind == "ocd":
+            outcomes.append(analyse_ocd(cfg, results, out))
+    if "fig6" not in names:
+        outcomes = [o for o in outcomes if o.name != "fig6"]
+    video_name = None
+    if video:
+        video_name = _sample_video(out, quick, progress)
+    elapsed = time.perf_counter() - t0
+    meta = {
+        "description": "Every run is seeded; rerunning this command reuses the stored runs (out/runs) and reproduces these numbers bit for bit.",
+        "mode": "quick" if quick else "full (paper scale: 10 runs per arm)",
+        "experiments": ", ".join(names),
+        "runs computed / reused / failed": f"{len(report.computed)} / {len(report.reused)} / {len(report.failed)}",
+        "backend": backend,
+        "wall time this invocation (s)": f"{elapsed:.0f}",
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
+    }
+    from scenarios.report import write_report
+
+    write_report(out, outcomes, meta, video_name)
+    summary = {
+        o.name: {"holds": o.holds, "checks": [c.__dict__ for c in o.checks], "table": o.table}
+        for o in outcomes
+    }
+    tmp = out / "verdicts.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=1, default=float))
+    tmp.replace(out / "verdicts.json")
+    return outcomes
+
+
+def _sample_video(out: Path, quick: bool, progress: bool) -> str | None:
+    from scenarios.video import VideoConfig, make_video
+
+    target = out / "escape.mp4"
+    if target.exists():
+        return target.name
+    cfg = VideoConfig(
+        train_episodes=500 if quick else 3000,
+        episodes=1 if quick else 2,
+        max_steps=40 if quick else 60,
+    )
+    make_video(cfg, target, progress=progress)
+    return target.name

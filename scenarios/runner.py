@@ -1,0 +1,248 @@
+"""Runs of experiments: specs, content-addressed storage, and local / Ray backends.
+
+A :class:`RunSpec` is one learning run (a brain, a world, how long, optional
+reward reversal, a seed). Its key is a hash of its config plus the seed, so the
+same run requested by several figures is computed once, and an interrupted
+reproduction reuses every finished run. Results are written atomically
+(``.npz`` under a temporary name, then renamed), so a kill never leaves a
+half-written result. A failing run is reported and does not lose the others.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from controllers.agent import Agent, BrainConfig, agent_rngs
+from robotsim.config import to_mapping
+from robotsim.hexworld import WorldConfig
+
+RESULT_FORMAT = "robotsim-run/1"
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One learning run: ``episodes`` under ``world``, then ``reversal_episodes`` under ``reversal``."""
+
+    brain: BrainConfig
+    world: WorldConfig
+    episodes: int
+    seed: int
+    reversal_episodes: int = 0
+    reversal: WorldConfig | None = None
+    label: str = ""
+    """For progress messages only (not part of the key)."""
+
+    @property
+    def config_hash(self) -> str:
+        d = {
+            "brain": to_mapping(self.brain),
+            "world": to_mapping(self.world),
+            "episodes": self.episodes,
+            "reversal_episodes": self.reversal_episodes,
+            "reversal": to_mapping(self.reversal) if self.reversal is not None else None,
+            "map_digest": self.world.arena.digest,
+            "format": RESULT_FORMAT,
+        }
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+    @property
+    def key(self) -> str:
+        return f"{self.config_hash}-s{self.seed}"
+
+    @property
+    def cost(self) -> float:
+        """A rough relative cost, to start the longest runs first."""
+        planner = "mb" in self.brain.systems
+        return (self.episodes + 4 * self.reversal_episodes) * (30.0 if planner else 1.0)
+
+
+def execute(spec: RunSpec) -> dict[str, np.ndarray]:
+    """Run ``spec`` (in any process) and return its per-episode and per-step arrays."""
+    from scenarios.engine import run_hex
+
+    world_ss, agent_ss = np.random.SeedSequence(spec.seed).spawn(2)
+    agent = Agent(spec.brain, agent_rngs(agent_ss), record=False)
+    rng = np.random.default_rng(world_ss)
+    parts = []
+    phases = [(spec.world, spec.episodes)]
+    if spec.reversal_episodes:
+        assert spec.reversal is not None
+        phases.append((spec.reversal, spec.reversal_episodes))
+    t0 = time.perf_counter()
+    for world, n in phases:
+        left = n
+        while left:
+            k = min(left, 2000)
+            ep, steps = run_hex(agent, world, rng, k, log_steps=True)
+            assert steps is not None
+            parts.append((ep, steps.system))
+            left -= k
+    out = {
+        "steps": np.concatenate([p[0].steps for p in parts]),
+        "reward_sum": np.concatenate([p[0].reward_sum for p in parts]),
+        "reason": np.concatenate([p[0].reason for p in parts]).astype(np.int8),
+        "system_steps": np.concatenate([p[0].system_steps for p in parts]).astype(np.int32),
+        "step_system": np.concatenate([p[1] for p in parts]).astype(np.int8),
+        "seconds": np.array(time.perf_counter() - t0),
+    }
+    return out
+
+
+class RunStore:
+    """Finished runs as ``DIR/runs/<key>.npz``; writes are atomic."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder / "runs"
+        self.folder.mkdir(parents=True, exist_ok=True)
+
+    def path(self, spec: RunSpec) -> Path:
+        return self.folder / f"{spec.key}.npz"
+
+    def has(self, spec: RunSpec) -> bool:
+        return self.path(spec).exists()
+
+    def save(self, spec: RunSpec, arrays: dict[str, np.ndarray]) -> None:
+        target = self.path(spec)
+        tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+        with tmp.open("wb") as fh:
+            np.savez_compressed(fh, format=np.array(RESULT_FORMAT), **arrays)  # type: ignore[arg-type]
+        tmp.replace(target)
+
+    def load(self, spec: RunSpec) -> dict[str, np.ndarray]:
+        with np.load(self.path(spec), allow_pickle=False) as z:
+            return {k: np.array(z[k]) for k in z.files if k != "format"}
+
+
+@dataclass
+class RunReport:
+    """What a batch of runs did."""
+
+    computed: list[str] = field(default_factory=list)
+    reused: list[str] = field(default_factory=list)
+    failed: dict[str, str] = field(default_factory=dict)
+
+
+def run_all(
+    specs: Sequence[RunSpec],
+    store: RunStore,
+    backend: str = "local",
+    workers: int | None = None,
+    address: str | None = None,
+    progress: bool = True,
+    on_done: Callable[[RunSpec], None] | None = None,
+) -> RunReport:
+    """Compute every spec not yet in ``store``, longest first, on local processes or Ray."""
+    from tqdm import tqdm
+
+    unique: dict[str, RunSpec] = {}
+    for s in specs:
+        unique.setdefault(s.key, s)
+    report = RunReport()
+    todo = []
+    for s in unique.values():
+        if store.has(s):
+            report.reused.append(s.key)
+        else:
+            todo.append(s)
+    todo.sort(key=lambda s: -s.cost)
+    bar = tqdm(
+        total=len(unique), initial=len(report.reused), desc="runs", unit="run", disable=not progress
+    )
+
+    def finish(spec: RunSpec, result: dict[str, np.ndarray] | None, error: str | None) -> None:
+        if error is not None:
+            report.failed[spec.key] = error
+            bar.write(f"run {spec.label or spec.key} failed: {error.strip().splitlines()[-1]}")
+        else:
+            assert result is not None
+            store.save(spec, result)
+            report.computed.append(spec.key)
+            if on_done is not None:
+                on_done(spec)
+        bar.update(1)
+
+    if not todo:
+        bar.close()
+        return report
+    if backend == "ray":
+        _run_ray(todo, finish, address, workers)
+    elif backend == "local":
+        _run_local(todo, finish, workers)
+    else:
+        raise ValueError(f"unknown backend {backend!r}; use 'local' or 'ray'")
+    bar.close()
+    return report
+
+
+def _safe_execute(spec: RunSpec) -> tuple[dict[str, np.ndarray] | None, str | None]:
+    try:
+        return execute(spec), None
+    except Exception:
+        return None, traceback.format_exc()
+
+
+def _run_local(todo: list[RunSpec], finish: Callable[..., None], workers: int | None) -> None:
+    n = workers or os.cpu_count() or 1
+    if n == 1 or len(todo) == 1:
+        for spec in todo:
+            finish(spec, *_safe_execute(spec))
+        return
+    # "spawn": the numba threading layer is not fork-safe; workers load the numba cache.
+    with ProcessPoolExecutor(
+        max_workers=min(n, len(todo)), mp_context=get_context("spawn")
+    ) as pool:
+        pending: dict[Future[Any], RunSpec] = {pool.submit(_safe_execute, s): s for s in todo}
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                spec = pending.pop(fut)
+                try:
+                    result, error = fut.result()
+                except Exception:
+                    result, error = None, traceback.format_exc()
+                finish(spec, result, error)
+
+
+def _run_ray(
+    todo: list[RunSpec], finish: Callable[..., None], address: str | None, workers: int | None
+) -> None:
+    try:
+        import ray
+    except ImportError:
+        raise RuntimeError("the Ray backend needs ray: pip install 'robotsim[ray]'") from None
+    started = False
+    if not ray.is_initialized():
+        kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+        if address:
+            kwargs["address"] = address
+        elif workers:
+            kwargs["num_cpus"] = workers
+        ray.init(**kwargs)
+        started = True
+    try:
+        remote = ray.remote(_safe_execute)
+        refs = {remote.remote(s): s for s in todo}
+        while refs:
+            ready, _ = ray.wait(list(refs), num_returns=1)
+            for ref in ready:
+                spec = refs.pop(ref)
+                try:
+                    result, error = ray.get(ref)
+                except Exception:
+                    result, error = None, traceback.format_exc()
+                finish(spec, result, error)
+    finally:
+        if started:
+            ray.shutdown()

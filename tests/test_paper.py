@@ -1,0 +1,180 @@
+"""The paper reproduction: quick run end to end, report in a browser, resume, Ray, bad input."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from robotsim.config import ConfigError
+from scenarios.paper import load_experiment
+from scenarios.reproduce import reproduce
+from scenarios.runner import RunStore
+from tests.browser import PROBE, console_errors, run_page
+
+
+def tiny_configs(folder: Path, episodes: int = 150, reversal: int = 60, seeds: int = 2) -> Path:
+    """The shipped experiment configs with a tiny 'quick' scale."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for stem in ("fig3", "fig4", "fig5", "fig6", "fig7", "fig8"):
+        text = (resources.files("scenarios") / "paper" / f"{stem}.toml").read_text()
+        data = tomllib.loads(text)
+        lines = [
+            ln
+            for ln in text.splitlines()
+            if not ln.startswith(("quick_episodes", "quick_seeds", "quick_reversal_episodes"))
+        ]
+        head = [
+            f"quick_episodes = {episodes}",
+            f"quick_seeds = {seeds}",
+            f"quick_reversal_episodes = {reversal}",
+        ]
+        i = next(k for k, ln in enumerate(lines) if ln.startswith("[[arms]]"))
+        (folder / f"{stem}.toml").write_text("\n".join(lines[:i] + head + lines[i:]) + "\n")
+        assert data["name"] == stem
+    return folder
+
+
+@pytest.fixture(scope="module")
+def quick_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("paper")
+    reproduce(out, quick=True, progress=False)
+    return out
+
+
+def test_quick_reproduction_writes_everything(quick_report: Path) -> None:
+    out = quick_report
+    for name in ("fig3", "fig4", "fig5", "fig6", "fig7", "fig8"):
+        assert (out / f"{name}.png").stat().st_size > 5000
+        assert (out / f"{name}.csv").exists()
+    assert (out / "table1.csv").exists() and (out / "escape.mp4").exists()
+    verdicts = json.loads((out / "verdicts.json").read_text())
+    assert set(verdicts) == {"fig3", "fig4", "fig5", "fig6", "table1", "fig7", "fig8"}
+    for v in verdicts.values():
+        assert isinstance(v["holds"], bool) and v["checks"]
+        assert all(c["numbers"] for c in v["checks"])  # every verdict shows its numbers
+    rows = (out / "table1.csv").read_text().splitlines()
+    assert rows[0].startswith("e,paper,ours,ci_low,ci_high") and len(rows) == 7
+
+
+def test_report_opens_in_chromium(quick_report: Path) -> None:
+    out = quick_report
+    page = out / "check.html"
+    html = (out / "report.html").read_text()
+    probe = PROBE + (
+        "<script>window.addEventListener('load', () => {"
+        " const imgs = [...document.images].map(i => ({src: i.getAttribute('src'), ok: i.complete && i.naturalWidth > 0}));"
+        " const v = document.querySelector('video');"
+        " const finish = (extra) => __report(Object.assign({imgs: imgs}, extra));"
+        " if (!v) { finish({video: null}); return; }"
+        " if (v.readyState >= 2) finish({video: {duration: v.duration, width: v.videoWidth}});"
+        " else { v.addEventListener('loadeddata', () => finish({video: {duration: v.duration, width: v.videoWidth}}));"
+        "        v.addEventListener('error', () => finish({video: {error: v.error && v.error.code}})); }"
+        "});</script>"
+    )
+    page.write_text(html.replace("</head>", probe + "</head>", 1))
+    report, log = run_page(page)
+    assert report["imgs"] and all(i["ok"] for i in report["imgs"]), report["imgs"]
+    assert len(report["imgs"]) >= 6
+    assert report["video"]["duration"] > 0 and report["video"]["width"] > 0
+    assert report["errors"] == [] and console_errors(log) == []
+
+
+def test_same_seeds_same_numbers(tmp_path: Path) -> None:
+    cfgs = tiny_configs(tmp_path / "cfg")
+    a, b = tmp_path / "a", tmp_path / "b"
+    reproduce(a, quick=True, only="fig4", progress=False, video=False, config_dir=cfgs)
+    reproduce(b, quick=True, only="fig4", progress=False, video=False, config_dir=cfgs)
+    assert (a / "fig4.csv").read_bytes() == (b / "fig4.csv").read_bytes()
+
+
+def test_ray_backend_gives_identical_results(tmp_path: Path) -> None:
+    cfgs = tiny_configs(tmp_path / "cfg", episodes=80, reversal=30)
+    local, ray_out = tmp_path / "local", tmp_path / "ray"
+    reproduce(local, quick=True, only="fig5,fig8", progress=False, video=False, config_dir=cfgs)
+    reproduce(
+        ray_out,
+        quick=True,
+        only="fig5,fig8",
+        backend="ray",
+        workers=2,
+        progress=False,
+        video=False,
+        config_dir=cfgs,
+    )
+    files = sorted(p.name for p in (local / "runs").glob("*.npz"))
+    assert files and files == sorted(p.name for p in (ray_out / "runs").glob("*.npz"))
+    for name in files:
+        with np.load(local / "runs" / name) as x, np.load(ray_out / "runs" / name) as y:
+            for k in x.files:
+                if k != "seconds":
+                    assert np.array_equal(x[k], y[k]), (name, k)
+    assert (local / "fig8.csv").read_bytes() == (ray_out / "fig8.csv").read_bytes()
+
+
+def test_killed_reproduction_resumes_with_finished_runs(tmp_path: Path) -> None:
+    cfgs = tiny_configs(tmp_path / "cfg", episodes=400, reversal=200, seeds=3)
+    out = tmp_path / "out"
+    code = (
+        "import sys; from pathlib import Path; from scenarios.reproduce import reproduce; "
+        f"reproduce(Path({str(out)!r}), quick=True, only='fig5,fig6,fig8', progress=False, video=False, "
+        f"workers=1, config_dir=Path({str(cfgs)!r}))"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code])
+    runs = out / "runs"
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(runs.glob("*.npz")) if runs.exists() else []) < 2:
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    finished = sorted(p.name for p in runs.glob("*.npz"))
+    assert len(finished) >= 2
+    for p in runs.glob("*.npz"):  # no half-written result under a final name
+        with np.load(p) as z:
+            assert "steps" in z.files
+    store = RunStore(out)
+    before = {p.name: p.stat().st_mtime_ns for p in runs.glob("*.npz")}
+    reproduce(
+        out,
+        quick=True,
+        only="fig5,fig6,fig8",
+        progress=False,
+        video=False,
+        workers=1,
+        config_dir=cfgs,
+    )
+    after = {p.name: p.stat().st_mtime_ns for p in runs.glob("*.npz")}
+    assert all(after[n] == before[n] for n in before)  # finished runs were reused, not recomputed
+    assert len(after) > len(before)
+    assert not list(runs.glob(".*.tmp"))
+    del store
+
+
+def test_bad_input(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="unknown experiment 'fig9'"):
+        reproduce(tmp_path / "x", only="fig4,fig9", progress=False)
+    cfgs = tiny_configs(tmp_path / "cfg", episodes=60, reversal=20)
+    out = tmp_path / "out"
+    reproduce(out, quick=True, only="fig4", progress=False, video=False, config_dir=cfgs)
+    other = tmp_path / "cfg2"
+    shutil.copytree(cfgs, other)
+    text = (
+        (other / "fig4.toml")
+        .read_text()
+        .replace('kind = "comparison"', 'kind = "comparison"\nmax_steps = 150')
+    )
+    (other / "fig4.toml").write_text(text)
+    with pytest.raises(ConfigError, match="holds results of another configuration of fig4"):
+        reproduce(out, quick=True, only="fig4", progress=False, video=False, config_dir=other)
+    (other / "fig5.toml").write_text((other / "fig5.toml").read_text() + "\ncolour = 'red'\n")
+    with pytest.raises(ConfigError, match="unknown key 'colour'"):
+        load_experiment("fig5", other)
