@@ -178,3 +178,24 @@ def test_bad_input(tmp_path: Path) -> None:
     (other / "fig5.toml").write_text((other / "fig5.toml").read_text() + "\ncolour = 'red'\n")
     with pytest.raises(ConfigError, match="unknown key 'colour'"):
         load_experiment("fig5", other)
+
+
+def test_a_failing_run_is_reported_and_the_others_kept(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import scenarios.runner as R
+
+    cfg = load_experiment("fig4").scaled(True)
+    from scenarios.paper import experiment_specs
+
+    specs = experiment_specs(cfg)[:3]
+    real = R.execute
+
+    def flaky(spec: R.RunSpec) -> dict[str, np.ndarray]:
+        if spec.key == specs[1].key:
+            raise RuntimeError("boom")
+        return real(spec)
+
+    monkeypatch.setattr(R, "execute", flaky)
+    store = R.RunStore(tmp_path)
+    report = R.run_all(specs, store, workers=1, progress=False)
+    assert list(report.failed) == [specs[1].key] and "boom" in report.failed[specs[1].key]
+    assert store.has(specs[0]) and store.has(specs[2]) and not store.has(specs[1])
