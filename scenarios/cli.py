@@ -214,6 +214,18 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_check(args: argparse.Namespace) -> int:
+    from scenarios.check import check
+
+    if args.junit:
+        _check_writable(Path(args.junit))
+    code, text = check(args.suite, args.junit)
+    print(text)
+    if args.junit:
+        print(f"wrote {args.junit}")
+    return code
+
+
 def _check_writable(path: Path) -> None:
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.exists():
@@ -332,6 +344,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", default="results/paper", help="output folder (reruns reuse finished runs)"
     )
     p_paper.set_defaults(func=_cmd_paper)
+
+    p_check = sub.add_parser("check", help="run a headless scenario suite with thresholds (CI)")
+    p_check.add_argument("suite", nargs="?", default="scenarios/ci.toml", help="suite TOML (default scenarios/ci.toml)")
+    p_check.add_argument("--junit", help="write JUnit XML here")
+    p_check.set_defaults(func=_cmd_check)
 
     p_demo = sub.add_parser(
         "demo", help="end-to-end demo: hand-written escape policy vs random on every map"

@@ -1,0 +1,310 @@
+"""``robotsim check SUITE.toml``: headless predator-avoidance scenarios with thresholds, for CI.
+
+A suite is a TOML file of scenarios. Each scenario trains a prey (on the hex grid,
+fused engine), then evaluates it for some episodes in its world (hex or physics,
+learning continuing) and computes metrics; each threshold is a ``min`` and/or
+``max`` on one metric. The command prints a table, writes JUnit XML and exits
+non-zero when any threshold fails::
+
+    name = "ci"
+    [[scenario]]
+    name = "paper, three systems"
+    world = "hex"                    # or "physics"
+    map = "paper"
+    systems = ["pav", "mf", "mb"]
+    train_episodes = 2000
+    eval_episodes = 200
+    [scenario.thresholds]
+    escape_rate = { min = 0.8 }
+    mean_fear = { min = -3.6 }
+    nan_count = { max = 0 }
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from controllers.agent import Agent, BrainConfig, agent_rngs
+from controllers.base import Transition
+from robotsim.config import ConfigError, check_range, from_mapping, load_toml
+from robotsim.hexworld import HexWorld, WorldConfig
+from robotsim.maps import MapError
+from robotsim.percept import Termination
+from robotsim.physics import NoiseConfig, PhysicsConfig, PhysicsWorld
+
+METRICS = {
+    "escape_rate": "share of evaluation episodes that ended by an escape",
+    "hidden_rate": "share that ended with the prey hidden",
+    "distance_rate": "share that ended by distance",
+    "timeout_rate": "share that hit the step limit",
+    "mean_fear": "mean fear (reward) per step, averaged over episodes (-5..0)",
+    "mean_steps": "mean decisions per episode",
+    "time_to_escape": "mean decisions to escape, over escaped episodes",
+    "nan_count": "non-finite values seen in rewards, TD errors and poses",
+    "arena_escapes": "robot positions outside the arena (physics)",
+    "max_penetration": "deepest overlap of a robot with an obstacle or wall, m (physics)",
+    "obstacle_contacts": "prey-obstacle contacts per episode (physics)",
+}
+
+
+@dataclass(frozen=True)
+class Threshold:
+    """Bounds on one metric."""
+
+    min: float | None = None
+    max: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.min is None and self.max is None:
+            raise ConfigError("a threshold needs min and/or max")
+
+    def passes(self, value: float) -> bool:
+        if math.isnan(value):
+            return False
+        return (self.min is None or value >= self.min) and (self.max is None or value <= self.max)
+
+    def text(self) -> str:
+        parts = []
+        if self.min is not None:
+            parts.append(f">= {self.min:g}")
+        if self.max is not None:
+            parts.append(f"<= {self.max:g}")
+        return " and ".join(parts)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One headless scenario."""
+
+    name: str
+    world: Literal["hex", "physics"] = "hex"
+    map: str = "paper"
+    systems: tuple[str, ...] = ("pav", "mf", "mb")
+    train_episodes: int = 1000
+    """Episodes of learning on the hex grid before the evaluation."""
+    eval_episodes: int = 100
+    max_steps: int = 200
+    seed: int = 0
+    predator_speed: float = 1.0
+    """Physics: the predator's top speed as a multiple of its default (half the prey's)."""
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    """Physics: disturbances."""
+    coarse_time: bool = True
+    """Physics: 60 Hz physics and 10 Hz control (faster, for CI) instead of 120/30 Hz."""
+    thresholds: dict[str, Threshold] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check_range(self, "train_episodes", 0)
+        check_range(self, "eval_episodes", 1)
+        check_range(self, "max_steps", 1)
+        check_range(self, "predator_speed", 0.0, 10.0, low_open=True)
+        if self.world not in ("hex", "physics"):
+            raise ConfigError(f"scenario {self.name!r}: world must be 'hex' or 'physics', got {self.world!r}")
+        for metric in self.thresholds:
+            if metric not in METRICS:
+                raise ConfigError(
+                    f"scenario {self.name!r}: unknown metric {metric!r} (known: {', '.join(METRICS)})"
+                )
+        BrainConfig(systems=self.systems)
+        try:
+            WorldConfig(map=self.map)
+        except MapError as exc:
+            raise ConfigError(f"scenario {self.name!r}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class Suite:
+    name: str
+    scenarios: tuple[Scenario, ...]
+
+
+def load_suite(path: str | Path) -> Suite:
+    """Read and validate a suite; errors name the scenario and the key."""
+    p = Path(path)
+    data = load_toml(p)
+    unknown = set(data) - {"name", "scenario"}
+    if unknown:
+        raise ConfigError(f"{p.name}: unknown key {sorted(unknown)[0]!r} (known: name, scenario)")
+    raw = data.get("scenario")
+    if not isinstance(raw, list) or not raw:
+        raise ConfigError(f"{p.name}: a suite needs at least one [[scenario]]")
+    scenarios = []
+    for i, sc in enumerate(raw):
+        if not isinstance(sc, Mapping):
+            raise ConfigError(f"{p.name}: scenario[{i}] must be a table")
+        where = f"{p.name}: scenario[{i}] ({sc.get('name', '?')})"
+        sc = dict(sc)
+        th = sc.pop("thresholds", {})
+        if not isinstance(th, Mapping):
+            raise ConfigError(f"{where}.thresholds must be a table of metric = {{ min = .., max = .. }}")
+        thresholds = {}
+        for metric, bounds in th.items():
+            if not isinstance(bounds, Mapping):
+                raise ConfigError(f"{where}.thresholds.{metric} must be a table like {{ min = 0.5 }}, got {bounds!r}")
+            thresholds[metric] = from_mapping(Threshold, bounds, where=f"{where}.thresholds.{metric}")
+        try:
+            scenario = from_mapping(Scenario, sc, where=where)
+        except ConfigError:
+            raise
+        names = [s.name for s in scenarios]
+        if scenario.name in names:
+            raise ConfigError(f"{where}: duplicate scenario name {scenario.name!r}")
+        try:
+            scenarios.append(Scenario(**{**scenario.__dict__, "thresholds": thresholds}))
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
+    return Suite(str(data.get("name", p.stem)), tuple(scenarios))
+
+
+def evaluate(sc: Scenario) -> dict[str, float]:
+    """Train (hex grid), then play ``eval_episodes`` in the scenario's world; the metrics."""
+    from scenarios.engine import run_hex
+
+    world_ss, agent_ss, eval_ss = np.random.SeedSequence(sc.seed).spawn(3)
+    agent = Agent(BrainConfig(systems=sc.systems), agent_rngs(agent_ss), record=False)
+    world_cfg = WorldConfig(map=sc.map, max_steps=sc.max_steps)
+    if sc.train_episodes:
+        run_hex(agent, world_cfg, np.random.default_rng(world_ss), sc.train_episodes)
+    rng = np.random.default_rng(eval_ss)
+    world: HexWorld | PhysicsWorld
+    if sc.world == "physics":
+        base = PhysicsConfig()
+        pred = base.predator
+        import dataclasses
+
+        pred = dataclasses.replace(pred, max_wheel_speed=pred.max_wheel_speed * sc.predator_speed)
+        ph = dataclasses.replace(base, predator=pred, noise=sc.noise)
+        if sc.coarse_time:
+            ph = dataclasses.replace(ph, sim_dt=1 / 60, ctrl_dt=0.1)
+        world = PhysicsWorld(world_cfg, ph, rng)
+    else:
+        world = HexWorld(world_cfg, rng)
+    reasons, fears, steps, contacts = [], [], [], []
+    nan = 0
+    outside = 0
+    pen = 0.0
+    side = world.side
+    for _ in range(sc.eval_episodes):
+        p = world.reset()
+        agent.episode_start()
+        total, n = 0.0, 0
+        while not p.done:
+            a = agent.act(p)
+            nxt = world.step(a)
+            delta = agent.observe(Transition(p, a, nxt))
+            nan += (not math.isfinite(nxt.reward)) + (not math.isfinite(delta))
+            if isinstance(world, PhysicsWorld):
+                for st in world.robot_states():
+                    if not all(math.isfinite(v) for v in st):
+                        nan += 1
+                    elif not (0.0 <= st.x <= side and 0.0 <= st.y <= side):
+                        outside += 1
+                pen = max(pen, world.penetration())
+            total += nxt.reward
+            n += 1
+            p = nxt
+        reasons.append(p.reason)
+        fears.append(total / n)
+        steps.append(n)
+        if isinstance(world, PhysicsWorld):
+            contacts.append(world.contacts)
+    r = np.array([int(x) for x in reasons])
+    esc = (r == Termination.ESCAPED_DISTANCE) | (r == Termination.ESCAPED_HIDDEN)
+    st = np.array(steps, dtype=float)
+    return {
+        "escape_rate": float(esc.mean()),
+        "hidden_rate": float((r == Termination.ESCAPED_HIDDEN).mean()),
+        "distance_rate": float((r == Termination.ESCAPED_DISTANCE).mean()),
+        "timeout_rate": float((r == Termination.TIMEOUT).mean()),
+        "mean_fear": float(np.mean(fears)),
+        "mean_steps": float(st.mean()),
+        "time_to_escape": float(st[esc].mean()) if esc.any() else math.nan,
+        "nan_count": float(nan),
+        "arena_escapes": float(outside),
+        "max_penetration": float(pen),
+        "obstacle_contacts": float(np.mean(contacts)) if contacts else 0.0,
+    }
+
+
+@dataclass
+class ScenarioResult:
+    scenario: Scenario
+    metrics: dict[str, float]
+    seconds: float
+    failures: list[str]
+    error: str | None = None
+
+
+def run_suite(suite: Suite, progress: bool = True) -> list[ScenarioResult]:
+    from tqdm import tqdm
+
+    out = []
+    for sc in tqdm(suite.scenarios, desc=f"check {suite.name}", unit="scenario", disable=not progress, leave=False):
+        t0 = time.perf_counter()
+        try:
+            metrics = evaluate(sc)
+            failures = [
+                f"{m} = {metrics[m]:.4g}, want {t.text()}" for m, t in sc.thresholds.items() if not t.passes(metrics[m])
+            ]
+            out.append(ScenarioResult(sc, metrics, time.perf_counter() - t0, failures))
+        except Exception as exc:  # noqa: BLE001 - a crashing scenario is a failed test case
+            out.append(ScenarioResult(sc, {}, time.perf_counter() - t0, [f"error: {exc}"], error=repr(exc)))
+    return out
+
+
+def table(results: list[ScenarioResult]) -> str:
+    lines = [f"{'scenario':34s} {'result':6s} {'time':>6s}  metrics (threshold)"]
+    for r in results:
+        status = "FAIL" if r.failures else "pass"
+        shown = []
+        for m, t in r.scenario.thresholds.items():
+            v = r.metrics.get(m, math.nan)
+            shown.append(f"{m}={v:.3g} ({t.text()})")
+        lines.append(f"{r.scenario.name[:34]:34s} {status:6s} {r.seconds:5.1f}s  " + ", ".join(shown))
+        for f in r.failures:
+            lines.append(f"{'':34s}   - {f}")
+    return "\n".join(lines)
+
+
+def junit_xml(suite: Suite, results: list[ScenarioResult], path: Path) -> None:
+    """Write JUnit XML (testsuites > testsuite > testcase [> failure | error])."""
+    failures = sum(1 for r in results if r.failures and r.error is None)
+    errors = sum(1 for r in results if r.error is not None)
+    total_time = sum(r.seconds for r in results)
+    root = ET.Element("testsuites", name="robotsim check", tests=str(len(results)), failures=str(failures),
+                      errors=str(errors), time=f"{total_time:.3f}")  # fmt: skip
+    ts = ET.SubElement(root, "testsuite", name=suite.name, tests=str(len(results)), failures=str(failures),
+                       errors=str(errors), skipped="0", time=f"{total_time:.3f}")  # fmt: skip
+    for r in results:
+        tc = ET.SubElement(ts, "testcase", classname=f"robotsim.check.{suite.name}", name=r.scenario.name,
+                           time=f"{r.seconds:.3f}")  # fmt: skip
+        props = ET.SubElement(tc, "properties")
+        for k, v in sorted(r.metrics.items()):
+            ET.SubElement(props, "property", name=k, value=f"{v:.6g}")
+        if r.error is not None:
+            ET.SubElement(tc, "error", message=r.error, type="error").text = r.error
+        elif r.failures:
+            el = ET.SubElement(tc, "failure", message="; ".join(r.failures), type="threshold")
+            el.text = "\n".join(r.failures)
+    tmp = path.with_name(path.name + ".tmp")
+    ET.ElementTree(root).write(tmp, encoding="utf-8", xml_declaration=True)
+    tmp.replace(path)
+
+
+def check(path: str | Path, junit: str | Path | None = None, progress: bool = True) -> tuple[int, str]:
+    """Run a suite; returns (exit code, table)."""
+    suite = load_suite(path)
+    results = run_suite(suite, progress)
+    if junit is not None:
+        junit_xml(suite, results, Path(junit))
+    return (1 if any(r.failures for r in results) else 0), table(results)
+
+
