@@ -107,7 +107,9 @@ class Scenario:
         check_range(self, "max_steps", 1)
         check_range(self, "predator_speed", 0.0, 10.0, low_open=True)
         if self.world not in ("hex", "physics"):
-            raise ConfigError(f"scenario {self.name!r}: world must be 'hex' or 'physics', got {self.world!r}")
+            raise ConfigError(
+                f"scenario {self.name!r}: world must be 'hex' or 'physics', got {self.world!r}"
+            )
         for metric in self.thresholds:
             if metric not in METRICS:
                 raise ConfigError(
@@ -144,12 +146,18 @@ def load_suite(path: str | Path) -> Suite:
         sc = dict(sc)
         th = sc.pop("thresholds", {})
         if not isinstance(th, Mapping):
-            raise ConfigError(f"{where}.thresholds must be a table of metric = {{ min = .., max = .. }}")
+            raise ConfigError(
+                f"{where}.thresholds must be a table of metric = {{ min = .., max = .. }}"
+            )
         thresholds = {}
         for metric, bounds in th.items():
             if not isinstance(bounds, Mapping):
-                raise ConfigError(f"{where}.thresholds.{metric} must be a table like {{ min = 0.5 }}, got {bounds!r}")
-            thresholds[metric] = from_mapping(Threshold, bounds, where=f"{where}.thresholds.{metric}")
+                raise ConfigError(
+                    f"{where}.thresholds.{metric} must be a table like {{ min = 0.5 }}, got {bounds!r}"
+                )
+            thresholds[metric] = from_mapping(
+                Threshold, bounds, where=f"{where}.thresholds.{metric}"
+            )
         try:
             scenario = from_mapping(Scenario, sc, where=where)
         except ConfigError:
@@ -247,16 +255,26 @@ def run_suite(suite: Suite, progress: bool = True) -> list[ScenarioResult]:
     from tqdm import tqdm
 
     out = []
-    for sc in tqdm(suite.scenarios, desc=f"check {suite.name}", unit="scenario", disable=not progress, leave=False):
+    for sc in tqdm(
+        suite.scenarios,
+        desc=f"check {suite.name}",
+        unit="scenario",
+        disable=not progress,
+        leave=False,
+    ):
         t0 = time.perf_counter()
         try:
             metrics = evaluate(sc)
             failures = [
-                f"{m} = {metrics[m]:.4g}, want {t.text()}" for m, t in sc.thresholds.items() if not t.passes(metrics[m])
+                f"{m} = {metrics[m]:.4g}, want {t.text()}"
+                for m, t in sc.thresholds.items()
+                if not t.passes(metrics[m])
             ]
             out.append(ScenarioResult(sc, metrics, time.perf_counter() - t0, failures))
-        except Exception as exc:  # noqa: BLE001 - a crashing scenario is a failed test case
-            out.append(ScenarioResult(sc, {}, time.perf_counter() - t0, [f"error: {exc}"], error=repr(exc)))
+        except Exception as exc:
+            out.append(
+                ScenarioResult(sc, {}, time.perf_counter() - t0, [f"error: {exc}"], error=repr(exc))
+            )
     return out
 
 
@@ -268,7 +286,9 @@ def table(results: list[ScenarioResult]) -> str:
         for m, t in r.scenario.thresholds.items():
             v = r.metrics.get(m, math.nan)
             shown.append(f"{m}={v:.3g} ({t.text()})")
-        lines.append(f"{r.scenario.name[:34]:34s} {status:6s} {r.seconds:5.1f}s  " + ", ".join(shown))
+        lines.append(
+            f"{r.scenario.name[:34]:34s} {status:6s} {r.seconds:5.1f}s  " + ", ".join(shown)
+        )
         for f in r.failures:
             lines.append(f"{'':34s}   - {f}")
     return "\n".join(lines)
@@ -299,12 +319,12 @@ def junit_xml(suite: Suite, results: list[ScenarioResult], path: Path) -> None:
     tmp.replace(path)
 
 
-def check(path: str | Path, junit: str | Path | None = None, progress: bool = True) -> tuple[int, str]:
+def check(
+    path: str | Path, junit: str | Path | None = None, progress: bool = True
+) -> tuple[int, str]:
     """Run a suite; returns (exit code, table)."""
     suite = load_suite(path)
     results = run_suite(suite, progress)
     if junit is not None:
         junit_xml(suite, results, Path(junit))
     return (1 if any(r.failures for r in results) else 0), table(results)
-
-

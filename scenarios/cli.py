@@ -346,7 +346,12 @@ def build_parser() -> argparse.ArgumentParser:
     p_paper.set_defaults(func=_cmd_paper)
 
     p_check = sub.add_parser("check", help="run a headless scenario suite with thresholds (CI)")
-    p_check.add_argument("suite", nargs="?", default="scenarios/ci.toml", help="suite TOML (default scenarios/ci.toml)")
+    p_check.add_argument(
+        "suite",
+        nargs="?",
+        default="scenarios/ci.toml",
+        help="suite TOML (default scenarios/ci.toml)",
+    )
     p_check.add_argument("--junit", help="write JUnit XML here")
     p_check.set_defaults(func=_cmd_check)
 

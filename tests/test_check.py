@@ -38,7 +38,9 @@ def parse_junit(path: Path) -> ET.Element:
     return root
 
 
-def test_default_suite_passes_and_writes_junit(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_default_suite_passes_and_writes_junit(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     junit = tmp_path / "ci.xml"
     assert main(["check", str(ROOT / "scenarios" / "ci.toml"), "--junit", str(junit)]) == 0
     out = capsys.readouterr().out
@@ -67,11 +69,23 @@ def test_impossible_threshold_fails(tmp_path: Path, capsys: pytest.CaptureFixtur
 @pytest.mark.parametrize(
     ("body", "needle"),
     [
-        ('[[scenario]]\nname = "a"\n[scenario.thresholds]\nspeed = { min = 1 }\n', "unknown metric 'speed'"),
+        (
+            '[[scenario]]\nname = "a"\n[scenario.thresholds]\nspeed = { min = 1 }\n',
+            "unknown metric 'speed'",
+        ),
         ('[[scenario]]\nname = "a"\nwrld = "hex"\n', "unknown key 'wrld'"),
-        ('[[scenario]]\nname = "a"\n[scenario.thresholds]\nmean_fear = { min = "high" }\n', "must be a number, got str"),
-        ('[[scenario]]\nname = "a"\n[scenario.thresholds]\nmean_fear = 3\n', "must be a table like"),
-        ('[[scenario]]\nname = "a"\n[scenario.thresholds]\nmean_fear = { low = 3 }\n', "unknown key 'low'"),
+        (
+            '[[scenario]]\nname = "a"\n[scenario.thresholds]\nmean_fear = { min = "high" }\n',
+            "must be a number, got str",
+        ),
+        (
+            '[[scenario]]\nname = "a"\n[scenario.thresholds]\nmean_fear = 3\n',
+            "must be a table like",
+        ),
+        (
+            '[[scenario]]\nname = "a"\n[scenario.thresholds]\nmean_fear = { low = 3 }\n',
+            "unknown key 'low'",
+        ),
         ('[[scenario]]\nname = "a"\nmap = "atlantis"\n', "unknown map 'atlantis'"),
         ('[[scenario]]\nname = "a"\nworld = "mujoco"\n', "world must be one of"),
         ('[[scenario]]\nname = "a"\n[[scenario]]\nname = "a"\n', "duplicate scenario name"),

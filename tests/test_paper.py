@@ -180,7 +180,9 @@ def test_bad_input(tmp_path: Path) -> None:
         load_experiment("fig5", other)
 
 
-def test_a_failing_run_is_reported_and_the_others_kept(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_failing_run_is_reported_and_the_others_kept(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     import scenarios.runner as R
 
     cfg = load_experiment("fig4").scaled(True)

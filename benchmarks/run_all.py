@@ -1,0 +1,90 @@
+"""Run every benchmark and write ``benchmarks/RESULTS.md`` (machine, date, figures, ratios).
+
+Run: ``make bench`` (or ``python -m benchmarks.run_all``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as dt
+import io
+import os
+import platform
+import subprocess
+from pathlib import Path
+from typing import Any
+
+from benchmarks import brain, evolution, hexworld, physics, render
+
+OUT = Path(__file__).resolve().parent / "RESULTS.md"
+
+
+def _quiet(fn: Any, argv: list[str]) -> Any:
+    with contextlib.redirect_stdout(io.StringIO()):
+        return fn(argv)
+
+
+def _cpu() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def main() -> None:
+    print("benchmarks: hexworld, brain, evolution, physics, render (a few minutes)")
+    res: dict[str, Any] = {}
+    for name, mod, argv in (
+        ("hexworld", hexworld, ["--json"]),
+        ("brain", brain, ["--json"]),
+        ("evolution", evolution, ["--json"]),
+        ("physics", physics, ["--json"]),
+        ("render", render, ["--json"]),
+    ):
+        print(f"  {name} ...", flush=True)
+        res[name] = _quiet(mod.main, argv)
+    commit = subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False
+    ).stdout.strip()
+    h, b, e, p, r = res["hexworld"], res["brain"], res["evolution"], res["physics"], res["render"]
+    lines = [
+        "# Benchmark results",
+        "",
+        f"- date: {dt.datetime.now(dt.UTC).strftime('%Y-%m-%d %H:%M UTC')}",
+        f"- machine: {_cpu()}, {os.cpu_count()} cores, {platform.system()} {platform.machine()}, Python {platform.python_version()}",
+        f"- commit: {commit or 'unknown'}",
+        "- every ratio is against a baseline measured in the same run",
+        "",
+        "| benchmark | figure | baseline | ratio | target |",
+        "|---|---|---|---|---|",
+        f"| HexWorld.step (`benchmarks/hexworld.py`) | {h['hexworld_decisions_per_s']:,.0f} decisions/s | Gymnasium env {h['env_steps_per_s']:,.0f} steps/s | env/raw {h['env_over_raw']:.2f} | >= 500,000 raw |",
+        f"| model-free agent on HexWorld, fused (`brain.py`) | {b['mf_agent_fused']:,.0f} decisions/s | objects {b['mf_agent_objects']:,.0f} | {b['mf_agent_fused'] / b['mf_agent_objects']:.1f}x | >= 300,000 |",
+        f"| Monte-Carlo planner (`brain.py`) | {b['planner_numba']:,.0f} decisions/s | reference transcription {b['planner_reference']:,.0f} | {b['planner_speedup']:.1f}x | >= 20,000 |",
+        f"| three-system agent, fused (`brain.py`) | {b['three_system_fused']:,.0f} decisions/s | objects {b['three_system_objects']:,.0f} | {b['three_system_fused'] / b['three_system_objects']:.1f}x | >= 20,000 |",
+        f"| GA generation, evolved population (`evolution.py`) | {e['evolved_generation_s'] * 1000:.1f} ms | step-by-step {e['evolved_step_by_step_s']:.2f} s | {e['evolved_speedup']:.0f}x | 15000 gens <= 300 s (~{e['evolved_generation_s'] * 15000:.0f} s) |",
+        f"| GA generation, initial population (`evolution.py`) | {e['initial_generation_s'] * 1000:.1f} ms | step-by-step {e['initial_step_by_step_s']:.2f} s | {e['initial_speedup']:.0f}x | |",
+        f"| PhysicsWorld (`physics.py`) | {p['world_substeps_per_s']:,.0f} substeps/s ({p['world_decisions_per_s']:,.0f} decisions/s) | raw pymunk {p['raw_substeps_per_s']:,.0f} substeps/s | raw/world {p['raw_over_world']:.2f} | <= 3 |",
+        f"| PhysicsWorld vs MPE simple_tag 1v1 (`physics.py`) | {p['world_substeps_per_s']:,.0f} substeps/s | MPE {p['mpe_steps_per_s']:,.0f} steps/s ({p['mpe_source']}) | {p['world_over_mpe']:.1f}x | >= 20 |",
+    ]
+    for size, v in r.items():
+        lines.append(
+            f"| render + H.264 encode {size} (`render.py`) | {v['both']:.0f} frames/s end to end | render alone {v['render']:.0f}, encode alone {v['encode']:.0f} | both/encode {v['both'] / v['encode']:.2f} | {'>= 300 at 640x640' if size == '640x640' else ''} |"
+        )
+    ours_sim = p["world_substeps_per_s"] / 120.0
+    mpe_sim = p["mpe_steps_per_s"] * 0.1
+    lines += [
+        "",
+        "Note on the MPE comparison: it counts our physics substeps (1/120 s each) against MPE steps",
+        f"(0.1 s each). In simulated seconds per wall-clock second: PhysicsWorld {ours_sim:,.0f}, MPE {mpe_sim:,.0f}",
+        f"({ours_sim / mpe_sim:.1f}x).",
+        "",
+    ]
+    OUT.write_text("\n".join(lines))
+    print(f"wrote {OUT}")
+
+
+if __name__ == "__main__":
+    main()
