@@ -138,7 +138,7 @@ def load_suite(path: str | Path) -> Suite:
     raw = data.get("scenario")
     if not isinstance(raw, list) or not raw:
         raise ConfigError(f"{p.name}: a suite needs at least one [[scenario]]")
-    scenarios = []
+    scenarios: list[Scenario] = []
     for i, sc in enumerate(raw):
         if not isinstance(sc, Mapping):
             raise ConfigError(f"{p.name}: scenario[{i}] must be a table")
@@ -210,10 +210,10 @@ def evaluate(sc: Scenario) -> dict[str, float]:
             delta = agent.observe(Transition(p, a, nxt))
             nan += (not math.isfinite(nxt.reward)) + (not math.isfinite(delta))
             if isinstance(world, PhysicsWorld):
-                for st in world.robot_states():
-                    if not all(math.isfinite(v) for v in st):
+                for robot in world.robot_states():
+                    if not all(math.isfinite(v) for v in robot):
                         nan += 1
-                    elif not (0.0 <= st.x <= side and 0.0 <= st.y <= side):
+                    elif not (0.0 <= robot.x <= side and 0.0 <= robot.y <= side):
                         outside += 1
                 pen = max(pen, world.penetration())
             total += nxt.reward
