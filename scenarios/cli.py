@@ -226,6 +226,26 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return code
 
 
+def _cmd_robustness(args: argparse.Namespace) -> int:
+    from scenarios.robustness import run_robustness
+
+    out = Path(args.out)
+    _check_writable(out / "verdicts.json")
+    outcomes = run_robustness(out, quick=args.quick, backend=args.backend, address=args.address, workers=args.workers,
+                              config=Path(args.config) if args.config else None)  # fmt: skip
+    for o in outcomes:
+        print(f"{o.title}: {'holds' if o.holds else 'does not hold'}")
+        for c in o.checks:
+            print(f"   {'+' if c.holds else '-'} {c.claim}\n       {c.numbers}")
+    parent = out.parent
+    if (parent / "outcomes.json").exists():  # a paper reproduction beside it: refresh its report
+        from scenarios.reproduce import refresh_report
+
+        refresh_report(parent)
+        print(f"report with the 'Beyond the paper' section: {parent / 'report.html'}")
+    return 0
+
+
 def _check_writable(path: Path) -> None:
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.exists():
@@ -354,6 +374,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_check.add_argument("--junit", help="write JUnit XML here")
     p_check.set_defaults(func=_cmd_check)
+
+    p_rob = sub.add_parser("robustness", help="noise sweeps and transfer in the physics world")
+    p_rob.add_argument("--quick", action="store_true", help="a small version")
+    p_rob.add_argument("--backend", choices=["local", "ray"], default="local")
+    p_rob.add_argument("--address", help="Ray cluster address")
+    p_rob.add_argument("--workers", type=int)
+    p_rob.add_argument("--config", help="RobustnessConfig TOML")
+    p_rob.add_argument(
+        "--out", default="results/paper/robustness", help="output folder (resumable)"
+    )
+    p_rob.set_defaults(func=_cmd_robustness)
 
     p_demo = sub.add_parser(
         "demo", help="end-to-end demo: hand-written escape policy vs random on every map"

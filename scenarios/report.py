@@ -97,6 +97,39 @@ def write_report(
             parts.append(f"<p>{html.escape(note)}</p>")
         if o.csv:
             parts.append(f"<p>Data: <a href='{o.csv}'>{o.csv}</a></p>")
+    beyond = out / "robustness" / "verdicts.json"
+    if beyond.exists():
+        import json
+
+        data = json.loads(beyond.read_text())
+        parts.append(
+            "<h2 id='beyond'>Beyond the paper: continuous dynamics, noise and transfer</h2>"
+        )
+        for name, v in data.items():
+            word = "holds" if v["holds"] else "does not hold"
+            parts.append(
+                f"<h3>{html.escape(name)} &mdash; <span class='{'holds' if v['holds'] else 'fails'}'>{word}</span></h3>"
+            )
+            if v.get("figure"):
+                parts.append(
+                    f"<p><img src='robustness/{v['figure']}' alt='{html.escape(name)}'></p>"
+                )
+            if name == "transfer" and v.get("table"):
+                rows = "".join(
+                    f"<tr><td>{html.escape(r['net'])}</td><td>{r['hex_world']:.3f}</td><td>{r['physics_world']:.3f}</td></tr>"
+                    for r in v["table"]
+                )
+                parts.append(
+                    "<table><tr><th>prey</th><th>hex world</th><th>physics world</th></tr>"
+                    + rows
+                    + "</table>"
+                )
+            items = "".join(
+                f"<li><span class='{'holds' if c['holds'] else 'fails'}'>{'&#10003;' if c['holds'] else '&#10007;'}</span> "
+                f"{html.escape(c['claim'])}<br><code>{html.escape(c['numbers'])}</code></li>"
+                for c in v["checks"]
+            )
+            parts.append(f"<ul>{items}</ul>")
     if video:
         parts.append("<h2 id='video'>A sample escape (physics world, three systems)</h2>")
         parts.append(f"<video src='{video}' controls muted playsinline width='640'></video>")

@@ -145,6 +145,7 @@ def reproduce(
     from scenarios.report import write_report
 
     write_report(out, outcomes, meta, video_name)
+    _save_outcomes(out, outcomes, meta, video_name)
     summary = {
         o.name: {"holds": o.holds, "checks": [c.__dict__ for c in o.checks], "table": o.table}
         for o in outcomes
@@ -168,3 +169,36 @@ def _sample_video(out: Path, quick: bool, progress: bool) -> str | None:
     )
     make_video(cfg, target, progress=progress)
     return target.name
+
+
+def _save_outcomes(
+    out: Path, outcomes: list[Outcome], meta: dict[str, Any], video: str | None
+) -> None:
+    data = {"meta": meta, "video": video, "outcomes": [
+        {"name": o.name, "title": o.title, "claim": o.claim, "figure": o.figure, "csv": o.csv, "table": o.table,
+         "notes": o.notes, "checks": [c.__dict__ for c in o.checks]} for o in outcomes]}  # fmt: skip
+    tmp = out / "outcomes.json.tmp"
+    tmp.write_text(json.dumps(data, indent=1, default=float))
+    tmp.replace(out / "outcomes.json")
+
+
+def refresh_report(out: Path) -> Path:
+    """Rewrite ``out/report.html`` from the stored outcomes (e.g. to add the robustness section)."""
+    from scenarios.paper import Check
+    from scenarios.report import write_report
+
+    data = json.loads((out / "outcomes.json").read_text())
+    outcomes = []
+    for d in data["outcomes"]:
+        o = Outcome(
+            d["name"],
+            d["title"],
+            d["claim"],
+            [Check(**c) for c in d["checks"]],
+            d["figure"],
+            d["csv"],
+            d["table"],
+            d["notes"],
+        )
+        outcomes.append(o)
+    return write_report(out, outcomes, data["meta"], data["video"])

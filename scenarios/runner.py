@@ -27,6 +27,7 @@ import numpy as np
 from controllers.agent import Agent, BrainConfig, agent_rngs
 from robotsim.config import to_mapping
 from robotsim.hexworld import WorldConfig
+from robotsim.physics import PhysicsConfig
 
 RESULT_FORMAT = "robotsim-run/1"
 
@@ -43,10 +44,13 @@ class RunSpec:
     reversal: WorldConfig | None = None
     label: str = ""
     """For progress messages only (not part of the key)."""
+    physics: PhysicsConfig | None = None
+    """Run in the physics world (the objects, learning from scratch) instead of the hex grid."""
 
     @property
     def config_hash(self) -> str:
         d = {
+            "physics": to_mapping(self.physics) if self.physics is not None else None,
             "brain": to_mapping(self.brain),
             "world": to_mapping(self.world),
             "episodes": self.episodes,
@@ -65,6 +69,8 @@ class RunSpec:
     def cost(self) -> float:
         """A rough relative cost, to start the longest runs first."""
         planner = "mb" in self.brain.systems
+        if self.physics is not None:
+            return self.episodes * 400.0
         return (self.episodes + 4 * self.reversal_episodes) * (30.0 if planner else 1.0)
 
 
@@ -72,6 +78,8 @@ def execute(spec: RunSpec) -> dict[str, np.ndarray]:
     """Run ``spec`` (in any process) and return its per-episode and per-step arrays."""
     from scenarios.engine import run_hex
 
+    if spec.physics is not None:
+        return _execute_physics(spec)
     world_ss, agent_ss = np.random.SeedSequence(spec.seed).spawn(2)
     agent = Agent(spec.brain, agent_rngs(agent_ss), record=False)
     rng = np.random.default_rng(world_ss)
@@ -98,6 +106,44 @@ def execute(spec: RunSpec) -> dict[str, np.ndarray]:
         "seconds": np.array(time.perf_counter() - t0),
     }
     return out
+
+
+def _execute_physics(spec: RunSpec) -> dict[str, np.ndarray]:
+    """A physics run with the objects: per-episode results plus obstacle contacts."""
+    from controllers.base import Transition
+    from robotsim.physics import PhysicsWorld
+
+    assert spec.physics is not None
+    world_ss, agent_ss = np.random.SeedSequence(spec.seed).spawn(2)
+    agent = Agent(spec.brain, agent_rngs(agent_ss), record=False)
+    world = PhysicsWorld(spec.world, spec.physics, np.random.default_rng(world_ss))
+    n = spec.episodes
+    steps = np.zeros(n, np.int64)
+    total = np.zeros(n)
+    reason = np.zeros(n, np.int8)
+    sys_steps = np.zeros((n, 3), np.int32)
+    contacts = np.zeros(n, np.int32)
+    step_system: list[int] = []
+    t0 = time.perf_counter()
+    for e in range(n):
+        p = world.reset()
+        agent.episode_start()
+        while not p.done:
+            a = agent.act(p)
+            nxt = world.step(a)
+            agent.observe(Transition(p, a, nxt))
+            steps[e] += 1
+            total[e] += nxt.reward
+            sys_steps[e, agent.last_system] += 1
+            step_system.append(int(agent.last_system))
+            p = nxt
+        reason[e] = int(p.reason)
+        contacts[e] = world.contacts
+    return {
+        "steps": steps, "reward_sum": total, "reason": reason, "system_steps": sys_steps,
+        "step_system": np.asarray(step_system, np.int8), "contacts": contacts,
+        "seconds": np.array(time.perf_counter() - t0),
+    }  # fmt: skip
 
 
 class RunStore:

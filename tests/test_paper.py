@@ -201,3 +201,39 @@ def test_a_failing_run_is_reported_and_the_others_kept(
     report = R.run_all(specs, store, workers=1, progress=False)
     assert list(report.failed) == [specs[1].key] and "boom" in report.failed[specs[1].key]
     assert store.has(specs[0]) and store.has(specs[2]) and not store.has(specs[1])
+
+
+def test_robustness_sweep_and_report_section(quick_report: Path, tmp_path: Path) -> None:
+    from scenarios.reproduce import refresh_report
+    from scenarios.robustness import run_robustness
+
+    cfg = tmp_path / "robust.toml"
+    cfg.write_text(
+        "episodes = 12\nseeds = 2\nmax_steps = 30\ntransfer_starts = 8\ntransfer_population = 4\n"
+        "transfer_generations = 2\ntransfer_episodes = 2\ntransfer_steps = 15\n"
+    )
+    out = quick_report / "robustness"
+    outcomes = run_robustness(out, quick=True, progress=False, config=cfg)
+    assert {o.name for o in outcomes} == {"robustness", "transfer"}
+    assert (out / "robustness.png").stat().st_size > 5000 and (out / "robustness.csv").exists()
+    rows = (out / "robustness.csv").read_text().splitlines()
+    assert rows[0].startswith(
+        "source,level,arm,seed,mean_fear,escaped_distance,escaped_hidden,timeout"
+    )
+    assert all(c.numbers for o in outcomes for c in o.checks)
+    n_runs = len(list((out / "runs").glob("*.npz")))
+    assert n_runs == 6 * 3 * 2  # 5 sources x 1 level + the shared level 0, 3 arms, 2 seeds
+    mtimes = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.npz")}
+    run_robustness(out, quick=True, progress=False, config=cfg)  # resumes: nothing recomputed
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.npz")} == mtimes
+    html = refresh_report(quick_report).read_text()
+    assert "Beyond the paper" in html and "robustness/robustness.png" in html
+
+
+def test_robustness_bad_config(tmp_path: Path) -> None:
+    from scenarios.robustness import run_robustness
+
+    cfg = tmp_path / "r.toml"
+    cfg.write_text("episodes = 10\nnoise_level = 3\n")
+    with pytest.raises(ConfigError, match="unknown key 'noise_level'"):
+        run_robustness(tmp_path / "o", config=cfg, progress=False)
