@@ -95,9 +95,9 @@ class VideoWriter:
         """Stop and delete the partial file."""
         if self._open:
             self._open = False
-            try:
-                self._gen.close()
-            except Exception:
+            try:  # imageio-ffmpeg kills ffmpeg (instead of waiting for it) on a KeyboardInterrupt
+                self._gen.throw(KeyboardInterrupt)
+            except (KeyboardInterrupt, StopIteration, RuntimeError, OSError):
                 pass
         self.tmp.unlink(missing_ok=True)
 

@@ -243,14 +243,14 @@ def test_killed_recording_leaves_no_file(tmp_path: Path) -> None:
     cmd = [sys.executable, "-m", "scenarios.cli", "video", "--train-episodes", "0", "--episodes", "50",
            "--max-steps", "200", "--out", str(target)]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 60
-    while time.time() < deadline and not any(
-        p.name.endswith(".partial.mp4") for p in tmp_path.iterdir()
-    ):
+    partial = tmp_path / ".v.partial.mp4"
+    deadline = time.time() + 180
+    # interrupt it while it is encoding (past start-up and compilation)
+    while time.time() < deadline and not (partial.exists() and partial.stat().st_size > 2000):
         time.sleep(0.2)
-    time.sleep(1.0)
+    assert partial.exists(), "the recording never started"
     proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=60)
+    assert proc.wait(timeout=60) == 130
     assert not target.exists()
     assert [p for p in tmp_path.iterdir() if p.suffix == ".mp4"] == []
 
