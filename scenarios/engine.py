@@ -32,6 +32,7 @@ class EpisodeTable:
     reward_sum: np.ndarray  # float64
     reason: np.ndarray  # int64 Termination code
     system_steps: np.ndarray  # int64 (n, 3): steps controlled by pav, mf, mb
+    contacts: np.ndarray  # int64: prey-obstacle contacts (physics world; 0 on the grid)
 
     @property
     def mean_fear(self) -> np.ndarray:
@@ -260,4 +261,6 @@ def run_hex(
     arb.d_pos, arb.d_neg = float(filters[0]), float(filters[1])
     assert ac.v.shape == (N_STATES,)
     steps = StepTable(*(a[:n] for a in logs)) if log_steps else None
-    return EpisodeTable(ep_steps, ep_reward, ep_reason, ep_system), steps
+    return EpisodeTable(
+        ep_steps, ep_reward, ep_reason, ep_system, np.zeros(episodes, np.int64)
+    ), steps

@@ -110,39 +110,20 @@ def execute(spec: RunSpec) -> dict[str, np.ndarray]:
 
 def _execute_physics(spec: RunSpec) -> dict[str, np.ndarray]:
     """A physics run with the objects: per-episode results plus obstacle contacts."""
-    from controllers.base import Transition
     from robotsim.physics import PhysicsWorld
+    from scenarios.train import _python_world
 
     assert spec.physics is not None
     world_ss, agent_ss = np.random.SeedSequence(spec.seed).spawn(2)
     agent = Agent(spec.brain, agent_rngs(agent_ss), record=False)
     world = PhysicsWorld(spec.world, spec.physics, np.random.default_rng(world_ss))
-    n = spec.episodes
-    steps = np.zeros(n, np.int64)
-    total = np.zeros(n)
-    reason = np.zeros(n, np.int8)
-    sys_steps = np.zeros((n, 3), np.int32)
-    contacts = np.zeros(n, np.int32)
-    step_system: list[int] = []
     t0 = time.perf_counter()
-    for e in range(n):
-        p = world.reset()
-        agent.episode_start()
-        while not p.done:
-            a = agent.act(p)
-            nxt = world.step(a)
-            agent.observe(Transition(p, a, nxt))
-            steps[e] += 1
-            total[e] += nxt.reward
-            sys_steps[e, agent.last_system] += 1
-            step_system.append(int(agent.last_system))
-            p = nxt
-        reason[e] = int(p.reason)
-        contacts[e] = world.contacts
+    ep, log = _python_world(agent, world, spec.episodes, log_steps=True)
+    assert log is not None
     return {
-        "steps": steps, "reward_sum": total, "reason": reason, "system_steps": sys_steps,
-        "step_system": np.asarray(step_system, np.int8), "contacts": contacts,
-        "seconds": np.array(time.perf_counter() - t0),
+        "steps": ep.steps, "reward_sum": ep.reward_sum, "reason": ep.reason.astype(np.int8),
+        "system_steps": ep.system_steps.astype(np.int32), "step_system": log.system.astype(np.int8),
+        "contacts": ep.contacts.astype(np.int32), "seconds": np.array(time.perf_counter() - t0),
     }  # fmt: skip
 
 

@@ -116,6 +116,7 @@ def _python_world(
     total = np.zeros(episodes)
     reason = np.zeros(episodes, np.int64)
     sys_steps = np.zeros((episodes, 3), np.int64)
+    contacts = np.zeros(episodes, np.int64)
     for e in range(episodes):
         p = world.reset()
         agent.episode_start()
@@ -128,12 +129,13 @@ def _python_world(
             sys_steps[e, agent.last_system] += 1
             p = nxt
         reason[e] = int(p.reason)
+        contacts[e] = getattr(world, "contacts", 0)
     log = None
     if log_steps and agent.log is not None:
         arr = agent.log.as_arrays()
         log = StepTable(arr["system"], arr["delta"], arr["d_pos"], arr["d_neg"], arr["reward"])
         agent.log = None
-    return EpisodeTable(steps, total, reason, sys_steps), log
+    return EpisodeTable(steps, total, reason, sys_steps, contacts), log
 
 
 def train(
