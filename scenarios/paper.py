@@ -27,6 +27,7 @@ from controllers.arbitration import ArbitratorConfig
 from robotsim.config import ConfigError, check_range, from_mapping, load_toml, to_mapping
 from robotsim.hexworld import WorldConfig
 from scenarios.runner import RunSpec
+from scenarios.train import CSV_FIELDS
 
 EXPERIMENTS = ("fig3", "fig4", "fig5", "fig6", "table1", "fig7", "fig8")
 #: Table I of the paper: average reward increase for the first e episodes.
@@ -266,18 +267,7 @@ def write_rows(
     return rows
 
 
-CSV_HEADER = [
-    "experiment",
-    "arm",
-    "seed",
-    "episode",
-    "steps",
-    "mean_fear",
-    "reason",
-    "share_pav",
-    "share_mf",
-    "share_mb",
-]
+CSV_HEADER = ["experiment", "arm", *CSV_FIELDS]
 
 
 def save_csv(path: Path, rows: list[list[Any]]) -> None:
