@@ -16,7 +16,7 @@ FORBIDDEN = re.compile(
 )
 
 
-@pytest.mark.parametrize("package", ["robotsim", "controllers"])
+@pytest.mark.parametrize("package", ["robotsim", "controllers", "scenarios"])
 def test_no_global_random_calls(package: str) -> None:
     offenders = []
     for path in sorted((ROOT / package).rglob("*.py")):
