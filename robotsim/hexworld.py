@@ -38,6 +38,14 @@ RewardMode = Literal["fear", "reversed", "neutral"]
 #: Padded target cells: area columns/rows -1..7, so that targets outside the arena exist.
 _PAD = A.AREAS_PER_SIDE + 2
 
+# For the hot path of HexWorld.step: module constants and the NamedTuple's own
+# constructor (tuple.__new__ skips the generated __new__'s Python frame).
+_RUNNING = Termination.NONE
+_ESCAPED_DISTANCE = Termination.ESCAPED_DISTANCE
+_ESCAPED_HIDDEN = Termination.ESCAPED_HIDDEN
+_TIMEOUT = Termination.TIMEOUT
+_new_percept = tuple.__new__
+
 
 @dataclass(frozen=True)
 class WorldConfig:
@@ -248,6 +256,26 @@ class HexWorld:
         self._max_steps = config.max_steps
         self._prey_moves = 2 if config.schedule == "paper" else 1
         self._alternating = config.schedule == "alternating"
+        t = self.tables
+        # What step() reads, unpacked from one tuple: cheaper than ~15 attribute loads.
+        self._lookup = (
+            t.py_target,
+            t.py_tile_area,
+            t.py_prey_step,
+            t.py_chase,
+            t.n_tiles,
+            t.py_cx,
+            t.py_cy,
+            t.py_los,
+            t.py_pair_code,
+            t.py_neighbourhood,
+            t.py_fear_band,
+            self._levels,
+            self._escape,
+            self._max_steps,
+            self._prey_moves,
+            self._alternating,
+        )
         self.prey = -1
         self.predator = -1
         self.steps = 0
@@ -274,7 +302,7 @@ class HexWorld:
         self.steps = 0
         self.last_action = -1
         self.reason = Termination.NONE
-        self.percept = self._observe(check_end=False)
+        self.percept = self._start_percept()
         return self.percept
 
     def draw_starts(self, n: int) -> np.ndarray:
@@ -295,22 +323,66 @@ class HexWorld:
             raise ValueError(f"action must be an integer in 0..8 (a Moore cell), got {action!r}")
         if self.reason:
             raise RuntimeError("the episode has ended; call reset() before step()")
-        t = self.tables
-        prey, predator = self.prey, self.predator
-        target = t.py_target[t.py_tile_area[prey] * 9 + action]
-        step_table = t.py_prey_step
-        for _ in range(self._prey_moves):
-            nxt = step_table[prey * 81 + target]
+        (
+            target_of,
+            area_of,
+            step_of,
+            chase_of,
+            n,
+            cx,
+            cy,
+            los,
+            pair_code,
+            neighbourhood,
+            fear_band,
+            levels,
+            escape,
+            max_steps,
+            prey_moves,
+            alternating,
+        ) = self._lookup
+        prey, predator, steps = self.prey, self.predator, self.steps
+        target = target_of[area_of[prey] * 9 + action]
+        for _ in range(prey_moves):
+            nxt = step_of[prey * 81 + target]
             if nxt == predator:
                 nxt = self._prey_move_around(prey, target, predator)
             prey = nxt
-        if not self._alternating or self.steps & 1:
-            predator = t.py_chase[predator * t.n_tiles + prey]
-        self.prey, self.predator = prey, predator
-        self.steps += 1
+        if not alternating or steps & 1:
+            predator = chase_of[predator * n + prey]
+        steps += 1
+        self.prey, self.predator, self.steps = prey, predator, steps
         self.last_action = action
-        self.percept = self._observe(check_end=True)
-        return self.percept
+        # The new percept, built inline: this is the hot path of every Python-side run.
+        k = prey * n + predator
+        distance = math.hypot(cx[prey] - cx[predator], cy[prey] - cy[predator])
+        if distance > escape:
+            reason = _ESCAPED_DISTANCE
+        elif not los[k]:
+            reason = _ESCAPED_HIDDEN
+        elif steps == max_steps:
+            reason = _TIMEOUT
+        else:
+            reason = _RUNNING
+        self.reason = reason
+        prey_area = area_of[prey]
+        predator_area = area_of[predator]
+        percept = self.percept = _new_percept(
+            Percept,
+            (
+                prey_area * 24 + pair_code[k],
+                neighbourhood[prey_area * 49 + predator_area],
+                levels[fear_band[k]],
+                distance,
+                prey,
+                predator,
+                prey_area,
+                predator_area,
+                reason,
+                steps,
+            ),
+        )
+        return percept
 
     # -- internals -----------------------------------------------------------------------
     def _prey_move_around(self, prey: int, target: int, predator: int) -> int:
@@ -325,34 +397,14 @@ class HexWorld:
                 return tile
         return prey
 
-    def _observe(self, check_end: bool) -> Percept:
+    def _start_percept(self) -> Percept:
+        """The percept at a fresh start: the fear felt there, no step taken yet."""
         t = self.tables
         prey, predator = self.prey, self.predator
         k = prey * t.n_tiles + predator
         distance = math.hypot(t.py_cx[prey] - t.py_cx[predator], t.py_cy[prey] - t.py_cy[predator])
-        reason = Termination.NONE
-        if check_end:
-            if distance > self._escape:
-                reason = Termination.ESCAPED_DISTANCE
-            elif not t.py_los[k]:
-                reason = Termination.ESCAPED_HIDDEN
-            elif self.steps == self._max_steps:
-                reason = Termination.TIMEOUT
-            self.reason = reason
-        prey_area = t.py_tile_area[prey]
-        predator_area = t.py_tile_area[predator]
-        return Percept(
-            prey_area * 24 + t.py_pair_code[k],
-            t.py_neighbourhood[prey_area * 49 + predator_area],
-            self._levels[t.py_fear_band[k]],
-            distance,
-            prey,
-            predator,
-            prey_area,
-            predator_area,
-            reason,
-            self.steps,
-        )
+        reward = self._levels[t.py_fear_band[k]]
+        return t.percept(prey, predator, reward, distance, Termination.NONE, 0)
 
 
 def _as_action(action: object) -> int:
