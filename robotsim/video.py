@@ -1,8 +1,9 @@
 """Browser-playable MP4 (H.264, yuv420p, moov atom first) through imageio-ffmpeg, written atomically.
 
 OpenCV's own writer cannot encode H.264 from the pip wheels, so frames go to the
-ffmpeg binary that ships with ``imageio-ffmpeg`` (BGR frames in, no conversion in
-Python; ffmpeg encodes in its own process, in parallel with the rendering). The
+ffmpeg binary that ships with ``imageio-ffmpeg``: BGR frames are converted to I420
+with OpenCV here and piped to ffmpeg, which encodes in its own process, in
+parallel with the rendering. The
 video is written under a temporary name and renamed when complete, so an
 interrupted recording never leaves a half-written file under the final name.
 """
@@ -15,6 +16,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
+import cv2
 import numpy as np
 
 
@@ -60,7 +62,7 @@ class VideoWriter:
         self._gen: Any = imageio_ffmpeg.write_frames(
             str(self.tmp),
             (width, height),
-            pix_fmt_in="bgr24",
+            pix_fmt_in="yuv420p",
             pix_fmt_out="yuv420p",
             fps=fps,
             codec="libx264",
@@ -77,7 +79,9 @@ class VideoWriter:
             raise ValueError(
                 f"frame must be uint8 of shape ({self.height}, {self.width}, 3), got {frame.dtype} {frame.shape}"
             )
-        self._gen.send(np.ascontiguousarray(frame))
+        # BGR -> I420 here (OpenCV, BT.601 limited range as decoders assume): half the bytes
+        # through the pipe, and more exact than ffmpeg's default swscale (greys stay grey).
+        self._gen.send(cv2.cvtColor(frame, cv2.COLOR_BGR2YUV_I420))
         self.frames += 1
 
     def close(self) -> Path:

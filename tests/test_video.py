@@ -183,6 +183,24 @@ def test_mp4_decodes_back_as_h264(sample_video: tuple[Path, dict]) -> None:
     assert (path.parent / "escape.gif").stat().st_size > 1000
 
 
+def test_colours_survive_encoding(tmp_path: Path) -> None:
+    # The style's colours, as flat blocks: decoded back (as a browser would, BT.601
+    # limited range), each is within a few levels of what was drawn, greys stay grey.
+    style = RenderStyle()
+    colours = [style.prey, style.predator, style.obstacle, style.free, style.background, style.text]
+    frame = np.zeros((64, 32 * len(colours), 3), np.uint8)
+    for i, c in enumerate(colours):
+        frame[:, 32 * i : 32 * (i + 1)] = c
+    with VideoWriter(tmp_path / "c.mp4", frame.shape[1], frame.shape[0], crf=18) as w:
+        for _ in range(3):
+            w.write(frame)
+    ok, back = cv2.VideoCapture(str(tmp_path / "c.mp4")).read()
+    assert ok
+    for i, c in enumerate(colours):
+        got = back[32, 32 * i + 16].astype(int)
+        assert np.abs(got - np.array(c)).max() <= 4, (c, got.tolist())
+
+
 def test_video_plays_in_headless_chromium(sample_video: tuple[Path, dict]) -> None:
     path, _ = sample_video
     report, log = run_page(video_page(path.parent, path.name))
