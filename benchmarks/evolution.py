@@ -80,9 +80,9 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         print(
             f"{label + ' population':20s} fast generation {g * 1000:8.1f} ms   step-by-step {s:8.2f} s   ratio {s / g:8.0f} x"
         )
-    shipped = load_genome(shipped_weights_path())[2].get("wall_seconds")
     print(
-        f"the full {cfg.population} x {cfg.generations} run of the shipped weights took {shipped} s "
+        f"the full {cfg.population} x {cfg.generations} run of the shipped weights took "
+        f"{results['shipped_run_s']:.0f} s "
         "(target <= 300 s; later generations run faster than these: fitter nets escape sooner)"
     )
     return results
