@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import Any
 
 import numba
 import numpy as np
@@ -223,6 +224,10 @@ class HexGrid:
             arr.setflags(write=False)
         self._los: np.ndarray | None = None
         self._chase: np.ndarray | None = None
+
+    def __reduce__(self) -> tuple[Any, tuple[Map, int]]:
+        # Pickled as its recipe: the tables are derived data (tens of MB) and cached.
+        return hex_grid, (self.map, self.tiles_across)
 
     def __repr__(self) -> str:
         return (

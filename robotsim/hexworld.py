@@ -22,7 +22,7 @@ import functools
 import math
 from array import array
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -113,6 +113,7 @@ class WorldTables:
 
     def __init__(self, grid: HexGrid, start_max_distance: float, predator_wins_area: bool) -> None:
         self.grid = grid
+        self._recipe = (grid, start_max_distance, predator_wins_area)
         side = grid.side
         n = grid.n_tiles
         self.n_tiles = n
@@ -161,6 +162,10 @@ class WorldTables:
         ]
         nb = self.neighbourhood.reshape(A.N_AREAS * A.N_AREAS, A.NEIGHBOURHOOD_SIZE)
         self.py_neighbourhood = [nb[k] for k in range(len(nb))]
+
+    def __reduce__(self) -> tuple[Any, tuple[HexGrid, float, bool]]:
+        # Pickled as its recipe (a world pickles in kilobytes, not tens of MB).
+        return world_tables, self._recipe
 
     def percept(
         self,
@@ -248,6 +253,17 @@ class HexWorld:
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         self.config = config
         self.rng = rng
+        self._derive()
+        self.prey = -1
+        self.predator = -1
+        self.steps = 0
+        self.reason = Termination.NONE
+        self.last_action = -1
+        self.percept: Percept | None = None
+
+    def _derive(self) -> None:
+        """Everything that follows from the config: tables and hot-path constants."""
+        config = self.config
         self.grid = config.grid
         self.side = self.grid.side
         self.tables = world_tables(self.grid, config.start_max_distance, config.predator_wins_area)
@@ -276,12 +292,28 @@ class HexWorld:
             self._prey_moves,
             self._alternating,
         )
-        self.prey = -1
-        self.predator = -1
-        self.steps = 0
-        self.reason = Termination.NONE
-        self.last_action = -1
-        self.percept: Percept | None = None
+
+    # Pickled without what _derive() rebuilds: a world pickles in kilobytes.
+    _DERIVED = frozenset(
+        {
+            "grid",
+            "side",
+            "tables",
+            "_levels",
+            "_escape",
+            "_max_steps",
+            "_prey_moves",
+            "_alternating",
+            "_lookup",
+        }
+    )
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {k: v for k, v in self.__dict__.items() if k not in self._DERIVED}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._derive()
 
     # -- episode control -------------------------------------------------------------
     def reset(self, start: tuple[int, int] | None = None) -> Percept:

@@ -27,7 +27,7 @@ import math
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pymunk
@@ -260,23 +260,7 @@ class PhysicsWorld:
         self.config = config
         self.physics = physics
         self.rng = rng
-        self.grid = config.grid
-        self.side = self.grid.side
-        self.tables: WorldTables = world_tables(
-            self.grid, config.start_max_distance, config.predator_wins_area
-        )
-        radius = max(physics.prey.radius, physics.predator.radius)
-        self.clear = clearance_mask(self.grid, radius * 1.05)
-        ok = self.tables.start_ok & self.clear[:, None] & self.clear[None, :]
-        self._start_prey = np.flatnonzero(ok.any(axis=1))
-        if len(self._start_prey) == 0:
-            raise MapError(
-                f"map {self.grid.map.name!r}: no start for robots of radius {radius} m: every free tile is "
-                "closer than that to an obstacle or wall (or no two such tiles see each other)"
-            )
-        self._start_ok = ok
-        self._levels = config.reward_levels
-        self._escape = config.escape_distance * self.side
+        self._derive()
         self.space: pymunk.Space | None = None
         self.prey: _Robot | None = None
         self.predator: _Robot | None = None
@@ -290,6 +274,43 @@ class PhysicsWorld:
         self.on_tick: Callable[[PhysicsWorld], None] | None = None
         """Called after every control period (e.g. to record video frames); must not
         change the world."""
+
+    def _derive(self) -> None:
+        """Everything that follows from the configs: tables, clearance, start pairs."""
+        self.grid = self.config.grid
+        self.side = self.grid.side
+        self.tables: WorldTables = world_tables(
+            self.grid, self.config.start_max_distance, self.config.predator_wins_area
+        )
+        radius = max(self.physics.prey.radius, self.physics.predator.radius)
+        self.clear = clearance_mask(self.grid, radius * 1.05)
+        ok = self.tables.start_ok & self.clear[:, None] & self.clear[None, :]
+        self._start_prey = np.flatnonzero(ok.any(axis=1))
+        if len(self._start_prey) == 0:
+            raise MapError(
+                f"map {self.grid.map.name!r}: no start for robots of radius {radius} m: every free tile is "
+                "closer than that to an obstacle or wall (or no two such tiles see each other)"
+            )
+        self._start_ok = ok
+        self._levels = self.config.reward_levels
+        self._escape = self.config.escape_distance * self.side
+
+    # Pickled without what _derive() rebuilds, and without the on_tick hook (often a
+    # closure). The pymunk space is pickled with it; a copy taken at an episode start
+    # continues bit for bit, one taken mid-episode may drift: Chipmunk's cached
+    # contact impulses are not part of pymunk's pickled state.
+    _DERIVED = frozenset(
+        {"grid", "side", "tables", "clear", "_start_prey", "_start_ok", "_levels", "_escape"}
+    )
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = {k: v for k, v in self.__dict__.items() if k not in self._DERIVED}
+        state["on_tick"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._derive()
 
     # -- episodes ---------------------------------------------------------------------------
     def reset(self, start: tuple[int, int] | None = None) -> Percept:
@@ -326,11 +347,8 @@ class PhysicsWorld:
             CT_PREDATOR,
         )
         self.contacts = 0
-
-        def count(arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
-            self.contacts += 1
-
-        space.on_collision(CT_PREY, CT_OBSTACLE, begin=count)
+        # A bound method, not a closure: the world (space included) stays picklable.
+        space.on_collision(CT_PREY, CT_OBSTACLE, begin=self._count_contact)
         self.space = space
         noise = self.physics.noise
         self._predator_scale = 1.0 + (
@@ -448,6 +466,9 @@ class PhysicsWorld:
         if n.pose_heading:
             h += float(self.rng.normal(0.0, n.pose_heading))
         return x, y, h
+
+    def _count_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        self.contacts += 1
 
     def _observe(self, check_end: bool) -> Percept:
         assert self.space is not None and self.prey is not None and self.predator is not None
