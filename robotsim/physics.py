@@ -297,8 +297,8 @@ class PhysicsWorld:
 
     # Pickled without what _derive() rebuilds, and without the on_tick hook (often a
     # closure). The pymunk space is pickled with it; a copy taken at an episode start
-    # continues bit for bit, one taken mid-episode may drift: Chipmunk's cached
-    # contact impulses are not part of pymunk's pickled state.
+    # continues bit for bit, one taken mid-episode may drift: Chipmunk's warm-start
+    # impulses (drive joints, contacts) are not part of pymunk's pickled state.
     _DERIVED = frozenset(
         {"grid", "side", "tables", "clear", "_start_prey", "_start_ok", "_levels", "_escape"}
     )
