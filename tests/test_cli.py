@@ -45,3 +45,28 @@ def test_train_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
         main(["train", "--map", "atlantis", "--pavlovian", "random", "--out", str(tmp_path)]) == 2
     )
     assert "unknown map" in capsys.readouterr().err
+
+
+def test_evolve_and_resume(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    args = ["evolve", "--population", "12", "--map", "open", "--checkpoint-every", "2"]
+    out = str(tmp_path / "evo")
+    assert main([*args, "--generations", "3", "--out", out]) == 0
+    assert main([*args, "--generations", "5", "--out", out, "--resume"]) == 0
+    assert "generation 5/5" in capsys.readouterr().out
+    rows = (tmp_path / "evo" / "history.csv").read_text().splitlines()
+    assert rows[0] == "generation,best,mean,worst" and len(rows) == 6
+    assert (tmp_path / "evo" / "best_genome.npz").exists()
+
+
+def test_assess_pavlovian(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "assess.json"
+    assert main(["assess-pavlovian", "--starts", "50", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "50 held-out" in text and "heuristic" in text and "random" in text
+    assert '"pavlovian"' in out.read_text()
+
+
+def test_depth_study(tmp_path: Path) -> None:
+    args = ["depth-study", "--population", "8", "--generations", "2", "--out", str(tmp_path)]
+    assert main(args) == 0
+    assert (tmp_path / "depth.json").read_text().count('"net"') == 3
