@@ -23,6 +23,7 @@ from controllers.base import Transition
 from controllers.pavlovian import PavlovianNet, load_genome, shipped_weights_path
 from controllers.planner import MonteCarloPlanner, PlannerConfig
 from robotsim.config import ConfigError, check_range
+from robotsim.files import atomic_path
 from robotsim.percept import Percept
 
 
@@ -216,10 +217,8 @@ def save_tables(agent: Agent, path: str | Path) -> None:
         arrays["pav_genome"] = agent.pavlovian.genome()
         arrays["pav_hidden"] = np.asarray(agent.pavlovian.hidden, dtype=np.int64)
     target = Path(path)
-    tmp = target.with_name(target.name + ".tmp")
-    with tmp.open("wb") as fh:
+    with atomic_path(target) as tmp, tmp.open("wb") as fh:
         np.savez(fh, **arrays)  # type: ignore[arg-type]
-    tmp.replace(target)
 
 
 def load_tables(agent: Agent, path: str | Path) -> None:

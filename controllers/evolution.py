@@ -37,6 +37,7 @@ from controllers.pavlovian import WeightsError, genome_length, save_genome
 from robotsim import hexkernel as K
 from robotsim.areas import N_ACTIONS, N_AREAS
 from robotsim.config import ConfigError, check_range, to_mapping
+from robotsim.files import atomic_path
 from robotsim.hexworld import HexWorld, WorldConfig, world_tables
 
 CHECKPOINT_FORMAT = "robotsim-ga-checkpoint/1"
@@ -329,8 +330,7 @@ class EvolutionState:
 
 
 def _save_checkpoint(path: Path, cfg: EvolutionConfig, state: EvolutionState) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("wb") as fh:
+    with atomic_path(path) as tmp, tmp.open("wb") as fh:
         np.savez(
             fh,
             format=np.array(CHECKPOINT_FORMAT),
@@ -344,7 +344,6 @@ def _save_checkpoint(path: Path, cfg: EvolutionConfig, state: EvolutionState) ->
         )
         fh.flush()
         os.fsync(fh.fileno())
-    tmp.replace(path)
 
 
 def load_checkpoint(path: Path, cfg: EvolutionConfig) -> EvolutionState:
@@ -392,13 +391,11 @@ def load_checkpoint(path: Path, cfg: EvolutionConfig) -> EvolutionState:
 
 
 def write_history(path: Path, history: np.ndarray) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", newline="") as fh:
+    with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["generation", "best", "mean", "worst"])
         for g, (b, m, lo) in enumerate(history):
             w.writerow([g, repr(float(b)), repr(float(m)), repr(float(lo))])
-    tmp.replace(path)
 
 
 def evolve(

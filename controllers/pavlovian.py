@@ -30,6 +30,7 @@ import torch
 
 from controllers.base import Transition
 from robotsim.areas import N_ACTIONS, NEIGHBOURHOOD_SIZE
+from robotsim.files import atomic_path
 from robotsim.percept import Percept
 
 FORMAT = "robotsim-pavlovian-genome/1"
@@ -204,8 +205,7 @@ def save_genome(
     if g.shape != (genome_length(hidden),):
         raise WeightsError(f"genome of shape {g.shape} does not fit hidden layers {tuple(hidden)}")
     p = Path(path)
-    tmp = p.with_name(p.name + ".tmp")
-    with tmp.open("wb") as fh:
+    with atomic_path(p) as tmp, tmp.open("wb") as fh:
         np.savez(
             fh,
             format=np.array(FORMAT),
@@ -213,7 +213,6 @@ def save_genome(
             hidden=np.asarray(hidden, dtype=np.int64),
             meta=np.array(json.dumps(meta or {}, sort_keys=True)),
         )
-    tmp.replace(p)
 
 
 def load_genome(

@@ -35,6 +35,7 @@ import numpy as np
 from controllers.agent import Agent, BrainConfig, agent_rngs
 from controllers.base import Transition
 from robotsim.config import ConfigError, check_range, from_mapping, load_toml
+from robotsim.files import atomic_path
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.maps import MapError
 from robotsim.percept import Termination
@@ -314,9 +315,8 @@ def junit_xml(suite: Suite, results: list[ScenarioResult], path: Path) -> None:
         elif r.failures:
             el = ET.SubElement(tc, "failure", message="; ".join(r.failures), type="threshold")
             el.text = "\n".join(r.failures)
-    tmp = path.with_name(path.name + ".tmp")
-    ET.ElementTree(root).write(tmp, encoding="utf-8", xml_declaration=True)
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        ET.ElementTree(root).write(tmp, encoding="utf-8", xml_declaration=True)
 
 
 def check(

@@ -8,6 +8,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from robotsim.config import ConfigError
+from robotsim.files import write_text_atomic
 from robotsim.maps import MapError
 
 Handler = Callable[[argparse.Namespace], int]
@@ -138,7 +139,7 @@ def _cmd_assess(args: argparse.Namespace) -> int:
     if args.out:
         out = Path(args.out)
         _check_writable(out)
-        out.write_text(json.dumps(res, indent=1))
+        write_text_atomic(out, json.dumps(res, indent=1))
         print(f"wrote {out}")
     return 0
 
@@ -159,7 +160,7 @@ def _cmd_depth(args: argparse.Namespace) -> int:
             f"{r['net']:26s} {r['genes']:5d} {r['training_fitness']:9.4f} {r['held_out_fitness']:12.4f} "
             f"{r['held_out_mean_fear']:9.3f} {r['held_out_escape_rate']:8.1%}"
         )
-    (out / "depth.json").write_text(json.dumps(rows, indent=1))
+    write_text_atomic(out / "depth.json", json.dumps(rows, indent=1))
     return 0
 
 

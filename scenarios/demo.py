@@ -15,6 +15,7 @@ from tqdm import tqdm
 
 from controllers.base import Controller, RandomController
 from controllers.heuristic import EscapeHeuristic
+from robotsim.files import atomic_path, write_text_atomic
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.maps import builtin_maps
 from scenarios.rollout import run_episodes
@@ -46,12 +47,10 @@ def run_demo(out: Path, episodes: int = 1000, seed: int = 0) -> Path:
                 }
             )
     csv_path = out / "demo_episodes.csv"
-    tmp = csv_path.with_suffix(".csv.tmp")
-    with tmp.open("w", newline="") as fh:
+    with atomic_path(csv_path) as tmp, tmp.open("w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    tmp.replace(csv_path)
     lines = ["map       policy      mean fear/step  escaped  timeout"]
     for map_name, policy in jobs:
         sel = [r for r in rows if r["map"] == map_name and r["policy"] == policy]
@@ -60,7 +59,7 @@ def run_demo(out: Path, episodes: int = 1000, seed: int = 0) -> Path:
         tmo = np.mean([r["reason"] == "timeout" for r in sel])
         lines.append(f"{map_name:9s} {policy:10s} {fear:15.3f} {esc:8.1%} {tmo:8.1%}")
     summary = "\n".join(lines)
-    (out / "summary.txt").write_text(summary + "\n")
+    write_text_atomic(out / "summary.txt", summary + "\n")
     print(summary)
     print(f"results written to {out}")
     return out

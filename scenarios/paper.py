@@ -25,6 +25,7 @@ import numpy as np
 from controllers.agent import BrainConfig
 from controllers.arbitration import ArbitratorConfig
 from robotsim.config import ConfigError, check_range, from_mapping, load_toml, to_mapping
+from robotsim.files import atomic_path
 from robotsim.hexworld import WorldConfig
 from scenarios.runner import RunSpec
 from scenarios.train import CSV_FIELDS
@@ -271,12 +272,10 @@ CSV_HEADER = ["experiment", "arm", *CSV_FIELDS]
 
 
 def save_csv(path: Path, rows: list[list[Any]]) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", newline="") as fh:
+    with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(CSV_HEADER)
         w.writerows(rows)
-    tmp.replace(path)
 
 
 # -- figures --------------------------------------------------------------------------------------
@@ -301,9 +300,8 @@ def _band(ax: Any, curves: np.ndarray, x0: int, colour: str, label: str) -> None
 
 
 def _save(fig: Any, path: Path) -> str:
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=120)
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120)
     _plt().close(fig)
     return path.name
 
@@ -448,12 +446,10 @@ def analyse_comparison(
 
 
 def write_table_csv(path: Path, rows: list[dict[str, Any]]) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", newline="") as fh:
+    with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    tmp.replace(path)
 
 
 def analyse_shares(
@@ -505,8 +501,7 @@ def analyse_shares(
         k = len(s) // 10
         rows.append([cfg.name, cfg.arms[0].name, seed, len(s), *(repr(float((s[:k] == c).mean())) for c in range(3)),
                      *(repr(float((s[-k:] == c).mean())) for c in range(3))])  # fmt: skip
-    tmp = out / f"{cfg.name}.csv.tmp"
-    with tmp.open("w", newline="") as fh:
+    with atomic_path(out / f"{cfg.name}.csv") as tmp, tmp.open("w", newline="") as fh:
         wr = csv.writer(fh)
         wr.writerow(
             [
@@ -523,7 +518,6 @@ def analyse_shares(
             ]
         )
         wr.writerows(rows)
-    tmp.replace(out / f"{cfg.name}.csv")
     o.csv = f"{cfg.name}.csv"
     return o
 

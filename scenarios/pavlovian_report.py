@@ -23,6 +23,7 @@ from controllers.base import Controller, RandomController
 from controllers.evolution import EvolutionConfig, FitnessEvaluator, evaluation_starts, evolve
 from controllers.heuristic import EscapeHeuristic
 from controllers.pavlovian import PavlovianNet, load_genome
+from robotsim.files import atomic_path
 from robotsim.hexworld import HexWorld, WorldConfig
 
 
@@ -98,10 +99,9 @@ def plot_history(
     ax.legend(loc="lower right", fontsize=8, frameon=False)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    tmp = out.with_name(out.stem + ".tmp.png")
-    fig.savefig(tmp)
-    plt.close(fig)
-    tmp.replace(out)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp)
+        plt.close(fig)
 
 
 def depth_study(

@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from robotsim.files import write_text_atomic
 from scenarios.paper import Outcome
 
 
@@ -140,7 +141,5 @@ def write_report(
     )
     parts.append("</body></html>")
     path = out / "report.html"
-    tmp = out / "report.html.tmp"
-    tmp.write_text("\n".join(parts), encoding="utf-8")
-    tmp.replace(path)
+    write_text_atomic(path, "\n".join(parts))
     return path

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from robotsim.config import ConfigError
+from robotsim.files import write_text_atomic
 from scenarios.paper import (
     EXPERIMENTS,
     ExperimentConfig,
@@ -66,9 +67,9 @@ def check_manifest(out: Path, configs: dict[str, ExperimentConfig], quick: bool)
                 "use another --out folder"
             )
     merged = {**old.get("experiments", {}), **{n: c.digest for n, c in configs.items()}}
-    tmp = path.with_name("manifest.json.tmp")
-    tmp.write_text(json.dumps({"experiments": merged, "quick": quick}, indent=1, sort_keys=True))
-    tmp.replace(path)
+    write_text_atomic(
+        path, json.dumps({"experiments": merged, "quick": quick}, indent=1, sort_keys=True)
+    )
 
 
 def reproduce(
@@ -150,9 +151,7 @@ def reproduce(
         o.name: {"holds": o.holds, "checks": [c.__dict__ for c in o.checks], "table": o.table}
         for o in outcomes
     }
-    tmp = out / "verdicts.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=1, default=float))
-    tmp.replace(out / "verdicts.json")
+    write_text_atomic(out / "verdicts.json", json.dumps(summary, indent=1, default=float))
     return outcomes
 
 
@@ -177,9 +176,7 @@ def _save_outcomes(
     data = {"meta": meta, "video": video, "outcomes": [
         {"name": o.name, "title": o.title, "claim": o.claim, "figure": o.figure, "csv": o.csv, "table": o.table,
          "notes": o.notes, "checks": [c.__dict__ for c in o.checks]} for o in outcomes]}  # fmt: skip
-    tmp = out / "outcomes.json.tmp"
-    tmp.write_text(json.dumps(data, indent=1, default=float))
-    tmp.replace(out / "outcomes.json")
+    write_text_atomic(out / "outcomes.json", json.dumps(data, indent=1, default=float))
 
 
 def refresh_report(out: Path) -> Path:

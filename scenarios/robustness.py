@@ -30,6 +30,7 @@ from controllers.base import Controller
 from controllers.evolution import EvolutionConfig, next_generation
 from controllers.pavlovian import PavlovianNet, genome_length, load_genome, shipped_weights_path
 from robotsim.config import check_range, from_mapping, load_toml, to_mapping
+from robotsim.files import atomic_path, write_text_atomic
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.percept import Termination
 from robotsim.physics import NoiseConfig, PhysicsConfig, PhysicsWorld
@@ -231,9 +232,7 @@ def transfer(cfg: RobustnessConfig, out: Path, progress: bool = True) -> dict[st
             "history": history,
         },
     }
-    tmp = cache.with_name(cache.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1))
-    tmp.replace(cache)
+    write_text_atomic(cache, json.dumps(data, indent=1))
     return data
 
 
@@ -320,8 +319,7 @@ def analyse(
     write_table_csv(out / "robustness.csv", rows)
     import csv
 
-    tmp = out / "robustness_episodes.csv.tmp"
-    with tmp.open("w", newline="") as fh:
+    with atomic_path(out / "robustness_episodes.csv") as tmp, tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(
             [
@@ -337,7 +335,6 @@ def analyse(
             ]
         )
         w.writerows(episode_rows)
-    tmp.replace(out / "robustness_episodes.csv")
     o.csv = "robustness.csv"
     return o
 
@@ -391,7 +388,5 @@ def run_robustness(out: Path, quick: bool = False, backend: str = "local", addre
         }
         for o in outcomes
     }
-    tmp = out / "verdicts.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=1, default=float))
-    tmp.replace(out / "verdicts.json")
+    write_text_atomic(out / "verdicts.json", json.dumps(summary, indent=1, default=float))
     return outcomes

@@ -26,6 +26,7 @@ import numpy as np
 
 from controllers.agent import Agent, BrainConfig, agent_rngs
 from robotsim.config import to_mapping
+from robotsim.files import atomic_path
 from robotsim.hexworld import WorldConfig
 from robotsim.physics import PhysicsConfig
 
@@ -142,10 +143,8 @@ class RunStore:
 
     def save(self, spec: RunSpec, arrays: dict[str, np.ndarray]) -> None:
         target = self.path(spec)
-        tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-        with tmp.open("wb") as fh:
+        with atomic_path(target) as tmp, tmp.open("wb") as fh:
             np.savez_compressed(fh, format=np.array(RESULT_FORMAT), **arrays)  # type: ignore[arg-type]
-        tmp.replace(target)
 
     def load(self, spec: RunSpec) -> dict[str, np.ndarray]:
         with np.load(self.path(spec), allow_pickle=False) as z:

@@ -17,6 +17,7 @@ from controllers.agent import Agent, BrainConfig, agent_rngs, save_tables
 from controllers.arbitration import System
 from controllers.base import Transition
 from robotsim.config import ConfigError, check_range, from_mapping, to_mapping
+from robotsim.files import atomic_path, write_text_atomic
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.percept import Termination
 from robotsim.physics import PhysicsConfig, PhysicsWorld
@@ -199,13 +200,11 @@ def write_csv(
     rows: Sequence[Mapping[str, Any]], path: Path, fields: tuple[str, ...] = CSV_FIELDS
 ) -> None:
     """Write rows atomically (temp file + rename); floats as shortest round-trip reprs."""
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", newline="") as fh:
+    with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(fields)
         for row in rows:
             w.writerow([repr(v) if isinstance(v, float) else v for v in (row[f] for f in fields)])
-    tmp.replace(path)
 
 
 def write_toml(data: Mapping[str, Any], path: Path) -> None:
@@ -235,9 +234,7 @@ def write_toml(data: Mapping[str, Any], path: Path) -> None:
             emit(v, f"{prefix}.{k}" if prefix else k)
 
     emit(data, "")
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text("\n".join(lines))
-    tmp.replace(path)
+    write_text_atomic(path, "\n".join(lines))
 
 
 def train_to_folder(cfg: TrainConfig, out: Path, progress: bool = True) -> RunResult:

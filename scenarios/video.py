@@ -20,6 +20,7 @@ from tqdm import tqdm
 from controllers.agent import Agent, BrainConfig, agent_rngs, load_tables
 from controllers.base import Transition
 from robotsim.config import ConfigError, check_range
+from robotsim.files import atomic_path
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.physics import PhysicsConfig, PhysicsWorld
 from robotsim.render import Frame, RenderStyle, frame_of, render
@@ -225,9 +226,8 @@ def make_video(
     if gif_path is not None:
         import imageio.v3 as iio
 
-        tmp = gif_path.with_name(f".{gif_path.stem}.partial.gif")
-        iio.imwrite(tmp, np.stack(gif_frames), extension=".gif", duration=100, loop=0)
-        tmp.replace(gif_path)
+        with atomic_path(gif_path) as tmp:
+            iio.imwrite(tmp, np.stack(gif_frames), extension=".gif", duration=100, loop=0)
         result["gif"] = str(gif_path)
     result["fps"] = fps
     return result

@@ -155,7 +155,7 @@ def test_killed_reproduction_resumes_with_finished_runs(tmp_path: Path) -> None:
     after = {p.name: p.stat().st_mtime_ns for p in runs.glob("*.npz")}
     assert all(after[n] == before[n] for n in before)  # finished runs were reused, not recomputed
     assert len(after) > len(before)
-    assert not list(runs.glob(".*.tmp"))
+    assert not list(runs.glob(".*.partial*"))
     del store
 
 
