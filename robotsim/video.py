@@ -3,9 +3,11 @@
 OpenCV's own writer cannot encode H.264 from the pip wheels, so frames go to the
 ffmpeg binary that ships with ``imageio-ffmpeg``: BGR frames are converted to I420
 with OpenCV here and piped to ffmpeg, which encodes in its own process, in
-parallel with the rendering. The
-video is written under a temporary name and renamed when complete, so an
-interrupted recording never leaves a half-written file under the final name.
+parallel with the rendering. The video is written under a temporary name and
+renamed when complete, so an interrupted recording never leaves a half-written
+file under the final name. (It keeps its own temporary file rather than
+:func:`robotsim.files.atomic_path`: the file stays open across many ``write``
+calls and ``abort`` must also stop ffmpeg.)
 """
 
 from __future__ import annotations
