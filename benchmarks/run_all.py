@@ -61,6 +61,7 @@ def main() -> None:
         "| benchmark | figure | baseline | ratio | target |",
         "|---|---|---|---|---|",
         f"| HexWorld.step (`benchmarks/hexworld.py`) | {h['hexworld_decisions_per_s']:,.0f} decisions/s (best of 7; median {h['hexworld_median_decisions_per_s']:,.0f}) | Gymnasium env {h['env_steps_per_s']:,.0f} steps/s | env/raw {h['env_over_raw']:.2f} | >= 500,000 raw |",
+        f"| native vector env, N = {h['vector_num_envs']} (`hexworld.py`) | {h['vector_env_steps_per_s']:,.0f} sub-env steps/s | SyncVectorEnv {h['sync_vector_env_steps_per_s']:,.0f} | {h['vector_over_sync']:.1f}x | >= 10x at N = 64 |",
         f"| model-free agent on HexWorld, fused (`brain.py`) | {b['mf_agent_fused']:,.0f} decisions/s | objects {b['mf_agent_objects']:,.0f} | {b['mf_agent_fused'] / b['mf_agent_objects']:.1f}x | >= 300,000 |",
         f"| Monte-Carlo planner (`brain.py`) | {b['planner_numba']:,.0f} decisions/s | reference transcription {b['planner_reference']:,.0f} | {b['planner_speedup']:.1f}x | >= 20,000 |",
         f"| three-system agent, fused (`brain.py`) | {b['three_system_fused']:,.0f} decisions/s | objects {b['three_system_objects']:,.0f} | {b['three_system_fused'] / b['three_system_objects']:.1f}x | >= 20,000 |",

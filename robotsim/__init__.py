@@ -37,7 +37,12 @@ def _register() -> None:
     from gymnasium.envs.registration import register, registry
 
     if ENV_ID not in registry:
-        register(id=ENV_ID, entry_point="robotsim.env:PredatorAvoidanceEnv", max_episode_steps=200)
+        register(
+            id=ENV_ID,
+            entry_point="robotsim.env:PredatorAvoidanceEnv",
+            vector_entry_point="robotsim.vector_env:HexVectorEnv",
+            max_episode_steps=200,
+        )
 
 
 _register()
