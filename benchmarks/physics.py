@@ -1,12 +1,18 @@
-"""Physics-world throughput, in one run:
+"""Physics-world throughput in simulated seconds per wall-clock second, in one run.
 
-* raw pymunk stepping of the same space (map, walls, both robots with their pivot
-  and gear control constraints), the control bodies' velocities set once per
-  control period, nothing else (substeps/s);
-* our PhysicsWorld: low-level controllers, predator, discretisation, percepts,
-  termination and resets (substeps/s and decisions/s), and the ratio;
-* the same against PettingZoo MPE's simple_tag (1 predator, 1 prey) when ``mpe2``
-  (the ``bench`` extra) is installed, else against the ~8k steps/s quoted for it here.
+The worlds step time differently (ours: 1/120 s physics steps, 1/30 s control
+periods, 0.5 s decisions; MPE: 0.1 s steps), so every figure is given as a
+real-time factor: simulated seconds per wall-clock second.
+
+* raw pymunk: the same space (map, walls, both robots with their pivot and gear
+  control constraints), the control bodies' velocities set through pymunk's API
+  once per control period, ``space.step`` for the substeps, nothing else;
+* the bare PhysicsWorld: random area actions with resets (waypoints, both robots'
+  control, discretisation, percepts, termination), with its compiled kernel and,
+  as a baseline, the same world through pymunk's Python API;
+* the Gymnasium env with ``backend="physics"`` (area actions, discrete observation);
+* PettingZoo MPE2's ``simple_tag`` with one prey, one predator and two obstacles
+  (the ``bench`` extra; without it the figure is the one quoted here).
 
 Run: ``python -m benchmarks.physics``.
 """
@@ -16,33 +22,76 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from collections.abc import Callable
 
+import gymnasium as gym
 import numpy as np
 
+import robotsim
 from robotsim import WorldConfig
-from robotsim.physics import CT_PREDATOR, CT_PREY, PhysicsConfig, PhysicsWorld, _build_space, _Robot
+from robotsim.physics import CT_PREDATOR, CT_PREY, PhysicsConfig, PhysicsWorld, Robot, build_space
 
-MPE_QUOTED = 8000.0
+MPE_QUOTED_STEPS = 5000.0  # steps/s of simple_tag 1v1 measured here on 2026-12-13
+MPE_DT = 0.1  # simulated seconds per MPE step
+RECORDED_DECISIONS = 3214.0  # PhysicsWorld decisions/s at 5a06333 (benchmarks/RESULTS.md)
 
 
-def raw_rate(substeps: int) -> float:
+def best(fn: Callable[[], float], repeats: int) -> float:
+    return max(fn() for _ in range(repeats))
+
+
+def raw_rate(decisions: int) -> float:
+    """Raw pymunk: simulated seconds per wall second."""
     cfg, ph = WorldConfig(), PhysicsConfig()
-    space = _build_space(cfg.arena, ph.iterations)
-    a = _Robot(space, ph.prey, 3.0, 5.0, 0.0, CT_PREY)
-    b = _Robot(space, ph.predator, 6.0, 5.0, 3.14, CT_PREDATOR)
-    n_sub = ph.substeps
+    space = build_space(cfg.arena, ph.iterations, ph.collision_slop)
+    a = Robot(space, ph.prey, 3.0, 5.0, 0.0, CT_PREY)
+    b = Robot(space, ph.predator, 6.0, 5.0, 3.14, CT_PREDATOR)
+    n_sub, dt = ph.substeps, ph.sim_dt
+    ticks = decisions * ph.ticks
     t0 = time.perf_counter()
-    for k in range(substeps // n_sub):
-        a.drive(20.0, 22.0 if k % 60 < 30 else 18.0, 0.0, 0.0)
-        b.drive(10.0, 10.5, 0.0, 0.0)
+    for k in range(ticks):
+        a.drive(0.8, 1.0 if k % 60 < 30 else -1.0)
+        b.drive(0.4, 0.5)
         for _ in range(n_sub):
-            space.step(ph.sim_dt)
-    return substeps / (time.perf_counter() - t0)
+            space.step(dt)
+    return ticks * ph.ctrl_dt / (time.perf_counter() - t0)
 
 
-def world_rate(decisions: int) -> tuple[float, float]:
+def stepping_floor(decisions: int) -> float:
+    """Chipmunk stepping alone, called from numba as the world's kernel calls it (the
+    velocities set once per control period, no control): the floor of any world on it."""
+    import numba
+
+    from robotsim.physics import chipmunk as C
+
+    cfg, ph = WorldConfig(), PhysicsConfig()
+    space = build_space(cfg.arena, ph.iterations, ph.collision_slop)
+    a = Robot(space, ph.prey, 3.0, 5.0, 0.0, CT_PREY)
+    b = Robot(space, ph.predator, 6.0, 5.0, 3.14, CT_PREDATOR)
+    a.drive(0.8, 1.0)
+    b.drive(0.4, 0.5)
+    h = np.array([C.handle(o) for o in (space, a.control, b.control)], dtype=np.uintp)
+
+    @numba.njit
+    def run(h: np.ndarray, ticks: int, n_sub: int, dt: float, f_step: int, f_omega: int) -> None:
+        for k in range(ticks):
+            C.call_set_double(f_omega, h[1], 1.0 if k % 60 < 30 else -1.0)
+            C.call_set_double(f_omega, h[2], 0.5)
+            for _ in range(n_sub):
+                C.call_set_double(f_step, h[0], dt)
+
+    run(h, 1, ph.substeps, ph.sim_dt, C.SPACE_STEP, C.BODY_SET_ANGULAR_VELOCITY)
+    ticks = decisions * ph.ticks
+    t0 = time.perf_counter()
+    run(h, ticks, ph.substeps, ph.sim_dt, C.SPACE_STEP, C.BODY_SET_ANGULAR_VELOCITY)
+    return ticks * ph.ctrl_dt / (time.perf_counter() - t0)
+
+
+def world_rate(decisions: int, python_loop: bool = False) -> tuple[float, float]:
+    """The bare PhysicsWorld: (simulated s per wall s, decisions per s)."""
     ph = PhysicsConfig()
     world = PhysicsWorld(WorldConfig(), ph, np.random.default_rng(0))
+    world.python_loop = python_loop
     actions = np.random.default_rng(1).integers(0, 9, size=decisions).tolist()
     world.reset()
     t0 = time.perf_counter()
@@ -50,20 +99,34 @@ def world_rate(decisions: int) -> tuple[float, float]:
         if world.step(a).reason:
             world.reset()
     dt = time.perf_counter() - t0
-    return decisions * ph.ticks * ph.substeps / dt, decisions / dt
+    return decisions * ph.decision_dt / dt, decisions / dt
+
+
+def env_rate(steps: int) -> float:
+    """The Gymnasium env, physics backend: simulated seconds per wall second."""
+    env = gym.make(robotsim.ENV_ID, backend="physics")
+    env.reset(seed=0)
+    actions = np.random.default_rng(1).integers(0, 9, size=steps).tolist()
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    return steps * PhysicsConfig().decision_dt / (time.perf_counter() - t0)
 
 
 def mpe_rate(steps: int) -> tuple[float, str]:
+    """MPE2 simple_tag, 1 prey vs 1 predator, 2 obstacles: simulated seconds per wall second."""
     import importlib
 
-    for module in ("mpe2.simple_tag_v3", "pettingzoo.mpe.simple_tag_v3"):
+    for module in ("mpe2.simple_tag_v4", "mpe2.simple_tag_v3", "pettingzoo.mpe.simple_tag_v3"):
         try:
             simple_tag_v3 = importlib.import_module(module)
             break
         except ImportError:
             continue
     else:  # not installed (pip install -e '.[bench]'): use the quoted figure
-        return MPE_QUOTED, "quoted; mpe2 not installed"
+        return MPE_QUOTED_STEPS * MPE_DT, "quoted; mpe2 not installed"
     env = simple_tag_v3.parallel_env(
         num_good=1, num_adversaries=1, num_obstacles=2, max_cycles=10**9
     )
@@ -71,35 +134,61 @@ def mpe_rate(steps: int) -> tuple[float, str]:
     t0 = time.perf_counter()
     for _ in range(steps):
         env.step({a: env.action_space(a).sample() for a in env.agents})
-    return steps / (time.perf_counter() - t0), "measured"
+    return steps * MPE_DT / (time.perf_counter() - t0), "measured"
 
 
 def main(argv: list[str] | None = None) -> dict[str, float | str]:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--decisions", type=int, default=3000)
+    parser.add_argument("--repeats", type=int, default=3, help="best of this many runs each")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
-    ph = PhysicsConfig()
-    raw = max(raw_rate(args.decisions * ph.ticks * ph.substeps) for _ in range(2))
-    ours_sub, ours_dec = max(world_rate(args.decisions) for _ in range(2))
-    mpe, how = mpe_rate(20000)
+    n, k = args.decisions, args.repeats
+    world_rate(50)  # compile / load the kernel's cache outside the timings
+    raw = best(lambda: raw_rate(n), k)
+    floor = best(lambda: stepping_floor(n), k)
+    world_sim, world_dec = max(world_rate(n) for _ in range(k))
+    py_sim, py_dec = max(world_rate(n // 4, python_loop=True) for _ in range(k))
+    env = best(lambda: env_rate(n), k)
+    mpe, how = max(mpe_rate(20000) for _ in range(k))
     res: dict[str, float | str] = {
-        "raw_substeps_per_s": raw,
-        "world_substeps_per_s": ours_sub,
-        "world_decisions_per_s": ours_dec,
-        "raw_over_world": raw / ours_sub,
-        "mpe_steps_per_s": mpe,
+        "raw_sim_s_per_s": raw,
+        "stepping_floor_sim_s_per_s": floor,
+        "world_sim_s_per_s": world_sim,
+        "world_decisions_per_s": world_dec,
+        "world_python_loop_sim_s_per_s": py_sim,
+        "env_sim_s_per_s": env,
+        "mpe_sim_s_per_s": mpe,
         "mpe_source": how,
-        "world_over_mpe": ours_sub / mpe,
+        "raw_over_world": raw / world_sim,
+        "floor_over_world": floor / world_sim,
+        "env_over_mpe": env / mpe,
+        "decisions_over_recorded": world_dec / RECORDED_DECISIONS,
+        "kernel_over_python_loop": world_sim / py_sim,
     }
     if args.json:
         print(json.dumps(res))
         return res
-    print(f"{'raw pymunk stepping, same bodies':36s} {raw:12,.0f} substeps/s")
-    print(f"{'PhysicsWorld':36s} {ours_sub:12,.0f} substeps/s  {ours_dec:9,.0f} decisions/s")
-    print(f"{'raw / PhysicsWorld':36s} {raw / ours_sub:12.2f} x   (target <= 3)")
-    print(f"{'MPE simple_tag 1v1 (' + how + ')':36s} {mpe:12,.0f} steps/s")
-    print(f"{'PhysicsWorld / MPE':36s} {ours_sub / mpe:12.1f} x   (target >= 20)")
+    unit = "simulated s per wall s"
+    print(f"{'raw pymunk, same bodies (API calls)':40s} {raw:10,.0f} {unit}")
+    print(f"{'Chipmunk stepping alone, from numba':40s} {floor:10,.0f} {unit}")
+    print(
+        f"{'PhysicsWorld (compiled kernel)':40s} {world_sim:10,.0f} {unit}  ({world_dec:,.0f} decisions/s)"
+    )
+    print(
+        f"{'PhysicsWorld (pymunk Python API loop)':40s} {py_sim:10,.0f} {unit}  ({py_dec:,.0f} decisions/s)"
+    )
+    print(f"{'Gymnasium env, backend=physics':40s} {env:10,.0f} {unit}")
+    print(f"{'MPE2 simple_tag 1v1, 2 obstacles (' + how + ')':40s} {mpe:10,.0f} {unit}")
+    print(f"{'raw pymunk / PhysicsWorld':40s} {raw / world_sim:10.2f} x   (target <= 1.5)")
+    print(
+        f"{'stepping alone / PhysicsWorld':40s} {floor / world_sim:10.2f} x   (what is not Chipmunk)"
+    )
+    print(f"{'env / MPE2':40s} {env / mpe:10.2f} x   (target >= 3)")
+    print(
+        f"{'decisions/s / recorded 3,214 (5a06333)':40s} {world_dec / RECORDED_DECISIONS:10.2f} x   (target >= 2)"
+    )
+    print(f"{'kernel / Python API loop':40s} {world_sim / py_sim:10.2f} x")
     return res
 
 

@@ -94,6 +94,15 @@ def fear_band(distances: np.ndarray, side: float) -> np.ndarray:
     return np.searchsorted(np.asarray(FEAR_EDGES) * side, distances, side="right").astype(np.uint8)
 
 
+def fear_band_of(distance: float, side: float) -> int:
+    """:func:`fear_band` of one distance (the same comparisons, without an array)."""
+    band = 0
+    for edge in FEAR_EDGES:
+        if distance >= edge * side:
+            band += 1
+    return band
+
+
 def distance_band(distances: np.ndarray, side: float) -> np.ndarray:
     """State distance band 0, 1, 2 (< l/10, l/10..l/4, >= l/4), vectorised."""
     edges = np.asarray(STATE_DISTANCE_EDGES) * side

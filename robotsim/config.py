@@ -10,6 +10,7 @@ each dataclass's ``__post_init__`` through :func:`check_range` and
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 import types
 import typing
@@ -33,9 +34,15 @@ def check_range(
     low_open: bool = False,
     high_open: bool = False,
 ) -> None:
-    """Raise :class:`ConfigError` unless ``low <= obj.name <= high`` (bounds optional)."""
+    """Raise :class:`ConfigError` unless ``low <= obj.name <= high`` (bounds optional).
+
+    NaN and infinities are refused whatever the bounds: comparisons with NaN are
+    all false, so a range check alone would let it through.
+    """
     value = getattr(obj, name)
     cls = type(obj).__name__
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"{cls}.{name} must be a finite number, got {value!r}")
     if low is not None and (value < low or (low_open and value == low)):
         op = ">" if low_open else ">="
         raise ConfigError(f"{cls}.{name} must be {op} {low}, got {value!r}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -10,15 +11,25 @@ import numpy as np
 from gymnasium import spaces
 
 from robotsim import areas as A
+from robotsim.config import ConfigError
 from robotsim.hexworld import WorldConfig, build_world
 from robotsim.percept import Percept
 
 BACKENDS = ("hex", "physics")
 ACTION_MODES = ("area", "wheels")
-OBSERVATION_MODES = ("discrete", "pose")
+OBSERVATION_MODES = ("discrete", "pose", "vector")
+#: Fields of the ``vector`` observation before the neighbourhood bits and range readings.
+VECTOR_FIELDS = (
+    "prey_speed",
+    "prey_turn_rate",
+    "predator_distance",
+    "predator_bearing_cos",
+    "predator_bearing_sin",
+    "closing_speed",
+)
 
 
-class PredatorAvoidanceEnv(gym.Env[dict[str, Any], Any]):
+class PredatorAvoidanceEnv(gym.Env[Any, Any]):
     """A prey escaping a predator whose closeness is felt as fear (Sec. III-A of the paper).
 
     ## Description
@@ -52,16 +63,45 @@ class PredatorAvoidanceEnv(gym.Env[dict[str, Any], Any]):
     an obstacle); truncated by the ``max_episode_steps`` time limit (200 by default).
     ``info["reason"]`` says which.
 
-    With ``backend="physics"``, ``action="wheels"`` replaces the action space by
-    ``Box(2)`` in [-1, 1]: the prey's left and right wheel speeds as fractions of
-    its wheel-speed limit, held for one decision period; ``observation="pose"`` adds ``pose``, a
-    ``Box(6)`` of the prey's and predator's x, y (m) and heading (rad).
+    With ``backend="physics"``:
+
+    * ``action="wheels"`` replaces the action space by ``Box(2)`` in [-1, 1] (float32):
+      the prey's left and right wheel speeds as fractions of its wheel-speed limit,
+      held for ``hold_time`` seconds (default: one control period, 1/30 s), while the
+      predator keeps chasing. An episode of ``max_episode_steps`` steps is then that
+      many holds long, so pass a larger ``max_episode_steps`` (6000 holds = 200 s).
+    * ``observation="pose"`` adds ``pose``, a ``Box(6)`` of the prey's and predator's
+      x, y (m) and heading (rad).
+    * ``observation="vector"`` replaces the observation by one flat float32 ``Box``
+      for RL libraries, with, in order:
+
+      ===========  =======================================================  ==========
+      index        field                                                    unit
+      ===========  =======================================================  ==========
+      0            prey forward speed (negative when reversing)              m/s
+      1            prey turn rate, counter-clockwise                         rad/s
+      2            distance between the body centres                         m
+      3, 4         cos and sin of the predator's bearing in the prey's       -
+                   frame (0 rad = straight ahead, counter-clockwise)
+      5            closing speed (rate at which the distance shrinks)        m/s
+      6 .. 32      the 27 neighbourhood bits (3x3 areas x obstacle /         0 or 1
+                   predator / empty, as in ``discrete``)
+      33 ..        ``physics.sensor.beams`` range readings: distance from    m
+                   the prey's centre to the first wall or obstacle along
+                   beam k (k = 0 ahead, counter-clockwise, evenly spaced),
+                   ``physics.sensor.max_range`` when nothing is in range,
+                   with ``physics.noise.range_sensor`` Gaussian noise
+      ===========  =======================================================  ==========
+
+      Values are clipped to the Box's bounds (speeds to 1.5x the top speeds).
 
     ## Arguments
     * ``backend``: ``"hex"`` (the paper's discrete world) or ``"physics"`` (pymunk robots).
     * ``physics``: a :class:`~robotsim.physics.PhysicsConfig` (physics backend).
     * ``action``: ``"area"`` (Discrete(9), default) or ``"wheels"`` (physics only).
-    * ``observation``: ``"discrete"`` (default) or ``"pose"`` (physics only).
+    * ``hold_time``: seconds a wheels action is held, a positive multiple of
+      ``physics.ctrl_dt`` (wheels only; default one control period).
+    * ``observation``: ``"discrete"`` (default), ``"pose"`` or ``"vector"`` (physics only).
     * ``map``: built-in map name or TOML path (shortcut for ``world.map``).
     * ``world``: a :class:`~robotsim.hexworld.WorldConfig`.
     * ``render_mode``: ``None`` or ``"rgb_array"``.
@@ -78,6 +118,7 @@ class PredatorAvoidanceEnv(gym.Env[dict[str, Any], Any]):
         physics: Any = None,
         action: str = "area",
         observation: str = "discrete",
+        hold_time: float | None = None,
     ) -> None:
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
@@ -93,8 +134,11 @@ class PredatorAvoidanceEnv(gym.Env[dict[str, Any], Any]):
             action != "area" or observation != "discrete" or physics is not None
         ):
             raise ValueError(
-                "action='wheels', observation='pose' and physics=... need backend='physics'"
+                "action='wheels', observation='pose' or 'vector' and physics=... need "
+                "backend='physics'"
             )
+        if hold_time is not None and action != "wheels":
+            raise ConfigError("hold_time applies to action='wheels' only")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; use None or 'rgb_array'")
         cfg = world or WorldConfig()
@@ -107,10 +151,14 @@ class PredatorAvoidanceEnv(gym.Env[dict[str, Any], Any]):
         self.render_mode = render_mode
         self.action_mode = action
         self.observation_mode = observation
+        self.hold_ticks = 1
         if backend == "physics":
             from robotsim.physics import PhysicsConfig
 
-            self.physics_config = physics or PhysicsConfig()
+            ph = physics or PhysicsConfig()
+            self.physics_config = ph
+            if hold_time is not None:
+                self.hold_ticks = _hold_ticks(hold_time, ph.ctrl_dt)
         obs: dict[str, spaces.Space[Any]] = {
             "state": spaces.Discrete(A.N_STATES),
             "neighbourhood": spaces.MultiBinary(A.NEIGHBOURHOOD_SIZE),
@@ -120,10 +168,16 @@ class PredatorAvoidanceEnv(gym.Env[dict[str, Any], Any]):
             lo = np.array([0.0, 0.0, -np.pi] * 2, dtype=np.float64)
             hi = np.array([side, side, np.pi] * 2, dtype=np.float64)
             obs["pose"] = spaces.Box(lo, hi, dtype=np.float64)
-        self.observation_space = spaces.Dict(obs)
+        self.observation_space: spaces.Space[Any]
+        if observation == "vector":
+            lo, hi = self._vector_bounds(cfg.arena.side)
+            self.observation_space = spaces.Box(lo, hi, dtype=np.float32)
+            self._vector_lo, self._vector_hi = lo, hi
+        else:
+            self.observation_space = spaces.Dict(obs)
         if action == "wheels":
             # normalised: -1..1 of the prey's wheel-speed limit, as deep-RL libraries expect
-            self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float64)
+            self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         else:
             self.action_space = spaces.Discrete(A.N_ACTIONS)
         self._world: Any = None
@@ -140,12 +194,16 @@ class PredatorAvoidanceEnv(gym.Env[dict[str, Any], Any]):
             if unknown:
                 raise ValueError(f"unknown reset option {sorted(unknown)[0]!r} (known: start)")
             start = options.get("start")
-        if self.backend == "physics":
-            from robotsim.physics import PhysicsWorld
+        # One world for the env's life (everything derived from the map is built once);
+        # each reset draws from the env's generator, which seeding replaces.
+        if self._world is None:
+            if self.backend == "physics":
+                from robotsim.physics import PhysicsWorld
 
-            self._world = PhysicsWorld(self.world_config, self.physics_config, self.np_random)
-        else:
-            self._world = build_world(self.world_config, self.np_random)
+                self._world = PhysicsWorld(self.world_config, self.physics_config, self.np_random)
+            else:
+                self._world = build_world(self.world_config, self.np_random)
+        self._world.rng = self.np_random
         percept = self._world.reset(start)
         return self._obs(percept), self._info(percept)
 
@@ -159,7 +217,7 @@ class PredatorAvoidanceEnv(gym.Env[dict[str, Any], Any]):
             if not np.isfinite(a).all():
                 raise ValueError(f"a wheels action must be finite, got {a.tolist()}")
             a = np.clip(a, -1.0, 1.0) * self.physics_config.prey.max_wheel_speed
-            percept = self._world.step_wheels(float(a[0]), float(a[1]))
+            percept = self._world.step_wheels(float(a[0]), float(a[1]), self.hold_ticks)
         else:
             percept = self._world.step(action)
         return (
@@ -185,7 +243,41 @@ class PredatorAvoidanceEnv(gym.Env[dict[str, Any], Any]):
             raise RuntimeError("call reset() first")
         return self._world
 
-    def _obs(self, p: Percept) -> dict[str, Any]:
+    def _vector_bounds(self, side: float) -> tuple[np.ndarray, np.ndarray]:
+        ph = self.physics_config
+        v, turn = 1.5 * ph.prey.top_speed, 1.5 * ph.prey.top_turn_rate
+        closing = 1.5 * (ph.prey.top_speed + ph.predator.top_speed * (1 + ph.noise.predator_speed))
+        beams, reach = ph.sensor.beams, ph.sensor.max_range
+        lo = [-v, -turn, 0.0, -1.0, -1.0, -closing] + [0.0] * A.NEIGHBOURHOOD_SIZE
+        hi = [v, turn, side * math.sqrt(2.0), 1.0, 1.0, closing] + [1.0] * A.NEIGHBOURHOOD_SIZE
+        return (
+            np.array(lo + [0.0] * beams, dtype=np.float32),
+            np.array(hi + [reach] * beams, dtype=np.float32),
+        )
+
+    def _vector(self, p: Percept) -> np.ndarray:
+        from robotsim.physics.sensors import range_readings
+
+        w = self._world
+        prey, pred = w.prey.body, w.predator.body
+        x, y, h = w.sensed_pose(w.prey)
+        qx, qy, _ = w.sensed_pose(w.predator)
+        c, s = math.cos(h), math.sin(h)
+        vx, vy = prey.velocity
+        ux, uy = pred.velocity
+        dx, dy = qx - x, qy - y
+        d = math.hypot(dx, dy)
+        bc, bs = ((dx * c + dy * s) / d, (dy * c - dx * s) / d) if d > 0 else (1.0, 0.0)
+        closing = -((ux - vx) * dx + (uy - vy) * dy) / d if d > 0 else 0.0
+        ph = self.physics_config
+        ranges = range_readings(w.geometry.space, x, y, h, ph.sensor, ph.noise.range_sensor, w.rng)
+        head = [vx * c + vy * s, prey.angular_velocity, d, bc, bs, closing]
+        out = np.concatenate([head, p.neighbourhood, ranges]).astype(np.float32)
+        return np.clip(out, self._vector_lo, self._vector_hi)
+
+    def _obs(self, p: Percept) -> Any:
+        if self.observation_mode == "vector":
+            return self._vector(p)
         out = {"state": np.int64(p.state), "neighbourhood": p.neighbourhood.astype(np.int8)}
         if self.observation_mode == "pose":
             prey, pred = self._world.robot_states()
@@ -206,6 +298,20 @@ class PredatorAvoidanceEnv(gym.Env[dict[str, Any], Any]):
             "prey_tile": p.prey_tile,
             "predator_tile": p.predator_tile,
         }
+
+
+def _hold_ticks(hold_time: float, ctrl_dt: float) -> int:
+    """Control periods in a wheel hold; a ConfigError names ``hold_time`` when it is not a
+    positive, finite multiple of the control period."""
+    ok = isinstance(hold_time, int | float) and not isinstance(hold_time, bool)
+    if not ok or not math.isfinite(hold_time) or hold_time <= 0:
+        raise ConfigError(f"hold_time must be a positive number of seconds, got {hold_time!r}")
+    ratio = hold_time / ctrl_dt
+    if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+        raise ConfigError(
+            f"hold_time ({hold_time}) must be a whole multiple of physics.ctrl_dt ({ctrl_dt})"
+        )
+    return round(ratio)
 
 
 def _wrap(a: float) -> float:

@@ -192,6 +192,33 @@ class WorldTables:
             step,
         )
 
+    def move_around(self, prey: int, target: int, predator: int) -> int:
+        """The prey's move toward padded target cell ``target`` when its first choice
+        is the predator's tile (rare): the next best free neighbour, else stay."""
+        order = self.prey_order[prey, target]
+        nbr = self.grid.neighbours[prey]
+        for slot in order:
+            if slot < 0:
+                break
+            tile = int(nbr[slot])
+            if tile >= 0 and tile != predator and not self.grid.obstacle[tile]:
+                return tile
+        return prey
+
+    def prey_path(self, prey: int, predator: int, action: int, moves: int) -> list[int]:
+        """The tiles the prey visits in one decision: ``moves`` single-tile moves toward
+        the centre of Moore cell ``action`` of its area, exactly as :meth:`HexWorld.step`
+        makes them (the physics world drives through them as waypoints)."""
+        target = self.py_target[self.py_tile_area[prey] * 9 + action]
+        path = []
+        for _ in range(moves):
+            nxt = self.py_prey_step[prey * 81 + target]
+            if nxt == predator:
+                nxt = self.move_around(prey, target, predator)
+            prey = nxt
+            path.append(prey)
+        return path
+
     @staticmethod
     def _prey_move_tables(grid: HexGrid) -> tuple[np.ndarray, np.ndarray]:
         """Neighbour preference order and obstacle-aware single move toward each target.
@@ -418,16 +445,7 @@ class HexWorld:
 
     # -- internals -----------------------------------------------------------------------
     def _prey_move_around(self, prey: int, target: int, predator: int) -> int:
-        """The prey's move when its first choice is the predator's tile (rare)."""
-        order = self.tables.prey_order[prey, target]
-        nbr = self.grid.neighbours[prey]
-        for slot in order:
-            if slot < 0:
-                break
-            tile = int(nbr[slot])
-            if tile >= 0 and tile != predator and not self.grid.obstacle[tile]:
-                return tile
-        return prey
+        return self.tables.move_around(prey, target, predator)
 
     def _start_percept(self) -> Percept:
         """The percept at a fresh start: the fear felt there, no step taken yet."""

@@ -14,9 +14,9 @@ from gymnasium.utils.env_checker import check_env
 import robotsim
 from robotsim import HexWorld, MapError, WorldConfig
 from robotsim.config import ConfigError
-from robotsim.drive import RobotConfig, limit_wheels, twist_to_wheels, wheels_to_twist
 from robotsim.maps import Map
-from robotsim.physics import CT_PREY, NoiseConfig, PhysicsConfig, PhysicsWorld, _build_space, _Robot
+from robotsim.physics import CT_PREY, NoiseConfig, PhysicsConfig, PhysicsWorld, Robot, build_space
+from robotsim.physics.drive import RobotConfig, limit_twist, twist_to_wheels, wheels_to_twist
 
 MAX_NOISE = NoiseConfig(
     wheel_speed=0.3, slip_longitudinal=0.5, slip_lateral=0.3, pose_position=0.2, pose_heading=0.3,
@@ -40,9 +40,24 @@ def test_diff_drive_kinematics(wl: float, wr: float, v: float, omega: float) -> 
     assert twist_to_wheels(*got, 0.03, 0.2) == pytest.approx((wl, wr))
 
 
-def test_wheel_limits() -> None:
-    assert limit_wheels((100.0, -100.0), (0.0, 0.0), 30.0, 1000.0, 1.0) == (30.0, -30.0)
-    assert limit_wheels((30.0, 30.0), (0.0, 10.0), 30.0, 60.0, 0.1) == (6.0, 16.0)
+def test_twist_limits() -> None:
+    # r = 0.03, b = 0.2: the speed limit scales both wheels together (the turn is kept)
+    assert limit_twist(100.0, -100.0, 0.0, 0.0, 0.03, 0.2, 30.0, 1e6, 1.0) == pytest.approx(
+        (30.0, -30.0)
+    )
+    assert limit_twist(100.0, 50.0, 0.0, 0.0, 0.03, 0.2, 30.0, 1e6, 1.0) == pytest.approx(
+        (30.0, 15.0)
+    )
+    # acceleration acts on the twist: from rest, forward speed may change by a r dt
+    # (60 x 0.03 x 0.1 = 0.18 m/s = 6 rad/s per wheel), turn rate by 2 a r dt / b
+    assert limit_twist(30.0, 30.0, 0.0, 0.0, 0.03, 0.2, 30.0, 60.0, 0.1) == pytest.approx(
+        (6.0, 6.0)
+    )
+    # braking while turning harder: the forward speed falls by the full step (it would not
+    # if each wheel were clamped alone), the turn rate reaches the wanted 3 rad/s
+    wl, wr = limit_twist(-10.0, 10.0, 20.0, 30.0, 0.03, 0.2, 50.0, 60.0, 0.1)
+    v, omega = wheels_to_twist(wl, wr, 0.03, 0.2)
+    assert v == pytest.approx(0.75 - 0.18) and omega == pytest.approx(3.0)
 
 
 @pytest.mark.parametrize(
@@ -86,7 +101,12 @@ def check_invariants(world: PhysicsWorld) -> None:
             x,
             y,
         )
-        for w in robot.wheels:
+    for robot, wheels in (
+        (world.prey, world.state.wheels[0]),
+        (world.predator, world.state.wheels[1]),
+    ):
+        assert robot is not None
+        for w in wheels:
             assert math.isfinite(w) and abs(w) <= robot.cfg.max_wheel_speed * 1.5 + 1e-9
     assert world.penetration() <= world.physics.penetration_tolerance
 
@@ -124,12 +144,12 @@ def push_into_wall(mode: str) -> float:
     arena = Map(
         name="wall", side=4.0, obstacles=(((2.0, 0.2), (2.1, 0.2), (2.1, 3.8), (2.0, 3.8)),)
     )
-    space = _build_space(arena, 10)
+    space = build_space(arena, 10)
     cfg = RobotConfig()
-    robot = _Robot(space, cfg, 1.0, 2.0, 0.0, CT_PREY)
+    robot = Robot(space, cfg, 1.0, 2.0, 0.0, CT_PREY)
     for _ in range(120 * 5):
         if mode == "constraint":
-            robot.drive(cfg.max_wheel_speed, cfg.max_wheel_speed, 0.0, 0.0)
+            robot.drive(cfg.top_speed, 0.0)
         else:
             robot.body.velocity = (cfg.top_speed, 0.0)  # the way NOT to drive a robot
         space.step(1 / 120)

@@ -1,0 +1,310 @@
+"""One decision of the physics world, every control period and physics step, in numba.
+
+Per control period, :func:`tick` reads both poses, runs both robots' waypoint
+followers (:func:`robotsim.physics.drive.follow`), the predator's standoff and the
+prey's brake, actuation latency, wheel noise, wheel limits and slip, and returns
+the velocities of the two control bodies; the physics then takes ``substeps``
+steps. :func:`run_ticks` does all of that for a run of control periods inside one
+compiled call, talking to Chipmunk through :mod:`robotsim.physics.chipmunk`;
+:func:`run_ticks_python` is the same loop through pymunk's Python API (platforms
+where the direct calls are not available, and the test that both agree bit for bit).
+
+State that lives across calls is kept in small arrays owned by the world
+(:class:`KernelState`), so the kernel itself holds none.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+import numba
+import numpy as np
+
+from robotsim.physics import chipmunk as C
+from robotsim.physics.drive import follow, limit_twist, twist_wheels, wheels_to_twist
+
+#: Gap (m) below which two bodies count as touching (Chipmunk lets resting shapes
+#: overlap by ``collision_slop``, and a robot pressed on a wall sits within it).
+CONTACT_GAP = 0.005
+
+# Rows of KernelState.acc
+ACC_CONTACT, ACC_TOUCH, ACC_MIN_GAP = 0, 1, 2
+
+
+class Params(NamedTuple):
+    """Everything the kernel reads and never writes (one per world and episode)."""
+
+    sim_dt: float
+    substeps: int
+    ticks: int
+    ctrl_dt: float
+    side: float
+    # prey
+    r0: float
+    wheel_r0: float
+    base0: float
+    wmax0: float
+    accel0: float
+    top0: float
+    turn0: float
+    decel0: float
+    # predator (speeds already scaled by the episode's predator-speed noise)
+    r1: float
+    wheel_r1: float
+    base1: float
+    wmax1: float
+    accel1: float
+    top1: float
+    turn1: float
+    decel1: float
+    # control
+    gain: float
+    turn_in_place: float
+    reach: float
+    arrive: float
+    reverse: bool
+    slack: float
+    brake_gap: float
+    standoff: float
+    # noise
+    wheel_noise: float
+    slip_long: float
+    slip_lat: float
+    latency: int
+
+
+class KernelState:
+    """The arrays the kernel updates: wheel speeds, waypoints, latency queue, tallies."""
+
+    def __init__(self, latency: int) -> None:
+        self.wheels = np.zeros((2, 2))
+        """Current wheel speeds (rad/s) of [prey, predator] x [left, right]."""
+        self.waypoints = np.zeros((2, 3, 2))
+        """Up to three waypoints (x, y) per robot for the current decision."""
+        self.n_waypoints = np.ones(2, dtype=np.int64)
+        self.index = np.zeros(2, dtype=np.int64)
+        """The waypoint each robot is heading for."""
+        self.queue = np.zeros((max(latency, 1), 2))
+        """Prey wheel commands waiting out the actuation latency (a ring)."""
+        self.queue_pos = np.zeros(1, dtype=np.int64)
+        self.acc = np.zeros(3)
+        """Per episode: seconds of prey contact with walls/obstacles, seconds of prey
+        and predator touching, the smallest gap between the two bodies (m)."""
+        self.command = np.zeros(2)
+        """A direct wheel command for the prey (rad/s), used instead of its waypoints."""
+
+    def reset(self, x_prey: float, y_prey: float, x_pred: float, y_pred: float) -> None:
+        self.wheels[:] = 0.0
+        self.waypoints[0, 0] = x_prey, y_prey
+        self.waypoints[1, 0] = x_pred, y_pred
+        self.n_waypoints[:] = 1
+        self.index[:] = 0
+        self.queue[:] = 0.0
+        self.queue_pos[0] = 0
+        self.acc[:] = 0.0
+        self.acc[ACC_MIN_GAP] = math.inf
+
+
+@numba.njit(cache=True)
+def _wall_gap(x: float, y: float, r: float, side: float, edges: np.ndarray) -> float:
+    """Distance between a disc's rim and the nearest wall or obstacle edge (m)."""
+    d = min(x, side - x, y, side - y)
+    for k in range(edges.shape[0]):
+        x0, y0, x1, y1 = edges[k, 0], edges[k, 1], edges[k, 2], edges[k, 3]
+        ex, ey = x1 - x0, y1 - y0
+        ll = ex * ex + ey * ey
+        t = 0.0 if ll == 0.0 else max(0.0, min(1.0, ((x - x0) * ex + (y - y0) * ey) / ll))
+        dx, dy = x - (x0 + t * ex), y - (y0 + t * ey)
+        d = min(d, math.sqrt(dx * dx + dy * dy))
+    return d - r
+
+
+@numba.njit(cache=True)
+def tick(
+    px: float,
+    py: float,
+    ph: float,
+    qx: float,
+    qy: float,
+    qh: float,
+    time_left: float,
+    p: Params,
+    wheels: np.ndarray,
+    waypoints: np.ndarray,
+    n_waypoints: np.ndarray,
+    index: np.ndarray,
+    queue: np.ndarray,
+    queue_pos: np.ndarray,
+    acc: np.ndarray,
+    command: np.ndarray,
+    use_command: bool,
+    edges: np.ndarray,
+    rng: np.random.Generator,
+) -> tuple[float, float, float, float, float, float]:
+    """One control period: the two control bodies' (vx, vy, omega) from the two poses."""
+    gx, gy = qx - px, qy - py
+    d = math.sqrt(gx * gx + gy * gy)
+    gap = d - p.r0 - p.r1
+    # tallies of the state the period starts from
+    if _wall_gap(px, py, p.r0, p.side, edges) < CONTACT_GAP:
+        acc[0] += p.ctrl_dt
+    if gap < CONTACT_GAP:
+        acc[1] += p.ctrl_dt
+    acc[2] = min(acc[2], gap)
+
+    # the prey: its waypoints (or a direct wheel command), the brake, latency
+    if use_command:
+        wl, wr = command[0], command[1]
+    else:
+        v, om, i = follow(
+            px, py, ph, waypoints[0], n_waypoints[0], index[0], time_left, p.top0, p.turn0,
+            p.gain, p.turn_in_place, p.reach, p.arrive, p.reverse,
+        )  # fmt: skip
+        index[0] = i
+        # The brake: moving toward the predator (along the heading at either end of the
+        # period: the robot turns in it), the prey must be able to stop brake_gap short.
+        he = ph + om * p.ctrl_dt
+        toward = max(
+            v * (gx * math.cos(ph) + gy * math.sin(ph)), v * (gx * math.cos(he) + gy * math.sin(he))
+        ) / max(d, 1e-9)
+        if p.brake_gap > 0.0 and toward > 0.0:
+            free = max(0.0, gap - p.brake_gap)
+            room = min(math.sqrt(2.0 * p.decel0 * free), free / p.ctrl_dt)
+            # the whole speed, not only its part toward the predator: a robot that turns
+            # as it passes would otherwise swing its speed toward it faster than it brakes
+            if abs(v) > room:
+                v = math.copysign(room, v)
+        wl, wr = twist_wheels(v, om, p.wheel_r0, p.base0, p.wmax0)
+    if p.latency > 0:
+        k = queue_pos[0]
+        old_l, old_r = queue[k, 0], queue[k, 1]
+        queue[k, 0], queue[k, 1] = wl, wr
+        queue_pos[0] = (k + 1) % p.latency
+        wl, wr = old_l, old_r
+
+    # the predator: its chase waypoint, stopping at the standoff distance
+    v, om, i = follow(
+        qx, qy, qh, waypoints[1], n_waypoints[1], index[1], time_left, p.top1, p.turn1,
+        p.gain, p.turn_in_place, p.reach, p.arrive, False,
+    )  # fmt: skip
+    index[1] = i
+    free = max(0.0, d - p.standoff)
+    v = min(v, math.sqrt(2.0 * p.decel1 * free), free / p.ctrl_dt)
+    ql, qr = twist_wheels(v, om, p.wheel_r1, p.base1, p.wmax1)
+
+    # noise on the commands (prey, then predator), then the wheels' own limits
+    s0l = s0t = s1l = s1t = 0.0
+    if p.wheel_noise > 0.0:
+        wl *= rng.normal(1.0, p.wheel_noise)
+        wr *= rng.normal(1.0, p.wheel_noise)
+        ql *= rng.normal(1.0, p.wheel_noise)
+        qr *= rng.normal(1.0, p.wheel_noise)
+    if p.slip_long > 0.0:
+        s0l = rng.uniform(0.0, p.slip_long)
+        s1l = rng.uniform(0.0, p.slip_long)
+    if p.slip_lat > 0.0:
+        s0t = rng.normal(0.0, p.slip_lat)
+        s1t = rng.normal(0.0, p.slip_lat)
+    wheels[0, 0], wheels[0, 1] = limit_twist(
+        wl, wr, wheels[0, 0], wheels[0, 1], p.wheel_r0, p.base0, p.wmax0, p.accel0, p.ctrl_dt
+    )
+    wheels[1, 0], wheels[1, 1] = limit_twist(
+        ql, qr, wheels[1, 0], wheels[1, 1], p.wheel_r1, p.base1, p.wmax1, p.accel1, p.ctrl_dt
+    )
+    v0, om0 = wheels_to_twist(wheels[0, 0], wheels[0, 1], p.wheel_r0, p.base0)
+    v1, om1 = wheels_to_twist(wheels[1, 0], wheels[1, 1], p.wheel_r1, p.base1)
+    c0, n0, c1, n1 = math.cos(ph), math.sin(ph), math.cos(qh), math.sin(qh)
+    f0, t0 = v0 * (1.0 - s0l), s0t * v0
+    f1, t1 = v1 * (1.0 - s1l), s1t * v1
+    return f0 * c0 - t0 * n0, f0 * n0 + t0 * c0, om0, f1 * c1 - t1 * n1, f1 * n1 + t1 * c1, om1
+
+
+@numba.njit(cache=True)
+def run_ticks(
+    handles: np.ndarray,
+    fns: np.ndarray,
+    first: int,
+    n: int,
+    p: Params,
+    wheels: np.ndarray,
+    waypoints: np.ndarray,
+    n_waypoints: np.ndarray,
+    index: np.ndarray,
+    queue: np.ndarray,
+    queue_pos: np.ndarray,
+    acc: np.ndarray,
+    command: np.ndarray,
+    use_command: bool,
+    edges: np.ndarray,
+    rng: np.random.Generator,
+) -> None:
+    """Control periods ``first .. first + n - 1`` of a decision, Chipmunk called directly.
+
+    ``handles``: space, prey body, prey control body, predator body, predator control
+    body. ``fns``: step, get position, get angle, set velocity, set angular velocity.
+    """
+    space, prey, prey_ctl, pred, pred_ctl = (
+        handles[0],
+        handles[1],
+        handles[2],
+        handles[3],
+        handles[4],
+    )
+    f_step, f_pos, f_angle, f_vel, f_omega = fns[0], fns[1], fns[2], fns[3], fns[4]
+    for t in range(first, first + n):
+        px, py = C.call_get_vec(f_pos, prey)
+        ph = C.call_get_double(f_angle, prey)
+        qx, qy = C.call_get_vec(f_pos, pred)
+        qh = C.call_get_double(f_angle, pred)
+        vx0, vy0, om0, vx1, vy1, om1 = tick(
+            px, py, ph, qx, qy, qh, max((p.ticks - t) * p.ctrl_dt - p.slack, p.ctrl_dt), p, wheels, waypoints,
+            n_waypoints, index, queue, queue_pos, acc, command, use_command, edges, rng,
+        )  # fmt: skip
+        C.call_set_vec(f_vel, prey_ctl, vx0, vy0)
+        C.call_set_double(f_omega, prey_ctl, om0)
+        C.call_set_vec(f_vel, pred_ctl, vx1, vy1)
+        C.call_set_double(f_omega, pred_ctl, om1)
+        for _ in range(p.substeps):
+            C.call_set_double(f_step, space, p.sim_dt)
+
+
+FUNCTIONS = np.array(
+    [
+        C.SPACE_STEP,
+        C.BODY_GET_POSITION,
+        C.BODY_GET_ANGLE,
+        C.BODY_SET_VELOCITY,
+        C.BODY_SET_ANGULAR_VELOCITY,
+    ],
+    dtype=np.uintp,
+)
+
+
+def run_ticks_python(
+    space: Any,
+    prey: Any,
+    pred: Any,
+    first: int,
+    n: int,
+    p: Params,
+    s: KernelState,
+    use_command: bool,
+    edges: np.ndarray,
+    rng: np.random.Generator,
+) -> None:
+    """:func:`run_ticks` through pymunk's Python API (same numbers, slower)."""
+    for t in range(first, first + n):
+        px, py, ph = prey.pose()
+        qx, qy, qh = pred.pose()
+        vx0, vy0, om0, vx1, vy1, om1 = tick(
+            px, py, ph, qx, qy, qh, max((p.ticks - t) * p.ctrl_dt - p.slack, p.ctrl_dt), p, s.wheels, s.waypoints,
+            s.n_waypoints, s.index, s.queue, s.queue_pos, s.acc, s.command, use_command,
+            edges, rng,
+        )  # fmt: skip
+        prey.control.velocity = (vx0, vy0)
+        prey.control.angular_velocity = om0
+        pred.control.velocity = (vx1, vy1)
+        pred.control.angular_velocity = om1
+        for _ in range(p.substeps):
+            space.step(p.sim_dt)

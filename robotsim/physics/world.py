@@ -1,0 +1,414 @@
+"""PhysicsWorld: the predator-avoidance task with two pymunk differential-drive robots.
+
+One action means what it means on the hex grid. At each decision the tiles the
+hex world's prey would visit (:meth:`~robotsim.hexworld.WorldTables.prey_path`:
+two single-tile moves toward the action's area centre, blocked -> the best free
+neighbour, the rim and the predator's tile respected) become the prey's
+waypoints, and the tile of the hex world's chase rule (one step along the hex line
+toward the prey, the free neighbour closest to it when blocked) the predator's.
+Each waypoint is the tile's centre pushed clear of walls and obstacles
+(:class:`~robotsim.physics.space.MapGeometry`), so a robot never aims at a point it
+cannot reach. Both robots are paced to arrive as the decision ends; the predator
+stops at a standoff distance from the prey (the grid's "never onto the prey") and
+the prey does not drive into the predator. Noise acts on top of this.
+
+Time: ``sim_dt`` is the physics step, ``ctrl_dt`` the wheel-control period and
+``decision_dt`` the brain's decision period. A decision runs in one numba call
+(:mod:`robotsim.physics.kernel`).
+
+The discretisation layer maps the (sensed) poses onto hex tiles and 7x7 areas, so
+the brain gets the same :class:`~robotsim.percept.Percept` as in the hex world: the
+state and neighbourhood come from the two tiles, the fear and the escape distance
+from the distance between the body centres, and "hidden" from a pymunk segment
+query between the centres against the obstacle shapes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+import pymunk
+
+from robotsim import areas as A
+from robotsim.hexgrid import HexGrid
+from robotsim.hexworld import WorldConfig, WorldTables, _as_action, world_tables
+from robotsim.maps import MapError
+from robotsim.percept import Percept, Termination
+from robotsim.physics import chipmunk as C
+from robotsim.physics import kernel as K
+from robotsim.physics.config import PhysicsConfig
+from robotsim.physics.space import (
+    CT_OBSTACLE,
+    CT_PREDATOR,
+    CT_PREY,
+    OBSTACLE_FILTER,
+    SOLID_FILTER,
+    Robot,
+    build_space,
+    map_geometry,
+)
+
+
+class RobotState(NamedTuple):
+    """Pose and wheel speeds of one robot."""
+
+    x: float
+    y: float
+    heading: float
+    w_left: float
+    w_right: float
+
+
+@dataclass(frozen=True)
+class PhysicsSnapshot:
+    """A read-only picture of the physics world, for rendering."""
+
+    grid: HexGrid
+    prey: RobotState
+    predator: RobotState
+    target: tuple[float, float]
+    prey_radius: float
+    predator_radius: float
+    waypoints: tuple[tuple[float, float], ...] = ()
+
+
+class PhysicsWorld:
+    """Prey and predator robots in a pymunk space built from a :class:`~robotsim.maps.Map`.
+
+    Same episode rules and the same :class:`Percept` as :class:`~robotsim.hexworld.HexWorld`;
+    ``step(action)`` runs one decision period, ``step_wheels`` drives the prey's wheels
+    directly for a number of control periods.
+    """
+
+    python_loop = not C.AVAILABLE
+    """Run the control periods through pymunk's Python API instead of the compiled kernel
+    (same numbers; set on an instance to compare, or where direct calls are unavailable)."""
+
+    def __init__(
+        self, config: WorldConfig, physics: PhysicsConfig, rng: np.random.Generator
+    ) -> None:
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        self.config = config
+        self.physics = physics
+        self.rng = rng
+        self._derive()
+        self.space: pymunk.Space | None = None
+        self.prey: Robot | None = None
+        self.predator: Robot | None = None
+        self.steps = 0
+        self.reason = Termination.NONE
+        self.target = (0.0, 0.0)
+        self.contacts = 0
+        """Prey-obstacle collisions (begin events) this episode."""
+        self.percept: Percept | None = None
+        self.state = K.KernelState(physics.noise.latency)
+        self._params: K.Params | None = None
+        self._tick = 0
+        self.on_tick: Callable[[PhysicsWorld], None] | None = None
+        """Called after every control period (e.g. to record video frames); must not
+        change the world."""
+
+    def _derive(self) -> None:
+        """Everything that follows from the configs (the map's parts cached across worlds)."""
+        ph = self.physics
+        self.grid = self.config.grid
+        self.side = self.grid.side
+        self.tables: WorldTables = world_tables(
+            self.grid, self.config.start_max_distance, self.config.predator_wins_area
+        )
+        self.geometry = map_geometry(self.grid, ph.prey.radius, ph.clearance_margin)
+        self.predator_geometry = map_geometry(self.grid, ph.predator.radius, ph.clearance_margin)
+        self.clear = self.geometry.clear & self.predator_geometry.clear
+        """Tiles where both robots fit (valid starts)."""
+        ok = self.tables.start_ok & self.clear[:, None] & self.clear[None, :]
+        self._start_prey = np.flatnonzero(ok.any(axis=1))
+        if len(self._start_prey) == 0:
+            radius = max(ph.prey.radius, ph.predator.radius)
+            raise MapError(
+                f"map {self.grid.map.name!r}: no start for robots of radius {radius} m: every free tile is "
+                "closer than that to an obstacle or wall (or no two such tiles see each other)"
+            )
+        self._start_ok = ok
+        self._levels = self.config.reward_levels
+        self._escape = self.config.escape_distance * self.side
+        self._prey_moves = 2 if self.config.schedule == "paper" else 1
+        self._standoff = ph.standoff_for(self.grid.width)
+        self._queries = self.geometry.space
+
+    # Pickled without what _derive() rebuilds and without the on_tick hook (often a
+    # closure). The pymunk space is pickled with it; a copy taken at an episode start
+    # continues bit for bit, one taken mid-episode may drift: Chipmunk's warm-start
+    # impulses (drive joints, contacts) are not part of pymunk's pickled state.
+    _DERIVED = frozenset(
+        {"grid", "side", "tables", "geometry", "predator_geometry", "clear", "_start_prey",
+         "_start_ok", "_levels", "_escape", "_prey_moves", "_standoff", "_queries", "_handles"}
+    )  # fmt: skip
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = {k: v for k, v in self.__dict__.items() if k not in self._DERIVED}
+        state["on_tick"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._derive()
+        if self.space is not None:
+            self._bind()
+
+    # -- episodes ---------------------------------------------------------------------------
+    def reset(self, start: tuple[int, int] | None = None) -> Percept:
+        """A fresh space with the robots at the centres of two start tiles (random or given)."""
+        if start is None:
+            for _ in range(1000):
+                prey = int(self._start_prey[self.rng.integers(len(self._start_prey))])
+                cand = np.flatnonzero(self._start_ok[prey])
+                predator = int(cand[self.rng.integers(len(cand))])
+                if self._in_sight(self.grid.centres[prey], self.grid.centres[predator]):
+                    break
+            else:  # pragma: no cover - only on maps with almost no valid start
+                raise MapError(f"map {self.grid.map.name!r}: could not draw a start in sight")
+        else:
+            prey, predator = (int(v) for v in start)
+            for name, tile in (("prey", prey), ("predator", predator)):
+                if not 0 <= tile < self.grid.n_tiles or not self.clear[tile]:
+                    raise ValueError(
+                        f"start {name} tile {tile} is not a free tile with room for the robot"
+                    )
+            if prey == predator:
+                raise ValueError("start: prey and predator cannot share a tile")
+        ph = self.physics
+        px, py = (float(v) for v in self.grid.centres[prey])
+        qx, qy = (float(v) for v in self.grid.centres[predator])
+        space = build_space(self.grid.map, ph.iterations, ph.collision_slop)
+        prey_heading = float(self.rng.uniform(-math.pi, math.pi))
+        self.prey = Robot(space, ph.prey, px, py, prey_heading, CT_PREY)
+        self.predator = Robot(space, ph.predator, qx, qy, math.atan2(py - qy, px - qx), CT_PREDATOR)
+        self.contacts = 0
+        # A bound method, not a closure: the world (space included) stays picklable.
+        space.on_collision(CT_PREY, CT_OBSTACLE, begin=self._count_contact)
+        self.space = space
+        noise = ph.noise
+        scale = (
+            1.0 + float(self.rng.uniform(-noise.predator_speed, noise.predator_speed))
+            if noise.predator_speed
+            else 1.0
+        )
+        self._params = self._make_params(scale)
+        self.state.reset(px, py, qx, qy)
+        self._bind()
+        self._tick = 0
+        self.steps = 0
+        self.reason = Termination.NONE
+        self.target = (px, py)
+        self.percept = self._observe(check_end=False)
+        return self.percept
+
+    def step(self, action: int) -> Percept:
+        """One decision: the prey drives the hex world's move toward Moore cell ``action`` (0..8)."""
+        if action.__class__ is not int:
+            action = _as_action(action)
+        if not 0 <= action < A.N_ACTIONS:
+            raise ValueError(f"action must be an integer in 0..8 (a Moore cell), got {action!r}")
+        self._check_running()
+        assert self.percept is not None
+        p = self.percept
+        self.target = A.action_target(p.prey_area, action, self.side)
+        path = self.tables.prey_path(p.prey_tile, p.predator_tile, action, self._prey_moves)
+        aim = self.geometry.aim
+        s = self.state
+        n = 0
+        for tile in path:
+            if n == 0 or tile != path[n - 1]:
+                s.waypoints[0, n] = aim[tile]
+                n += 1
+        s.n_waypoints[0] = n
+        s.index[0] = 0
+        self._tick = 0
+        return self._run(self.physics.ticks, use_command=False)
+
+    def step_wheels(self, w_left: float, w_right: float, ticks: int | None = None) -> Percept:
+        """Drive the prey's wheels at (``w_left``, ``w_right``) rad/s for ``ticks`` control
+        periods (default: one decision period); the predator keeps chasing."""
+        for name, w in (("w_left", w_left), ("w_right", w_right)):
+            if (
+                isinstance(w, bool)
+                or not isinstance(w, int | float | np.floating)
+                or not math.isfinite(w)
+            ):
+                raise ValueError(f"wheel speed {name} must be a finite number, got {w!r}")
+        n = self.physics.ticks if ticks is None else ticks
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+            raise ValueError(f"ticks must be a positive integer, got {ticks!r}")
+        self._check_running()
+        self.state.command[:] = float(w_left), float(w_right)
+        return self._run(int(n), use_command=True)
+
+    # -- internals -------------------------------------------------------------------------------
+    def _check_running(self) -> None:
+        if self.space is None:
+            raise RuntimeError("call reset() before step()")
+        if self.reason:
+            raise RuntimeError("the episode has ended; call reset() before step()")
+
+    def _make_params(self, predator_scale: float) -> K.Params:
+        ph, c, noise = self.physics, self.physics.control, self.physics.noise
+        a, b = ph.prey, ph.predator
+        return K.Params(
+            ph.sim_dt, ph.substeps, ph.ticks, ph.ctrl_dt, self.side,
+            a.radius, a.wheel_radius, a.wheel_base, a.max_wheel_speed, a.max_wheel_accel,
+            a.top_speed, a.top_turn_rate, a.braking,
+            b.radius, b.wheel_radius, b.wheel_base, b.max_wheel_speed * predator_scale,
+            b.max_wheel_accel, b.top_speed * predator_scale, b.top_turn_rate * predator_scale,
+            b.braking,
+            c.gain, c.turn_in_place, c.reach, c.arrive, c.reverse, c.slack, c.brake_gap,
+            self._standoff,
+            noise.wheel_speed, noise.slip_longitudinal, noise.slip_lateral, noise.latency,
+        )  # fmt: skip
+
+    def _bind(self) -> None:
+        """The C addresses of the space and the bodies, for the compiled kernel."""
+        assert self.space is not None and self.prey is not None and self.predator is not None
+        self._handles = np.array(
+            [C.handle(o) for o in (self.space, self.prey.body, self.prey.control,
+                                   self.predator.body, self.predator.control)],
+            dtype=np.uintp,
+        )  # fmt: skip
+
+    def _plan_predator(self) -> None:
+        """The predator's waypoint for this decision: the hex world's chase tile."""
+        assert self.prey is not None and self.predator is not None
+        s = self.state
+        qx, qy, _ = self.predator.pose()
+        s.index[1] = 0
+        s.n_waypoints[1] = 1
+        if self.config.schedule == "alternating" and not self.steps & 1:
+            s.waypoints[1, 0] = qx, qy  # the predator moves every second decision
+            return
+        px, py, _ = self.prey.pose()
+        q, p = self.grid.pose_to_tile(qx, qy), self.grid.pose_to_tile(px, py)
+        nxt = int(self.tables.py_chase[q * self.grid.n_tiles + p])
+        s.waypoints[1, 0] = (qx, qy) if nxt == q else self.predator_geometry.aim[nxt]
+
+    def _run(self, n: int, use_command: bool) -> Percept:
+        assert self.space is not None and self._params is not None
+        s, p = self.state, self._params
+        while n > 0:
+            if self._tick == 0:
+                self._plan_predator()
+            chunk = min(n, p.ticks - self._tick)
+            if self.on_tick is not None:
+                chunk = 1
+            if self.python_loop:
+                K.run_ticks_python(
+                    self.space, self.prey, self.predator, self._tick, chunk, p, s, use_command,
+                    self.geometry.edges, self.rng,
+                )  # fmt: skip
+            else:
+                K.run_ticks(
+                    self._handles, K.FUNCTIONS, self._tick, chunk, p, s.wheels, s.waypoints,
+                    s.n_waypoints, s.index, s.queue, s.queue_pos, s.acc, s.command, use_command,
+                    self.geometry.edges, self.rng,
+                )  # fmt: skip
+            self._tick = (self._tick + chunk) % p.ticks
+            n -= chunk
+            if self.on_tick is not None:
+                self.on_tick(self)
+        self.steps += 1
+        self.percept = self._observe(check_end=True)
+        return self.percept
+
+    def _in_sight(self, a: Any, b: Any) -> bool:
+        hit = self._queries.segment_query_first(
+            (float(a[0]), float(a[1])), (float(b[0]), float(b[1])), 0.0, OBSTACLE_FILTER
+        )
+        return hit is None
+
+    def sensed_pose(self, robot: Robot) -> tuple[float, float, float]:
+        """The pose the brain perceives (pose-sensing noise added)."""
+        x, y, h = robot.pose()
+        n = self.physics.noise
+        if n.pose_position:
+            dx, dy = self.rng.normal(0.0, n.pose_position, 2)
+            x, y = x + float(dx), y + float(dy)
+        if n.pose_heading:
+            h += float(self.rng.normal(0.0, n.pose_heading))
+        return x, y, h
+
+    def _count_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        self.contacts += 1
+
+    def _observe(self, check_end: bool) -> Percept:
+        assert self.prey is not None and self.predator is not None
+        x, y, _ = self.prey.pose()
+        qx, qy, _ = self.predator.pose()
+        distance = math.hypot(x - qx, y - qy)
+        reason = Termination.NONE
+        if check_end:
+            if distance > self._escape:
+                reason = Termination.ESCAPED_DISTANCE
+            elif not self._in_sight((x, y), (qx, qy)):
+                reason = Termination.ESCAPED_HIDDEN
+            elif self.steps == self.config.max_steps:
+                reason = Termination.TIMEOUT
+            self.reason = reason
+        sx, sy, _ = self.sensed_pose(self.prey)
+        sqx, sqy, _ = self.sensed_pose(self.predator)
+        prey_tile = self.grid.pose_to_tile(sx, sy)
+        pred_tile = self.grid.pose_to_tile(sqx, sqy)
+        return self.tables.percept(
+            prey_tile, pred_tile, self._levels[A.fear_band_of(distance, self.side)],
+            distance, reason, self.steps,
+        )  # fmt: skip
+
+    # -- views -----------------------------------------------------------------------------------
+    @property
+    def contact_time(self) -> float:
+        """Seconds of this episode with the prey touching a wall or obstacle."""
+        return float(self.state.acc[K.ACC_CONTACT])
+
+    @property
+    def touch_time(self) -> float:
+        """Seconds of this episode with the prey and the predator touching."""
+        return float(self.state.acc[K.ACC_TOUCH])
+
+    @property
+    def min_gap(self) -> float:
+        """The smallest gap (m) between the two bodies this episode (inf before a step)."""
+        return float(self.state.acc[K.ACC_MIN_GAP])
+
+    def robot_states(self) -> tuple[RobotState, RobotState]:
+        assert self.prey is not None and self.predator is not None
+        w = self.state.wheels
+        return (
+            RobotState(*self.prey.pose(), float(w[0, 0]), float(w[0, 1])),
+            RobotState(*self.predator.pose(), float(w[1, 0]), float(w[1, 1])),
+        )
+
+    def snapshot(self) -> PhysicsSnapshot:
+        prey, pred = self.robot_states()
+        s = self.state
+        return PhysicsSnapshot(
+            self.grid,
+            prey,
+            pred,
+            self.target,
+            self.physics.prey.radius,
+            self.physics.predator.radius,
+            tuple((float(x), float(y)) for x, y in s.waypoints[0, : s.n_waypoints[0]]),
+        )
+
+    def penetration(self) -> float:
+        """Deepest overlap (m) of either robot with an obstacle or wall (0 when none)."""
+        assert self.space is not None and self.prey is not None and self.predator is not None
+        deepest = 0.0
+        for robot in (self.prey, self.predator):
+            x, y, _ = robot.pose()
+            hit = self.space.point_query_nearest((x, y), robot.cfg.radius, SOLID_FILTER)
+            if hit is not None:
+                deepest = max(deepest, robot.cfg.radius - hit.distance)
+        return deepest
