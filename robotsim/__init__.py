@@ -40,7 +40,7 @@ def _register() -> None:
         register(
             id=ENV_ID,
             entry_point="robotsim.env:PredatorAvoidanceEnv",
-            vector_entry_point="robotsim.vector_env:HexVectorEnv",
+            vector_entry_point="robotsim.vector_env:make_vector_env",
             max_episode_steps=200,
         )
 

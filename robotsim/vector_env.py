@@ -428,3 +428,22 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
 
 
 __all__ = ["HexVectorEnv"]
+
+
+def make_vector_env(num_envs: int = 1, backend: str = "hex", **kwargs: Any) -> VectorEnv:
+    """The registered ``vector_entry_point``: :class:`HexVectorEnv` for the hex world; for
+    ``backend="physics"`` (one pymunk space per episode, nothing to batch) a
+    :class:`gymnasium.vector.SyncVectorEnv` of single envs with the same arguments."""
+    if backend != "physics":
+        return HexVectorEnv(num_envs=num_envs, backend=backend, **kwargs)
+    import gymnasium as gym
+
+    from robotsim import ENV_ID
+
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
+        raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+    autoreset = kwargs.pop("autoreset_mode", AutoresetMode.NEXT_STEP)
+    return gym.vector.SyncVectorEnv(
+        [lambda: gym.make(ENV_ID, backend="physics", **kwargs) for _ in range(int(num_envs))],
+        autoreset_mode=autoreset,
+    )

@@ -247,6 +247,18 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_agreement(args: argparse.Namespace) -> int:
+    from robotsim import load_map
+    from scenarios.agreement import report
+
+    load_map(args.map)  # a bad map name is reported before any work
+    out = Path(args.out)
+    _check_writable(out / "agreement.json")
+    print(report(out, args.map, args.seed, quick=args.quick))
+    print(f"wrote {out / 'agreement.md'} and {out / 'agreement.json'}")
+    return 0
+
+
 def _check_writable(path: Path) -> None:
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.exists():
@@ -386,6 +398,24 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", default="results/paper/robustness", help="output folder (resumable)"
     )
     p_rob.set_defaults(func=_cmd_robustness)
+
+    p_agree = sub.add_parser(
+        "agreement",
+        help="how closely the physics world follows the hex world: one decision, contacts, transfer",
+        description="One decision from 1000 (start, action) pairs in both worlds (same 7x7 area?), "
+        "1000 random-prey episodes on the robots (wall contact, predator touches), and a brain "
+        "trained for 20000 hex episodes played in both worlds with each noise source. About "
+        "1.5 minutes. Example: robotsim agreement --map paper --out results/agreement",
+    )
+    p_agree.add_argument(
+        "--map", default="paper", help="built-in map name or TOML path (default: paper)"
+    )
+    p_agree.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    p_agree.add_argument("--quick", action="store_true", help="a 10x smaller smoke version")
+    p_agree.add_argument(
+        "--out", default="results/agreement", help="output folder (default: results/agreement)"
+    )
+    p_agree.set_defaults(func=_cmd_agreement)
 
     p_demo = sub.add_parser(
         "demo", help="end-to-end demo: hand-written escape policy vs random on every map"

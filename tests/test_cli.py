@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -70,3 +71,11 @@ def test_depth_study(tmp_path: Path) -> None:
     args = ["depth-study", "--population", "8", "--generations", "2", "--out", str(tmp_path)]
     assert main(args) == 0
     assert (tmp_path / "depth.json").read_text().count('"net"') == 3
+
+
+def test_agreement_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["agreement", "--quick", "--map", "open", "--out", str(tmp_path)]) == 0
+    assert "same 7x7 area" in capsys.readouterr().out
+    data = json.loads((tmp_path / "agreement.json").read_text())
+    assert data["agreement"]["pairs"] == 100 and data["contacts"]["touch_episodes"] == 0
+    assert main(["agreement", "--map", "nowhere", "--out", str(tmp_path)]) == 2

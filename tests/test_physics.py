@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -15,7 +16,16 @@ import robotsim
 from robotsim import HexWorld, MapError, WorldConfig
 from robotsim.config import ConfigError
 from robotsim.maps import Map
-from robotsim.physics import CT_PREY, NoiseConfig, PhysicsConfig, PhysicsWorld, Robot, build_space
+from robotsim.physics import (
+    CT_PREY,
+    HeadingControl,
+    NoiseConfig,
+    PhysicsConfig,
+    PhysicsWorld,
+    RangeSensorConfig,
+    Robot,
+    build_space,
+)
 from robotsim.physics.drive import RobotConfig, limit_twist, twist_to_wheels, wheels_to_twist
 
 MAX_NOISE = NoiseConfig(
@@ -291,3 +301,165 @@ def test_model_free_agent_learns_in_physics() -> None:
     first, last = f[:600].mean(), f[-600:].mean()
     # Measured (seed 0): first 10% -4.57, last 10% -4.21 mean fear per step.
     assert last - first > 0.2, (first, last)
+
+
+# -- waypoints, the predator's standoff, the kernel -------------------------------------------
+
+
+@pytest.mark.parametrize("map_name", ["paper", "forest", "open"])
+def test_every_waypoint_leaves_room_for_the_robot(map_name: str) -> None:
+    from robotsim.physics.space import SOLID_FILTER, map_geometry
+
+    cfg, ph = WorldConfig(map=map_name), PhysicsConfig()
+    geo = map_geometry(cfg.grid, ph.prey.radius, ph.clearance_margin)
+    space = build_space(cfg.arena)
+    side = cfg.grid.side
+    for tile in cfg.grid.free_tiles:
+        x, y = (float(v) for v in geo.aim[tile])
+        assert ph.prey.radius < x < side - ph.prey.radius
+        assert ph.prey.radius < y < side - ph.prey.radius
+        hit = space.point_query_nearest((x, y), ph.prey.radius, SOLID_FILTER)
+        assert hit is None, (tile, x, y, hit.distance)
+
+
+def test_predator_stops_at_the_standoff_distance() -> None:
+    cfg = WorldConfig(map="open", max_steps=0, escape_distance=1.9)
+    ph = PhysicsConfig()
+    world = PhysicsWorld(cfg, ph, np.random.default_rng(0))
+    grid = world.grid
+    start = (grid.pose_to_tile(5.0, 5.0), grid.pose_to_tile(7.0, 5.0))
+    world.reset(start)
+    for _ in range(40):  # the prey stays on its tile, the predator closes in
+        world.step(4)
+    (x, y, *_), (qx, qy, *_) = world.robot_states()
+    standoff = grid.width + ph.prey.radius + ph.predator.radius
+    assert math.hypot(qx - x, qy - y) == pytest.approx(standoff, abs=0.03)
+    assert world.touch_time == 0.0 and world.min_gap > grid.width - 0.03
+
+
+def test_compiled_kernel_and_python_loop_agree_bit_for_bit() -> None:
+    def run(python_loop: bool) -> list[tuple]:
+        world = PhysicsWorld(
+            WorldConfig(map="forest"), PhysicsConfig(noise=MAX_NOISE), np.random.default_rng(4)
+        )
+        world.python_loop = python_loop
+        rng = np.random.default_rng(5)
+        out = []
+        world.reset()
+        for k in range(400):
+            p = world.step(int(rng.integers(9))) if k % 3 else world.step_wheels(20.0, -5.0, 4)
+            out.append((world.robot_states(), p, world.contact_time, world.min_gap))
+            if p.reason:
+                world.reset()
+        return out
+
+    assert run(False) == run(True)
+
+
+def test_step_wheels_runs_the_given_control_periods() -> None:
+    world = PhysicsWorld(WorldConfig(map="open"), PhysicsConfig(), np.random.default_rng(0))
+    world.reset()
+    ticks = []
+    world.on_tick = lambda w: ticks.append(1)
+    world.step_wheels(10.0, 10.0, 3)
+    world.step(0)
+    assert len(ticks) == 3 + PhysicsConfig().ticks
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="ticks"):
+            world.step_wheels(1.0, 1.0, bad)  # type: ignore[arg-type]
+
+
+# -- the range sensor and the vector observation ----------------------------------------------
+
+
+def test_range_sensor_reads_the_walls() -> None:
+    from robotsim.physics import RangeSensorConfig
+    from robotsim.physics.sensors import range_readings
+
+    space = build_space(Map(name="box", side=4.0, obstacles=()))
+    r = range_readings(space, 1.0, 2.0, 0.0, RangeSensorConfig(beams=4, max_range=3.5))
+    # ahead (east) 3 m, north 2 m, west 1 m, south 2 m
+    assert r == pytest.approx([3.0, 2.0, 1.0, 2.0], abs=1e-9)
+    far = range_readings(space, 1.0, 2.0, 0.0, RangeSensorConfig(beams=1, max_range=2.5))
+    assert far == pytest.approx([2.5])
+
+
+def test_vector_observation_fields() -> None:
+    env = gym.make(
+        robotsim.ENV_ID, backend="physics", map="open", observation="vector", action="wheels"
+    )
+    obs, _ = env.reset(seed=0)
+    w = env.unwrapped.world
+    for _ in range(20):
+        obs, *_ = env.step(np.array([0.8, 1.0], dtype=np.float32))
+    (x, y, h, *_), (qx, qy, *_) = w.robot_states()
+    assert obs.dtype == np.float32 and obs.shape == (6 + 27 + 16,)
+    assert obs[2] == pytest.approx(math.hypot(qx - x, qy - y), rel=1e-5)
+    bearing = math.atan2(qy - y, qx - x) - h
+    assert obs[3] == pytest.approx(math.cos(bearing), abs=1e-5)
+    assert obs[4] == pytest.approx(math.sin(bearing), abs=1e-5)
+    vx, vy = w.prey.body.velocity
+    assert obs[0] == pytest.approx(vx * math.cos(h) + vy * math.sin(h), abs=1e-5)
+    assert obs[1] == pytest.approx(w.prey.body.angular_velocity, abs=1e-5)
+    assert np.array_equal(obs[6:33], w.percept.neighbourhood)
+    assert (obs[33:] > 0).all() and (obs[33:] <= 3.0).all()
+
+
+def test_env_builds_its_world_once() -> None:
+    env = gym.make(robotsim.ENV_ID, backend="physics").unwrapped
+    env.reset(seed=0)
+    world = env.world
+    env.reset(seed=1)
+    assert env.world is world and world.rng is env.np_random
+
+
+# -- bad input ------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("make", "needle"),
+    [
+        (lambda: PhysicsConfig(standoff=0.0), "standoff"),
+        (lambda: PhysicsConfig(standoff=-1.0), "standoff"),
+        (lambda: PhysicsConfig(standoff=0.15), "standoff"),  # below the sum of the radii
+        (lambda: PhysicsConfig(standoff=math.nan), "standoff"),
+        (lambda: PhysicsConfig(standoff=math.inf), "standoff"),
+        (lambda: PhysicsConfig(sim_dt=math.nan), "sim_dt"),
+        (lambda: PhysicsConfig(clearance_margin=-0.1), "clearance_margin"),
+        (lambda: PhysicsConfig(penetration_tolerance=math.nan), "penetration_tolerance"),
+        (lambda: RangeSensorConfig(beams=0), "beams"),
+        (lambda: RangeSensorConfig(beams=-3), "beams"),
+        (lambda: RangeSensorConfig(max_range=0.0), "max_range"),
+        (lambda: RangeSensorConfig(max_range=-1.0), "max_range"),
+        (lambda: RangeSensorConfig(max_range=math.nan), "max_range"),
+        (lambda: NoiseConfig(wheel_speed=math.nan), "wheel_speed"),
+        (lambda: NoiseConfig(slip_lateral=math.inf), "slip_lateral"),
+        (lambda: NoiseConfig(range_sensor=-0.1), "range_sensor"),
+        (lambda: RobotConfig(radius=math.nan), "radius"),
+        (lambda: HeadingControl(gain=math.nan), "gain"),
+        (lambda: HeadingControl(brake_gap=-0.01), "brake_gap"),
+    ],
+)
+def test_bad_physics_config_is_named(make: Any, needle: str) -> None:
+    with pytest.raises(ConfigError, match=needle):
+        make()
+
+
+@pytest.mark.parametrize("hold", [0.0, -0.1, math.nan, math.inf, 0.05, "0.1"])
+def test_bad_hold_time_is_named(hold: Any) -> None:
+    with pytest.raises(ConfigError, match="hold_time"):
+        gym.make(robotsim.ENV_ID, backend="physics", action="wheels", hold_time=hold)
+
+
+def test_hold_time_needs_wheel_actions() -> None:
+    with pytest.raises(ConfigError, match="hold_time"):
+        gym.make(robotsim.ENV_ID, backend="physics", hold_time=0.1)
+
+
+def test_physics_config_from_toml_names_the_key() -> None:
+    from robotsim.config import from_mapping
+
+    with pytest.raises(ConfigError, match=r"sensor\.beams"):
+        from_mapping(PhysicsConfig, {"sensor": {"beams": 1.5}})
+    cfg = from_mapping(PhysicsConfig, {"standoff": 0.6, "sensor": {"beams": 8}})
+    assert cfg.standoff == 0.6 and cfg.sensor.beams == 8

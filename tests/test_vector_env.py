@@ -65,7 +65,6 @@ def test_make_vec_returns_the_native_env() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "name"),
     [
-        ({"backend": "physics"}, "backend"),
         ({"backend": "nope"}, "backend"),
         ({"action": "wheels"}, "action"),
         ({"observation": "pose"}, "observation"),
@@ -78,6 +77,17 @@ def test_make_vec_returns_the_native_env() -> None:
 def test_unsupported_arguments_are_refused(kwargs: dict[str, Any], name: str) -> None:
     with pytest.raises(ValueError, match=name):
         native_env(2, **kwargs)
+
+
+def test_physics_backend_gets_a_sync_vector_env() -> None:
+    # nothing to batch in pymunk: the entry point hands back SyncVectorEnv of single envs
+    env = native_env(2, backend="physics", observation="vector", action="wheels")
+    assert isinstance(env, gym.vector.SyncVectorEnv)
+    obs, _ = env.reset(seed=3)
+    single = gym.make(robotsim.ENV_ID, backend="physics", observation="vector", action="wheels")
+    assert np.array_equal(obs[1], single.reset(seed=4)[0])
+    with pytest.raises(ValueError, match="backend"):
+        HexVectorEnv(num_envs=2, backend="physics")
 
 
 def test_num_envs_must_be_positive() -> None:

@@ -85,9 +85,10 @@ class HeadingControl:
     reverse: bool = True
     """Drive backwards toward a waypoint behind the robot (a round robot can), so that
     no turn exceeds 90 degrees."""
-    slack: float = 0.1
-    """Time (s) before the decision ends by which the robot plans to be at its last
-    waypoint (its speed is paced to the decision minus this), to absorb turns."""
+    predict_latency: bool = True
+    """With actuation latency, steer from the pose predicted at the time the command
+    takes effect (the commands still queued, integrated); False steers from the
+    current pose, as a controller that does not know its latency would."""
     brake_gap: float = 0.05
     """The prey does not drive toward the predator once the gap between the bodies is
     below this (m); 0 turns the brake off."""
@@ -97,7 +98,6 @@ class HeadingControl:
         check_range(self, "gain", 0.0, 1e4, low_open=True)
         check_range(self, "reach", 0.0, 100.0, low_open=True)
         check_range(self, "arrive", 0.0, 100.0, low_open=True)
-        check_range(self, "slack", 0.0, 100.0)
         check_range(self, "brake_gap", 0.0, 100.0)
 
 

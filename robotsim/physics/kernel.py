@@ -64,7 +64,7 @@ class Params(NamedTuple):
     reach: float
     arrive: float
     reverse: bool
-    slack: float
+    predict_latency: bool
     brake_gap: float
     standoff: float
     # noise
@@ -157,19 +157,33 @@ def tick(
     if use_command:
         wl, wr = command[0], command[1]
     else:
+        # With actuation latency the controller acts on the pose it will have when this
+        # command takes effect: its own commands still in the queue, integrated from
+        # the current pose (a Smith predictor; the queue is known, the latency fixed).
+        ex, ey, eh = px, py, ph
+        if p.predict_latency:
+            for j in range(p.latency):
+                k = (queue_pos[0] + j) % p.latency
+                qv, qw = wheels_to_twist(queue[k, 0], queue[k, 1], p.wheel_r0, p.base0)
+                mid = eh + 0.5 * qw * p.ctrl_dt
+                ex += qv * p.ctrl_dt * math.cos(mid)
+                ey += qv * p.ctrl_dt * math.sin(mid)
+                eh += qw * p.ctrl_dt
         v, om, i = follow(
-            px, py, ph, waypoints[0], n_waypoints[0], index[0], time_left, p.top0, p.turn0,
+            ex, ey, eh, waypoints[0], n_waypoints[0], index[0], time_left, p.top0, p.turn0,
             p.gain, p.turn_in_place, p.reach, p.arrive, p.reverse,
         )  # fmt: skip
         index[0] = i
         # The brake: moving toward the predator (along the heading at either end of the
         # period: the robot turns in it), the prey must be able to stop brake_gap short.
-        he = ph + om * p.ctrl_dt
+        fx, fy = qx - ex, qy - ey
+        fd = math.sqrt(fx * fx + fy * fy)
+        he = eh + om * p.ctrl_dt
         toward = max(
-            v * (gx * math.cos(ph) + gy * math.sin(ph)), v * (gx * math.cos(he) + gy * math.sin(he))
-        ) / max(d, 1e-9)
+            v * (fx * math.cos(eh) + fy * math.sin(eh)), v * (fx * math.cos(he) + fy * math.sin(he))
+        ) / max(fd, 1e-9)
         if p.brake_gap > 0.0 and toward > 0.0:
-            free = max(0.0, gap - p.brake_gap)
+            free = max(0.0, min(gap, fd - p.r0 - p.r1) - p.brake_gap)
             room = min(math.sqrt(2.0 * p.decel0 * free), free / p.ctrl_dt)
             # the whole speed, not only its part toward the predator: a robot that turns
             # as it passes would otherwise swing its speed toward it faster than it brakes
@@ -258,7 +272,7 @@ def run_ticks(
         qx, qy = C.call_get_vec(f_pos, pred)
         qh = C.call_get_double(f_angle, pred)
         vx0, vy0, om0, vx1, vy1, om1 = tick(
-            px, py, ph, qx, qy, qh, max((p.ticks - t) * p.ctrl_dt - p.slack, p.ctrl_dt), p, wheels, waypoints,
+            px, py, ph, qx, qy, qh, (p.ticks - t) * p.ctrl_dt, p, wheels, waypoints,
             n_waypoints, index, queue, queue_pos, acc, command, use_command, edges, rng,
         )  # fmt: skip
         C.call_set_vec(f_vel, prey_ctl, vx0, vy0)
@@ -298,7 +312,7 @@ def run_ticks_python(
         px, py, ph = prey.pose()
         qx, qy, qh = pred.pose()
         vx0, vy0, om0, vx1, vy1, om1 = tick(
-            px, py, ph, qx, qy, qh, max((p.ticks - t) * p.ctrl_dt - p.slack, p.ctrl_dt), p, s.wheels, s.waypoints,
+            px, py, ph, qx, qy, qh, (p.ticks - t) * p.ctrl_dt, p, s.wheels, s.waypoints,
             s.n_waypoints, s.index, s.queue, s.queue_pos, s.acc, s.command, use_command,
             edges, rng,
         )  # fmt: skip

@@ -265,7 +265,8 @@ class PhysicsWorld:
             b.radius, b.wheel_radius, b.wheel_base, b.max_wheel_speed * predator_scale,
             b.max_wheel_accel, b.top_speed * predator_scale, b.top_turn_rate * predator_scale,
             b.braking,
-            c.gain, c.turn_in_place, c.reach, c.arrive, c.reverse, c.slack, c.brake_gap,
+            c.gain, c.turn_in_place, c.reach, c.arrive, c.reverse, c.predict_latency,
+            c.brake_gap,
             self._standoff,
             noise.wheel_speed, noise.slip_longitudinal, noise.slip_lateral, noise.latency,
         )  # fmt: skip
