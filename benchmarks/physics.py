@@ -157,6 +157,7 @@ def main(argv: list[str] | None = None) -> dict[str, float | str]:
         "world_sim_s_per_s": world_sim,
         "world_decisions_per_s": world_dec,
         "world_python_loop_sim_s_per_s": py_sim,
+        "world_python_loop_decisions_per_s": py_dec,
         "env_sim_s_per_s": env,
         "mpe_sim_s_per_s": mpe,
         "mpe_source": how,

@@ -67,20 +67,19 @@ def main() -> None:
         f"| three-system agent, fused (`brain.py`) | {b['three_system_fused']:,.0f} decisions/s | objects {b['three_system_objects']:,.0f} | {b['three_system_fused'] / b['three_system_objects']:.1f}x | >= 20,000 |",
         f"| GA generation, evolved population (`evolution.py`) | {e['evolved_generation_s'] * 1000:.1f} ms | step-by-step {e['evolved_step_by_step_s']:.2f} s | {e['evolved_speedup']:.0f}x | full 500 x 15000 run <= 300 s (the shipped run: {e['shipped_run_s']:.0f} s) |",
         f"| GA generation, initial population (`evolution.py`) | {e['initial_generation_s'] * 1000:.1f} ms | step-by-step {e['initial_step_by_step_s']:.2f} s | {e['initial_speedup']:.0f}x | |",
-        f"| PhysicsWorld (`physics.py`) | {p['world_substeps_per_s']:,.0f} substeps/s ({p['world_decisions_per_s']:,.0f} decisions/s) | raw pymunk {p['raw_substeps_per_s']:,.0f} substeps/s | raw/world {p['raw_over_world']:.2f} | <= 3 |",
-        f"| PhysicsWorld vs MPE simple_tag 1v1 (`physics.py`) | {p['world_substeps_per_s']:,.0f} substeps/s | MPE {p['mpe_steps_per_s']:,.0f} steps/s ({p['mpe_source']}) | {p['world_over_mpe']:.1f}x | >= 20 |",
+        f"| PhysicsWorld (`physics.py`) | {p['world_sim_s_per_s']:,.0f} simulated s per wall s ({p['world_decisions_per_s']:,.0f} decisions/s) | raw pymunk, same bodies, API calls {p['raw_sim_s_per_s']:,.0f} | raw/world {p['raw_over_world']:.2f} | <= 1.5 |",
+        f"| PhysicsWorld decisions (`physics.py`) | {p['world_decisions_per_s']:,.0f} decisions/s | 3,214 recorded at 5a06333; same world through pymunk's Python API {p['world_python_loop_decisions_per_s']:,.0f} | {p['decisions_over_recorded']:.1f}x | >= 2x |",
+        f"| Chipmunk stepping alone, from numba (`physics.py`) | {p['stepping_floor_sim_s_per_s']:,.0f} simulated s per wall s | PhysicsWorld | floor/world {p['floor_over_world']:.2f} | |",
+        f"| Gymnasium env, backend physics vs MPE2 simple_tag 1v1, 2 obstacles (`physics.py`) | {p['env_sim_s_per_s']:,.0f} simulated s per wall s | MPE {p['mpe_sim_s_per_s']:,.0f} ({p['mpe_source']}) | {p['env_over_mpe']:.1f}x | >= 3x |",
     ]
     for size, v in r.items():
         lines.append(
             f"| render + H.264 encode {size} (`render.py`) | {v['both']:.0f} frames/s end to end | render alone {v['render']:.0f}, encode alone {v['encode']:.0f} | both/encode {v['both'] / v['encode']:.2f} | {'>= 300 at 640x640' if size == '640x640' else ''} |"
         )
-    ours_sim = p["world_substeps_per_s"] / 120.0
-    mpe_sim = p["mpe_steps_per_s"] * 0.1
     lines += [
         "",
-        "Note on the MPE comparison: it counts our physics substeps (1/120 s each) against MPE steps",
-        f"(0.1 s each). In simulated seconds per wall-clock second: PhysicsWorld {ours_sim:,.0f}, MPE {mpe_sim:,.0f}",
-        f"({ours_sim / mpe_sim:.1f}x).",
+        "Physics figures are real-time factors (simulated seconds per wall-clock second): our",
+        "worlds step 1/120 s, MPE 0.1 s, so steps against steps would compare unlike units.",
         "",
     ]
     OUT.write_text("\n".join(lines))
