@@ -21,7 +21,8 @@ from controllers.actor_critic import ActorCritic, ActorCriticConfig, ac_update
 from controllers.arbitration import ArbitratorConfig, PaperArbitrator, System
 from controllers.base import Transition
 from controllers.pavlovian import PavlovianNet, load_genome, shipped_weights_path
-from controllers.planner import MonteCarloPlanner, PlannerConfig
+from controllers.planner import TERMINAL, MonteCarloPlanner, PlannerConfig
+from robotsim.areas import N_STATES
 from robotsim.config import ConfigError, check_range
 from robotsim.files import atomic_path
 from robotsim.percept import Percept
@@ -248,14 +249,29 @@ def load_tables(agent: Agent, path: str | Path) -> None:
             f"{p}: tables are for systems {sorted(systems)}, the agent has {sorted(want)}"
         )
 
-    def take(name: str, like: np.ndarray) -> np.ndarray:
+    def take(
+        name: str, like: np.ndarray, low: float | None = None, high: float | None = None
+    ) -> np.ndarray:
+        # Checked before any kernel indexes with it: shape, dtype kind (no silent float ->
+        # int truncation, no complex), finiteness and range.
         if name not in data:
             raise WeightsError(f"{p}: missing array {name!r}")
         arr = data[name]
         if arr.shape != like.shape:
             raise WeightsError(f"{p}: {name!r} has shape {arr.shape}, expected {like.shape}")
+        want_int = like.dtype.kind in "iu"
+        if want_int and arr.dtype.kind not in "iu":
+            raise WeightsError(f"{p}: {name!r} must hold integers, got dtype {arr.dtype}")
+        if not want_int and arr.dtype.kind not in "fiu":
+            raise WeightsError(f"{p}: {name!r} must hold real numbers, got dtype {arr.dtype}")
         if arr.dtype.kind == "f" and not np.isfinite(arr).all():
             raise WeightsError(f"{p}: {name!r} holds NaN or infinite values")
+        if arr.size and (
+            (low is not None and arr.min() < low) or (high is not None and arr.max() > high)
+        ):
+            raise WeightsError(
+                f"{p}: {name!r} holds values outside {low}..{high} (found {arr.min()}..{arr.max()})"
+            )
         return arr.astype(like.dtype)
 
     ac = agent.actor_critic
@@ -264,11 +280,16 @@ def load_tables(agent: Agent, path: str | Path) -> None:
     planner_arrays = {}
     if agent.planner is not None:
         pl = agent.planner
-        for name in ("mem_next", "mem_r", "mem_n", "mem_head", "mem_mean"):
-            planner_arrays[name] = take(name, getattr(pl, name))
-        n = planner_arrays["mem_n"]
-        if (n < 0).any() or (n > pl.config.memory).any():
-            raise WeightsError(f"{p}: 'mem_n' outside 0..{pl.config.memory}")
+        L = pl.config.memory
+        ranges = {
+            "mem_next": (TERMINAL, N_STATES - 1),
+            "mem_r": (None, None),
+            "mem_n": (0, L),
+            "mem_head": (0, L - 1),
+            "mem_mean": (None, None),
+        }
+        for name, (low, high) in ranges.items():
+            planner_arrays[name] = take(name, getattr(pl, name), low, high)
     ac.v[:], ac.pref[:] = new_v, new_pref
     agent.arbitrator.d_pos, agent.arbitrator.d_neg = float(filters[0]), float(filters[1])
     for name, arr in planner_arrays.items():

@@ -372,22 +372,44 @@ def load_checkpoint(path: Path, cfg: EvolutionConfig) -> EvolutionState:
             f"checkpoint {path} belongs to another evolution config (digest {d['digest']}, this run {cfg.digest}); "
             "use another --out folder or the same settings"
         )
-    pop = d["population"]
-    if pop.shape != (cfg.population, cfg.genome_length) or not np.isfinite(pop).all():
+
+    def real(name: str, shape: tuple[int, ...]) -> np.ndarray:
+        arr = d[name]
+        if arr.dtype.kind not in "fiu" or arr.shape != shape or not np.isfinite(arr).all():
+            raise WeightsError(
+                f"checkpoint {path}: {name!r} must be finite real numbers of shape {shape}, "
+                f"got {arr.dtype} {arr.shape}"
+            )
+        return arr.astype(np.float64)
+
+    pop = real("population", (cfg.population, cfg.genome_length))
+    gen_arr = d["generation"]
+    if (
+        gen_arr.dtype.kind not in "iu"
+        or gen_arr.shape != ()
+        or not 0 <= int(gen_arr) <= cfg.generations
+    ):
         raise WeightsError(
-            f"checkpoint {path}: population has shape {pop.shape}, expected ({cfg.population}, {cfg.genome_length})"
+            f"checkpoint {path}: 'generation' must be an integer in 0..{cfg.generations}, got {gen_arr!r}"
         )
-    gen = int(d["generation"])
-    hist = d["history"]
-    if hist.shape != (gen, 3):
-        raise WeightsError(
-            f"checkpoint {path}: history has shape {hist.shape}, expected ({gen}, 3)"
-        )
+    gen = int(gen_arr)
+    hist = real("history", (gen, 3))
+    best = real("best_genome", (cfg.genome_length,))
+    raw_best = d["best_fitness"]
+    if (
+        raw_best.shape != ()
+        or raw_best.dtype.kind != "f"
+        or np.isnan(raw_best)
+        or raw_best == np.inf
+    ):
+        raise WeightsError(f"checkpoint {path}: 'best_fitness' must be a number, got {raw_best!r}")
+    best_fitness = float(raw_best)  # -inf before the first generation is scored
     try:
         rng_state = json.loads(str(d["rng_state"]))
-    except ValueError as exc:
+        np.random.default_rng().bit_generator.state = rng_state  # refuses a malformed state
+    except (ValueError, TypeError, KeyError) as exc:
         raise WeightsError(f"checkpoint {path}: unreadable generator state ({exc})") from None
-    return EvolutionState(gen, pop, rng_state, d["best_genome"], float(d["best_fitness"]), hist)
+    return EvolutionState(gen, pop, rng_state, best, best_fitness, hist)
 
 
 def write_history(path: Path, history: np.ndarray) -> None:

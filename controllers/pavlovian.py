@@ -229,17 +229,30 @@ def load_genome(
             if missing:
                 raise WeightsError(f"{p}: not a Pavlovian genome file (missing {sorted(missing)})")
             fmt = str(z["format"])
-            genome = np.array(z["genome"], dtype=np.float64)
-            file_hidden = tuple(int(h) for h in np.asarray(z["hidden"]).reshape(-1))
+            raw_genome, raw_hidden = np.asarray(z["genome"]), np.asarray(z["hidden"])
+            if raw_genome.dtype.kind not in "fiu":
+                raise WeightsError(
+                    f"{p}: 'genome' must hold real numbers, got dtype {raw_genome.dtype}"
+                )
+            if raw_hidden.dtype.kind not in "iu":
+                raise WeightsError(
+                    f"{p}: 'hidden' must hold integers, got dtype {raw_hidden.dtype}"
+                )
+            genome = raw_genome.astype(np.float64)
+            file_hidden = tuple(int(h) for h in raw_hidden.reshape(-1))
             meta = json.loads(str(z["meta"])) if "meta" in names else {}
+            if not isinstance(meta, dict):
+                raise WeightsError(f"{p}: 'meta' must be a JSON object, got {type(meta).__name__}")
     except WeightsError:
         raise
     except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as exc:
         raise WeightsError(f"{p}: corrupted or not an .npz weights file ({exc})") from None
     if fmt != FORMAT:
         raise WeightsError(f"{p}: unknown format {fmt!r} (expected {FORMAT!r})")
-    if any(h <= 0 for h in file_hidden):
-        raise WeightsError(f"{p}: hidden layer sizes must be positive, got {file_hidden}")
+    if not file_hidden or len(file_hidden) > 8 or any(h <= 0 or h > 10_000 for h in file_hidden):
+        raise WeightsError(
+            f"{p}: hidden layer sizes must be 1 to 8 layers of 1..10000 neurons, got {file_hidden}"
+        )
     if hidden is not None and tuple(hidden) != file_hidden:
         raise WeightsError(
             f"{p}: genome is for hidden layers {file_hidden}, expected {tuple(hidden)}"

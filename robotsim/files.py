@@ -7,10 +7,30 @@ a final name (the next run can trust whatever it finds).
 
 from __future__ import annotations
 
+import itertools
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+
+_serial = itertools.count()
+
+
+def temporary_sibling(path: str | Path) -> Path:
+    """A hidden, unique temporary name beside ``path`` with the same suffix:
+    ``out/.fig3.1234-0.partial.png`` for ``out/fig3.png`` (process id and a per-process
+    counter, so neither two processes nor two writers in one process share one)."""
+    final = Path(path)
+    return final.with_name(f".{final.stem}.{os.getpid()}-{next(_serial)}.partial{final.suffix}")
+
+
+def fsync_file(path: Path) -> None:
+    """Flush a written file to disk (before it is renamed into place)."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 @contextmanager
@@ -18,14 +38,16 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     """A temporary sibling of ``path`` to write to, renamed to ``path`` on success.
 
     The temporary file is removed when the block raises (KeyboardInterrupt
-    included). Its name is hidden, carries the process id (parallel workers never
-    share one) and keeps the suffix (writers such as matplotlib pick the format from
-    it): ``out/.fig3.1234.partial.png`` for ``out/fig3.png``.
+    included). Its name is :func:`temporary_sibling`'s (unique, keeps the suffix:
+    writers such as matplotlib pick the format from it). The data is fsynced before
+    the rename, so a crash never leaves a renamed but empty file.
     """
     final = Path(path)
-    tmp = final.with_name(f".{final.stem}.{os.getpid()}.partial{final.suffix}")
+    tmp = temporary_sibling(final)
     try:
         yield tmp
+        if tmp.exists():
+            fsync_file(tmp)
         os.replace(tmp, final)
     finally:
         tmp.unlink(missing_ok=True)

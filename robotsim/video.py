@@ -3,9 +3,10 @@
 OpenCV's own writer cannot encode H.264 from the pip wheels, so frames go to the
 ffmpeg binary that ships with ``imageio-ffmpeg``: BGR frames are converted to I420
 with OpenCV here and piped to ffmpeg, which encodes in its own process, in
-parallel with the rendering. The video is written under a temporary name and
-renamed when complete, so an interrupted recording never leaves a half-written
-file under the final name. (It keeps its own temporary file rather than
+parallel with the rendering. The video is written under a unique temporary name,
+checked (ffmpeg's exit status, then the file read back) and renamed only then, so
+neither an interrupted recording nor a failed encode (a full disk) leaves a file
+under the final name. (It manages its temporary file itself rather than with
 :func:`robotsim.files.atomic_path`: the file stays open across many ``write``
 calls and ``abort`` must also stop ffmpeg.)
 """
@@ -45,66 +46,112 @@ def check_output_path(path: str | Path, suffixes: tuple[str, ...] = (".mp4",)) -
 class VideoWriter:
     """Write BGR frames to an H.264 MP4; use as a context manager.
 
-    On an exception inside the ``with`` block (KeyboardInterrupt included) the
-    partial file is removed and nothing appears under ``path``.
+    Frames are piped to an ffmpeg process writing a uniquely named temporary file
+    (:func:`robotsim.files.temporary_sibling`). :meth:`close` checks ffmpeg's exit
+    status, reads the file back (:func:`probe`: H.264, every frame, index first)
+    and only then renames it to ``path``; a failure (a full disk, a killed ffmpeg)
+    raises :class:`OSError` with ffmpeg's own message and leaves nothing under
+    ``path``. On an exception inside the ``with`` block (KeyboardInterrupt
+    included) ffmpeg is stopped and the partial file removed.
     """
 
     def __init__(
         self, path: str | Path, width: int, height: int, fps: float = 30.0, crf: int = 26,
         preset: str = "veryfast",
     ) -> None:  # fmt: skip
+        import tempfile
+
         import imageio_ffmpeg
+
+        from robotsim.files import temporary_sibling
 
         self.path = check_output_path(path)
         if width % 2 or height % 2:
             raise ValueError(f"H.264 with yuv420p needs even frame sizes, got {width}x{height}")
         self.width, self.height, self.fps = width, height, fps
-        self.tmp = self.path.with_name(f".{self.path.stem}.partial.mp4")
+        self.tmp = temporary_sibling(self.path)
         self.frames = 0
-        self._gen: Any = imageio_ffmpeg.write_frames(
-            str(self.tmp),
-            (width, height),
-            pix_fmt_in="yuv420p",
-            pix_fmt_out="yuv420p",
-            fps=fps,
-            codec="libx264",
-            quality=None,
-            macro_block_size=2,
-            ffmpeg_log_level="error",
-            output_params=["-preset", preset, "-crf", str(crf), "-movflags", "+faststart"],
+        cmd = [
+            imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-hide_banner", "-loglevel", "error",
+            "-f", "rawvideo", "-pix_fmt", "yuv420p", "-s", f"{width}x{height}", "-r", f"{fps}",
+            "-i", "-", "-an", "-c:v", "libx264", "-pix_fmt", "yuv420p", "-preset", preset,
+            "-crf", str(crf), "-movflags", "+faststart", "-f", "mp4", str(self.tmp),
+        ]  # fmt: skip
+        # ffmpeg's messages go to a file, not a pipe: a pipe nobody reads can fill and block it
+        self._log = tempfile.TemporaryFile()
+        self._proc: subprocess.Popen[bytes] | None = subprocess.Popen(
+            cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._log
         )
-        self._gen.send(None)
-        self._open = True
+
+    def _ffmpeg_says(self) -> str:
+        self._log.seek(0)
+        lines = self._log.read().decode(errors="replace").strip().splitlines()
+        return lines[-1] if lines else "no message"
 
     def write(self, frame: np.ndarray) -> None:
         if frame.shape != (self.height, self.width, 3) or frame.dtype != np.uint8:
             raise ValueError(
                 f"frame must be uint8 of shape ({self.height}, {self.width}, 3), got {frame.dtype} {frame.shape}"
             )
+        if self._proc is None:
+            raise ValueError(f"the video {self.path} is already closed")
         # BGR -> I420 here (OpenCV, BT.601 limited range as decoders assume): half the bytes
         # through the pipe, and more exact than ffmpeg's default swscale (greys stay grey).
-        self._gen.send(cv2.cvtColor(frame, cv2.COLOR_BGR2YUV_I420))
+        try:
+            assert self._proc.stdin is not None
+            self._proc.stdin.write(cv2.cvtColor(frame, cv2.COLOR_BGR2YUV_I420).tobytes())
+        except (BrokenPipeError, OSError):
+            code = self._proc.wait()
+            said = self._ffmpeg_says()
+            self.abort()
+            raise OSError(f"cannot write {self.path}: ffmpeg stopped (exit {code}): {said}") from None
         self.frames += 1
 
     def close(self) -> Path:
-        """Finish the file and move it to its final name."""
-        if self._open:
-            self._open = False
-            self._gen.close()
+        """Finish the file, check it, and move it to its final name."""
+        proc, self._proc = self._proc, None
+        if proc is None:
+            return self.path
+        try:
+            assert proc.stdin is not None
+            try:
+                proc.stdin.close()
+            except OSError:
+                pass
+            code = proc.wait()
             if self.frames == 0:
-                self.tmp.unlink(missing_ok=True)
                 raise ValueError(f"no frames were written to {self.path}")
+            if code != 0:
+                raise OSError(
+                    f"cannot write {self.path}: ffmpeg exit {code}: {self._ffmpeg_says()}"
+                )
+            info = probe(self.tmp)
+            if info["codec"] != "h264" or info["frames"] != self.frames or not info["moov_first"]:
+                raise OSError(
+                    f"cannot write {self.path}: the encoded file does not read back "
+                    f"({info['frames']} of {self.frames} frames, codec {info['codec']})"
+                )
+            from robotsim.files import fsync_file
+
+            fsync_file(self.tmp)
             self.tmp.replace(self.path)
+        finally:
+            self.tmp.unlink(missing_ok=True)
+            self._log.close()
         return self.path
 
     def abort(self) -> None:
-        """Stop and delete the partial file."""
-        if self._open:
-            self._open = False
-            try:  # imageio-ffmpeg kills ffmpeg (instead of waiting for it) on a KeyboardInterrupt
-                self._gen.throw(KeyboardInterrupt)
-            except (KeyboardInterrupt, StopIteration, RuntimeError, OSError):
-                pass
+        """Stop ffmpeg (without waiting for it to finish) and delete the partial file."""
+        proc, self._proc = self._proc, None
+        if proc is not None:
+            proc.kill()
+            proc.wait()
+            if proc.stdin is not None:
+                try:
+                    proc.stdin.close()
+                except OSError:
+                    pass
+            self._log.close()
         self.tmp.unlink(missing_ok=True)
 
     def __enter__(self) -> VideoWriter:
@@ -122,12 +169,23 @@ class VideoWriter:
             self.abort()
 
 
+def is_valid_video(path: str | Path) -> bool:
+    """True when ``path`` is an H.264 MP4 that decodes with at least one frame."""
+    try:
+        info = probe(path)
+    except OSError:
+        return False
+    return info["codec"] == "h264" and bool(info["frames"]) and bool(info["moov_first"])
+
+
 def probe(path: str | Path) -> dict[str, Any]:
     """Codec, size, frame count and duration of a video, read back with ffmpeg."""
     import re
 
     import imageio_ffmpeg
 
+    if not Path(path).is_file():
+        raise OSError(f"no video at {path}")
     exe = imageio_ffmpeg.get_ffmpeg_exe()
     out = subprocess.run(
         [exe, "-hide_banner", "-i", str(path), "-map", "0:v:0", "-c", "copy", "-f", "null", "-"],

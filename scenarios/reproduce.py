@@ -156,11 +156,14 @@ def reproduce(
 
 
 def _sample_video(out: Path, quick: bool, progress: bool) -> str | None:
+    from robotsim.video import is_valid_video
     from scenarios.video import VideoConfig, make_video
 
     target = out / "escape.mp4"
     if target.exists():
-        return target.name
+        if is_valid_video(target):
+            return target.name
+        target.unlink()  # a damaged sample (an earlier run's): record it again
     cfg = VideoConfig(
         train_episodes=500 if quick else 3000,
         episodes=1 if quick else 2,

@@ -256,17 +256,55 @@ def test_interrupted_writer_leaves_no_file(tmp_path: Path) -> None:
     assert not target.exists() and list(tmp_path.iterdir()) == []
 
 
+def test_failed_encode_is_an_error_and_leaves_no_file(tmp_path: Path) -> None:
+    # ffmpeg dies mid-recording (as on a full disk): the writer says so, nothing is renamed
+    target = tmp_path / "v.mp4"
+    w = VideoWriter(target, 64, 64)
+    w.write(np.zeros((64, 64, 3), np.uint8))
+    assert w._proc is not None
+    w._proc.kill()
+    with pytest.raises(OSError, match=r"v\.mp4.*ffmpeg"):
+        for _ in range(200):
+            w.write(np.zeros((64, 64, 3), np.uint8))
+        w.close()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_two_writers_on_one_path_do_not_share_a_file(tmp_path: Path) -> None:
+    target = tmp_path / "v.mp4"
+    a, b = VideoWriter(target, 64, 64), VideoWriter(target, 64, 64)
+    assert a.tmp != b.tmp
+    for k in range(10):
+        a.write(np.full((64, 64, 3), 10, np.uint8))
+        b.write(np.full((64, 64, 3), 200, np.uint8))
+    a.close()
+    b.close()
+    assert probe(target)["frames"] == 10 and [p.name for p in tmp_path.iterdir()] == ["v.mp4"]
+
+
+def test_damaged_sample_video_is_recorded_again(tmp_path: Path) -> None:
+    from robotsim.video import is_valid_video
+    from scenarios.reproduce import _sample_video
+
+    (tmp_path / "escape.mp4").write_bytes(b"\x00" * 5000)  # no moov atom: does not decode
+    assert not is_valid_video(tmp_path / "escape.mp4")
+    _sample_video(tmp_path, quick=True, progress=False)
+    assert is_valid_video(tmp_path / "escape.mp4")
+
+
 def test_killed_recording_leaves_no_file(tmp_path: Path) -> None:
     target = tmp_path / "v.mp4"
     cmd = [sys.executable, "-m", "scenarios.cli", "video", "--train-episodes", "0", "--episodes", "50",
            "--max-steps", "200", "--out", str(target)]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    partial = tmp_path / ".v.partial.mp4"
+    def partial() -> list[Path]:
+        return [p for p in tmp_path.glob(".v.*.partial.mp4") if p.stat().st_size > 2000]
+
     deadline = time.time() + 180
     # interrupt it while it is encoding (past start-up and compilation)
-    while time.time() < deadline and not (partial.exists() and partial.stat().st_size > 2000):
+    while time.time() < deadline and not partial():
         time.sleep(0.2)
-    assert partial.exists(), "the recording never started"
+    assert partial(), "the recording never started"
     proc.send_signal(signal.SIGINT)
     assert proc.wait(timeout=60) == 130
     assert not target.exists()
