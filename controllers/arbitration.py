@@ -74,6 +74,8 @@ class ArbitratorConfig:
 
     def __post_init__(self) -> None:
         check_range(self, "rho", 0.0, 1.0)
+        for name in ("kappa_pav_dneg", "kappa_pav_r", "kappa_modb_neg", "kappa_modb_pos"):
+            check_range(self, name)  # finite (thresholds on filtered TD errors and fear)
         if self.second_test not in ("below", "literal"):
             raise ConfigError(
                 f"ArbitratorConfig.second_test must be 'below' or 'literal', got {self.second_test!r}"

@@ -10,6 +10,7 @@ each dataclass's ``__post_init__`` through :func:`check_range` and
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import tomllib
 import types
@@ -41,6 +42,12 @@ def check_range(
     """
     value = getattr(obj, name)
     cls = type(obj).__name__
+    want_int = _hint(type(obj), name) is int
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        kind = "an integer" if want_int else "a number"
+        raise ConfigError(f"{cls}.{name} must be {kind}, got {type(value).__name__} {value!r}")
+    if want_int and not isinstance(value, int):
+        raise ConfigError(f"{cls}.{name} must be an integer, got {type(value).__name__} {value!r}")
     if isinstance(value, float) and not math.isfinite(value):
         raise ConfigError(f"{cls}.{name} must be a finite number, got {value!r}")
     if low is not None and (value < low or (low_open and value == low)):
@@ -49,6 +56,23 @@ def check_range(
     if high is not None and (value > high or (high_open and value == high)):
         op = "<" if high_open else "<="
         raise ConfigError(f"{cls}.{name} must be {op} {high}, got {value!r}")
+
+
+@functools.lru_cache(maxsize=256)
+def _hints(cls: type) -> dict[str, Any]:
+    try:
+        return typing.get_type_hints(cls)
+    except Exception:  # a hint that does not resolve: no type check beyond "a number"
+        return {}
+
+
+def _hint(cls: type, name: str) -> Any:
+    """The field's annotation with ``| None`` removed (``int``, ``float``, ...)."""
+    hint = _hints(cls).get(name)
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        hint = args[0] if len(args) == 1 else hint
+    return hint
 
 
 def check_choice(obj: object, name: str, choices: tuple[Any, ...]) -> None:
@@ -104,6 +128,8 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(f"{where} must be a number, got {type(value).__name__} {value!r}")
+        if not math.isfinite(value):  # TOML has nan and inf
+            raise ConfigError(f"{where} must be a finite number, got {value!r}")
         return float(value)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -11,13 +12,15 @@ import numpy as np
 from gymnasium import spaces
 
 from robotsim import areas as A
-from robotsim.config import ConfigError
+from robotsim.config import ConfigError, from_mapping
 from robotsim.hexworld import WorldConfig, build_world
 from robotsim.percept import Percept
 
 BACKENDS = ("hex", "physics")
 ACTION_MODES = ("area", "wheels")
 OBSERVATION_MODES = ("discrete", "pose", "vector")
+#: Longest wheel hold (s): one env step should not simulate minutes.
+MAX_HOLD_TIME = 60.0
 #: Fields of the ``vector`` observation before the neighbourhood bits and range readings.
 VECTOR_FIELDS = (
     "prey_speed",
@@ -56,20 +59,28 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
 
     ## Starting State
     Prey and predator on random free tiles, at most l/2 apart and in sight, drawn
-    from the env's ``np_random`` (seed it with ``reset(seed=...)``).
+    from the env's ``np_random`` (seed it with ``reset(seed=...)``), or the tiles
+    given with ``reset(options={"start": (prey_tile, predator_tile)})``. In the physics
+    world a start tile needs room for the robot (about 12% of the hex world's starts
+    on the paper map lie too close to a wall or obstacle and are refused).
 
     ## Episode End
     Terminated when the prey escapes (distance > escape distance, or hidden behind
     an obstacle); truncated by the ``max_episode_steps`` time limit (200 by default).
-    ``info["reason"]`` says which.
+    ``info["reason"]`` says which. In the physics world ``info`` also has the
+    episode's ``contact_time`` (s of the prey touching walls or obstacles) and
+    ``touch_time`` (s of prey and predator touching).
 
     With ``backend="physics"``:
 
     * ``action="wheels"`` replaces the action space by ``Box(2)`` in [-1, 1] (float32):
       the prey's left and right wheel speeds as fractions of its wheel-speed limit,
-      held for ``hold_time`` seconds (default: one control period, 1/30 s), while the
-      predator keeps chasing. An episode of ``max_episode_steps`` steps is then that
-      many holds long, so pass a larger ``max_episode_steps`` (6000 holds = 200 s).
+      held for ``hold_time`` seconds (default: one control period, 1/30 s; at most 60 s),
+      while the predator keeps chasing on its decision clock (one chase tile per
+      ``decision_dt``). The prey's brake and waypoints are the area actions'; with
+      wheels nothing stops the prey from driving into the predator or a wall (both
+      are counted in ``info``). An episode of ``max_episode_steps`` steps is then that
+      many holds long, so pass a larger ``max_episode_steps`` (500 holds of 0.2 s = 100 s).
     * ``observation="pose"`` adds ``pose``, a ``Box(6)`` of the prey's and predator's
       x, y (m) and heading (rad).
     * ``observation="vector"`` replaces the observation by one flat float32 ``Box``
@@ -141,6 +152,12 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
             raise ConfigError("hold_time applies to action='wheels' only")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; use None or 'rgb_array'")
+        if world is not None and not isinstance(world, WorldConfig):
+            if not isinstance(world, Mapping):
+                raise ValueError(
+                    f"world must be a WorldConfig or a mapping of its fields, got {type(world).__name__}"
+                )
+            world = from_mapping(WorldConfig, world, where="world")
         cfg = world or WorldConfig()
         # Time limits belong to the TimeLimit wrapper (max_episode_steps), not the world.
         cfg = dataclasses.replace(cfg, max_steps=0)
@@ -155,6 +172,13 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         if backend == "physics":
             from robotsim.physics import PhysicsConfig
 
+            if physics is not None and not isinstance(physics, PhysicsConfig):
+                if not isinstance(physics, Mapping):
+                    raise ValueError(
+                        "physics must be a PhysicsConfig or a mapping of its fields (as under "
+                        f"[physics] in a TOML file), got {type(physics).__name__}"
+                    )
+                physics = from_mapping(PhysicsConfig, physics, where="physics")
             ph = physics or PhysicsConfig()
             self.physics_config = ph
             if hold_time is not None:
@@ -289,15 +313,21 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
             )
         return out
 
-    @staticmethod
-    def _info(p: Percept) -> dict[str, Any]:
-        return {
+    def _info(self, p: Percept) -> dict[str, Any]:
+        info = {
             "distance": p.distance,
             "fear": p.reward,
             "reason": p.reason.label,
             "prey_tile": p.prey_tile,
             "predator_tile": p.predator_tile,
         }
+        if self.backend == "physics":
+            w = self._world
+            # this episode so far: seconds of prey contact with walls/obstacles and of
+            # prey and predator touching
+            info["contact_time"] = w.contact_time
+            info["touch_time"] = w.touch_time
+        return info
 
 
 def _hold_ticks(hold_time: float, ctrl_dt: float) -> int:
@@ -311,6 +341,8 @@ def _hold_ticks(hold_time: float, ctrl_dt: float) -> int:
         raise ConfigError(
             f"hold_time ({hold_time}) must be a whole multiple of physics.ctrl_dt ({ctrl_dt})"
         )
+    if hold_time > MAX_HOLD_TIME:
+        raise ConfigError(f"hold_time ({hold_time} s) must be at most {MAX_HOLD_TIME:g} s")
     return round(ratio)
 
 

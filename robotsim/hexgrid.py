@@ -30,7 +30,41 @@ SQRT3 = math.sqrt(3.0)
 AXIAL_DIRECTIONS = np.array([(1, 0), (0, 1), (-1, 1), (-1, 0), (0, -1), (1, -1)], dtype=np.int64)
 #: Default tiles per row: each of the 7x7 areas is then 6 tiles across.
 DEFAULT_TILES_ACROSS = 42
-_MAX_TABLE_BYTES = 1 << 30
+#: Bytes of all-pairs tables per pair of tiles at their peak (the sight and chase tables
+#: and the world's distance, band and start tables with their float64 temporaries).
+PAIR_TABLE_BYTES = 64
+
+
+def max_table_bytes() -> int:
+    """The limit on all-pairs tables: ``ROBOTSIM_MAX_TABLE_GIB`` GiB (default 4)."""
+    import os
+
+    raw = os.environ.get("ROBOTSIM_MAX_TABLE_GIB", "4")
+    try:
+        gib = float(raw)
+    except ValueError:
+        raise ValueError(f"ROBOTSIM_MAX_TABLE_GIB must be a number of GiB, got {raw!r}") from None
+    return int(gib * 2**30)
+
+
+def tile_count(tiles_across: int) -> int:
+    """Tiles of a grid with ``tiles_across`` tiles per row (any arena side)."""
+    n_rows = math.floor(tiles_across * SQRT3 / 1.5 + 1e-9)
+    return n_rows * tiles_across - n_rows // 2
+
+
+def check_table_memory(tiles_across: int) -> None:
+    """Refuse, before anything is built, a resolution whose tables would not fit."""
+    n = tile_count(tiles_across)
+    need = PAIR_TABLE_BYTES * n * n
+    limit = max_table_bytes()
+    if need > limit:
+        raise ValueError(
+            f"tiles_across={tiles_across} gives {n} tiles, whose all-pairs tables need about "
+            f"{need / 2**30:.1f} GiB, more than the limit of {limit / 2**30:.1f} GiB "
+            "(set ROBOTSIM_MAX_TABLE_GIB to raise it, or use fewer tiles across)"
+        )
+
 
 # Tie-breaking nudge for hex lines that pass exactly between two tiles.
 _EPS_Q, _EPS_R = 1e-6, 2e-6
@@ -289,12 +323,7 @@ class HexGrid:
     # -- all-pairs tables (lazy, shared) -----------------------------------------------
     def _build_pair_tables(self) -> None:
         n = self.n_tiles
-        need = n * n * 3
-        if need > _MAX_TABLE_BYTES:
-            raise ValueError(
-                f"tiles_across={self.tiles_across} gives {n} tiles; its pair tables would take "
-                f"{need / 2**20:.0f} MiB (limit {_MAX_TABLE_BYTES / 2**20:.0f} MiB)"
-            )
+        check_table_memory(self.tiles_across)
         los = np.zeros((n, n), dtype=np.uint8)
         chase = np.zeros((n, n), dtype=np.int16 if n < 2**15 else np.int32)
         _pair_tables(

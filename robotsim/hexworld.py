@@ -28,7 +28,7 @@ import numpy as np
 
 from robotsim import areas as A
 from robotsim.config import ConfigError, check_range
-from robotsim.hexgrid import DEFAULT_TILES_ACROSS, HexGrid, hex_grid
+from robotsim.hexgrid import DEFAULT_TILES_ACROSS, HexGrid, check_table_memory, hex_grid
 from robotsim.maps import Map, MapError, load_map
 from robotsim.percept import Percept, Termination
 
@@ -73,6 +73,10 @@ class WorldConfig:
 
     def __post_init__(self) -> None:
         check_range(self, "tiles_across", 7, 200)
+        try:
+            check_table_memory(self.tiles_across)
+        except ValueError as exc:
+            raise ConfigError(f"WorldConfig.{exc}") from None
         check_range(self, "max_steps", 0)
         check_range(self, "escape_distance", 0.0, 2.0, low_open=True)
         check_range(self, "start_max_distance", 0.0, 2.0, low_open=True)
@@ -351,7 +355,7 @@ class HexWorld:
             candidates = np.flatnonzero(t.start_ok[prey])
             predator = int(candidates[self.rng.integers(len(candidates))])
         else:
-            prey, predator = (int(v) for v in start)
+            prey, predator = _start_tiles(start)
             for name, tile in (("prey", prey), ("predator", predator)):
                 if not 0 <= tile < t.n_tiles or self.grid.obstacle[tile]:
                     raise ValueError(f"start {name} tile {tile} is not a free tile of the map")
@@ -382,6 +386,9 @@ class HexWorld:
             raise ValueError(f"action must be an integer in 0..8 (a Moore cell), got {action!r}")
         if self.reason:
             raise RuntimeError("the episode has ended; call reset() before step()")
+        prey, predator, steps = self.prey, self.predator, self.steps
+        if prey < 0:
+            raise RuntimeError("call reset() before step()")
         (
             target_of,
             area_of,
@@ -400,7 +407,6 @@ class HexWorld:
             prey_moves,
             alternating,
         ) = self._lookup
-        prey, predator, steps = self.prey, self.predator, self.steps
         target = target_of[area_of[prey] * 9 + action]
         for _ in range(prey_moves):
             nxt = step_of[prey * 81 + target]
@@ -455,6 +461,20 @@ class HexWorld:
         distance = math.hypot(t.py_cx[prey] - t.py_cx[predator], t.py_cy[prey] - t.py_cy[predator])
         reward = self._levels[t.py_fear_band[k]]
         return t.percept(prey, predator, reward, distance, Termination.NONE, 0)
+
+
+def _start_tiles(start: object) -> tuple[int, int]:
+    """A ``(prey, predator)`` start as two integers; anything else is a clear error."""
+    try:
+        pair = list(start)  # type: ignore[call-overload]
+    except TypeError:
+        pair = []
+    ok = len(pair) == 2 and all(
+        not isinstance(v, bool | np.bool_) and isinstance(v, int | np.integer) for v in pair
+    )
+    if not ok:
+        raise ValueError(f"start must be a pair of tile indices (prey, predator), got {start!r}")
+    return int(pair[0]), int(pair[1])
 
 
 def _as_action(action: object) -> int:

@@ -31,6 +31,13 @@ import numpy as np
 Vertex = tuple[float, float]
 Polygon = tuple[Vertex, ...]
 
+#: Limits on what a map may hold: beyond them no robot of this simulator moves meaningfully
+#: or a check would take minutes. Errors name the limit.
+MIN_SIDE, MAX_SIDE = 1.0, 1000.0
+MAX_POLYGON_VERTICES = 1000
+MAX_MAP_VERTICES = 10_000
+MAX_MAP_BYTES = 1 << 20
+
 _TOP_KEYS = {"name", "description", "side", "obstacles"}
 _REQUIRED = ("name", "side")
 _OBSTACLE_KEYS = {"vertices", "name"}
@@ -120,16 +127,41 @@ def _segments_cross(p1: Vertex, p2: Vertex, p3: Vertex, p4: Vertex) -> bool:
 
 
 def polygon_self_intersects(poly: Polygon) -> bool:
-    """True when two non-adjacent edges of the closed polygon touch or cross."""
-    n = len(poly)
-    edges = [(poly[i], poly[(i + 1) % n]) for i in range(n)]
-    for i in range(n):
-        for j in range(i + 1, n):
-            if j == i + 1 or (i == 0 and j == n - 1):
-                continue  # adjacent edges share a vertex by construction
-            if _segments_cross(*edges[i], *edges[j]):
-                return True
-    return False
+    """True when two non-adjacent edges of the closed polygon touch or cross.
+
+    All edge pairs at once with numpy (the same tests as :func:`_segments_cross`):
+    O(n^2) in memory and time, a fraction of a second at :data:`MAX_POLYGON_VERTICES`.
+    """
+    p = np.asarray(poly, dtype=np.float64)
+    n = len(p)
+    a, b = p, np.roll(p, -1, axis=0)  # edge i runs a[i] -> b[i]
+
+    def orient(o: np.ndarray, d: np.ndarray, q: np.ndarray) -> np.ndarray:
+        # orientation of point q (axis 1) against segment o->d (axis 0)
+        return (d[:, None, 0] - o[:, None, 0]) * (q[None, :, 1] - o[:, None, 1]) - (
+            d[:, None, 1] - o[:, None, 1]
+        ) * (q[None, :, 0] - o[:, None, 0])
+
+    def on_segment(o: np.ndarray, d: np.ndarray, q: np.ndarray) -> np.ndarray:
+        lo, hi = np.minimum(o, d), np.maximum(o, d)
+        return (
+            (lo[:, None, 0] <= q[None, :, 0]) & (q[None, :, 0] <= hi[:, None, 0])
+            & (lo[:, None, 1] <= q[None, :, 1]) & (q[None, :, 1] <= hi[:, None, 1])
+        )  # fmt: skip
+
+    # [j, i]: edge j against the endpoints of edge i, and the transpose for the other way
+    d1, d2 = orient(a, b, a).T, orient(a, b, b).T  # edge i's ends against edge j: [i, j]
+    d3, d4 = orient(a, b, a), orient(a, b, b)  # edge j's ends against edge i: [i, j]
+    proper = (d1 != 0) & (d2 != 0) & ((d1 > 0) != (d2 > 0))
+    proper &= (d3 != 0) & (d4 != 0) & ((d3 > 0) != (d4 > 0))
+    touch = (
+        ((d1 == 0) & on_segment(a, b, a).T) | ((d2 == 0) & on_segment(a, b, b).T)
+        | ((d3 == 0) & on_segment(a, b, a)) | ((d4 == 0) & on_segment(a, b, b))
+    )  # fmt: skip
+    i, j = np.triu_indices(n, k=2)
+    keep = ~((i == 0) & (j == n - 1))  # the first and last edges share a vertex
+    hit = (proper | touch)[i[keep], j[keep]]
+    return bool(hit.any())
 
 
 def polygon_area(poly: Polygon) -> float:
@@ -147,12 +179,23 @@ def _validate(m: Map, where: str) -> None:
         raise MapError(f"{where}: 'name' must be a non-empty string, got {m.name!r}")
     if isinstance(m.side, bool) or not isinstance(m.side, int | float):
         raise MapError(f"{where}: 'side' must be a number, got {type(m.side).__name__} {m.side!r}")
-    if not math.isfinite(m.side) or m.side <= 0:
-        raise MapError(f"{where}: 'side' must be a positive number of metres, got {m.side!r}")
+    if not math.isfinite(m.side) or not MIN_SIDE <= m.side <= MAX_SIDE:
+        raise MapError(
+            f"{where}: 'side' must be a number of metres in {MIN_SIDE:g}..{MAX_SIDE:g}, got {m.side!r}"
+        )
+    total = sum(len(poly) for poly in m.obstacles)
+    if total > MAX_MAP_VERTICES:
+        raise MapError(
+            f"{where}: {total} obstacle vertices in all, more than the limit of {MAX_MAP_VERTICES}"
+        )
     for k, poly in enumerate(m.obstacles):
         at = f"{where}: obstacles[{k}].vertices"
         if len(poly) < 3:
             raise MapError(f"{at}: a polygon needs at least 3 vertices, got {len(poly)}")
+        if len(poly) > MAX_POLYGON_VERTICES:
+            raise MapError(
+                f"{at}: {len(poly)} vertices, more than the limit of {MAX_POLYGON_VERTICES} per polygon"
+            )
         for v, (x, y) in enumerate(poly):
             if not (0.0 <= x <= m.side and 0.0 <= y <= m.side):
                 raise MapError(
@@ -272,7 +315,15 @@ def load_map(name_or_path: str | Path | Map) -> Map:
     if candidate.suffix == ".toml" or candidate.exists():
         if not candidate.is_file():
             raise MapError(f"map file not found: {candidate}")
-        text, source = candidate.read_text(encoding="utf-8"), str(candidate)
+        size = candidate.stat().st_size
+        if size > MAX_MAP_BYTES:
+            raise MapError(
+                f"map file {candidate}: {size:,} bytes, more than the limit of {MAX_MAP_BYTES:,}"
+            )
+        try:
+            text, source = candidate.read_text(encoding="utf-8"), str(candidate)
+        except UnicodeDecodeError:
+            raise MapError(f"map file {candidate}: not UTF-8 text (is it a TOML file?)") from None
     else:
         raise MapError(
             f"unknown map {str(name_or_path)!r}: not a built-in map ({', '.join(builtin_maps())}) "

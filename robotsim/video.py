@@ -104,7 +104,9 @@ class VideoWriter:
             code = self._proc.wait()
             said = self._ffmpeg_says()
             self.abort()
-            raise OSError(f"cannot write {self.path}: ffmpeg stopped (exit {code}): {said}") from None
+            raise OSError(
+                f"cannot write {self.path}: ffmpeg stopped (exit {code}): {said}"
+            ) from None
         self.frames += 1
 
     def close(self) -> Path:

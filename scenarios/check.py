@@ -66,6 +66,9 @@ class Threshold:
     def __post_init__(self) -> None:
         if self.min is None and self.max is None:
             raise ConfigError("a threshold needs min and/or max")
+        for name in ("min", "max"):
+            if getattr(self, name) is not None:
+                check_range(self, name)  # finite
 
     def passes(self, value: float) -> bool:
         if math.isnan(value):

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from robotsim.config import ConfigError
-from robotsim.files import write_text_atomic
+from robotsim.files import folder_lock, write_text_atomic
 from scenarios.paper import (
     EXPERIMENTS,
     ExperimentConfig,
@@ -81,7 +81,16 @@ def reproduce(
     names = parse_only(only)
     stems = sorted({"fig6" if n == "table1" else n for n in names}, key=EXPERIMENTS.index)
     configs = {s: load_experiment(s, config_dir).scaled(quick) for s in stems}
-    out.mkdir(parents=True, exist_ok=True)
+    with folder_lock(out):
+        return _reproduce(
+            out, names, configs, quick, backend, address, workers, progress, video, evolve, t0
+        )
+
+
+def _reproduce(
+    out: Path, names: list[str], configs: dict[str, Any], quick: bool, backend: str, address: str | None,
+    workers: int | None, progress: bool, video: bool, evolve: bool, t0: float,
+) -> list[Outcome]:  # fmt: skip
     check_manifest(out, configs, quick)
     store = RunStore(out)
     specs = [s for cfg in configs.values() for s in experiment_specs(cfg)]

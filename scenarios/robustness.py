@@ -30,7 +30,7 @@ from controllers.base import Controller
 from controllers.evolution import EvolutionConfig, next_generation
 from controllers.pavlovian import PavlovianNet, genome_length, load_genome, shipped_weights_path
 from robotsim.config import check_range, from_mapping, load_toml, to_mapping
-from robotsim.files import atomic_path, write_text_atomic
+from robotsim.files import atomic_path, folder_lock, write_text_atomic
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.percept import Termination
 from robotsim.physics import NoiseConfig, PhysicsConfig, PhysicsWorld
@@ -71,6 +71,8 @@ class RobustnessConfig:
 
     def __post_init__(self) -> None:
         check_range(self, "episodes", 1)
+        check_range(self, "sim_dt", 0.0, 1.0, low_open=True)
+        check_range(self, "ctrl_dt", 0.0, 10.0, low_open=True)
         check_range(self, "seeds", 1)
         check_range(self, "max_steps", 1)
 
@@ -370,15 +372,18 @@ def run_robustness(out: Path, quick: bool = False, backend: str = "local", addre
                    workers: int | None = None, progress: bool = True, config: Path | None = None) -> list[Outcome]:  # fmt: skip
     base = from_mapping(RobustnessConfig, load_toml(config)) if config else RobustnessConfig()
     cfg = base.scaled(quick)
-    out.mkdir(parents=True, exist_ok=True)
-    store = RunStore(out)
-    all_specs = specs(cfg)
-    report = run_all(
-        [s for v in all_specs.values() for s in v], store, backend, workers, address, progress
-    )
-    if report.failed:
-        raise RuntimeError(f"{len(report.failed)} robustness runs failed; rerun to retry them")
-    outcomes = [analyse(cfg, store, all_specs, out), transfer_outcome(transfer(cfg, out, progress))]
+    with folder_lock(out):
+        store = RunStore(out)
+        all_specs = specs(cfg)
+        report = run_all(
+            [s for v in all_specs.values() for s in v], store, backend, workers, address, progress
+        )
+        if report.failed:
+            raise RuntimeError(f"{len(report.failed)} robustness runs failed; rerun to retry them")
+        outcomes = [
+            analyse(cfg, store, all_specs, out),
+            transfer_outcome(transfer(cfg, out, progress)),
+        ]
     summary = {
         o.name: {
             "holds": o.holds,

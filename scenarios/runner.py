@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import sys
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -134,12 +135,37 @@ class RunStore:
     def __init__(self, folder: Path) -> None:
         self.folder = folder / "runs"
         self.folder.mkdir(parents=True, exist_ok=True)
+        self._checked: set[str] = set()
 
     def path(self, spec: RunSpec) -> Path:
         return self.folder / f"{spec.key}.npz"
 
     def has(self, spec: RunSpec) -> bool:
-        return self.path(spec).exists()
+        """True when the run is stored and reads back; a damaged file (truncated, empty,
+        another format) is named on stderr, removed, and the run counts as not done."""
+        path = self.path(spec)
+        if not path.exists():
+            return False
+        if spec.key in self._checked:
+            return True
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                ok = "format" in z.files and str(z["format"]) == RESULT_FORMAT
+                for name in z.files:
+                    z[name]  # reads (and CRC-checks) every array
+        except Exception as exc:  # any failure to read it back means: compute it again
+            ok, why = False, f"{type(exc).__name__}: {exc}"
+        else:
+            why = "not a robotsim run file"
+        if not ok:
+            print(
+                f"robotsim: stored run {path} is damaged ({why}); discarding and recomputing it",
+                file=sys.stderr,
+            )
+            path.unlink(missing_ok=True)
+        else:
+            self._checked.add(spec.key)
+        return ok
 
     def save(self, spec: RunSpec, arrays: dict[str, np.ndarray]) -> None:
         target = self.path(spec)
@@ -219,6 +245,32 @@ def _safe_execute(spec: RunSpec) -> tuple[dict[str, np.ndarray] | None, str | No
         return None, traceback.format_exc()
 
 
+def _die_with_parent(parent: int) -> None:
+    """Worker initializer: exit when the parent process dies (even by kill -9), so no
+    worker (each holds hundreds of MB) outlives a killed run.
+
+    Linux delivers SIGKILL on the parent's death (``PR_SET_PDEATHSIG``); elsewhere a
+    daemon thread polls the parent's pid.
+    """
+    import signal
+    import threading
+
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    if os.getppid() != parent:  # the parent died before the signal was armed
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="robotsim-parent-watch").start()
+
+
 def _run_local(todo: list[RunSpec], finish: Callable[..., None], workers: int | None) -> None:
     n = workers or os.cpu_count() or 1
     if n == 1 or len(todo) == 1:
@@ -227,7 +279,10 @@ def _run_local(todo: list[RunSpec], finish: Callable[..., None], workers: int | 
         return
     # "spawn": the numba threading layer is not fork-safe; workers load the numba cache.
     with ProcessPoolExecutor(
-        max_workers=min(n, len(todo)), mp_context=get_context("spawn")
+        max_workers=min(n, len(todo)),
+        mp_context=get_context("spawn"),
+        initializer=_die_with_parent,
+        initargs=(os.getpid(),),
     ) as pool:
         pending: dict[Future[Any], RunSpec] = {pool.submit(_safe_execute, s): s for s in todo}
         while pending:

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
+import typing
 from pathlib import Path
 
 import pytest
@@ -43,3 +46,45 @@ def test_bad_config_is_named(tmp_path: Path, text: str, needle: str) -> None:
     with pytest.raises(ConfigError) as err:
         TrainConfig.from_toml(p)
     assert needle in str(err.value)
+
+
+def _config_classes() -> list[type]:
+    """Every config dataclass of the project that has defaults for all its fields."""
+    import importlib
+
+    found: dict[str, type] = {}
+    for module in (
+        "robotsim.render", "robotsim.physics.drive", "robotsim.physics.config", "robotsim.hexworld",
+        "controllers.actor_critic", "controllers.arbitration", "controllers.evolution",
+        "controllers.agent", "controllers.planner", "scenarios.robustness", "scenarios.video",
+        "scenarios.train",
+    ):  # fmt: skip
+        mod = importlib.import_module(module)
+        for name, obj in vars(mod).items():
+            if (
+                isinstance(obj, type)
+                and dataclasses.is_dataclass(obj)
+                and obj.__module__ == module
+                and name.endswith(("Config", "Style", "Control"))
+            ):
+                found[name] = obj
+    return list(found.values())
+
+
+@pytest.mark.parametrize("cls", _config_classes(), ids=lambda c: c.__name__)
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_every_float_field_refuses_nan_and_inf(cls: type, bad: float) -> None:
+    base = cls()
+    hints = typing.get_type_hints(cls)
+    floats = [f.name for f in dataclasses.fields(cls) if hints[f.name] in (float, float | None)]
+    for name in floats:
+        with pytest.raises(ConfigError, match=name):
+            dataclasses.replace(base, **{name: bad})
+        with pytest.raises(ConfigError, match=name):
+            from_mapping(cls, {name: bad})
+
+
+def test_config_sweep_covers_the_configs() -> None:
+    names = {c.__name__ for c in _config_classes()}
+    assert {"PhysicsConfig", "NoiseConfig", "WorldConfig", "ArbitratorConfig", "RenderStyle",
+            "RobustnessConfig", "TrainConfig", "VideoConfig", "HeadingControl"} <= names  # fmt: skip

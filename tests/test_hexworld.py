@@ -181,3 +181,9 @@ def test_bad_start_is_rejected(paper_world: HexWorld) -> None:
     blocked = int(np.flatnonzero(paper_world.grid.obstacle)[0])
     with pytest.raises(ValueError, match="not a free tile"):
         paper_world.reset(start=(blocked, 0))
+
+
+def test_step_before_reset_is_refused() -> None:
+    world = HexWorld(WorldConfig(), np.random.default_rng(0))
+    with pytest.raises(RuntimeError, match="reset"):
+        world.step(4)

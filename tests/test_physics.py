@@ -463,3 +463,45 @@ def test_physics_config_from_toml_names_the_key() -> None:
         from_mapping(PhysicsConfig, {"sensor": {"beams": 1.5}})
     cfg = from_mapping(PhysicsConfig, {"standoff": 0.6, "sensor": {"beams": 8}})
     assert cfg.standoff == 0.6 and cfg.sensor.beams == 8
+
+
+def test_env_takes_physics_as_a_mapping_and_refuses_other_types() -> None:
+    env = gym.make(robotsim.ENV_ID, backend="physics", physics={"sensor": {"beams": 4}},
+                   observation="vector")  # fmt: skip
+    assert env.observation_space.shape == (6 + 27 + 4,)
+    for bad in (3, "x", [1]):
+        with pytest.raises(ValueError, match="physics must be a PhysicsConfig"):
+            gym.make(robotsim.ENV_ID, backend="physics", physics=bad)
+    with pytest.raises(ConfigError, match=r"physics: unknown key 'beams'"):
+        gym.make(robotsim.ENV_ID, backend="physics", physics={"beams": 4})
+
+
+@pytest.mark.parametrize("start", [5, (1.5, 2.0), (1, 2, 3), ("1", 2), (True, 3), None.__class__])
+def test_bad_start_is_named(start: Any) -> None:
+    for world in (
+        HexWorld(WorldConfig(), np.random.default_rng(0)),
+        PhysicsWorld(WorldConfig(), PhysicsConfig(), np.random.default_rng(0)),
+    ):
+        with pytest.raises(ValueError, match="start must be a pair of tile indices"):
+            world.reset(start)
+
+
+def test_step_wheels_has_a_limit() -> None:
+    world = PhysicsWorld(WorldConfig(), PhysicsConfig(), np.random.default_rng(0))
+    world.reset()
+    with pytest.raises(ValueError, match=r"ticks must be an integer in 1\.\.250000"):
+        world.step_wheels(1.0, 1.0, 10**7)
+    with pytest.raises(ConfigError, match="at most 60 s"):
+        gym.make(robotsim.ENV_ID, backend="physics", action="wheels", hold_time=120.0)
+
+
+def test_physics_info_counts_contacts() -> None:
+    env = gym.make(robotsim.ENV_ID, backend="physics", action="wheels", map="open")
+    env.reset(seed=0, options={"start": (900, 1200)})
+    for _ in range(90):  # full speed ahead: into a wall sooner or later
+        _, _, term, trunc, info = env.step(np.array([1.0, 1.0], dtype=np.float32))
+        if term or trunc:
+            break
+    assert {"contact_time", "touch_time"} <= set(info)
+    headings = [s.heading for s in env.unwrapped.world.robot_states()]
+    assert all(-math.pi <= h < math.pi for h in headings)

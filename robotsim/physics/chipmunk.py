@@ -51,6 +51,7 @@ def handle(obj: Any) -> int:
 SPACE_STEP = _address("cpSpaceStep")
 BODY_GET_POSITION = _address("cpBodyGetPosition")
 BODY_GET_ANGLE = _address("cpBodyGetAngle")
+BODY_GET_VELOCITY = _address("cpBodyGetVelocity")
 BODY_SET_VELOCITY = _address("cpBodySetVelocity")
 BODY_SET_ANGULAR_VELOCITY = _address("cpBodySetAngularVelocity")
 

@@ -125,6 +125,8 @@ def tick(
     px: float,
     py: float,
     ph: float,
+    pvx: float,
+    pvy: float,
     qx: float,
     qy: float,
     qh: float,
@@ -175,12 +177,15 @@ def tick(
         )  # fmt: skip
         index[0] = i
         # The brake: moving toward the predator (along the heading at either end of the
-        # period: the robot turns in it), the prey must be able to stop brake_gap short.
+        # period, as the robot turns in it, or as the body actually moves), the prey must
+        # be able to stop brake_gap short.
         fx, fy = qx - ex, qy - ey
         fd = math.sqrt(fx * fx + fy * fy)
         he = eh + om * p.ctrl_dt
         toward = max(
-            v * (fx * math.cos(eh) + fy * math.sin(eh)), v * (fx * math.cos(he) + fy * math.sin(he))
+            v * (fx * math.cos(eh) + fy * math.sin(eh)),
+            v * (fx * math.cos(he) + fy * math.sin(he)),
+            pvx * fx + pvy * fy,  # the body's own motion: sliding along a wall counts
         ) / max(fd, 1e-9)
         if p.brake_gap > 0.0 and toward > 0.0:
             free = max(0.0, min(gap, fd - p.r0 - p.r1) - p.brake_gap)
@@ -256,7 +261,8 @@ def run_ticks(
     """Control periods ``first .. first + n - 1`` of a decision, Chipmunk called directly.
 
     ``handles``: space, prey body, prey control body, predator body, predator control
-    body. ``fns``: step, get position, get angle, set velocity, set angular velocity.
+    body. ``fns``: step, get position, get angle, set velocity, set angular velocity, get
+    velocity.
     """
     space, prey, prey_ctl, pred, pred_ctl = (
         handles[0],
@@ -266,13 +272,15 @@ def run_ticks(
         handles[4],
     )
     f_step, f_pos, f_angle, f_vel, f_omega = fns[0], fns[1], fns[2], fns[3], fns[4]
+    f_get_vel = fns[5]
     for t in range(first, first + n):
         px, py = C.call_get_vec(f_pos, prey)
+        pvx, pvy = C.call_get_vec(f_get_vel, prey)
         ph = C.call_get_double(f_angle, prey)
         qx, qy = C.call_get_vec(f_pos, pred)
         qh = C.call_get_double(f_angle, pred)
         vx0, vy0, om0, vx1, vy1, om1 = tick(
-            px, py, ph, qx, qy, qh, (p.ticks - t) * p.ctrl_dt, p, wheels, waypoints,
+            px, py, ph, pvx, pvy, qx, qy, qh, (p.ticks - t) * p.ctrl_dt, p, wheels, waypoints,
             n_waypoints, index, queue, queue_pos, acc, command, use_command, edges, rng,
         )  # fmt: skip
         C.call_set_vec(f_vel, prey_ctl, vx0, vy0)
@@ -290,6 +298,7 @@ FUNCTIONS = np.array(
         C.BODY_GET_ANGLE,
         C.BODY_SET_VELOCITY,
         C.BODY_SET_ANGULAR_VELOCITY,
+        C.BODY_GET_VELOCITY,
     ],
     dtype=np.uintp,
 )
@@ -310,9 +319,10 @@ def run_ticks_python(
     """:func:`run_ticks` through pymunk's Python API (same numbers, slower)."""
     for t in range(first, first + n):
         px, py, ph = prey.pose()
+        pvx, pvy = prey.body.velocity
         qx, qy, qh = pred.pose()
         vx0, vy0, om0, vx1, vy1, om1 = tick(
-            px, py, ph, qx, qy, qh, (p.ticks - t) * p.ctrl_dt, p, s.wheels, s.waypoints,
+            px, py, ph, pvx, pvy, qx, qy, qh, (p.ticks - t) * p.ctrl_dt, p, s.wheels, s.waypoints,
             s.n_waypoints, s.index, s.queue, s.queue_pos, s.acc, s.command, use_command,
             edges, rng,
         )  # fmt: skip

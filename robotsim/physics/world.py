@@ -35,12 +35,13 @@ import pymunk
 
 from robotsim import areas as A
 from robotsim.hexgrid import HexGrid
-from robotsim.hexworld import WorldConfig, WorldTables, _as_action, world_tables
+from robotsim.hexworld import WorldConfig, WorldTables, _as_action, _start_tiles, world_tables
 from robotsim.maps import MapError
 from robotsim.percept import Percept, Termination
 from robotsim.physics import chipmunk as C
 from robotsim.physics import kernel as K
 from robotsim.physics.config import PhysicsConfig
+from robotsim.physics.drive import wrap_angle
 from robotsim.physics.space import (
     CT_OBSTACLE,
     CT_PREDATOR,
@@ -173,7 +174,7 @@ class PhysicsWorld:
             else:  # pragma: no cover - only on maps with almost no valid start
                 raise MapError(f"map {self.grid.map.name!r}: could not draw a start in sight")
         else:
-            prey, predator = (int(v) for v in start)
+            prey, predator = _start_tiles(start)
             for name, tile in (("prey", prey), ("predator", predator)):
                 if not 0 <= tile < self.grid.n_tiles or not self.clear[tile]:
                     raise ValueError(
@@ -242,8 +243,11 @@ class PhysicsWorld:
             ):
                 raise ValueError(f"wheel speed {name} must be a finite number, got {w!r}")
         n = self.physics.ticks if ticks is None else ticks
-        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-            raise ValueError(f"ticks must be a positive integer, got {ticks!r}")
+        limit = max(1, 10**6 // self.physics.substeps)
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 1 <= n <= limit:
+            raise ValueError(
+                f"ticks must be an integer in 1..{limit} (at most 10^6 physics steps), got {ticks!r}"
+            )
         self._check_running()
         self.state.command[:] = float(w_left), float(w_right)
         return self._run(int(n), use_command=True)
@@ -385,9 +389,10 @@ class PhysicsWorld:
     def robot_states(self) -> tuple[RobotState, RobotState]:
         assert self.prey is not None and self.predator is not None
         w = self.state.wheels
+        (x, y, h), (qx, qy, qh) = self.prey.pose(), self.predator.pose()
         return (
-            RobotState(*self.prey.pose(), float(w[0, 0]), float(w[0, 1])),
-            RobotState(*self.predator.pose(), float(w[1, 0]), float(w[1, 1])),
+            RobotState(x, y, wrap_angle(h), float(w[0, 0]), float(w[0, 1])),
+            RobotState(qx, qy, wrap_angle(qh), float(w[1, 0]), float(w[1, 1])),
         )
 
     def snapshot(self) -> PhysicsSnapshot:
