@@ -24,7 +24,7 @@ from controllers.pavlovian import PavlovianNet, load_genome, shipped_weights_pat
 from controllers.planner import TERMINAL, MonteCarloPlanner, PlannerConfig
 from robotsim.areas import N_STATES
 from robotsim.config import ConfigError, check_range
-from robotsim.files import atomic_path
+from robotsim.files import atomic_path, load_npz
 from robotsim.percept import Percept
 
 
@@ -225,18 +225,11 @@ def save_tables(agent: Agent, path: str | Path) -> None:
 def load_tables(agent: Agent, path: str | Path) -> None:
     """Load tables written by :func:`save_tables` into ``agent`` (same systems); never unpickles."""
     import json
-    import zipfile
 
     from controllers.pavlovian import WeightsError
 
     p = Path(path)
-    if not p.is_file():
-        raise WeightsError(f"tables file not found: {p}")
-    try:
-        with np.load(p, allow_pickle=False) as z:
-            data = {name: np.array(z[name]) for name in z.files}
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
-        raise WeightsError(f"{p}: corrupted or not an .npz tables file ({exc})") from None
+    data = load_npz(p, "agent tables file", WeightsError)
     if str(data.get("format", "")) != TABLES_FORMAT:
         raise WeightsError(f"{p}: not an agent tables file (format {data.get('format')!r})")
     try:

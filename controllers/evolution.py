@@ -24,7 +24,6 @@ import json
 import math
 import os
 import time
-import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,7 +36,7 @@ from controllers.pavlovian import WeightsError, genome_length, save_genome
 from robotsim import hexkernel as K
 from robotsim.areas import N_ACTIONS, N_AREAS
 from robotsim.config import ConfigError, check_range, to_mapping
-from robotsim.files import atomic_path
+from robotsim.files import atomic_path, load_npz
 from robotsim.hexworld import HexWorld, WorldConfig, world_tables
 
 CHECKPOINT_FORMAT = "robotsim-ga-checkpoint/1"
@@ -348,13 +347,9 @@ def _save_checkpoint(path: Path, cfg: EvolutionConfig, state: EvolutionState) ->
 
 def load_checkpoint(path: Path, cfg: EvolutionConfig) -> EvolutionState:
     """Read a checkpoint and check that it belongs to ``cfg``; clear errors otherwise."""
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            d = {k: np.array(z[k]) for k in z.files}
-    except FileNotFoundError:
-        raise WeightsError(f"no checkpoint at {path}") from None
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
-        raise WeightsError(f"checkpoint {path} is corrupted ({exc})") from None
+    if not Path(path).exists():
+        raise WeightsError(f"no checkpoint at {path}")
+    d = load_npz(path, "GA checkpoint", WeightsError)
     needed = {
         "format",
         "digest",
@@ -406,7 +401,7 @@ def load_checkpoint(path: Path, cfg: EvolutionConfig) -> EvolutionState:
     best_fitness = float(raw_best)  # -inf before the first generation is scored
     try:
         rng_state = json.loads(str(d["rng_state"]))
-        np.random.default_rng().bit_generator.state = rng_state  # refuses a malformed state
+        np.random.PCG64(0).state = rng_state  # refuses a malformed state (the GA's generator)
     except (ValueError, TypeError, KeyError) as exc:
         raise WeightsError(f"checkpoint {path}: unreadable generator state ({exc})") from None
     return EvolutionState(gen, pop, rng_state, best, best_fitness, hist)

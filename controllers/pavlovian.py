@@ -19,7 +19,6 @@ checked on load.
 from __future__ import annotations
 
 import json
-import zipfile
 from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
@@ -30,7 +29,7 @@ import torch
 
 from controllers.base import Transition
 from robotsim.areas import N_ACTIONS, NEIGHBOURHOOD_SIZE
-from robotsim.files import atomic_path
+from robotsim.files import atomic_path, load_npz
 from robotsim.percept import Percept
 
 FORMAT = "robotsim-pavlovian-genome/1"
@@ -220,33 +219,24 @@ def load_genome(
 ) -> tuple[np.ndarray, tuple[int, ...], dict[str, Any]]:
     """Read and validate a genome file: ``(genome, hidden, meta)``. Never unpickles."""
     p = Path(path)
-    if not p.is_file():
-        raise WeightsError(f"weights file not found: {p}")
+    z = load_npz(p, "Pavlovian genome file", WeightsError)
+    missing = {"format", "genome", "hidden"} - set(z)
+    if missing:
+        raise WeightsError(f"{p}: not a Pavlovian genome file (missing {sorted(missing)})")
+    fmt = str(z["format"])
+    raw_genome, raw_hidden = z["genome"], z["hidden"]
+    if raw_genome.dtype.kind not in "fiu":
+        raise WeightsError(f"{p}: 'genome' must hold real numbers, got dtype {raw_genome.dtype}")
+    if raw_hidden.dtype.kind not in "iu":
+        raise WeightsError(f"{p}: 'hidden' must hold integers, got dtype {raw_hidden.dtype}")
+    genome = raw_genome.astype(np.float64)
+    file_hidden = tuple(int(h) for h in raw_hidden.reshape(-1))
     try:
-        with np.load(p, allow_pickle=False) as z:
-            names = set(z.files)
-            missing = {"format", "genome", "hidden"} - names
-            if missing:
-                raise WeightsError(f"{p}: not a Pavlovian genome file (missing {sorted(missing)})")
-            fmt = str(z["format"])
-            raw_genome, raw_hidden = np.asarray(z["genome"]), np.asarray(z["hidden"])
-            if raw_genome.dtype.kind not in "fiu":
-                raise WeightsError(
-                    f"{p}: 'genome' must hold real numbers, got dtype {raw_genome.dtype}"
-                )
-            if raw_hidden.dtype.kind not in "iu":
-                raise WeightsError(
-                    f"{p}: 'hidden' must hold integers, got dtype {raw_hidden.dtype}"
-                )
-            genome = raw_genome.astype(np.float64)
-            file_hidden = tuple(int(h) for h in raw_hidden.reshape(-1))
-            meta = json.loads(str(z["meta"])) if "meta" in names else {}
-            if not isinstance(meta, dict):
-                raise WeightsError(f"{p}: 'meta' must be a JSON object, got {type(meta).__name__}")
-    except WeightsError:
-        raise
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as exc:
-        raise WeightsError(f"{p}: corrupted or not an .npz weights file ({exc})") from None
+        meta = json.loads(str(z["meta"])) if "meta" in z else {}
+    except ValueError as exc:
+        raise WeightsError(f"{p}: 'meta' is not valid JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise WeightsError(f"{p}: 'meta' must be a JSON object, got {type(meta).__name__}")
     if fmt != FORMAT:
         raise WeightsError(f"{p}: unknown format {fmt!r} (expected {FORMAT!r})")
     if not file_hidden or len(file_hidden) > 8 or any(h <= 0 or h > 10_000 for h in file_hidden):

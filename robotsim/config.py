@@ -169,6 +169,9 @@ def from_mapping(cls: type[T], data: Mapping[str, Any], *, where: str | None = N
         return cls(**kwargs)
     except TypeError as exc:  # a required field is missing
         raise ConfigError(f"{prefix}: {exc}") from None
+    except ConfigError as exc:  # a range check: say where in the file it was
+        msg = str(exc)
+        raise ConfigError(msg if msg.startswith(prefix) else f"{prefix}: {msg}") from None
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:

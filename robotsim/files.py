@@ -12,6 +12,7 @@ import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 _serial = itertools.count()
 
@@ -49,6 +50,11 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         if tmp.exists():
             fsync_file(tmp)
         os.replace(tmp, final)
+    except OSError as exc:
+        # "No space left on device" alone does not say which file could not be written
+        if exc.filename is None or str(final) not in str(exc):
+            raise OSError(exc.errno, f"cannot write {final}: {exc.strerror or exc}") from None
+        raise
     finally:
         tmp.unlink(missing_ok=True)
 
@@ -95,3 +101,29 @@ def folder_lock(folder: str | Path) -> Iterator[None]:
     finally:
         fcntl.flock(fh, fcntl.LOCK_UN)
         fh.close()
+
+
+def load_npz(path: str | Path, what: str, error: type[Exception] = ValueError) -> dict[str, Any]:
+    """Every array of an ``.npz`` archive, never unpickling; ``error`` (naming the file and
+    ``what`` it should be) for a missing, truncated, non-zip or ``.npy`` file."""
+    import zipfile
+
+    import numpy as np
+
+    p = Path(path)
+    if not p.is_file():
+        raise error(f"{what} not found: {p}")
+    try:
+        z = np.load(p, allow_pickle=False)
+        if not isinstance(z, np.lib.npyio.NpzFile):  # a .npy file under another name
+            raise error(f"{p}: a single .npy array, not an .npz {what}")
+        with z:
+            return {name: np.array(z[name]) for name in z.files}
+    except error:
+        raise
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as exc:
+        raise error(f"{p}: corrupted or not an .npz {what} ({_short(exc)})") from None
+
+
+def _short(exc: BaseException) -> str:
+    return " ".join(str(exc).split())[:200] or type(exc).__name__

@@ -63,7 +63,7 @@ def decision_agreement(
         hops = grid.hex_distance(h.prey_tile, p.prey_tile)
         near += hops <= 1
         if h.prey_area != p.prey_area:
-            why[f"{hops} tile{'s' if hops != 1 else ''} from the hex world's tile"] += 1
+            why[f"{hops} tile{'s' if hops != 1 else ''} off"] += 1
     return Agreement(pairs, same_area / pairs, same_tile / pairs, near / pairs, why)
 
 
@@ -270,7 +270,7 @@ def report(
     c = random_episodes(world, physics, episodes=scale[1], seed=seed)
     t = transfer(world, physics, train_episodes=scale[2], starts=scale[3], seed=seed,
                  noise={} if quick else None, progress=progress)  # fmt: skip
-    differing = ", ".join(f"{n} {why}" for why, n in sorted(a.differing.items())) or "none"
+    differing = ", ".join(f"{why}: {n}" for why, n in sorted(a.differing.items())) or "none"
     text = "\n".join(
         [
             f"# The physics world against the hex world (map {map_name}, seed {seed}"
@@ -278,7 +278,7 @@ def report(
             "",
             f"One decision from {a.pairs} random (start, action) pairs: same 7x7 area "
             f"{a.same_area:.1%}, same tile {a.same_tile:.1%}, within one tile "
-            f"{a.within_one_tile:.1%}; differing areas: {differing}.",
+            f"{a.within_one_tile:.1%}; where the areas differ, the prey is {differing}.",
             "",
             f"{c.episodes} episodes of a random prey ({c.sim_seconds:,.0f} simulated s): prey "
             f"touching walls or obstacles {c.contact_share:.2%} of the time; episodes with "

@@ -3,15 +3,59 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from robotsim.config import ConfigError
 from robotsim.files import write_text_atomic
 from robotsim.maps import MapError
 
 Handler = Callable[[argparse.Namespace], int]
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``robotsim train: error: argument --episodes: ...``."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _int_in(low: int, high: int) -> Callable[[str], int]:
+    """An argparse type: an integer in ``low..high``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must be in {low}..{high:,}, got {value}")
+        return value
+
+    return parse
+
+
+def _float_in(low: float, high: float) -> Callable[[str], float]:
+    """An argparse type: a finite number in ``low..high``."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+        if not math.isfinite(value) or not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must be a number in {low:g}..{high:g}, got {text}")
+        return value
+
+    return parse
+
+
+_SEED = _int_in(0, 2**63 - 1)
+_EPISODES = _int_in(1, 10**8)
+_WORKERS = _int_in(1, 1024)
 
 
 def _cmd_map_list(args: argparse.Namespace) -> int:
@@ -34,6 +78,8 @@ def _cmd_map_show(args: argparse.Namespace) -> int:
     from robotsim.render import map_picture
 
     out = Path(args.out)
+    if out.suffix.lower() != ".png":
+        raise ValueError(f"--out {out} must end in .png")
     _check_writable(out)
     img = map_picture(hex_grid(load_map(args.name)), args.size)
     if not cv2.imwrite(str(out), img):
@@ -219,7 +265,10 @@ def _cmd_check(args: argparse.Namespace) -> int:
     from scenarios.check import check
 
     if args.junit:
-        _check_writable(Path(args.junit))
+        junit = Path(args.junit)
+        if junit.is_dir() or junit.suffix.lower() != ".xml":
+            raise ValueError(f"--junit {junit} must be an .xml file name")
+        _check_writable(junit)
     code, text = check(args.suite, args.junit)
     print(text)
     if args.junit:
@@ -260,19 +309,24 @@ def _cmd_agreement(args: argparse.Namespace) -> int:
 
 
 def _check_writable(path: Path) -> None:
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.exists():
-        parent.mkdir(parents=True, exist_ok=True)
-    if not parent.is_dir():
-        raise OSError(f"cannot write {path}: {parent} is not a folder")
+    """Fail early, without creating anything, when ``path`` could not be written: the
+    nearest folder that exists must be a writable folder (the command makes the rest)."""
     import os
 
-    if not os.access(parent, os.W_OK):
-        raise OSError(f"cannot write {path}: {parent} is not writable")
+    parent = path.parent if str(path.parent) else Path(".")
+    existing = parent
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise OSError(f"cannot write {path}: {existing} is not a folder")
+    if not os.access(existing, os.W_OK):
+        raise OSError(f"cannot write {path}: {existing} is not writable")
+    if path.is_dir():
+        raise OSError(f"cannot write {path}: it is a folder")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="robotsim",
         description="A prey robot escaping a predator with a three-system brain.",
     )
@@ -284,7 +338,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_show = map_sub.add_parser("show", help="draw a map to a PNG")
     p_show.add_argument("name", help="built-in map name or map TOML path")
     p_show.add_argument("--out", required=True, help="PNG file to write")
-    p_show.add_argument("--size", type=int, default=640, help="image side in pixels")
+    p_show.add_argument("--size", type=_int_in(64, 8192), default=640, help="image side in pixels")
     p_show.set_defaults(func=_cmd_map_show)
 
     p_train = sub.add_parser("train", help="let a prey learn and write a tidy CSV and its tables")
@@ -292,9 +346,11 @@ def build_parser() -> argparse.ArgumentParser:
     p_train.add_argument("--systems", help="comma-separated subset of pav,mf,mb (default all)")
     p_train.add_argument("--map", help="built-in map or map TOML (default paper)")
     p_train.add_argument("--world", choices=["hex", "physics"], help="world backend (default hex)")
-    p_train.add_argument("--episodes", type=int, help="episodes to learn for (default 1000)")
-    p_train.add_argument("--max-steps", type=int, help="decisions per episode before timeout (200)")
-    p_train.add_argument("--seed", type=int, help="random seed (default 0)")
+    p_train.add_argument("--episodes", type=_EPISODES, help="episodes to learn for (default 1000)")
+    p_train.add_argument(
+        "--max-steps", type=_int_in(0, 10**6), help="decisions per episode before timeout (200)"
+    )
+    p_train.add_argument("--seed", type=_SEED, help="random seed (default 0)")
     p_train.add_argument("--pavlovian", help="Pavlovian weights: shipped, random or a genome .npz")
     p_train.add_argument("--out", required=True, help="output folder")
     p_train.set_defaults(func=_cmd_train)
@@ -302,15 +358,22 @@ def build_parser() -> argparse.ArgumentParser:
     p_evo = sub.add_parser(
         "evolve", help="evolve the Pavlovian net with the paper's genetic algorithm"
     )
-    p_evo.add_argument("--population", type=int, default=500, help="individuals (paper: 500)")
-    p_evo.add_argument("--generations", type=int, default=15000, help="generations (paper: 15000)")
+    p_evo.add_argument(
+        "--population", type=_int_in(2, 100_000), default=500, help="individuals (paper: 500)"
+    )
+    p_evo.add_argument(
+        "--generations", type=_int_in(1, 10**7), default=15000, help="generations (paper: 15000)"
+    )
     p_evo.add_argument("--map", default="paper", help="built-in map or map TOML")
-    p_evo.add_argument("--seed", type=int, default=0, help="random seed")
+    p_evo.add_argument("--seed", type=_SEED, default=0, help="random seed")
     p_evo.add_argument(
         "--hidden", default="10", help="hidden layer sizes, e.g. 10 or 10,10; '' = linear"
     )
     p_evo.add_argument(
-        "--checkpoint-every", type=int, default=250, help="generations between checkpoints"
+        "--checkpoint-every",
+        type=_int_in(1, 10**7),
+        default=250,
+        help="generations between checkpoints",
     )
     p_evo.add_argument(
         "--resume", action="store_true", help="continue from the checkpoint in --out"
@@ -322,16 +385,16 @@ def build_parser() -> argparse.ArgumentParser:
         "assess-pavlovian", help="an evolved net vs random and the heuristic on held-out starts"
     )
     p_as.add_argument("--weights", default="shipped", help="genome .npz, or 'shipped'")
-    p_as.add_argument("--starts", type=int, default=1000, help="held-out starts")
+    p_as.add_argument("--starts", type=_int_in(1, 10**6), default=1000, help="held-out starts")
     p_as.add_argument("--out", help="JSON file to write")
     p_as.set_defaults(func=_cmd_assess)
 
     p_depth = sub.add_parser(
         "depth-study", help="evolve linear / 1-layer / 2-layer nets and compare them"
     )
-    p_depth.add_argument("--population", type=int, default=500)
-    p_depth.add_argument("--generations", type=int, default=15000)
-    p_depth.add_argument("--seed", type=int, default=0)
+    p_depth.add_argument("--population", type=_int_in(2, 100_000), default=500)
+    p_depth.add_argument("--generations", type=_int_in(1, 10**7), default=15000)
+    p_depth.add_argument("--seed", type=_SEED, default=0)
     p_depth.add_argument("--out", required=True, help="output folder (resumable)")
     p_depth.set_defaults(func=_cmd_depth)
 
@@ -340,15 +403,22 @@ def build_parser() -> argparse.ArgumentParser:
     p_vid.add_argument("--systems", default="pav,mf,mb", help="comma-separated subset of pav,mf,mb")
     p_vid.add_argument("--map", default="paper")
     p_vid.add_argument(
-        "--train-episodes", type=int, default=3000, help="hex-grid learning before recording"
+        "--train-episodes",
+        type=_int_in(0, 10**8),
+        default=3000,
+        help="hex-grid learning before recording",
     )
     p_vid.add_argument(
         "--tables", help="load learned tables (tables.npz from robotsim train) instead"
     )
-    p_vid.add_argument("--episodes", type=int, default=3, help="episodes to record")
-    p_vid.add_argument("--max-steps", type=int, default=60, help="decisions per recorded episode")
-    p_vid.add_argument("--seed", type=int, default=0)
-    p_vid.add_argument("--fps", type=float, default=0.0, help="0 = real time (physics) / 4 (hex)")
+    p_vid.add_argument("--episodes", type=_int_in(1, 1000), default=3, help="episodes to record")
+    p_vid.add_argument(
+        "--max-steps", type=_int_in(1, 10**5), default=60, help="decisions per recorded episode"
+    )
+    p_vid.add_argument("--seed", type=_SEED, default=0)
+    p_vid.add_argument(
+        "--fps", type=_float_in(0.0, 240.0), default=0.0, help="0 = real time (physics) / 4 (hex)"
+    )
     p_vid.add_argument("--size", help="frame size WxH, e.g. 1280x720 (default 640x640)")
     p_vid.add_argument("--style", help="RenderStyle TOML file")
     p_vid.add_argument("--out", help="MP4 file to write")
@@ -369,7 +439,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--backend", choices=["local", "ray"], default="local", help="where runs execute"
     )
     p_paper.add_argument("--address", help="Ray cluster address (with --backend ray)")
-    p_paper.add_argument("--workers", type=int, help="worker processes (default: all cores)")
+    p_paper.add_argument("--workers", type=_WORKERS, help="worker processes (default: all cores)")
     p_paper.add_argument(
         "--evolve", action="store_true", help="re-run the GA for Fig. 3 instead of the shipped run"
     )
@@ -392,7 +462,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_rob.add_argument("--quick", action="store_true", help="a small version")
     p_rob.add_argument("--backend", choices=["local", "ray"], default="local")
     p_rob.add_argument("--address", help="Ray cluster address")
-    p_rob.add_argument("--workers", type=int)
+    p_rob.add_argument("--workers", type=_WORKERS, help="worker processes (default: all cores)")
     p_rob.add_argument("--config", help="RobustnessConfig TOML")
     p_rob.add_argument(
         "--out", default="results/paper/robustness", help="output folder (resumable)"
@@ -410,7 +480,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_agree.add_argument(
         "--map", default="paper", help="built-in map name or TOML path (default: paper)"
     )
-    p_agree.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    p_agree.add_argument("--seed", type=_SEED, default=0, help="random seed (default: 0)")
     p_agree.add_argument("--quick", action="store_true", help="a 10x smaller smoke version")
     p_agree.add_argument(
         "--out", default="results/agreement", help="output folder (default: results/agreement)"
@@ -421,8 +491,10 @@ def build_parser() -> argparse.ArgumentParser:
         "demo", help="end-to-end demo: hand-written escape policy vs random on every map"
     )
     p_demo.add_argument("--out", default="results/demo", help="output folder")
-    p_demo.add_argument("--episodes", type=int, default=1000, help="episodes per policy and map")
-    p_demo.add_argument("--seed", type=int, default=0, help="random seed")
+    p_demo.add_argument(
+        "--episodes", type=_EPISODES, default=1000, help="episodes per policy and map"
+    )
+    p_demo.add_argument("--seed", type=_SEED, default=0, help="random seed")
     p_demo.set_defaults(func=_cmd_demo)
     return parser
 
@@ -434,11 +506,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return func(args)
     except (ConfigError, MapError, OSError, ValueError) as exc:  # WeightsError is a ValueError
-        print(f"robotsim: error: {exc}", file=sys.stderr)
+        print(f"robotsim: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("robotsim: error: out of memory (try a smaller scale)", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("robotsim: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug: one line by default, the traceback on request
+        import os
+
+        if os.environ.get("ROBOTSIM_DEBUG"):
+            raise
+        print(
+            f"robotsim: internal error: {type(exc).__name__}: {_one_line(exc)} "
+            "(please report it; ROBOTSIM_DEBUG=1 shows the traceback)",
+            file=sys.stderr,
+        )
+        return 1
+
+
+def _one_line(exc: BaseException) -> str:
+    """An exception's message on one line (some libraries' messages span several)."""
+    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ import hashlib
 import itertools
 import json
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
@@ -34,6 +35,10 @@ EXPERIMENTS = ("fig3", "fig4", "fig5", "fig6", "table1", "fig7", "fig8")
 #: Table I of the paper: average reward increase for the first e episodes.
 PAPER_TABLE1 = {100: 0.1375, 200: 0.1723, 300: 0.1891, 500: 0.1772, 750: 0.1565, 1000: 0.1283}
 DARK, LIGHT = "#08306b", "#6baed6"
+
+
+#: Names that become file names and HTML ids.
+SAFE_NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
 
 
 @dataclass(frozen=True)
@@ -82,6 +87,11 @@ class ExperimentConfig:
     quick_reversal_episodes: int = 500
 
     def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not SAFE_NAME.fullmatch(self.name):
+            raise ConfigError(
+                f"ExperimentConfig.name must be 1-64 letters, digits, '_' or '-' (it names "
+                f"files), got {self.name!r}"
+            )
         check_range(self, "episodes", 1)
         check_range(self, "seeds", 1)
         check_range(self, "window", 1)

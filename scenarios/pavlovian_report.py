@@ -22,7 +22,7 @@ import numpy as np
 from controllers.base import Controller, RandomController
 from controllers.evolution import EvolutionConfig, FitnessEvaluator, evaluation_starts, evolve
 from controllers.heuristic import EscapeHeuristic
-from controllers.pavlovian import PavlovianNet, load_genome
+from controllers.pavlovian import PavlovianNet, WeightsError, load_genome
 from robotsim.files import atomic_path
 from robotsim.hexworld import HexWorld, WorldConfig
 
@@ -135,10 +135,16 @@ def depth_study(
 
 
 def genome_summary(path: Path, n: int = 1000) -> dict[str, Any]:
+    from robotsim.maps import builtin_maps
+
     genome, hidden, meta = load_genome(path)
-    cfg = EvolutionConfig(
-        hidden_layers=hidden, seed=int(meta.get("seed", 0)), map=str(meta.get("map", "paper"))
-    )
+    seed, map_name = meta.get("seed", 0), meta.get("map", "paper")
+    # the file's own metadata must not make us open arbitrary paths or fail later
+    if map_name not in builtin_maps():
+        raise WeightsError(f"{path}: its meta names map {map_name!r}, not a built-in map")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise WeightsError(f"{path}: its meta seed must be a non-negative integer, got {seed!r}")
+    cfg = EvolutionConfig(hidden_layers=hidden, seed=seed, map=map_name)
     res = held_out(genome, hidden, cfg, n)
     res["meta"] = meta
     fit = FitnessEvaluator(cfg)(genome[None, :])[0]

@@ -74,7 +74,7 @@ def write_report(
 ) -> Path:
     """Write ``out/report.html`` (atomically) and return its path."""
     summary = "".join(
-        f"<tr><td><a href='#{o.name}'>{html.escape(o.title)}</a></td><td>{_verdict(o)}</td></tr>"
+        f"<tr><td><a href='#{_attr(o.name)}'>{html.escape(o.title)}</a></td><td>{_verdict(o)}</td></tr>"
         for o in outcomes
     )
     parts = [
@@ -85,10 +85,10 @@ def write_report(
         f"<table class='summary'><tr><th>experiment</th><th>verdict</th></tr>{summary}</table>",
     ]
     for o in outcomes:
-        parts.append(f"<h2 id='{o.name}'>{html.escape(o.title)} &mdash; {_verdict(o)}</h2>")
+        parts.append(f"<h2 id='{_attr(o.name)}'>{html.escape(o.title)} &mdash; {_verdict(o)}</h2>")
         parts.append(f"<p class='claim'><b>The paper:</b> {html.escape(o.claim)}</p>")
         if o.figure:
-            parts.append(f"<p><img src='{o.figure}' alt='{html.escape(o.title)}'></p>")
+            parts.append(f"<p><img src='{_attr(o.figure)}' alt='{_attr(o.title)}'></p>")
         if o.name == "table1":
             parts.append(_table1(o))
         elif o.table:
@@ -97,7 +97,7 @@ def write_report(
         for note in o.notes:
             parts.append(f"<p>{html.escape(note)}</p>")
         if o.csv:
-            parts.append(f"<p>Data: <a href='{o.csv}'>{o.csv}</a></p>")
+            parts.append(f"<p>Data: <a href='{_attr(o.csv)}'>{html.escape(o.csv)}</a></p>")
     beyond = out / "robustness" / "verdicts.json"
     if beyond.exists():
         import json
@@ -113,7 +113,7 @@ def write_report(
             )
             if v.get("figure"):
                 parts.append(
-                    f"<p><img src='robustness/{v['figure']}' alt='{html.escape(name)}'></p>"
+                    f"<p><img src='robustness/{_attr(v['figure'])}' alt='{_attr(name)}'></p>"
                 )
             if name == "transfer" and v.get("table"):
                 rows = "".join(
@@ -133,7 +133,7 @@ def write_report(
             parts.append(f"<ul>{items}</ul>")
     if video:
         parts.append("<h2 id='video'>A sample escape (physics world, three systems)</h2>")
-        parts.append(f"<video src='{video}' controls muted playsinline width='640'></video>")
+        parts.append(f"<video src='{_attr(video)}' controls muted playsinline width='640'></video>")
     parts.append(
         "<h2>Run</h2><ul>"
         + "".join(f"<li>{html.escape(str(k))}: {html.escape(str(v))}</li>" for k, v in meta.items())
@@ -143,3 +143,8 @@ def write_report(
     path = out / "report.html"
     write_text_atomic(path, "\n".join(parts))
     return path
+
+
+def _attr(text: object) -> str:
+    """Text for an HTML attribute in single quotes (quotes escaped too)."""
+    return html.escape(str(text), quote=True)

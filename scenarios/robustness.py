@@ -29,7 +29,7 @@ from controllers.agent import BrainConfig
 from controllers.base import Controller
 from controllers.evolution import EvolutionConfig, next_generation
 from controllers.pavlovian import PavlovianNet, genome_length, load_genome, shipped_weights_path
-from robotsim.config import check_range, from_mapping, load_toml, to_mapping
+from robotsim.config import ConfigError, check_range, from_mapping, load_toml, to_mapping
 from robotsim.files import atomic_path, folder_lock, write_text_atomic
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.percept import Termination
@@ -75,6 +75,18 @@ class RobustnessConfig:
         check_range(self, "ctrl_dt", 0.0, 10.0, low_open=True)
         check_range(self, "seeds", 1)
         check_range(self, "max_steps", 1)
+        for name in ("transfer_starts", "transfer_population", "transfer_episodes"):
+            check_range(self, name, 1, 100_000)
+        check_range(self, "transfer_population", 2, 100_000)
+        check_range(self, "transfer_generations", 1, 100_000)
+        check_range(self, "transfer_steps", 1, 100_000)
+        # every noise level and the time steps are checked now, not when their runs start
+        for source, levels in self.sources.items():
+            for level in levels:
+                try:
+                    physics_config(self, noise_of(source, level))
+                except ConfigError as exc:
+                    raise ConfigError(f"RobustnessConfig.{source} level {level!r}: {exc}") from None
 
     @property
     def sources(self) -> dict[str, tuple[float, ...]]:

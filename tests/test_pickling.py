@@ -35,7 +35,8 @@ def rollout(world: Any, actions: list[int]) -> list[tuple[Any, ...]]:
 
 def test_hexworld_copy_mid_episode_continues_identically() -> None:
     world = HexWorld(WorldConfig(), np.random.default_rng(3))
-    rollout(world, [1, 5, 7])  # somewhere inside an episode
+    world.reset()
+    rollout(world, [4, 4, 4])  # staying put: somewhere inside an episode
     assert world.steps > 0 and not world.reason
     blob = pickle.dumps(world)
     assert len(blob) < 20_000  # the tables travel as their recipe, not as tens of MB

@@ -1,0 +1,215 @@
+"""Hostile input through the command line: every case must end in exactly one clear line.
+
+Each case builds its bad input in a fresh folder (large files are generated here, not
+committed), runs ``robotsim ...`` in a subprocess and asserts: a non-zero exit that is
+not a signal, exactly one line on stderr naming the problem, no traceback, nothing
+new left in the folder, and an answer within the case's time limit.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+TIME_LIMIT = 60.0  # s per case, on a busy 2-core machine
+
+
+def _tables(tmp: Path, **change: object) -> str:
+    """A tables.npz of the three-system agent with some arrays replaced."""
+    from controllers.agent import Agent, BrainConfig, agent_rngs, save_tables
+
+    agent = Agent(BrainConfig(), agent_rngs(np.random.SeedSequence(0)), record=False)
+    good = tmp / "good.npz"
+    save_tables(agent, good)
+    with np.load(good) as z:
+        arrays = {k: np.array(z[k]) for k in z.files}
+    good.unlink()
+    for name, value in change.items():
+        arrays[name] = value(arrays[name]) if callable(value) else value  # type: ignore[operator]
+    bad = tmp / "bad.npz"
+    np.savez(bad, **arrays)  # type: ignore[arg-type]
+    return str(bad)
+
+
+def _genome(tmp: Path, **change: object) -> str:
+    from controllers.pavlovian import shipped_weights_path
+
+    with np.load(shipped_weights_path()) as z:
+        arrays = {k: np.array(z[k]) for k in z.files}
+    arrays.update({k: np.asarray(v) for k, v in change.items()})
+    bad = tmp / "genome.npz"
+    np.savez(bad, **arrays)  # type: ignore[arg-type]
+    return str(bad)
+
+
+def _write(tmp: Path, name: str, text: str) -> str:
+    (tmp / name).write_text(text)
+    return str(tmp / name)
+
+
+def _big_polygon_map(tmp: Path) -> str:
+    # ~10 MB, one polygon of 500,000 vertices (the pairwise self-intersection test
+    # would take hours): refused by its size before it is parsed
+    ang = np.linspace(0, 2 * np.pi, 500_000, endpoint=False)
+    verts = ", ".join(f"[{5 + 4 * np.cos(a):.6f}, {5 + 4 * np.sin(a):.6f}]" for a in ang)
+    return _write(tmp, "huge.toml", f'name = "huge"\nside = 10.0\n[[obstacles]]\nvertices = [{verts}]\n')
+
+
+def _npy_as_npz(tmp: Path) -> str:
+    np.save(tmp / "x.npy", np.zeros(3))
+    os.replace(tmp / "x.npy", tmp / "x.npz")
+    return str(tmp / "x.npz")
+
+
+def _checkpoint(tmp: Path) -> str:
+    out = tmp / "evo"
+    out.mkdir()
+    (out / "checkpoint.npz").write_bytes(b"PK\x03\x04 not really a zip")
+    return str(out)
+
+
+@dataclass
+class Case:
+    name: str
+    args: Callable[[Path], list[str]]
+    needle: str
+    """Text the one stderr line must contain (what is wrong, by name)."""
+
+
+def _train_config(text: str) -> Callable[[Path], list[str]]:
+    return lambda t: ["train", "--config", _write(t, "c.toml", text), "--episodes", "1",
+                      "--out", str(t / "out")]  # fmt: skip
+
+
+CASES = [
+    Case("tables: mem_next out of range",
+         lambda t: ["video", "--tables", _tables(t, mem_next=lambda a: a + 5000), "--out", str(t / "v.mp4")],
+         "'mem_next' holds values outside -1..1175"),
+    Case("tables: mem_head out of range",
+         lambda t: ["video", "--tables", _tables(t, mem_head=lambda a: a - 7), "--out", str(t / "v.mp4")],
+         "'mem_head' holds values outside 0..3"),
+    Case("tables: mem_n as floats",
+         lambda t: ["video", "--tables", _tables(t, mem_n=lambda a: a + 0.5), "--out", str(t / "v.mp4")],
+         "'mem_n' must hold integers"),
+    Case("tables: complex critic",
+         lambda t: ["video", "--tables", _tables(t, v=lambda a: a + 1j), "--out", str(t / "v.mp4")],
+         "'v' must hold real numbers"),
+    Case("tables: NaN actor",
+         lambda t: ["video", "--tables", _tables(t, pref=lambda a: a * np.nan), "--out", str(t / "v.mp4")],
+         "'pref' holds NaN"),
+    Case("tables: a .npy renamed .npz",
+         lambda t: ["video", "--tables", _npy_as_npz(t), "--out", str(t / "v.mp4")], "single .npy array"),
+    Case("tables: empty file",
+         lambda t: ["video", "--tables", _write(t, "e.npz", ""), "--out", str(t / "v.mp4")], "e.npz: corrupted"),
+    Case("genome: meta is a list",
+         lambda t: ["assess-pavlovian", "--weights", _genome(t, meta=json.dumps([1, 2])), "--starts", "5"],
+         "'meta' must be a JSON object"),
+    Case("genome: hidden sizes as floats",
+         lambda t: ["assess-pavlovian", "--weights", _genome(t, hidden=np.array([10.7])), "--starts", "5"],
+         "'hidden' must hold integers"),
+    Case("genome: meta names a path",
+         lambda t: ["assess-pavlovian", "--weights", _genome(t, meta=json.dumps({"map": "/etc/passwd"})), "--starts", "5"],
+         "not a built-in map"),
+    Case("assess-pavlovian --starts 0", lambda t: ["assess-pavlovian", "--starts", "0"], "--starts: must be in 1.."),
+    Case("demo --episodes 0", lambda t: ["demo", "--episodes", "0", "--out", str(t / "d")], "--episodes: must be in 1.."),
+    Case("map show --size 0", lambda t: ["map", "show", "paper", "--size", "0", "--out", str(t / "m.png")], "--size"),
+    Case("map show --size 100000", lambda t: ["map", "show", "paper", "--size", "100000", "--out", str(t / "m.png")], "--size"),
+    Case("map show --out m.txt", lambda t: ["map", "show", "paper", "--out", str(t / "m.txt")], "must end in .png"),
+    Case("map show: 500k-vertex polygon", lambda t: ["map", "show", _big_polygon_map(t), "--out", str(t / "m.png")],
+         "more than the limit of 1,048,576"),
+    Case("map: side 1e300", lambda t: ["map", "show", _write(t, "s.toml", 'name = "s"\nside = 1e300\n'), "--out", str(t / "m.png")],
+         "'side' must be a number of metres in 1..1000"),
+    Case("map: side 5e-324", lambda t: ["map", "show", _write(t, "s.toml", 'name = "s"\nside = 5e-324\n'), "--out", str(t / "m.png")],
+         "'side' must be a number of metres in 1..1000"),
+    Case("map: binary file", lambda t: ["map", "show", str(_bin(t)), "--out", str(t / "m.png")],
+         "not UTF-8"),
+    Case("evolve --population 100000000", lambda t: ["evolve", "--population", "100000000", "--out", str(t / "e")], "--population"),
+    Case("evolve --resume, corrupted checkpoint", lambda t: ["evolve", "--population", "10", "--generations", "2", "--resume", "--out", _checkpoint(t)],
+         "checkpoint.npz: corrupted"),
+    Case("world.tiles_across = 200", _train_config("[world]\ntiles_across = 200\n"), "more than the limit of 4.0 GiB"),
+    Case("noise.slip_lateral = inf", _train_config('backend = "physics"\n[physics.noise]\nslip_lateral = inf\n'),
+         "slip_lateral must be a finite number"),
+    Case("arbitrator.rho = nan", _train_config("[brain.arbitrator]\nrho = nan\n"), "rho must be a finite number"),
+    Case("noise.wheel_speed = nan", _train_config('backend = "physics"\n[physics.noise]\nwheel_speed = nan\n'),
+         "wheel_speed must be a finite number"),
+    Case("physics.prey.radius = nan", _train_config('backend = "physics"\n[physics.prey]\nradius = nan\n'),
+         "radius must be a finite number"),
+    Case("physics.penetration_tolerance = nan", _train_config('backend = "physics"\n[physics]\npenetration_tolerance = nan\n'),
+         "penetration_tolerance must be a finite number"),
+    Case("physics.standoff = -1", _train_config('backend = "physics"\n[physics]\nstandoff = -1.0\n'), "standoff must be > 0"),
+    Case("physics.sensor.beams = 0", _train_config('backend = "physics"\n[physics.sensor]\nbeams = 0\n'), "beams must be >= 1"),
+    Case("unknown key", _train_config("[world]\ntile_across = 42\n"), "unknown key 'tile_across'"),
+    Case("train --seed -1", lambda t: ["train", "--seed", "-1", "--out", str(t / "o")], "--seed: must be in 0.."),
+    Case("paper --workers -1", lambda t: ["paper", "--workers", "-1", "--out", str(t / "p")], "--workers"),
+    Case("video --fps nan", lambda t: ["video", "--fps", "nan", "--out", str(t / "v.mp4")], "--fps"),
+    Case("video --size 0x0", lambda t: ["video", "--size", "0x0", "--out", str(t / "v.mp4")], "RenderStyle.width"),
+    Case("check --junit DIR", lambda t: ["check", "--junit", str(t)], "must be an .xml file name"),
+    Case("check: threshold without bounds",
+         lambda t: ["check", _write(t, "s.toml", '[[scenario]]\nname = "a"\n[scenario.thresholds]\nescape_rate = {}\n')],
+         "thresholds.escape_rate"),
+    Case("robustness --config transfer_starts = 0",
+         lambda t: ["robustness", "--config", _write(t, "r.toml", "transfer_starts = 0\n"), "--out", str(t / "r")],
+         "transfer_starts must be >= 1"),
+    Case("robustness --config bad noise level",
+         lambda t: ["robustness", "--config", _write(t, "r.toml", "wheel_speed = [0.1, -2.0]\n"), "--out", str(t / "r")],
+         "wheel_speed level -2.0"),
+]
+
+
+def _bin(tmp: Path) -> Path:
+    p = tmp / "b.toml"
+    p.write_bytes(b"\xff\xfe\x00name")
+    return p
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
+def test_hostile_input_gets_one_clear_line(case: Case, tmp_path: Path) -> None:
+    args = case.args(tmp_path)
+    before = {p for p in tmp_path.rglob("*")}
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    proc = subprocess.run(
+        [sys.executable, "-m", "scenarios.cli", *args],
+        capture_output=True, text=True, timeout=TIME_LIMIT, cwd=Path(__file__).parents[2], env=env,
+    )  # fmt: skip
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert proc.returncode > 0, (proc.returncode, proc.stderr)  # < 0 would be a signal
+    assert "Traceback" not in proc.stderr, proc.stderr
+    assert len(lines) == 1, proc.stderr
+    assert case.needle in lines[0], lines[0]
+    after = {p for p in tmp_path.rglob("*")}
+    assert after == before, f"left behind: {sorted(map(str, after - before))}"
+
+
+TABLE_CASES = {
+    "mem_next out of range": ({"mem_next": lambda a: a + 5000}, "'mem_next' holds values outside"),
+    "mem_next below TERMINAL": ({"mem_next": lambda a: a - 1}, "'mem_next' holds values outside"),
+    "mem_head out of range": ({"mem_head": lambda a: a + 4}, "'mem_head' holds values outside"),
+    "mem_n out of range": ({"mem_n": lambda a: a + 5}, "'mem_n' holds values outside"),
+    "mem_n as floats": ({"mem_n": lambda a: a.astype(float)}, "'mem_n' must hold integers"),
+    "wrong shape": ({"v": lambda a: a[:-1]}, "'v' has shape"),
+    "complex critic": ({"v": lambda a: a + 0j}, "'v' must hold real numbers"),
+    "inf rewards": ({"mem_r": lambda a: a + np.inf}, "'mem_r' holds NaN or infinite"),
+    "strings": ({"pref": lambda a: np.full(a.shape, "x")}, "'pref' must hold real numbers"),
+}
+
+
+@pytest.mark.parametrize("name", list(TABLE_CASES))
+def test_load_tables_checks_before_any_kernel_indexes(name: str, tmp_path: Path) -> None:
+    from controllers.agent import Agent, BrainConfig, agent_rngs, load_tables
+    from controllers.pavlovian import WeightsError
+
+    change, needle = TABLE_CASES[name]
+    path = _tables(tmp_path, **change)
+    agent = Agent(BrainConfig(), agent_rngs(np.random.SeedSequence(1)), record=False)
+    before = agent.planner.mem_next.copy()  # type: ignore[union-attr]
+    with pytest.raises(WeightsError, match=needle):
+        load_tables(agent, path)
+    assert np.array_equal(agent.planner.mem_next, before)  # type: ignore[union-attr]
