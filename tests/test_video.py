@@ -274,7 +274,7 @@ def test_two_writers_on_one_path_do_not_share_a_file(tmp_path: Path) -> None:
     target = tmp_path / "v.mp4"
     a, b = VideoWriter(target, 64, 64), VideoWriter(target, 64, 64)
     assert a.tmp != b.tmp
-    for k in range(10):
+    for _ in range(10):
         a.write(np.full((64, 64, 3), 10, np.uint8))
         b.write(np.full((64, 64, 3), 200, np.uint8))
     a.close()
