@@ -32,7 +32,7 @@ def test_one_decision_lands_in_the_hex_worlds_area() -> None:
 
 
 def test_random_prey_rarely_touches_walls_and_never_the_predator() -> None:
-    # Measured (seed 0): 0.58% of the simulated time in contact, 0 touching episodes.
+    # Measured (seed 0): 0.62% of the simulated time in contact, 0 touching episodes.
     stats = random_episodes(WorldConfig(), PhysicsConfig(), episodes=1000, seed=0)
     assert stats.contact_share < 0.02, stats
     assert stats.touch_episodes == 0, stats
@@ -47,7 +47,7 @@ def test_no_touch_on_other_maps(map_name: str) -> None:
 
 def test_hex_trained_brain_transfers_to_the_robots() -> None:
     # 20000 hex episodes (fused engine), 1000 held-out starts. Measured (seed 0): hex
-    # escape 1.000, fear -2.927; robots 0.986, -3.042 (-1.4%, +3.9%).
+    # escape 1.000, fear -2.927; robots 0.997, -3.093 (-0.3%, +5.7%).
     t = transfer(train_episodes=20000, starts=1000, seed=0, noise={})
     hex_row, robots = t.row("hex grid"), t.row("robots, no noise")
     assert abs(robots.escape_rate / hex_row.escape_rate - 1) <= 0.10, t.rows
