@@ -29,7 +29,7 @@ from robotsim.physics.drive import follow, limit_twist, twist_wheels, wheels_to_
 CONTACT_GAP = 0.005
 
 # Rows of KernelState.acc
-ACC_CONTACT, ACC_TOUCH, ACC_MIN_GAP = 0, 1, 2
+ACC_CONTACT, ACC_TOUCH, ACC_MIN_GAP, ACC_ON_OBSTACLE, ACC_OBSTACLE_CONTACTS = 0, 1, 2, 3, 4
 
 
 class Params(NamedTuple):
@@ -88,9 +88,11 @@ class KernelState:
         self.queue = np.zeros((max(latency, 1), 2))
         """Prey wheel commands waiting out the actuation latency (a ring)."""
         self.queue_pos = np.zeros(1, dtype=np.int64)
-        self.acc = np.zeros(3)
+        self.acc = np.zeros(5)
         """Per episode: seconds of prey contact with walls/obstacles, seconds of prey
-        and predator touching, the smallest gap between the two bodies (m)."""
+        and predator touching, the smallest gap between the two bodies (m), whether
+        the prey touched an obstacle at the last period (0/1), and how many times it
+        came into contact with one."""
         self.command = np.zeros(2)
         """A direct wheel command for the prey (rad/s), used instead of its waypoints."""
 
@@ -107,9 +109,9 @@ class KernelState:
 
 
 @numba.njit(cache=True)
-def _wall_gap(x: float, y: float, r: float, side: float, edges: np.ndarray) -> float:
-    """Distance between a disc's rim and the nearest wall or obstacle edge (m)."""
-    d = min(x, side - x, y, side - y)
+def _obstacle_gap(x: float, y: float, r: float, edges: np.ndarray) -> float:
+    """Distance between a disc's rim and the nearest obstacle edge (m; inf without any)."""
+    d = math.inf
     for k in range(edges.shape[0]):
         x0, y0, x1, y1 = edges[k, 0], edges[k, 1], edges[k, 2], edges[k, 3]
         ex, ey = x1 - x0, y1 - y0
@@ -148,9 +150,16 @@ def tick(
     gx, gy = qx - px, qy - py
     d = math.sqrt(gx * gx + gy * gy)
     gap = d - p.r0 - p.r1
-    # tallies of the state the period starts from
-    if _wall_gap(px, py, p.r0, p.side, edges) < CONTACT_GAP:
+    # Tallies of the state the period starts from, computed here rather than in a
+    # Chipmunk collision callback: a Python callback from inside the compiled kernel
+    # would swallow a KeyboardInterrupt that arrives while it runs.
+    on_obstacle = _obstacle_gap(px, py, p.r0, edges) < CONTACT_GAP
+    on_wall = min(px, p.side - px, py, p.side - py) - p.r0 < CONTACT_GAP
+    if on_obstacle or on_wall:
         acc[0] += p.ctrl_dt
+    if on_obstacle and acc[3] == 0.0:
+        acc[4] += 1.0
+    acc[3] = 1.0 if on_obstacle else 0.0
     if gap < CONTACT_GAP:
         acc[1] += p.ctrl_dt
     acc[2] = min(acc[2], gap)

@@ -43,7 +43,6 @@ from robotsim.physics import kernel as K
 from robotsim.physics.config import PhysicsConfig
 from robotsim.physics.drive import wrap_angle
 from robotsim.physics.space import (
-    CT_OBSTACLE,
     CT_PREDATOR,
     CT_PREY,
     OBSTACLE_FILTER,
@@ -104,8 +103,6 @@ class PhysicsWorld:
         self.steps = 0
         self.reason = Termination.NONE
         self.target = (0.0, 0.0)
-        self.contacts = 0
-        """Prey-obstacle collisions (begin events) this episode."""
         self.percept: Percept | None = None
         self.state = K.KernelState(physics.noise.latency)
         self._params: K.Params | None = None
@@ -189,9 +186,6 @@ class PhysicsWorld:
         prey_heading = float(self.rng.uniform(-math.pi, math.pi))
         self.prey = Robot(space, ph.prey, px, py, prey_heading, CT_PREY)
         self.predator = Robot(space, ph.predator, qx, qy, math.atan2(py - qy, px - qx), CT_PREDATOR)
-        self.contacts = 0
-        # A bound method, not a closure: the world (space included) stays picklable.
-        space.on_collision(CT_PREY, CT_OBSTACLE, begin=self._count_contact)
         self.space = space
         noise = ph.noise
         scale = (
@@ -344,9 +338,6 @@ class PhysicsWorld:
             h += float(self.rng.normal(0.0, n.pose_heading))
         return x, y, h
 
-    def _count_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
-        self.contacts += 1
-
     def _observe(self, check_end: bool) -> Percept:
         assert self.prey is not None and self.predator is not None
         x, y, _ = self.prey.pose()
@@ -371,6 +362,11 @@ class PhysicsWorld:
         )  # fmt: skip
 
     # -- views -----------------------------------------------------------------------------------
+    @property
+    def contacts(self) -> int:
+        """Times the prey came into contact with an obstacle this episode (walls not counted)."""
+        return int(self.state.acc[K.ACC_OBSTACLE_CONTACTS])
+
     @property
     def contact_time(self) -> float:
         """Seconds of this episode with the prey touching a wall or obstacle."""
