@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -311,7 +312,6 @@ def _cmd_agreement(args: argparse.Namespace) -> int:
 def _check_writable(path: Path) -> None:
     """Fail early, without creating anything, when ``path`` could not be written: the
     nearest folder that exists must be a writable folder (the command makes the rest)."""
-    import os
 
     parent = path.parent if str(path.parent) else Path(".")
     existing = parent
@@ -532,5 +532,21 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
 
+def run() -> NoReturn:
+    """The console entry point: :func:`main`, then exit with its code.
+
+    After Ctrl-C, once the commands' own cleanup has run (partial files removed,
+    ffmpeg stopped), the process ends at once instead of tearing the interpreter
+    down: objects left half-built by the interrupt (a pymunk space, numba and torch
+    state) were seen to crash or hang their finalizers at exit.
+    """
+    code = main()
+    if code == 130:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()
