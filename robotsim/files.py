@@ -44,6 +44,9 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     the rename, so a crash never leaves a renamed but empty file.
     """
     final = Path(path)
+    if final.is_symlink() or (final.exists() and not final.is_file()):
+        # renaming over it would replace a device, a FIFO or a link's target-to-be
+        raise OSError(f"cannot write {final}: it exists and is not a regular file")
     tmp = temporary_sibling(final)
     try:
         yield tmp

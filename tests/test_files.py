@@ -37,3 +37,18 @@ def test_failure_before_any_file_leaves_nothing(tmp_path: Path) -> None:
     with pytest.raises(ValueError), atomic_path(tmp_path / "x.json"):
         raise ValueError
     assert list(tmp_path.iterdir()) == []
+
+
+def test_atomic_write_refuses_devices_links_and_folders(tmp_path: Path) -> None:
+    import os
+
+    real = tmp_path / "real.json"
+    real.write_text("{}")
+    (tmp_path / "link.json").symlink_to(real)
+    os.mkfifo(tmp_path / "fifo")
+    (tmp_path / "dir").mkdir()
+    for name in ("link.json", "fifo", "dir"):
+        with pytest.raises(OSError, match="not a regular file"):
+            write_text_atomic(tmp_path / name, "x")
+    assert real.read_text() == "{}" and (tmp_path / "link.json").is_symlink()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dir", "fifo", "link.json", "real.json"]

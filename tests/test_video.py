@@ -296,7 +296,13 @@ def test_killed_recording_leaves_no_file(tmp_path: Path) -> None:
     target = tmp_path / "v.mp4"
     cmd = [sys.executable, "-m", "scenarios.cli", "video", "--train-episodes", "0", "--episodes", "50",
            "--max-steps", "200", "--out", str(target)]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # The child's output goes to a file, with faulthandler on: if it ever hangs or crashes
+    # after the interrupt, the assertion shows every thread's Python stack.
+    log_path = tmp_path / "child.log"
+    log = log_path.open("w")
+    proc = subprocess.Popen(
+        cmd, stdout=log, stderr=log, env={**os.environ, "PYTHONFAULTHANDLER": "1"}
+    )
     def partial() -> list[Path]:
         return [p for p in tmp_path.glob(".v.*.partial.mp4") if p.stat().st_size > 2000]
 
@@ -306,7 +312,13 @@ def test_killed_recording_leaves_no_file(tmp_path: Path) -> None:
         time.sleep(0.2)
     assert partial(), "the recording never started"
     proc.send_signal(signal.SIGINT)
-    assert proc.wait(timeout=60) == 130
+    try:
+        rc = proc.wait(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGABRT)  # faulthandler prints every thread's stack
+        rc = proc.wait(timeout=30)
+    log.close()
+    assert rc == 130, log_path.read_text(errors="replace")[-4000:]
     assert not target.exists()
     assert [p for p in tmp_path.iterdir() if p.suffix == ".mp4"] == []
 
