@@ -43,6 +43,10 @@ def check_output_path(path: str | Path, suffixes: tuple[str, ...] = (".mp4",)) -
     return p
 
 
+#: Seconds ffmpeg may go without taking a frame's data before the recording fails.
+STALL_SECONDS = 120.0
+
+
 class VideoWriter:
     """Write BGR frames to an H.264 MP4; use as a context manager.
 
@@ -82,6 +86,9 @@ class VideoWriter:
         self._proc: subprocess.Popen[bytes] | None = subprocess.Popen(
             cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._log
         )
+        assert self._proc.stdin is not None
+        self._fd = self._proc.stdin.fileno()
+        os.set_blocking(self._fd, False)
 
     def _ffmpeg_says(self) -> str:
         self._log.seek(0)
@@ -97,17 +104,49 @@ class VideoWriter:
             raise ValueError(f"the video {self.path} is already closed")
         # BGR -> I420 here (OpenCV, BT.601 limited range as decoders assume): half the bytes
         # through the pipe, and more exact than ffmpeg's default swscale (greys stay grey).
+        data = memoryview(cv2.cvtColor(frame, cv2.COLOR_BGR2YUV_I420).tobytes())
         try:
-            assert self._proc.stdin is not None
-            self._proc.stdin.write(cv2.cvtColor(frame, cv2.COLOR_BGR2YUV_I420).tobytes())
-        except (BrokenPipeError, OSError):
+            self._send(data)
+        except OSError as exc:
+            if self._proc.poll() is None:  # stalled rather than dead: stop it
+                self._proc.kill()
             code = self._proc.wait()
-            said = self._ffmpeg_says()
+            said = self._ffmpeg_says() if code > 0 else str(exc)
             self.abort()
             raise OSError(
                 f"cannot write {self.path}: ffmpeg stopped (exit {code}): {said}"
             ) from None
         self.frames += 1
+
+    def _send(self, data: memoryview) -> None:
+        """Write to ffmpeg's pipe without ever blocking in the kernel for long.
+
+        The pipe is non-blocking and we wait for room in short ``select`` slices, so the
+        main thread keeps returning to Python: a Ctrl-C delivered to another thread
+        (tqdm's monitor, say) is then handled at once instead of after a blocked
+        ``write`` returns, which it may never do if ffmpeg stalls. ffmpeg that takes
+        no data for :data:`STALL_SECONDS` is an error.
+        """
+        import select
+        import time
+
+        assert self._proc is not None and self._proc.stdin is not None
+        fd = self._fd
+        waited_since = time.monotonic()
+        while data:
+            _, ready, _ = select.select([], [fd], [], 0.2)
+            if not ready:
+                if self._proc.poll() is not None:
+                    raise BrokenPipeError("ffmpeg exited")
+                if time.monotonic() - waited_since > STALL_SECONDS:
+                    raise OSError(f"ffmpeg took no data for {STALL_SECONDS:g} s")
+                continue
+            try:
+                n = os.write(fd, data)
+            except BlockingIOError:
+                continue
+            data = data[n:]
+            waited_since = time.monotonic()
 
     def close(self) -> Path:
         """Finish the file, check it, and move it to its final name."""
