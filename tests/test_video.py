@@ -300,8 +300,19 @@ def test_killed_recording_leaves_no_file(tmp_path: Path) -> None:
     # after the interrupt, the assertion shows every thread's Python stack.
     log_path = tmp_path / "child.log"
     log = log_path.open("w")
+    def default_sigint() -> None:
+        # A signal mask and an ignored disposition are inherited across exec: whatever an
+        # earlier test left in this pytest process (threads of Ray, say), the child gets
+        # Ctrl-C the way a shell's child does.
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+
     proc = subprocess.Popen(
-        cmd, stdout=log, stderr=log, env={**os.environ, "PYTHONFAULTHANDLER": "1"}
+        cmd, stdout=log, stderr=log, env={**os.environ, "PYTHONFAULTHANDLER": "1"},
+        preexec_fn=default_sigint,
+    )  # fmt: skip
+    parent_mask = next(
+        ln for ln in Path("/proc/self/status").read_text().splitlines() if ln.startswith("SigBlk")
     )
     def partial() -> list[Path]:
         return [p for p in tmp_path.glob(".v.*.partial.mp4") if p.stat().st_size > 2000]
@@ -318,7 +329,7 @@ def test_killed_recording_leaves_no_file(tmp_path: Path) -> None:
         proc.send_signal(signal.SIGABRT)  # faulthandler prints every thread's stack
         rc = proc.wait(timeout=30)
     log.close()
-    assert rc == 130, log_path.read_text(errors="replace")[-4000:]
+    assert rc == 130, f"pytest's {parent_mask}\n" + log_path.read_text(errors="replace")[-4000:]
     assert not target.exists()
     assert [p for p in tmp_path.iterdir() if p.suffix == ".mp4"] == []
 
