@@ -515,8 +515,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("robotsim: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # a bug: one line by default, the traceback on request
-        import os
-
         if os.environ.get("ROBOTSIM_DEBUG"):
             raise
         print(
