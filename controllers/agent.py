@@ -60,6 +60,11 @@ class BrainConfig:
     pavlovian: PavlovianConfig = field(default_factory=PavlovianConfig)
 
     def __post_init__(self) -> None:
+        if isinstance(self.systems, str) or not isinstance(self.systems, (tuple, list)):
+            raise ConfigError(
+                f"BrainConfig.systems must be a list of names such as ('pav', 'mf'), "
+                f"got {self.systems!r}"
+            )
         if not self.systems:
             raise ConfigError("BrainConfig.systems must name at least one of pav, mf, mb")
         for name in self.systems:
@@ -141,6 +146,10 @@ class Agent:
 
     def act(self, percept: Percept) -> int:
         """Arbitrate (Eq. 5) from the filters and the last reward, then ask that system."""
+        if not isinstance(percept, Percept):
+            raise TypeError(
+                f"Agent.act needs a Percept (from a world's reset/step), got {percept!r}"
+            )
         system = self.arbitrator.choose(percept.reward)
         self.last_system = system
         if system == System.PAVLOVIAN:
@@ -233,9 +242,12 @@ def load_tables(agent: Agent, path: str | Path) -> None:
     if str(data.get("format", "")) != TABLES_FORMAT:
         raise WeightsError(f"{p}: not an agent tables file (format {data.get('format')!r})")
     try:
-        systems = set(json.loads(str(data["systems"])))
+        listed = json.loads(str(data["systems"]))
     except (KeyError, ValueError) as exc:
         raise WeightsError(f"{p}: unreadable 'systems' entry ({exc})") from None
+    if not isinstance(listed, list) or not all(isinstance(s, str) for s in listed):
+        raise WeightsError(f"{p}: 'systems' must be a JSON list of names, got {listed!r}")
+    systems = set(listed)
     want = {s.short for s in agent.systems}
     if systems != want:
         raise WeightsError(
@@ -283,7 +295,38 @@ def load_tables(agent: Agent, path: str | Path) -> None:
         }
         for name, (low, high) in ranges.items():
             planner_arrays[name] = take(name, getattr(pl, name), low, high)
+    pavlovian = _stored_pavlovian(p, data) if agent.pavlovian is not None else None
     ac.v[:], ac.pref[:] = new_v, new_pref
     agent.arbitrator.d_pos, agent.arbitrator.d_neg = float(filters[0]), float(filters[1])
     for name, arr in planner_arrays.items():
         getattr(agent.planner, name)[...] = arr
+    if pavlovian is not None:
+        agent.pavlovian = pavlovian
+
+
+def _stored_pavlovian(p: Path, data: dict[str, np.ndarray]) -> PavlovianNet | None:
+    """The Pavlovian net saved with the tables (older files without one keep the agent's)."""
+    from controllers.pavlovian import WeightsError, genome_length
+
+    if "pav_genome" not in data and "pav_hidden" not in data:
+        return None
+    if "pav_genome" not in data or "pav_hidden" not in data:
+        raise WeightsError(f"{p}: 'pav_genome' and 'pav_hidden' must be stored together")
+    genome, hidden = data["pav_genome"], data["pav_hidden"]
+    if hidden.dtype.kind not in "iu" or hidden.ndim != 1:
+        raise WeightsError(f"{p}: 'pav_hidden' must be a list of integers, got {hidden!r}")
+    sizes = tuple(int(h) for h in hidden)
+    if not sizes or len(sizes) > 8 or any(h <= 0 or h > 10_000 for h in sizes):
+        raise WeightsError(
+            f"{p}: 'pav_hidden' must be 1 to 8 layers of 1..10000 neurons, got {sizes}"
+        )
+    if genome.dtype.kind not in "fiu":
+        raise WeightsError(f"{p}: 'pav_genome' must hold real numbers, got dtype {genome.dtype}")
+    if genome.shape != (genome_length(sizes),):
+        raise WeightsError(
+            f"{p}: 'pav_genome' has shape {genome.shape}, hidden layers {sizes} need "
+            f"({genome_length(sizes)},)"
+        )
+    if not np.isfinite(genome).all():
+        raise WeightsError(f"{p}: 'pav_genome' holds NaN or infinite values")
+    return PavlovianNet(genome.astype(np.float64), sizes)

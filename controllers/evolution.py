@@ -35,7 +35,7 @@ import numpy as np
 from controllers.pavlovian import WeightsError, genome_length, save_genome
 from robotsim import hexkernel as K
 from robotsim.areas import N_ACTIONS, N_AREAS
-from robotsim.config import ConfigError, check_range, to_mapping
+from robotsim.config import MAX_COUNT, MAX_SEED, MAX_STEPS, ConfigError, check_range, to_mapping
 from robotsim.files import atomic_path, load_npz
 from robotsim.hexworld import HexWorld, WorldConfig, world_tables
 
@@ -70,9 +70,9 @@ class EvolutionConfig:
     """Generations between checkpoints."""
 
     def __post_init__(self) -> None:
-        check_range(self, "population", 2)
-        check_range(self, "generations", 1)
-        check_range(self, "elites", 0)
+        check_range(self, "population", 2, MAX_COUNT)
+        check_range(self, "generations", 1, MAX_COUNT)
+        check_range(self, "elites", 0, MAX_COUNT)
         if self.elites >= self.population:
             raise ConfigError(
                 f"EvolutionConfig.elites ({self.elites}) must be smaller than the population ({self.population})"
@@ -81,10 +81,10 @@ class EvolutionConfig:
         check_range(self, "crossover_rate", 0.0, 1.0)
         check_range(self, "mutation_rate", 0.0, 1.0)
         check_range(self, "mutation_range", 0.0)
-        check_range(self, "episodes", 1)
-        check_range(self, "steps", 1)
-        check_range(self, "seed", 0)
-        check_range(self, "checkpoint_every", 1)
+        check_range(self, "episodes", 1, MAX_COUNT)
+        check_range(self, "steps", 1, MAX_STEPS)
+        check_range(self, "seed", 0, MAX_SEED)
+        check_range(self, "checkpoint_every", 1, MAX_COUNT)
         if len(self.hidden_layers) > 2 or any(h <= 0 for h in self.hidden_layers):
             raise ConfigError(
                 f"EvolutionConfig.hidden_layers must be 0 to 2 positive sizes, got {self.hidden_layers}"
@@ -362,6 +362,13 @@ def load_checkpoint(path: Path, cfg: EvolutionConfig) -> EvolutionState:
     }
     if str(d.get("format", "")) != CHECKPOINT_FORMAT or not needed <= set(d):
         raise WeightsError(f"{path} is not a GA checkpoint")
+    stored = d["population"]
+    if stored.ndim == 2 and stored.shape != (cfg.population, cfg.genome_length):
+        raise WeightsError(
+            f"checkpoint {path} holds a population of {stored.shape[0]} genomes of {stored.shape[1]} "
+            f"genes; this run asks for {cfg.population} of {cfg.genome_length}: resume with the "
+            "--population and --hidden it was started with"
+        )
     if str(d["digest"]) != cfg.digest:
         raise WeightsError(
             f"checkpoint {path} belongs to another evolution config (digest {d['digest']}, this run {cfg.digest}); "
@@ -379,13 +386,14 @@ def load_checkpoint(path: Path, cfg: EvolutionConfig) -> EvolutionState:
 
     pop = real("population", (cfg.population, cfg.genome_length))
     gen_arr = d["generation"]
-    if (
-        gen_arr.dtype.kind not in "iu"
-        or gen_arr.shape != ()
-        or not 0 <= int(gen_arr) <= cfg.generations
-    ):
+    if gen_arr.dtype.kind not in "iu" or gen_arr.shape != () or int(gen_arr) < 0:
         raise WeightsError(
-            f"checkpoint {path}: 'generation' must be an integer in 0..{cfg.generations}, got {gen_arr!r}"
+            f"checkpoint {path}: 'generation' must be a non-negative integer, got {gen_arr!r}"
+        )
+    if int(gen_arr) > cfg.generations:
+        raise WeightsError(
+            f"checkpoint {path} is at generation {int(gen_arr)}, past the {cfg.generations} "
+            f"generations asked for; resume with --generations {int(gen_arr)} or more"
         )
     gen = int(gen_arr)
     hist = real("history", (gen, 3))
@@ -430,7 +438,6 @@ def evolve(
     """
     from tqdm import tqdm
 
-    out.mkdir(parents=True, exist_ok=True)
     ckpt = out / "checkpoint.npz"
     evaluator = FitnessEvaluator(cfg)
     if resume:
@@ -452,6 +459,7 @@ def evolve(
         state = EvolutionState(
             0, pop, dict(rng.bit_generator.state), pop[0].copy(), -math.inf, np.zeros((0, 3))
         )
+    out.mkdir(parents=True, exist_ok=True)  # only now: a refused run leaves no folder behind
     history = list(state.history)
     pop, best_g, best_f = state.population, state.best_genome, state.best_fitness
     bar = tqdm(

@@ -26,6 +26,15 @@ class ConfigError(ValueError):
     """A configuration value or file is wrong; the message names the key."""
 
 
+#: Upper limits on counts, beyond which a run would not finish on any machine this
+#: simulator targets (errors name the field and the limit).
+MAX_SEED = 2**63 - 1
+MAX_SEEDS = 10_000
+MAX_EPISODES = 10_000_000
+MAX_STEPS = 1_000_000
+MAX_COUNT = 10_000_000
+
+
 def check_range(
     obj: object,
     name: str,
@@ -174,14 +183,14 @@ def from_mapping(cls: type[T], data: Mapping[str, Any], *, where: str | None = N
         raise ConfigError(msg if msg.startswith(prefix) else f"{prefix}: {msg}") from None
 
 
-def load_toml(path: str | Path) -> dict[str, Any]:
+def load_toml(path: str | Path, what: str = "config file") -> dict[str, Any]:
     """Parse a TOML file, turning syntax errors into :class:`ConfigError` with the path."""
+    from robotsim.files import read_text_file
+
     p = Path(path)
+    text = read_text_file(p, what, ConfigError)
     try:
-        with p.open("rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError(f"config file not found: {p}") from None
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: not valid TOML: {exc}") from None
 

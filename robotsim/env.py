@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -162,7 +163,9 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         # Time limits belong to the TimeLimit wrapper (max_episode_steps), not the world.
         cfg = dataclasses.replace(cfg, max_steps=0)
         if map is not None:
-            cfg = dataclasses.replace(cfg, map=map)
+            if not isinstance(map, str | Path):
+                raise ValueError(f"map must be a built-in map name or a map file path, got {map!r}")
+            cfg = dataclasses.replace(cfg, map=str(map))
         self.backend = backend
         self.world_config = cfg
         self.render_mode = render_mode
@@ -235,7 +238,10 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         if self._world is None:
             raise RuntimeError("call reset() before step()")
         if self.action_mode == "wheels":
-            a = np.asarray(action, dtype=np.float64)
+            raw = np.asarray(action)
+            if raw.dtype.kind not in "fiu":
+                raise ValueError(f"a wheels action must hold real numbers, got {action!r}")
+            a = raw.astype(np.float64)
             if a.shape != (2,):
                 raise ValueError(f"a wheels action must have shape (2,), got {a.shape}")
             if not np.isfinite(a).all():

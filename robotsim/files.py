@@ -49,6 +49,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         raise OSError(f"cannot write {final}: it exists and is not a regular file")
     tmp = temporary_sibling(final)
     try:
+        final.parent.mkdir(parents=True, exist_ok=True)
         yield tmp
         if tmp.exists():
             fsync_file(tmp)
@@ -76,6 +77,9 @@ def folder_lock(folder: str | Path) -> Iterator[None]:
     A second process that wants the same output folder gets a clear :class:`OSError`
     at once instead of sharing half-written files with the first. The lock is the
     kernel's (``flock``): it is released when the holder exits, however it exits.
+    The lock file is removed on release, and the folder too if the block left it
+    empty (a refused run leaves nothing behind). Removing it is safe because a
+    holder checks, after locking, that the name still refers to the file it locked.
     """
     try:
         import fcntl
@@ -83,18 +87,28 @@ def folder_lock(folder: str | Path) -> Iterator[None]:
         yield
         return
     path = Path(folder)
+    created = not path.exists()
     path.mkdir(parents=True, exist_ok=True)
-    fh = (path / ".robotsim.lock").open("a+")
-    try:
-        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        fh.seek(0)
-        pid = fh.read().strip() or "?"
-        fh.close()
-        raise OSError(
-            f"{path} is in use by another robotsim process (pid {pid}); wait for it to finish "
-            "or use another --out folder"
-        ) from None
+    lock = path / ".robotsim.lock"
+    while True:
+        fh = lock.open("a+")
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.seek(0)
+            pid = fh.read().strip() or "?"
+            fh.close()
+            raise OSError(
+                f"{path} is in use by another robotsim process (pid {pid}); wait for it to finish "
+                "or use another --out folder"
+            ) from None
+        try:
+            same = os.fstat(fh.fileno()).st_ino == os.stat(lock).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        fh.close()  # the holder before us removed it after we opened it: lock the new one
     try:
         fh.seek(0)
         fh.truncate()
@@ -102,8 +116,56 @@ def folder_lock(folder: str | Path) -> Iterator[None]:
         fh.flush()
         yield
     finally:
+        lock.unlink(missing_ok=True)
         fcntl.flock(fh, fcntl.LOCK_UN)
         fh.close()
+        if created:
+            try:
+                path.rmdir()  # only if empty
+            except OSError:
+                pass
+
+
+def check_input_file(
+    path: str | Path, what: str, error: type[Exception] = ValueError, max_bytes: int | None = None
+) -> Path:
+    """``path`` as a regular, readable file, or ``error`` saying what it is instead (missing,
+    a folder, a FIFO or device that would block a reader, too large)."""
+    import stat
+
+    p = Path(path)
+    try:
+        st = p.stat()
+    except FileNotFoundError:
+        raise error(f"{what} not found: {p}") from None
+    except OSError as exc:
+        raise error(f"{what} {p}: cannot be read ({_short(exc)})") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise error(f"{what} {p} is a folder, not a file")
+    if not stat.S_ISREG(st.st_mode):
+        raise error(f"{what} {p} is not a regular file (a FIFO, socket or device)")
+    if max_bytes is not None and st.st_size > max_bytes:
+        raise error(f"{what} {p}: {st.st_size:,} bytes, more than the limit of {max_bytes:,}")
+    if not os.access(p, os.R_OK):
+        raise error(f"{what} {p}: no permission to read it")
+    return p
+
+
+def read_text_file(
+    path: str | Path, what: str, error: type[Exception] = ValueError, max_bytes: int = 16 << 20
+) -> str:
+    """A small UTF-8 text input file (a config, a style, a map), checked first with
+    :func:`check_input_file`; undecodable bytes are an ``error`` naming the file."""
+    p = check_input_file(path, what, error, max_bytes)
+    try:
+        return p.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(
+            f"{what} {p}: not UTF-8 text (byte {exc.start} is 0x{exc.object[exc.start]:02x}); "
+            "is it the right file?"
+        ) from None
+    except OSError as exc:
+        raise error(f"{what} {p}: cannot be read ({_short(exc)})") from None
 
 
 def load_npz(path: str | Path, what: str, error: type[Exception] = ValueError) -> dict[str, Any]:
@@ -113,9 +175,7 @@ def load_npz(path: str | Path, what: str, error: type[Exception] = ValueError) -
 
     import numpy as np
 
-    p = Path(path)
-    if not p.is_file():
-        raise error(f"{what} not found: {p}")
+    p = check_input_file(path, what, error)
     try:
         z = np.load(p, allow_pickle=False)
         if not isinstance(z, np.lib.npyio.NpzFile):  # a .npy file under another name
@@ -125,6 +185,8 @@ def load_npz(path: str | Path, what: str, error: type[Exception] = ValueError) -
     except error:
         raise
     except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as exc:
+        if "pickle" in str(exc):  # numpy's guess for bytes that are neither zip nor .npy
+            raise error(f"{p}: not an .npz {what} (neither a zip archive nor a .npy array)") from None
         raise error(f"{p}: corrupted or not an .npz {what} ({_short(exc)})") from None
 
 

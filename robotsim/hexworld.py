@@ -22,12 +22,13 @@ import functools
 import math
 from array import array
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
 from robotsim import areas as A
-from robotsim.config import ConfigError, check_range
+from robotsim.config import MAX_STEPS, ConfigError, check_range
 from robotsim.hexgrid import DEFAULT_TILES_ACROSS, HexGrid, check_table_memory, hex_grid
 from robotsim.maps import Map, MapError, load_map
 from robotsim.percept import Percept, Termination
@@ -77,9 +78,20 @@ class WorldConfig:
             check_table_memory(self.tiles_across)
         except ValueError as exc:
             raise ConfigError(f"WorldConfig.{exc}") from None
-        check_range(self, "max_steps", 0)
+        check_range(self, "max_steps", 0, MAX_STEPS)
         check_range(self, "escape_distance", 0.0, 2.0, low_open=True)
         check_range(self, "start_max_distance", 0.0, 2.0, low_open=True)
+        if self.start_max_distance > self.escape_distance:
+            raise ConfigError(
+                f"WorldConfig.start_max_distance ({self.start_max_distance}) must not exceed "
+                f"escape_distance ({self.escape_distance}): such starts would be escapes already"
+            )
+        if isinstance(self.map, Path):
+            object.__setattr__(self, "map", str(self.map))
+        if not isinstance(self.map, str):
+            raise ConfigError(
+                f"WorldConfig.map must be a built-in map name or a map file path, got {self.map!r}"
+            )
         if self.schedule not in ("paper", "alternating"):
             raise ConfigError(
                 f"WorldConfig.schedule must be 'paper' or 'alternating', got {self.schedule!r}"

@@ -28,6 +28,8 @@ from typing import Any
 
 import numpy as np
 
+from robotsim.files import read_text_file
+
 Vertex = tuple[float, float]
 Polygon = tuple[Vertex, ...]
 
@@ -313,17 +315,8 @@ def load_map(name_or_path: str | Path | Map) -> Map:
     if str(name_or_path) in builtin_maps():
         return _builtin(str(name_or_path))
     if candidate.suffix == ".toml" or candidate.exists():
-        if not candidate.is_file():
-            raise MapError(f"map file not found: {candidate}")
-        size = candidate.stat().st_size
-        if size > MAX_MAP_BYTES:
-            raise MapError(
-                f"map file {candidate}: {size:,} bytes, more than the limit of {MAX_MAP_BYTES:,}"
-            )
-        try:
-            text, source = candidate.read_text(encoding="utf-8"), str(candidate)
-        except UnicodeDecodeError:
-            raise MapError(f"map file {candidate}: not UTF-8 text (is it a TOML file?)") from None
+        text = read_text_file(candidate, "map file", MapError, MAX_MAP_BYTES)
+        source = str(candidate)
     else:
         raise MapError(
             f"unknown map {str(name_or_path)!r}: not a built-in map ({', '.join(builtin_maps())}) "

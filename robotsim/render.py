@@ -81,7 +81,7 @@ class RenderStyle:
     @classmethod
     def load(cls, source: str | Mapping[str, Any]) -> RenderStyle:
         """A style from a TOML file or a mapping; unknown keys are an error naming them."""
-        data = load_toml(source) if isinstance(source, str) else dict(source)
+        data = load_toml(source, "style file") if isinstance(source, str) else dict(source)
         return from_mapping(cls, data, where="style")
 
 

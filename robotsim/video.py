@@ -28,16 +28,16 @@ def check_output_path(path: str | Path, suffixes: tuple[str, ...] = (".mp4",)) -
     p = Path(path)
     if p.suffix.lower() not in suffixes:
         raise ValueError(f"output {p} must end in {' or '.join(suffixes)}")
+    # Nothing is created yet (a run that fails later leaves no folder behind): the nearest
+    # folder that exists must be writable; the writer makes the rest when it starts.
     parent = p.parent if str(p.parent) else Path(".")
-    if not parent.exists():
-        try:
-            parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise OSError(f"cannot create the folder {parent} for {p}: {exc.strerror}") from None
-    if not parent.is_dir():
-        raise OSError(f"cannot write {p}: {parent} is not a folder")
-    if not os.access(parent, os.W_OK):
-        raise OSError(f"cannot write {p}: the folder {parent} is not writable")
+    existing = parent
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise OSError(f"cannot write {p}: {existing} is not a folder")
+    if not os.access(existing, os.W_OK):
+        raise OSError(f"cannot write {p}: the folder {existing} is not writable")
     if p.exists() and p.is_dir():
         raise OSError(f"cannot write {p}: it is a folder")
     return p
@@ -74,6 +74,7 @@ class VideoWriter:
             raise ValueError(f"H.264 with yuv420p needs even frame sizes, got {width}x{height}")
         self.width, self.height, self.fps = width, height, fps
         self.tmp = temporary_sibling(self.path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
         self.frames = 0
         cmd = [
             imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-hide_banner", "-loglevel", "error",

@@ -34,7 +34,14 @@ import numpy as np
 
 from controllers.agent import Agent, BrainConfig, agent_rngs
 from controllers.base import Transition
-from robotsim.config import ConfigError, check_range, from_mapping, load_toml
+from robotsim.config import (
+    MAX_EPISODES,
+    MAX_STEPS,
+    ConfigError,
+    check_range,
+    from_mapping,
+    load_toml,
+)
 from robotsim.files import atomic_path
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.maps import MapError
@@ -106,9 +113,9 @@ class Scenario:
     thresholds: dict[str, Threshold] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        check_range(self, "train_episodes", 0)
-        check_range(self, "eval_episodes", 1)
-        check_range(self, "max_steps", 1)
+        check_range(self, "train_episodes", 0, MAX_EPISODES)
+        check_range(self, "eval_episodes", 1, MAX_EPISODES)
+        check_range(self, "max_steps", 1, MAX_STEPS)
         check_range(self, "predator_speed", 0.0, 10.0, low_open=True)
         if self.world not in ("hex", "physics"):
             raise ConfigError(
@@ -135,7 +142,7 @@ class Suite:
 def load_suite(path: str | Path) -> Suite:
     """Read and validate a suite; errors name the scenario and the key."""
     p = Path(path)
-    data = load_toml(p)
+    data = load_toml(p, "suite file")
     unknown = set(data) - {"name", "scenario"}
     if unknown:
         raise ConfigError(f"{p.name}: unknown key {sorted(unknown)[0]!r} (known: name, scenario)")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import signal
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -144,7 +145,18 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
 
     from controllers.evolution import EvolutionConfig, evolve
 
-    hidden = tuple(int(h) for h in args.hidden.split(",") if h.strip()) if args.hidden else ()
+    try:
+        hidden = tuple(int(h) for h in args.hidden.split(",") if h.strip()) if args.hidden else ()
+    except ValueError:
+        raise ValueError(
+            f"--hidden must be layer sizes such as 10 or 10,10 ('' for none), got {args.hidden!r}"
+        ) from None
+    elites = EvolutionConfig.__dataclass_fields__["elites"].default
+    if args.population <= elites:
+        raise ValueError(
+            f"--population {args.population}: must be larger than the {elites} elites the GA keeps "
+            "each generation"
+        )
     cfg = EvolutionConfig(
         population=args.population,
         generations=args.generations,
@@ -171,6 +183,8 @@ def _cmd_assess(args: argparse.Namespace) -> int:
     from scenarios.pavlovian_report import genome_summary
 
     path = shipped_weights_path() if args.weights == "shipped" else Path(args.weights)
+    if args.out:
+        _check_writable(Path(args.out))
     res = genome_summary(path, n=args.starts)
     print(f"{'prey':24s} {'fitness':>9s} {'fear/step':>10s} {'escaped':>8s} {'steps':>6s}")
     for name in ("pavlovian_training", "pavlovian", "heuristic", "random"):
@@ -185,7 +199,6 @@ def _cmd_assess(args: argparse.Namespace) -> int:
         )
     if args.out:
         out = Path(args.out)
-        _check_writable(out)
         write_text_atomic(out, json.dumps(res, indent=1))
         print(f"wrote {out}")
     return 0
@@ -249,6 +262,7 @@ def _cmd_paper(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     _check_writable(out / "report.html")
+    _check_address(args)
     outcomes = reproduce(
         out, quick=args.quick, only=args.only, backend=args.backend, address=args.address,
         workers=args.workers, evolve=args.evolve,
@@ -282,6 +296,7 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     _check_writable(out / "verdicts.json")
+    _check_address(args)
     outcomes = run_robustness(out, quick=args.quick, backend=args.backend, address=args.address, workers=args.workers,
                               config=Path(args.config) if args.config else None)  # fmt: skip
     for o in outcomes:
@@ -307,6 +322,11 @@ def _cmd_agreement(args: argparse.Namespace) -> int:
     print(report(out, args.map, args.seed, quick=args.quick))
     print(f"wrote {out / 'agreement.md'} and {out / 'agreement.json'}")
     return 0
+
+
+def _check_address(args: argparse.Namespace) -> None:
+    if args.address and args.backend != "ray":
+        raise ValueError(f"--address {args.address} needs --backend ray (the backend is {args.backend})")
 
 
 def _check_writable(path: Path) -> None:
@@ -511,8 +531,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MemoryError:
         print("robotsim: error: out of memory (try a smaller scale)", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("robotsim: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        how = " by SIGTERM" if str(exc) == f"signal {int(signal.SIGTERM)}" else ""
+        print(f"robotsim: interrupted{how}", file=sys.stderr)
         return 130
     except Exception as exc:  # a bug: one line by default, the traceback on request
         if os.environ.get("ROBOTSIM_DEBUG"):
@@ -538,6 +559,11 @@ def run() -> NoReturn:
     down: objects left half-built by the interrupt (a pymunk space, numba and torch
     state) were seen to crash or hang their finalizers at exit.
     """
+    def _terminate(signum: int, frame: object) -> None:
+        # kill / a job scheduler's SIGTERM: unwind like Ctrl-C so partial files are removed
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    signal.signal(signal.SIGTERM, _terminate)
     code = main()
     if code == 130:
         sys.stdout.flush()

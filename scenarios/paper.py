@@ -25,7 +25,15 @@ import numpy as np
 
 from controllers.agent import BrainConfig
 from controllers.arbitration import ArbitratorConfig
-from robotsim.config import ConfigError, check_range, from_mapping, load_toml, to_mapping
+from robotsim.config import (
+    MAX_EPISODES,
+    MAX_SEEDS,
+    ConfigError,
+    check_range,
+    from_mapping,
+    load_toml,
+    to_mapping,
+)
 from robotsim.files import atomic_path
 from robotsim.hexworld import WorldConfig
 from scenarios.runner import RunSpec
@@ -92,10 +100,10 @@ class ExperimentConfig:
                 f"ExperimentConfig.name must be 1-64 letters, digits, '_' or '-' (it names "
                 f"files), got {self.name!r}"
             )
-        check_range(self, "episodes", 1)
-        check_range(self, "seeds", 1)
-        check_range(self, "window", 1)
-        check_range(self, "reversal_episodes", 0)
+        check_range(self, "episodes", 1, MAX_EPISODES)
+        check_range(self, "seeds", 1, MAX_SEEDS)
+        check_range(self, "window", 1, MAX_EPISODES)
+        check_range(self, "reversal_episodes", 0, MAX_EPISODES)
         if self.kind == "ocd" and self.reversal_episodes == 0:
             raise ConfigError(f"{self.name}: an 'ocd' experiment needs reversal_episodes > 0")
         if not self.arms:

@@ -34,6 +34,8 @@ def parse_only(only: str | None) -> list[str]:
     if not only:
         return list(EXPERIMENTS)
     names = [s.strip() for s in only.split(",") if s.strip()]
+    if not names:
+        raise ConfigError(f"--only {only!r} names no experiment; choose from {', '.join(EXPERIMENTS)}")
     for n in names:
         if n not in EXPERIMENTS:
             raise ConfigError(
@@ -55,9 +57,16 @@ def check_manifest(out: Path, configs: dict[str, ExperimentConfig], quick: bool)
     if path.exists():
         try:
             old = json.loads(path.read_text())
-        except ValueError:
+        except (ValueError, OSError):
+            old = None  # type: ignore[assignment]
+        if not (
+            isinstance(old, dict)
+            and isinstance(old.get("experiments", {}), dict)
+            and all(isinstance(v, str) for v in old.get("experiments", {}).values())
+        ):
             raise ConfigError(
-                f"{path} is corrupted; remove it or use another --out folder"
+                f"{path} is corrupted (not this program's manifest); remove it or use another "
+                "--out folder"
             ) from None
     for name, cfg in configs.items():
         prev = old.get("experiments", {}).get(name)

@@ -29,7 +29,16 @@ from controllers.agent import BrainConfig
 from controllers.base import Controller
 from controllers.evolution import EvolutionConfig, next_generation
 from controllers.pavlovian import PavlovianNet, genome_length, load_genome, shipped_weights_path
-from robotsim.config import ConfigError, check_range, from_mapping, load_toml, to_mapping
+from robotsim.config import (
+    MAX_EPISODES,
+    MAX_SEEDS,
+    MAX_STEPS,
+    ConfigError,
+    check_range,
+    from_mapping,
+    load_toml,
+    to_mapping,
+)
 from robotsim.files import atomic_path, folder_lock, write_text_atomic
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.percept import Termination
@@ -70,16 +79,21 @@ class RobustnessConfig:
     transfer_steps: int = 40
 
     def __post_init__(self) -> None:
-        check_range(self, "episodes", 1)
+        check_range(self, "episodes", 1, MAX_EPISODES)
         check_range(self, "sim_dt", 0.0, 1.0, low_open=True)
         check_range(self, "ctrl_dt", 0.0, 10.0, low_open=True)
-        check_range(self, "seeds", 1)
-        check_range(self, "max_steps", 1)
+        check_range(self, "seeds", 1, MAX_SEEDS)
+        check_range(self, "max_steps", 1, MAX_STEPS)
         for name in ("transfer_starts", "transfer_population", "transfer_episodes"):
             check_range(self, name, 1, 100_000)
         check_range(self, "transfer_population", 2, 100_000)
         check_range(self, "transfer_generations", 1, 100_000)
         check_range(self, "transfer_steps", 1, 100_000)
+        if not self.sources:
+            raise ConfigError(
+                "RobustnessConfig: every noise source has an empty list of levels; give at least "
+                "one level to one of pose_position, wheel_speed, slip, latency, predator_speed"
+            )
         # every noise level and the time steps are checked now, not when their runs start
         for source, levels in self.sources.items():
             for level in levels:
@@ -90,13 +104,15 @@ class RobustnessConfig:
 
     @property
     def sources(self) -> dict[str, tuple[float, ...]]:
-        return {
+        """The varied noise sources and their levels (a source with no levels is not varied)."""
+        every = {
             "pose_position": self.pose_position,
             "wheel_speed": self.wheel_speed,
             "slip": self.slip,
             "latency": tuple(float(v) for v in self.latency),
             "predator_speed": self.predator_speed,
         }
+        return {name: levels for name, levels in every.items() if levels}
 
     def scaled(self, quick: bool) -> RobustnessConfig:
         if not quick:

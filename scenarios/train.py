@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,7 +15,15 @@ from tqdm import tqdm
 from controllers.agent import Agent, BrainConfig, agent_rngs, save_tables
 from controllers.arbitration import System
 from controllers.base import Transition
-from robotsim.config import ConfigError, check_range, from_mapping, to_mapping
+from robotsim.config import (
+    MAX_EPISODES,
+    MAX_SEED,
+    ConfigError,
+    check_range,
+    from_mapping,
+    load_toml,
+    to_mapping,
+)
 from robotsim.files import atomic_path, write_text_atomic
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.percept import Termination
@@ -54,21 +61,15 @@ class TrainConfig:
     """The robots, time steps and noise of the physics world."""
 
     def __post_init__(self) -> None:
-        check_range(self, "episodes", 1)
-        check_range(self, "seed", 0)
+        check_range(self, "episodes", 1, MAX_EPISODES)
+        check_range(self, "seed", 0, MAX_SEED)
         if self.world.max_steps <= 0:
             raise ConfigError("TrainConfig.world.max_steps must be > 0 for learning runs")
 
     @classmethod
     def from_toml(cls, path: str | Path) -> TrainConfig:
         p = Path(path)
-        try:
-            data = tomllib.loads(p.read_text())
-        except FileNotFoundError:
-            raise ConfigError(f"config file not found: {p}") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"{p}: not valid TOML: {exc}") from None
-        return from_mapping(cls, data, where=p.name)
+        return from_mapping(cls, load_toml(p), where=p.name)
 
 
 @dataclass
@@ -148,6 +149,11 @@ def train(
     on_chunk: Callable[[int], None] | None = None,
 ) -> RunResult:
     """Run ``cfg`` and return its tables; the same config and seed give the same numbers."""
+    if cfg.backend == "hex" and cfg.physics != PhysicsConfig():
+        raise ConfigError(
+            "TrainConfig.physics is set but the backend is 'hex', where it has no effect; "
+            "set backend = \"physics\" (or --world physics) or remove the [physics] table"
+        )
     agent, rng = make_agent(cfg)
     parts: list[tuple[EpisodeTable, StepTable | None]] = []
     desc = progress if isinstance(progress, str) else "train"
@@ -239,8 +245,7 @@ def write_toml(data: Mapping[str, Any], path: Path) -> None:
 
 def train_to_folder(cfg: TrainConfig, out: Path, progress: bool = True) -> RunResult:
     """Run and write ``episodes.csv``, ``tables.npz`` and ``config.toml`` into ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
-    result = train(cfg, progress=progress)
+    result = train(cfg, progress=progress)  # ``out`` appears only when there is something to write
     write_csv(result.rows(), out / "episodes.csv")
     save_tables(result.agent, out / "tables.npz")
     write_toml(to_mapping(cfg), out / "config.toml")

@@ -9,6 +9,8 @@ both surprise filters.
 from __future__ import annotations
 
 import dataclasses
+import os
+import shutil
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,8 +21,8 @@ from tqdm import tqdm
 
 from controllers.agent import Agent, BrainConfig, agent_rngs, load_tables
 from controllers.base import Transition
-from robotsim.config import ConfigError, check_range
-from robotsim.files import atomic_path
+from robotsim.config import MAX_EPISODES, MAX_STEPS, ConfigError, check_range
+from robotsim.files import atomic_path, temporary_sibling
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.physics import PhysicsConfig, PhysicsWorld
 from robotsim.render import Frame, RenderStyle, frame_of, render
@@ -50,9 +52,9 @@ class VideoConfig:
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
 
     def __post_init__(self) -> None:
-        check_range(self, "train_episodes", 0)
-        check_range(self, "episodes", 1)
-        check_range(self, "max_steps", 1)
+        check_range(self, "train_episodes", 0, MAX_EPISODES)
+        check_range(self, "episodes", 1, 10_000)
+        check_range(self, "max_steps", 1, MAX_STEPS)
         check_range(self, "fps", 0.0, 240.0)
         if self.world not in ("hex", "physics"):
             raise ConfigError(f"VideoConfig.world must be 'hex' or 'physics', got {self.world!r}")
@@ -179,9 +181,12 @@ def make_video(
     mp4 = check_output_path(out) if out is not None else None
     gif_path = check_output_path(gif, (".gif",)) if gif is not None else None
     frames_path = Path(frames_dir) if frames_dir is not None else None
+    frames_tmp: Path | None = None
     if frames_path is not None:
-        frames_path.mkdir(parents=True, exist_ok=True)
+        if frames_path.exists() and (not frames_path.is_dir() or any(frames_path.iterdir())):
+            raise ValueError(f"--frames {frames_path} must be a new or empty folder")
         check_output_path(frames_path / "frame_00000.png", (".png",))
+        frames_tmp = temporary_sibling(frames_path)
     WorldConfig(map=cfg.map)  # an unknown map fails here, before any work
     agent = prepare_agent(cfg, progress)
     fps = cfg.fps or (1.0 / cfg.physics.ctrl_dt if cfg.world == "physics" else 4.0)
@@ -189,6 +194,8 @@ def make_video(
     writer = VideoWriter(mp4, cfg.style.width, cfg.style.height, fps) if mp4 is not None else None
     gif_frames: list[np.ndarray] = []
     try:
+        if frames_tmp is not None:  # PNGs go to a hidden sibling, renamed into place when done
+            frames_tmp.mkdir(parents=True)
         if writer is not None:
             sinks.append(writer.write)
         if gif_path is not None:
@@ -212,7 +219,9 @@ def make_video(
             idx = {"n": 0}
 
             def to_png(img: np.ndarray) -> None:
-                cv2.imwrite(str(frames_path / f"frame_{idx['n']:05d}.png"), img)
+                assert frames_tmp is not None
+                if not cv2.imwrite(str(frames_tmp / f"frame_{idx['n']:05d}.png"), img):
+                    raise OSError(f"cannot write frame {idx['n']} into {frames_path}")
                 idx["n"] += 1
 
             sinks.append(to_png)
@@ -220,9 +229,15 @@ def make_video(
     except BaseException:
         if writer is not None:
             writer.abort()
+        if frames_tmp is not None:
+            shutil.rmtree(frames_tmp, ignore_errors=True)
         raise
     if writer is not None:
         result["mp4"] = str(writer.close())
+    if frames_tmp is not None and frames_path is not None:
+        if frames_path.exists():
+            frames_path.rmdir()  # the empty folder checked above
+        os.replace(frames_tmp, frames_path)
     if gif_path is not None:
         import imageio.v3 as iio
 

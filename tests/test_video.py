@@ -292,10 +292,12 @@ def test_damaged_sample_video_is_recorded_again(tmp_path: Path) -> None:
     assert is_valid_video(tmp_path / "escape.mp4")
 
 
-def test_killed_recording_leaves_no_file(tmp_path: Path) -> None:
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_killed_recording_leaves_no_file(tmp_path: Path, sig: signal.Signals) -> None:
+    """Ctrl-C or a scheduler's SIGTERM mid-recording: no video, no frames, no partial files."""
     target = tmp_path / "v.mp4"
     cmd = [sys.executable, "-m", "scenarios.cli", "video", "--train-episodes", "0", "--episodes", "50",
-           "--max-steps", "200", "--out", str(target)]  # fmt: skip
+           "--max-steps", "200", "--out", str(target), "--frames", str(tmp_path / "frames")]  # fmt: skip
     # The child's output goes to a file, with faulthandler on: if it ever hangs or crashes
     # after the interrupt, the assertion shows every thread's Python stack.
     log_path = tmp_path / "child.log"
@@ -304,8 +306,9 @@ def test_killed_recording_leaves_no_file(tmp_path: Path) -> None:
         # A signal mask and an ignored disposition are inherited across exec: whatever an
         # earlier test left in this pytest process (threads of Ray, say), the child gets
         # Ctrl-C the way a shell's child does.
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
         signal.signal(signal.SIGINT, signal.SIG_DFL)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
     proc = subprocess.Popen(
         cmd, stdout=log, stderr=log, env={**os.environ, "PYTHONFAULTHANDLER": "1"},
@@ -322,7 +325,7 @@ def test_killed_recording_leaves_no_file(tmp_path: Path) -> None:
     while time.time() < deadline and not partial():
         time.sleep(0.2)
     assert partial(), "the recording never started"
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     try:
         rc = proc.wait(timeout=60)
     except subprocess.TimeoutExpired:
@@ -331,7 +334,7 @@ def test_killed_recording_leaves_no_file(tmp_path: Path) -> None:
     log.close()
     assert rc == 130, f"pytest's {parent_mask}\n" + log_path.read_text(errors="replace")[-4000:]
     assert not target.exists()
-    assert [p for p in tmp_path.iterdir() if p.suffix == ".mp4"] == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["child.log"]
 
 
 def test_hex_world_frame_shows_tiles() -> None:

@@ -34,6 +34,7 @@ import numpy as np
 import pymunk
 
 from robotsim import areas as A
+from robotsim.config import ConfigError
 from robotsim.hexgrid import HexGrid
 from robotsim.hexworld import WorldConfig, WorldTables, _as_action, _start_tiles, world_tables
 from robotsim.maps import MapError
@@ -51,6 +52,9 @@ from robotsim.physics.space import (
     build_space,
     map_geometry,
 )
+
+#: A robot may be at most this many hex tiles across (the paper's moves are one tile).
+MAX_ROBOT_TILES = 2
 
 
 class RobotState(NamedTuple):
@@ -116,6 +120,13 @@ class PhysicsWorld:
         ph = self.physics
         self.grid = self.config.grid
         self.side = self.grid.side
+        widest = 2 * max(ph.prey.radius, ph.predator.radius)
+        if widest > MAX_ROBOT_TILES * self.grid.width:
+            raise ConfigError(
+                f"robots {widest:g} m across are wider than {MAX_ROBOT_TILES} hex tiles of map "
+                f"{self.grid.map.name!r} ({self.grid.width:.3g} m each), so a one-tile move has no "
+                "meaning for them: use a larger map, fewer WorldConfig.tiles_across or smaller radii"
+            )
         self.tables: WorldTables = world_tables(
             self.grid, self.config.start_max_distance, self.config.predator_wins_area
         )

@@ -50,6 +50,12 @@ def _genome(tmp: Path, **change: object) -> str:
     return str(bad)
 
 
+def _nonempty(tmp: Path) -> str:
+    (tmp / "f").mkdir()
+    (tmp / "f" / "keep.txt").write_text("x")
+    return str(tmp / "f")
+
+
 def _write(tmp: Path, name: str, text: str) -> str:
     (tmp / name).write_text(text)
     return str(tmp / name)
@@ -60,7 +66,9 @@ def _big_polygon_map(tmp: Path) -> str:
     # would take hours): refused by its size before it is parsed
     ang = np.linspace(0, 2 * np.pi, 500_000, endpoint=False)
     verts = ", ".join(f"[{5 + 4 * np.cos(a):.6f}, {5 + 4 * np.sin(a):.6f}]" for a in ang)
-    return _write(tmp, "huge.toml", f'name = "huge"\nside = 10.0\n[[obstacles]]\nvertices = [{verts}]\n')
+    return _write(
+        tmp, "huge.toml", f'name = "huge"\nside = 10.0\n[[obstacles]]\nvertices = [{verts}]\n'
+    )
 
 
 def _npy_as_npz(tmp: Path) -> str:
@@ -73,6 +81,31 @@ def _checkpoint(tmp: Path) -> str:
     out = tmp / "evo"
     out.mkdir()
     (out / "checkpoint.npz").write_bytes(b"PK\x03\x04 not really a zip")
+    return str(out)
+
+
+def _fifo(tmp: Path) -> str:
+    os.mkfifo(tmp / "c.toml")
+    return str(tmp / "c.toml")
+
+
+def _manifest(tmp: Path, text: str) -> str:
+    out = tmp / "p"
+    out.mkdir()
+    (out / "manifest.json").write_text(text)
+    return str(out)
+
+
+def _tables_systems(tmp: Path, value: str) -> str:
+    return _tables(tmp, systems=np.array(value))
+
+
+def _checkpoint_at(tmp: Path, generation: int, population: int = 10) -> str:
+    """A real checkpoint of a 2-generation GA, then resumed with other settings."""
+    from controllers.evolution import EvolutionConfig, evolve
+
+    out = tmp / "evo"
+    evolve(EvolutionConfig(population=population, generations=generation), out, progress=False)
     return str(out)
 
 
@@ -89,85 +122,477 @@ def _train_config(text: str) -> Callable[[Path], list[str]]:
                       "--out", str(t / "out")]  # fmt: skip
 
 
-CASES = [
-    Case("tables: mem_next out of range",
-         lambda t: ["video", "--tables", _tables(t, mem_next=lambda a: a + 5000), "--out", str(t / "v.mp4")],
-         "'mem_next' holds values outside -1..1175"),
-    Case("tables: mem_head out of range",
-         lambda t: ["video", "--tables", _tables(t, mem_head=lambda a: a - 7), "--out", str(t / "v.mp4")],
-         "'mem_head' holds values outside 0..3"),
-    Case("tables: mem_n as floats",
-         lambda t: ["video", "--tables", _tables(t, mem_n=lambda a: a + 0.5), "--out", str(t / "v.mp4")],
-         "'mem_n' must hold integers"),
-    Case("tables: complex critic",
-         lambda t: ["video", "--tables", _tables(t, v=lambda a: a + 1j), "--out", str(t / "v.mp4")],
-         "'v' must hold real numbers"),
-    Case("tables: NaN actor",
-         lambda t: ["video", "--tables", _tables(t, pref=lambda a: a * np.nan), "--out", str(t / "v.mp4")],
-         "'pref' holds NaN"),
-    Case("tables: a .npy renamed .npz",
-         lambda t: ["video", "--tables", _npy_as_npz(t), "--out", str(t / "v.mp4")], "single .npy array"),
-    Case("tables: empty file",
-         lambda t: ["video", "--tables", _write(t, "e.npz", ""), "--out", str(t / "v.mp4")], "e.npz: corrupted"),
-    Case("genome: meta is a list",
-         lambda t: ["assess-pavlovian", "--weights", _genome(t, meta=json.dumps([1, 2])), "--starts", "5"],
-         "'meta' must be a JSON object"),
-    Case("genome: hidden sizes as floats",
-         lambda t: ["assess-pavlovian", "--weights", _genome(t, hidden=np.array([10.7])), "--starts", "5"],
-         "'hidden' must hold integers"),
-    Case("genome: meta names a path",
-         lambda t: ["assess-pavlovian", "--weights", _genome(t, meta=json.dumps({"map": "/etc/passwd"})), "--starts", "5"],
-         "not a built-in map"),
-    Case("assess-pavlovian --starts 0", lambda t: ["assess-pavlovian", "--starts", "0"], "--starts: must be in 1.."),
-    Case("demo --episodes 0", lambda t: ["demo", "--episodes", "0", "--out", str(t / "d")], "--episodes: must be in 1.."),
-    Case("map show --size 0", lambda t: ["map", "show", "paper", "--size", "0", "--out", str(t / "m.png")], "--size"),
-    Case("map show --size 100000", lambda t: ["map", "show", "paper", "--size", "100000", "--out", str(t / "m.png")], "--size"),
-    Case("map show --out m.txt", lambda t: ["map", "show", "paper", "--out", str(t / "m.txt")], "must end in .png"),
-    Case("map show: 500k-vertex polygon", lambda t: ["map", "show", _big_polygon_map(t), "--out", str(t / "m.png")],
-         "more than the limit of 1,048,576"),
-    Case("map: side 1e300", lambda t: ["map", "show", _write(t, "s.toml", 'name = "s"\nside = 1e300\n'), "--out", str(t / "m.png")],
-         "'side' must be a number of metres in 1..1000"),
-    Case("map: side 5e-324", lambda t: ["map", "show", _write(t, "s.toml", 'name = "s"\nside = 5e-324\n'), "--out", str(t / "m.png")],
-         "'side' must be a number of metres in 1..1000"),
-    Case("map: binary file", lambda t: ["map", "show", str(_bin(t)), "--out", str(t / "m.png")],
-         "not UTF-8"),
-    Case("evolve --population 100000000", lambda t: ["evolve", "--population", "100000000", "--out", str(t / "e")], "--population"),
-    Case("evolve --resume, corrupted checkpoint", lambda t: ["evolve", "--population", "10", "--generations", "2", "--resume", "--out", _checkpoint(t)],
-         "checkpoint.npz: corrupted"),
-    Case("world.tiles_across = 200", _train_config("[world]\ntiles_across = 200\n"), "more than the limit of 4.0 GiB"),
-    Case("noise.slip_lateral = inf", _train_config('backend = "physics"\n[physics.noise]\nslip_lateral = inf\n'),
-         "slip_lateral must be a finite number"),
-    Case("arbitrator.rho = nan", _train_config("[brain.arbitrator]\nrho = nan\n"), "rho must be a finite number"),
-    Case("noise.wheel_speed = nan", _train_config('backend = "physics"\n[physics.noise]\nwheel_speed = nan\n'),
-         "wheel_speed must be a finite number"),
-    Case("physics.prey.radius = nan", _train_config('backend = "physics"\n[physics.prey]\nradius = nan\n'),
-         "radius must be a finite number"),
-    Case("physics.penetration_tolerance = nan", _train_config('backend = "physics"\n[physics]\npenetration_tolerance = nan\n'),
-         "penetration_tolerance must be a finite number"),
-    Case("physics.standoff = -1", _train_config('backend = "physics"\n[physics]\nstandoff = -1.0\n'), "standoff must be > 0"),
-    Case("physics.sensor.beams = 0", _train_config('backend = "physics"\n[physics.sensor]\nbeams = 0\n'), "beams must be >= 1"),
-    Case("unknown key", _train_config("[world]\ntile_across = 42\n"), "unknown key 'tile_across'"),
-    Case("train --seed -1", lambda t: ["train", "--seed", "-1", "--out", str(t / "o")], "--seed: must be in 0.."),
-    Case("paper --workers -1", lambda t: ["paper", "--workers", "-1", "--out", str(t / "p")], "--workers"),
-    Case("video --fps nan", lambda t: ["video", "--fps", "nan", "--out", str(t / "v.mp4")], "--fps"),
-    Case("video --size 0x0", lambda t: ["video", "--size", "0x0", "--out", str(t / "v.mp4")], "RenderStyle.width"),
-    Case("check --junit DIR", lambda t: ["check", "--junit", str(t)], "must be an .xml file name"),
-    Case("check: threshold without bounds",
-         lambda t: ["check", _write(t, "s.toml", '[[scenario]]\nname = "a"\n[scenario.thresholds]\nescape_rate = {}\n')],
-         "thresholds.escape_rate"),
-    Case("robustness --config transfer_starts = 0",
-         lambda t: ["robustness", "--config", _write(t, "r.toml", "transfer_starts = 0\n"), "--out", str(t / "r")],
-         "transfer_starts must be >= 1"),
-    Case("robustness --config bad noise level",
-         lambda t: ["robustness", "--config", _write(t, "r.toml", "wheel_speed = [0.1, -2.0]\n"), "--out", str(t / "r")],
-         "wheel_speed level -2.0"),
-]
+def _tiny_map_run(tmp: Path) -> list[str]:
+    tiny = _write(tmp, "m.toml", 'name = "m"\nside = 1.0\n')
+    cfg = _write(tmp, "c.toml", f'[world]\nmap = "{tiny}"\n')
+    return [
+        "train",
+        "--world",
+        "physics",
+        "--config",
+        cfg,
+        "--episodes",
+        "1",
+        "--out",
+        str(tmp / "o"),
+    ]
+
+
+def _rand_npz(tmp: Path) -> str:
+    p = tmp / "junk.npz"
+    p.write_bytes(np.random.default_rng(0).bytes(4096))
+    return str(p)
 
 
 def _bin(tmp: Path) -> Path:
     p = tmp / "b.toml"
     p.write_bytes(b"\xff\xfe\x00name")
     return p
+
+
+CASES = [
+    Case(
+        "tables: mem_next out of range",
+        lambda t: [
+            "video",
+            "--tables",
+            _tables(t, mem_next=lambda a: a + 5000),
+            "--out",
+            str(t / "v.mp4"),
+        ],
+        "'mem_next' holds values outside -1..1175",
+    ),
+    Case(
+        "tables: mem_head out of range",
+        lambda t: [
+            "video",
+            "--tables",
+            _tables(t, mem_head=lambda a: a - 7),
+            "--out",
+            str(t / "v.mp4"),
+        ],
+        "'mem_head' holds values outside 0..3",
+    ),
+    Case(
+        "tables: mem_n as floats",
+        lambda t: [
+            "video",
+            "--tables",
+            _tables(t, mem_n=lambda a: a + 0.5),
+            "--out",
+            str(t / "v.mp4"),
+        ],
+        "'mem_n' must hold integers",
+    ),
+    Case(
+        "tables: complex critic",
+        lambda t: ["video", "--tables", _tables(t, v=lambda a: a + 1j), "--out", str(t / "v.mp4")],
+        "'v' must hold real numbers",
+    ),
+    Case(
+        "tables: NaN actor",
+        lambda t: [
+            "video",
+            "--tables",
+            _tables(t, pref=lambda a: a * np.nan),
+            "--out",
+            str(t / "v.mp4"),
+        ],
+        "'pref' holds NaN",
+    ),
+    Case(
+        "tables: a .npy renamed .npz",
+        lambda t: ["video", "--tables", _npy_as_npz(t), "--out", str(t / "v.mp4")],
+        "single .npy array",
+    ),
+    Case(
+        "tables: empty file",
+        lambda t: ["video", "--tables", _write(t, "e.npz", ""), "--out", str(t / "v.mp4")],
+        "e.npz: corrupted",
+    ),
+    Case(
+        "genome: meta is a list",
+        lambda t: [
+            "assess-pavlovian",
+            "--weights",
+            _genome(t, meta=json.dumps([1, 2])),
+            "--starts",
+            "5",
+        ],
+        "'meta' must be a JSON object",
+    ),
+    Case(
+        "genome: hidden sizes as floats",
+        lambda t: [
+            "assess-pavlovian",
+            "--weights",
+            _genome(t, hidden=np.array([10.7])),
+            "--starts",
+            "5",
+        ],
+        "'hidden' must hold integers",
+    ),
+    Case(
+        "genome: meta names a path",
+        lambda t: [
+            "assess-pavlovian",
+            "--weights",
+            _genome(t, meta=json.dumps({"map": "/etc/passwd"})),
+            "--starts",
+            "5",
+        ],
+        "not a built-in map",
+    ),
+    Case(
+        "assess-pavlovian --starts 0",
+        lambda t: ["assess-pavlovian", "--starts", "0"],
+        "--starts: must be in 1..",
+    ),
+    Case(
+        "demo --episodes 0",
+        lambda t: ["demo", "--episodes", "0", "--out", str(t / "d")],
+        "--episodes: must be in 1..",
+    ),
+    Case(
+        "map show --size 0",
+        lambda t: ["map", "show", "paper", "--size", "0", "--out", str(t / "m.png")],
+        "--size",
+    ),
+    Case(
+        "map show --size 100000",
+        lambda t: ["map", "show", "paper", "--size", "100000", "--out", str(t / "m.png")],
+        "--size",
+    ),
+    Case(
+        "map show --out m.txt",
+        lambda t: ["map", "show", "paper", "--out", str(t / "m.txt")],
+        "must end in .png",
+    ),
+    Case(
+        "map show: 500k-vertex polygon",
+        lambda t: ["map", "show", _big_polygon_map(t), "--out", str(t / "m.png")],
+        "more than the limit of 1,048,576",
+    ),
+    Case(
+        "map: side 1e300",
+        lambda t: [
+            "map",
+            "show",
+            _write(t, "s.toml", 'name = "s"\nside = 1e300\n'),
+            "--out",
+            str(t / "m.png"),
+        ],
+        "'side' must be a number of metres in 1..1000",
+    ),
+    Case(
+        "map: side 5e-324",
+        lambda t: [
+            "map",
+            "show",
+            _write(t, "s.toml", 'name = "s"\nside = 5e-324\n'),
+            "--out",
+            str(t / "m.png"),
+        ],
+        "'side' must be a number of metres in 1..1000",
+    ),
+    Case(
+        "map: binary file",
+        lambda t: ["map", "show", str(_bin(t)), "--out", str(t / "m.png")],
+        "not UTF-8",
+    ),
+    Case(
+        "evolve --population 100000000",
+        lambda t: ["evolve", "--population", "100000000", "--out", str(t / "e")],
+        "--population",
+    ),
+    Case(
+        "evolve --resume, corrupted checkpoint",
+        lambda t: [
+            "evolve",
+            "--population",
+            "10",
+            "--generations",
+            "2",
+            "--resume",
+            "--out",
+            _checkpoint(t),
+        ],
+        "checkpoint.npz: corrupted",
+    ),
+    Case(
+        "world.tiles_across = 200",
+        _train_config("[world]\ntiles_across = 200\n"),
+        "more than the limit of 4.0 GiB",
+    ),
+    Case(
+        "noise.slip_lateral = inf",
+        _train_config('backend = "physics"\n[physics.noise]\nslip_lateral = inf\n'),
+        "slip_lateral must be a finite number",
+    ),
+    Case(
+        "arbitrator.rho = nan",
+        _train_config("[brain.arbitrator]\nrho = nan\n"),
+        "rho must be a finite number",
+    ),
+    Case(
+        "noise.wheel_speed = nan",
+        _train_config('backend = "physics"\n[physics.noise]\nwheel_speed = nan\n'),
+        "wheel_speed must be a finite number",
+    ),
+    Case(
+        "physics.prey.radius = nan",
+        _train_config('backend = "physics"\n[physics.prey]\nradius = nan\n'),
+        "radius must be a finite number",
+    ),
+    Case(
+        "physics.penetration_tolerance = nan",
+        _train_config('backend = "physics"\n[physics]\npenetration_tolerance = nan\n'),
+        "penetration_tolerance must be a finite number",
+    ),
+    Case(
+        "physics.standoff = -1",
+        _train_config('backend = "physics"\n[physics]\nstandoff = -1.0\n'),
+        "standoff must be > 0",
+    ),
+    Case(
+        "physics.sensor.beams = 0",
+        _train_config('backend = "physics"\n[physics.sensor]\nbeams = 0\n'),
+        "beams must be >= 1",
+    ),
+    Case("unknown key", _train_config("[world]\ntile_across = 42\n"), "unknown key 'tile_across'"),
+    Case(
+        "train --seed -1",
+        lambda t: ["train", "--seed", "-1", "--out", str(t / "o")],
+        "--seed: must be in 0..",
+    ),
+    Case(
+        "paper --workers -1",
+        lambda t: ["paper", "--workers", "-1", "--out", str(t / "p")],
+        "--workers",
+    ),
+    Case(
+        "video --fps nan", lambda t: ["video", "--fps", "nan", "--out", str(t / "v.mp4")], "--fps"
+    ),
+    Case(
+        "video --size 0x0",
+        lambda t: ["video", "--size", "0x0", "--out", str(t / "v.mp4")],
+        "RenderStyle.width",
+    ),
+    Case("check --junit DIR", lambda t: ["check", "--junit", str(t)], "must be an .xml file name"),
+    Case(
+        "check: threshold without bounds",
+        lambda t: [
+            "check",
+            _write(
+                t, "s.toml", '[[scenario]]\nname = "a"\n[scenario.thresholds]\nescape_rate = {}\n'
+            ),
+        ],
+        "thresholds.escape_rate",
+    ),
+    Case(
+        "robustness --config transfer_starts = 0",
+        lambda t: [
+            "robustness",
+            "--config",
+            _write(t, "r.toml", "transfer_starts = 0\n"),
+            "--out",
+            str(t / "r"),
+        ],
+        "transfer_starts must be >= 1",
+    ),
+    Case(
+        "robustness --config bad noise level",
+        lambda t: [
+            "robustness",
+            "--config",
+            _write(t, "r.toml", "wheel_speed = [0.1, -2.0]\n"),
+            "--out",
+            str(t / "r"),
+        ],
+        "wheel_speed level -2.0",
+    ),
+    Case(
+        "config is a FIFO",
+        lambda t: ["train", "--config", _fifo(t), "--out", str(t / "o")],
+        "is not a regular file",
+    ),
+    Case(
+        "config is a folder",
+        lambda t: ["train", "--config", str(t), "--out", str(t / "o")],
+        "is a folder",
+    ),
+    Case(
+        "config is not UTF-8",
+        lambda t: ["train", "--config", str(_bin(t)), "--out", str(t / "o")],
+        "b.toml: not UTF-8",
+    ),
+    Case(
+        "style is not UTF-8",
+        lambda t: ["video", "--style", str(_bin(t)), "--out", str(t / "v.mp4")],
+        "style file",
+    ),
+    Case(
+        "genome: random bytes",
+        lambda t: ["assess-pavlovian", "--weights", _rand_npz(t)],
+        "neither a zip archive nor a .npy array",
+    ),
+    Case(
+        "tables: 'systems' is a number",
+        lambda t: ["video", "--tables", _tables_systems(t, "5"), "--out", str(t / "v.mp4")],
+        "'systems' must be a JSON list",
+    ),
+    Case(
+        "tables: 'systems' is a string",
+        lambda t: ["video", "--tables", _tables_systems(t, '"pav"'), "--out", str(t / "v.mp4")],
+        "'systems' must be a JSON list",
+    ),
+    Case(
+        "tables: genome of the wrong length",
+        lambda t: [
+            "video",
+            "--tables",
+            _tables(t, pav_genome=lambda a: a[:-1]),
+            "--out",
+            str(t / "v.mp4"),
+        ],
+        "'pav_genome' has shape",
+    ),
+    Case(
+        "tables: NaN genome",
+        lambda t: [
+            "video",
+            "--tables",
+            _tables(t, pav_genome=lambda a: a * np.nan),
+            "--out",
+            str(t / "v.mp4"),
+        ],
+        "'pav_genome' holds NaN",
+    ),
+    Case(
+        "paper: manifest.json is a list",
+        lambda t: ["paper", "--quick", "--out", _manifest(t, "[1, 2]")],
+        "manifest.json is corrupted",
+    ),
+    Case(
+        "paper: manifest.json is a number",
+        lambda t: ["paper", "--quick", "--out", _manifest(t, "7")],
+        "manifest.json is corrupted",
+    ),
+    Case(
+        "paper --only ','",
+        lambda t: ["paper", "--only", ",", "--out", str(t / "p")],
+        "names no experiment",
+    ),
+    Case(
+        "paper --address without ray",
+        lambda t: ["paper", "--address", "1.2.3.4:6379", "--out", str(t / "p")],
+        "needs --backend ray",
+    ),
+    Case(
+        "robustness --address without ray",
+        lambda t: ["robustness", "--address", "1.2.3.4:6379", "--out", str(t / "r")],
+        "needs --backend ray",
+    ),
+    Case(
+        "robustness seeds = 10**12",
+        lambda t: [
+            "robustness",
+            "--config",
+            _write(t, "r.toml", "seeds = 1000000000000\n"),
+            "--out",
+            str(t / "r"),
+        ],
+        "seeds must be <= 10000",
+    ),
+    Case(
+        "robustness: every level list empty",
+        lambda t: [
+            "robustness",
+            "--config",
+            _write(
+                t,
+                "r.toml",
+                "pose_position = []\nwheel_speed = []\n"
+                "slip = []\nlatency = []\npredator_speed = []\n",
+            ),
+            "--out",
+            str(t / "r"),
+        ],
+        "empty list of levels",
+    ),
+    Case(
+        "check: eval_episodes = 10**12",
+        lambda t: [
+            "check",
+            _write(
+                t,
+                "s.toml",
+                'name = "s"\n[[scenario]]\nname = "a"\n'
+                "eval_episodes = 1000000000000\nthresholds = { escape_rate = { min = 0.1 } }\n",
+            ),
+        ],
+        "eval_episodes must be <=",
+    ),
+    Case(
+        "train: seed beyond 2**63",
+        _train_config("seed = 18446744073709551616\n"),
+        "seed must be <=",
+    ),
+    Case(
+        "train: [physics] with the hex backend",
+        _train_config("[physics]\niterations = 20\n"),
+        "the backend is 'hex'",
+    ),
+    Case(
+        "train: starts beyond the escape distance",
+        _train_config("[world]\nstart_max_distance = 0.8\n"),
+        "must not exceed escape_distance",
+    ),
+    Case("train: robots on a 1 m map", _tiny_map_run, "wider than 2 hex tiles"),
+    Case(
+        "evolve --hidden abc",
+        lambda t: ["evolve", "--hidden", "abc", "--out", str(t / "e")],
+        "--hidden must be layer sizes",
+    ),
+    Case(
+        "evolve --population 4",
+        lambda t: ["evolve", "--population", "4", "--out", str(t / "e")],
+        "--population 4: must be larger than the 4 elites",
+    ),
+    Case(
+        "evolve --resume past --generations",
+        lambda t: [
+            "evolve",
+            "--resume",
+            "--population",
+            "10",
+            "--generations",
+            "1",
+            "--out",
+            _checkpoint_at(t, 2),
+        ],
+        "resume with --generations 2 or more",
+    ),
+    Case(
+        "evolve --resume with another population",
+        lambda t: [
+            "evolve",
+            "--resume",
+            "--population",
+            "12",
+            "--generations",
+            "3",
+            "--out",
+            _checkpoint_at(t, 2),
+        ],
+        "holds a population of 10 genomes",
+    ),
+    Case(
+        "video --frames into a non-empty folder",
+        lambda t: ["video", "--frames", _nonempty(t), "--episodes", "1"],
+        "must be a new or empty folder",
+    ),
+]
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
@@ -213,3 +638,69 @@ def test_load_tables_checks_before_any_kernel_indexes(name: str, tmp_path: Path)
     with pytest.raises(WeightsError, match=needle):
         load_tables(agent, path)
     assert np.array_equal(agent.planner.mem_next, before)  # type: ignore[union-attr]
+
+
+def _api_cases() -> dict[str, tuple[Callable[[], object], type[Exception], str]]:
+    import gymnasium as gym
+
+    import robotsim  # noqa: F401  (registers the env id)
+    from controllers.agent import Agent, BrainConfig, agent_rngs
+
+    def agent() -> Agent:
+        return Agent(BrainConfig(), agent_rngs(np.random.SeedSequence(0)), record=False)
+
+    def wheels(action: object) -> Callable[[], object]:
+        def go() -> object:
+            env = gym.make("robotsim/PredatorAvoidance-v0", backend="physics", action="wheels")
+            env.reset(seed=0)
+            return env.step(action)
+
+        return go
+
+    return {
+        "gym.make(map=5)": (
+            lambda: gym.make("robotsim/PredatorAvoidance-v0", map=5),
+            ValueError,
+            "map must be a built-in map name",
+        ),
+        "BrainConfig(systems='pav')": (
+            lambda: BrainConfig(systems="pav"),
+            ValueError,  # type: ignore[arg-type]
+            "must be a list of names",
+        ),
+        "agent.act(None)": (lambda: agent().act(None), TypeError, "needs a Percept"),  # type: ignore[arg-type]
+        "complex wheels action": (wheels([1 + 2j, 0.5]), ValueError, "must hold real numbers"),
+        "string wheels action": (wheels(["a", "b"]), ValueError, "must hold real numbers"),
+        "NaN wheels action": (wheels([np.nan, 0.0]), ValueError, "must be finite"),
+    }
+
+
+API_CASES = list(_api_cases())
+
+
+@pytest.mark.parametrize("name", API_CASES)
+def test_api_misuse_is_refused_by_name(name: str) -> None:
+    call, error, needle = _api_cases()[name]
+    with pytest.raises(error, match=needle):
+        call()
+
+
+def test_tables_carry_their_pavlovian_net(tmp_path: Path) -> None:
+    """`video --tables` used to keep the shipped net whatever net the tables were saved with."""
+    from controllers.agent import (
+        Agent,
+        BrainConfig,
+        PavlovianConfig,
+        agent_rngs,
+        load_tables,
+        save_tables,
+    )
+
+    random_net = BrainConfig(pavlovian=PavlovianConfig(weights="random"))
+    trained = Agent(random_net, agent_rngs(np.random.SeedSequence(3)), record=False)
+    save_tables(trained, tmp_path / "t.npz")
+    fresh = Agent(BrainConfig(), agent_rngs(np.random.SeedSequence(4)), record=False)
+    assert fresh.pavlovian is not None and trained.pavlovian is not None
+    assert not np.array_equal(fresh.pavlovian.genome(), trained.pavlovian.genome())
+    load_tables(fresh, tmp_path / "t.npz")
+    assert np.array_equal(fresh.pavlovian.genome(), trained.pavlovian.genome())
