@@ -37,7 +37,7 @@ def _kernel_rollouts(k, rng, actions):
     [
         WorldConfig(),
         WorldConfig(map="forest", max_steps=50),
-        WorldConfig(map="open", schedule="alternating", escape_distance=0.3),
+        WorldConfig(map="open", schedule="alternating", escape_distance=0.3, start_max_distance=0.3),
     ],
     ids=["paper", "forest", "open-alternating"],
 )

@@ -54,7 +54,7 @@ from robotsim.physics.space import (
 )
 
 #: A robot may be at most this many hex tiles across (the paper's moves are one tile).
-MAX_ROBOT_TILES = 2
+MAX_ROBOT_TILES = 3
 
 
 class RobotState(NamedTuple):

@@ -548,7 +548,7 @@ CASES = [
         _train_config("[world]\nstart_max_distance = 0.8\n"),
         "must not exceed escape_distance",
     ),
-    Case("train: robots on a 1 m map", _tiny_map_run, "wider than 2 hex tiles"),
+    Case("train: robots on a 1 m map", _tiny_map_run, "wider than 3 hex tiles"),
     Case(
         "evolve --hidden abc",
         lambda t: ["evolve", "--hidden", "abc", "--out", str(t / "e")],
