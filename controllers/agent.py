@@ -87,7 +87,8 @@ def build_pavlovian(config: PavlovianConfig, rng: np.random.Generator) -> Pavlov
 
 
 class StepLog:
-    """Per-step record of an agent: system, TD error, both filters, reward (compact arrays)."""
+    """Per-step record of an agent: system, TD error, both filters, reward and whether the
+    aggregated state stayed the same (compact arrays)."""
 
     def __init__(self) -> None:
         self.system = array("b")
@@ -95,6 +96,7 @@ class StepLog:
         self.d_pos = array("d")
         self.d_neg = array("d")
         self.reward = array("d")
+        self.same = array("b")
 
     def __len__(self) -> int:
         return len(self.system)
@@ -106,6 +108,7 @@ class StepLog:
             "d_pos": np.frombuffer(self.d_pos, dtype=np.float64).copy(),
             "d_neg": np.frombuffer(self.d_neg, dtype=np.float64).copy(),
             "reward": np.frombuffer(self.reward, dtype=np.float64).copy(),
+            "same": np.frombuffer(self.same, dtype=np.int8).copy(),
         }
 
 
@@ -186,6 +189,8 @@ class Agent:
             log.d_pos.append(self.arbitrator.d_pos)
             log.d_neg.append(self.arbitrator.d_neg)
             log.reward.append(transition.next_percept.reward)
+            nxt = transition.next_percept
+            log.same.append(int(nxt.state == transition.percept.state and not nxt.terminated))
         return delta
 
 

@@ -41,13 +41,15 @@ class EpisodeTable:
 
 @dataclass
 class StepTable:
-    """Per-step log of a run: system that acted, TD error, filters, reward."""
+    """Per-step log of a run: system that acted, TD error, filters (after the step's
+    update), reward, and whether the step left the aggregated state unchanged."""
 
     system: np.ndarray  # int8
     delta: np.ndarray
     d_pos: np.ndarray
     d_neg: np.ndarray
     reward: np.ndarray
+    same: np.ndarray  # int8: 1 when s' == s (and the episode went on)
 
 
 @numba.njit(cache=True)
@@ -80,7 +82,10 @@ def _run(
     log_dpos,
     log_dneg,
     log_reward,
+    log_same,
 ):
+    """Play ``n_episodes`` (fewer when logging and the log would overflow: the episodes
+    played are returned with the steps logged)."""
     has_pav, has_mf, has_mb, literal, reset_filters, log_steps = flags
     alpha, beta, gamma, epsilon = ac_params
     rollouts, horizon = mb_params
@@ -103,7 +108,12 @@ def _run(
     ) = k
     values = np.zeros(9)
     t = 0
+    capacity = len(log_system)
+    played = 0
     for e in range(n_episodes):
+        if log_steps and t + max_steps > capacity:
+            break
+        played = e + 1
         if reset_filters:
             d_pos = 0.0
             d_neg = 0.0
@@ -177,6 +187,7 @@ def _run(
                 log_dpos[t] = d_pos
                 log_dneg[t] = d_neg
                 log_reward[t] = r
+                log_same[t] = 1 if (s2 == s and not terminal) else 0
             t += 1
             total += r
             s = s2
@@ -186,7 +197,11 @@ def _run(
         ep_reason[e] = code
     filters[0] = d_pos
     filters[1] = d_neg
-    return t
+    return t, played
+
+
+#: Steps per block of the step log (see :func:`run_hex`).
+LOG_BLOCK = 1 << 20
 
 
 def pavlovian_table(agent: Agent, config: WorldConfig) -> np.ndarray:
@@ -239,7 +254,9 @@ def run_hex(
         log_steps,
     )
     filters = np.array([arb.d_pos, arb.d_neg])
-    n_log = episodes * config.max_steps if log_steps else 1
+    # The step log is filled in blocks of at most LOG_BLOCK steps (an episode never
+    # straddles two): memory stays bounded whatever the safety cap on episode length.
+    n_log = max(LOG_BLOCK, config.max_steps) if log_steps else 1
     ep_steps = np.zeros(episodes, dtype=np.int64)
     ep_reward = np.zeros(episodes)
     ep_reason = np.zeros(episodes, dtype=np.int64)
@@ -250,17 +267,29 @@ def run_hex(
         np.zeros(n_log),
         np.zeros(n_log),
         np.zeros(n_log),
+        np.zeros(n_log, np.int8),
     )
     acc = ac.config
-    n = _run(
-        k, world_rng, ac.rng, agent.planner.rng if agent.planner is not None else ac.rng, flags,
-        (acc.alpha, acc.beta, acc.gamma, acc.epsilon), mb_params, mb_eps,
-        (a_cfg.rho, a_cfg.kappa_pav_dneg, a_cfg.kappa_pav_r, a_cfg.kappa_modb_neg, a_cfg.kappa_modb_pos),
-        filters, ac.v, ac.pref, *mem, table, episodes, ep_steps, ep_reward, ep_reason, ep_system, *logs,
-    )  # fmt: skip
+    blocks: list[list[np.ndarray]] = []
+    done = 0
+    while done < episodes:
+        n, played = _run(
+            k, world_rng, ac.rng, agent.planner.rng if agent.planner is not None else ac.rng, flags,
+            (acc.alpha, acc.beta, acc.gamma, acc.epsilon), mb_params, mb_eps,
+            (a_cfg.rho, a_cfg.kappa_pav_dneg, a_cfg.kappa_pav_r, a_cfg.kappa_modb_neg, a_cfg.kappa_modb_pos),
+            filters, ac.v, ac.pref, *mem, table, episodes - done, ep_steps[done:], ep_reward[done:],
+            ep_reason[done:], ep_system[done:], *logs,
+        )  # fmt: skip
+        done += played
+        if log_steps:
+            blocks.append([a[:n].copy() for a in logs])
     arb.d_pos, arb.d_neg = float(filters[0]), float(filters[1])
     assert ac.v.shape == (N_STATES,)
-    steps = StepTable(*(a[:n] for a in logs)) if log_steps else None
+    steps = (
+        StepTable(*(np.concatenate([b[i] for b in blocks]) for i in range(len(logs))))
+        if log_steps
+        else None
+    )
     return EpisodeTable(
         ep_steps, ep_reward, ep_reason, ep_system, np.zeros(episodes, np.int64)
     ), steps

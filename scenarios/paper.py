@@ -28,6 +28,7 @@ from controllers.arbitration import ArbitratorConfig
 from robotsim.config import (
     MAX_EPISODES,
     MAX_SEEDS,
+    MAX_STEPS,
     ConfigError,
     check_range,
     from_mapping,
@@ -84,7 +85,14 @@ class ExperimentConfig:
     reversal_reward: Literal["reversed", "neutral"] = "reversed"
     escape_distance: float = 0.5
     start_max_distance: float = 0.5
-    max_steps: int = 200
+    max_steps: int = 2000
+    """A safety cap on decisions per episode, not the paper's (it gives none): long enough
+    that no episode of the paper's experiments reaches it (the report gives the share
+    that did, per arm)."""
+    reversal_max_steps: int = 0
+    """Fig. 8: the cap after the reward reversal, where escaping takes "theoretically
+    infinite" time (Sec. IV): the window over which time to escape is measured
+    (0: ``max_steps``)."""
     sweep: tuple[float, ...] = ()
     """Fig. 8: the kappa_modb_pos values of the sweep."""
     sweep_seeds: int = 3
@@ -104,6 +112,8 @@ class ExperimentConfig:
         check_range(self, "seeds", 1, MAX_SEEDS)
         check_range(self, "window", 1, MAX_EPISODES)
         check_range(self, "reversal_episodes", 0, MAX_EPISODES)
+        check_range(self, "max_steps", 1, MAX_STEPS)
+        check_range(self, "reversal_max_steps", 0, MAX_STEPS)
         if self.kind == "ocd" and self.reversal_episodes == 0:
             raise ConfigError(f"{self.name}: an 'ocd' experiment needs reversal_episodes > 0")
         if not self.arms:
@@ -165,7 +175,11 @@ def _brain(arm: ArmConfig) -> BrainConfig:
 def arm_specs(cfg: ExperimentConfig, arm: ArmConfig, seeds: Sequence[int]) -> list[RunSpec]:
     world = _world(cfg)
     reversal = (
-        dataclasses.replace(world, reward=cfg.reversal_reward) if cfg.reversal_episodes else None
+        dataclasses.replace(
+            world, reward=cfg.reversal_reward, max_steps=cfg.reversal_max_steps or cfg.max_steps
+        )
+        if cfg.reversal_episodes
+        else None
     )
     return [
         RunSpec(
@@ -255,6 +269,10 @@ class Outcome:
     csv: str = ""
     table: list[dict[str, Any]] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    mechanism: str = ""
+    """A figure of the signals behind the verdict (what the arbitrator saw)."""
+    mechanism_notes: list[str] = field(default_factory=list)
+    """Measured sentences about that figure."""
 
     @property
     def holds(self) -> bool:
@@ -265,6 +283,29 @@ class Outcome:
 def fear_matrix(results: list[dict[str, np.ndarray]]) -> np.ndarray:
     """(seeds, episodes) mean fear per step."""
     return np.stack([r["reward_sum"] / np.maximum(r["steps"], 1) for r in results])
+
+
+def cap_note(cfg: ExperimentConfig, results: dict[str, list[dict[str, np.ndarray]]]) -> str:
+    """The share of episodes the caps cut, per arm (the paper has none)."""
+    from robotsim.percept import Termination
+
+    timeout = int(Termination.TIMEOUT)
+    learning, reversed_ = [], []
+    for arm in cfg.arms:
+        runs = results[arm.name]
+        cut = np.mean([(r["reason"][: cfg.episodes] == timeout).mean() for r in runs])
+        learning.append(f"{arm.name} {cut:.2%}")
+        if cfg.reversal_episodes:
+            after = np.mean([(r["reason"][cfg.episodes :] == timeout).mean() for r in runs])
+            reversed_.append(f"{arm.name} {after:.1%}")
+    text = f"Episodes cut by the safety cap of {cfg.max_steps} decisions: " + ", ".join(learning) + "."
+    if reversed_:
+        text += (
+            f" After the reversal, episodes that reach the {cfg.reversal_max_steps or cfg.max_steps}-decision "
+            "window (the prey stopped escaping, which is what Fig. 8 measures): "
+            + ", ".join(reversed_) + "."
+        )  # fmt: skip
+    return text
 
 
 def write_rows(
@@ -544,17 +585,13 @@ def analyse_ocd(
     cfg: ExperimentConfig, results: dict[str, list[dict[str, np.ndarray]]], out: Path
 ) -> Outcome:
     plt = _plt()
-    from robotsim.percept import Termination
 
     o = Outcome(cfg.name, cfg.title, cfg.claim)
     healthy, ocd = cfg.arms[0], cfg.arms[1]
 
     def time_to_escape(r: dict[str, np.ndarray]) -> np.ndarray:
-        t = r["steps"].astype(np.float64)
-        escaped = (r["reason"] == Termination.ESCAPED_DISTANCE) | (
-            r["reason"] == Termination.ESCAPED_HIDDEN
-        )
-        return np.where(escaped, t, float(cfg.max_steps))  # capped at the step limit
+        # an episode that timed out counts as its phase's cap (censored there)
+        return r["steps"].astype(np.float64)
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9.5, 3.2), gridspec_kw={"width_ratios": [2, 1]})
     n1 = cfg.episodes
@@ -576,7 +613,8 @@ def analyse_ocd(
     ax1.axvline(n1, color="k", lw=0.8, ls="--")
     ax1.text(n1, ax1.get_ylim()[1] * 0.95, " rewards reversed", fontsize=7, va="top")
     ax1.set_xlabel("episode")
-    ax1.set_ylabel(f"steps to escape (moving average {cfg.window}; cap {cfg.max_steps})")
+    cap_after = cfg.reversal_max_steps or cfg.max_steps
+    ax1.set_ylabel(f"steps to escape (moving average {cfg.window};\ncensored at {cap_after} after the reversal)")
     ax1.legend(loc="center left", fontsize=7)
     k = min(500, cfg.reversal_episodes)
     before = {a: tte[a][:, max(0, n1 - 500) : n1].mean(axis=1) for a in tte}

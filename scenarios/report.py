@@ -96,6 +96,11 @@ def write_report(
         parts.append("<p><b>Tests on the data:</b></p>" + _checks(o))
         for note in o.notes:
             parts.append(f"<p>{html.escape(note)}</p>")
+        if o.mechanism:
+            parts.append("<p><b>What the arbitrator saw</b> (measured on the same runs):</p>")
+            parts.append(f"<p><img src='{_attr(o.mechanism)}' alt='mechanism of {_attr(o.title)}'></p>")
+        for note in o.mechanism_notes:
+            parts.append(f"<p>{html.escape(note)}</p>")
         if o.csv:
             parts.append(f"<p>Data: <a href='{_attr(o.csv)}'>{html.escape(o.csv)}</a></p>")
     beyond = out / "robustness" / "verdicts.json"

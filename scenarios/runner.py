@@ -10,6 +10,7 @@ half-written result. A failing run is reported and does not lose the others.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -31,7 +32,7 @@ from robotsim.files import atomic_path
 from robotsim.hexworld import WorldConfig
 from robotsim.physics import PhysicsConfig
 
-RESULT_FORMAT = "robotsim-run/1"
+RESULT_FORMAT = "robotsim-run/2"  # 2: with the mech_* summaries of the step log
 
 
 @dataclass(frozen=True)
@@ -78,7 +79,8 @@ class RunSpec:
 
 def execute(spec: RunSpec) -> dict[str, np.ndarray]:
     """Run ``spec`` (in any process) and return its per-episode and per-step arrays."""
-    from scenarios.engine import run_hex
+    from scenarios.engine import StepTable, run_hex
+    from scenarios.mechanism import summarise
 
     if spec.physics is not None:
         return _execute_physics(spec)
@@ -97,16 +99,21 @@ def execute(spec: RunSpec) -> dict[str, np.ndarray]:
             k = min(left, 2000)
             ep, steps = run_hex(agent, world, rng, k, log_steps=True)
             assert steps is not None
-            parts.append((ep, steps.system))
+            parts.append((ep, steps))
             left -= k
+    log = {
+        f.name: np.concatenate([getattr(p[1], f.name) for p in parts])
+        for f in dataclasses.fields(StepTable)
+    }
     out = {
         "steps": np.concatenate([p[0].steps for p in parts]),
         "reward_sum": np.concatenate([p[0].reward_sum for p in parts]),
         "reason": np.concatenate([p[0].reason for p in parts]).astype(np.int8),
         "system_steps": np.concatenate([p[0].system_steps for p in parts]).astype(np.int32),
-        "step_system": np.concatenate([p[1] for p in parts]).astype(np.int8),
+        "step_system": log["system"].astype(np.int8),
         "seconds": np.array(time.perf_counter() - t0),
     }
+    out.update(summarise(out["steps"], **log, arbitrator=spec.brain.arbitrator))
     return out
 
 

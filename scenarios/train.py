@@ -135,7 +135,7 @@ def _python_world(
     log = None
     if log_steps and agent.log is not None:
         arr = agent.log.as_arrays()
-        log = StepTable(arr["system"], arr["delta"], arr["d_pos"], arr["d_neg"], arr["reward"])
+        log = StepTable(**{f.name: arr[f.name] for f in dataclasses.fields(StepTable)})
         agent.log = None
     return EpisodeTable(steps, total, reason, sys_steps, contacts), log
 

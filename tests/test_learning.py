@@ -59,10 +59,23 @@ def test_fused_engine_equals_objects(systems: tuple[str, ...]) -> None:
     a = train(cfg(systems, 120, seed=3), log_steps=True)
     b = train(cfg(systems, 120, seed=3, engine="python"), log_steps=True)
     assert a.rows() == b.rows()
-    for name in ("system", "delta", "d_pos", "d_neg", "reward"):
+    for name in ("system", "delta", "d_pos", "d_neg", "reward", "same"):
         assert np.array_equal(getattr(a.steps, name), getattr(b.steps, name)), name
     assert np.array_equal(a.agent.actor_critic.v, b.agent.actor_critic.v)
     assert np.array_equal(a.agent.actor_critic.pref, b.agent.actor_critic.pref)
+
+
+def test_step_log_in_blocks_equals_one_block(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The fused engine fills its step log in bounded blocks: the numbers do not change."""
+    import scenarios.engine as E
+
+    one = train(cfg(("pav", "mf", "mb"), 60, seed=2), log_steps=True)
+    monkeypatch.setattr(E, "LOG_BLOCK", 1)  # a block per max_steps (200) steps
+    many = train(cfg(("pav", "mf", "mb"), 60, seed=2), log_steps=True)
+    assert one.rows() == many.rows()
+    for f in dataclasses.fields(E.StepTable):
+        assert np.array_equal(getattr(one.steps, f.name), getattr(many.steps, f.name)), f.name
+    assert one.steps is not None and 0 < one.steps.same.mean() < 1
 
 
 def test_fused_engine_equals_objects_with_options() -> None:

@@ -1,0 +1,255 @@
+"""What the arbitrator sees: compact summaries of a run's step log (stored with each run).
+
+The paper's Figs. 4 and 7 are explained by signals the per-episode table does not
+hold: the filtered surprise against the kappa thresholds (Eq. 5), how often a step
+leaves the aggregated state unchanged (there the TD error is about the reward
+itself), and which system holds control at each step position within an episode.
+:func:`summarise` reduces a run's full step log to these, in bins of episodes, so
+every stored run carries them (a few kB) and the analyses never need the raw log.
+
+Every quantity is a mean over the steps of a bin (NaN where a bin has none):
+
+* ``d_neg``, ``d_pos``: the filters after each step's update (Eq. 4), which is what
+  the next decision reads;
+* ``gate_pav``: share of steps after which Eq. 5's Pavlovian test passes
+  (``d_neg < kappa_pav_dneg`` and reward ``< kappa_pav_r``); ``dneg_below_pav`` and
+  ``fear_below_pav`` are its two halves;
+* ``dpos_above_mb``, ``dneg_below_mb``: the two halves of the model-based test;
+* ``same``: share of steps with ``s' == s`` (the episode going on);
+  ``delta_same`` and ``reward_same``: the mean TD error and reward on those steps;
+* ``delta_pos``, ``delta_neg``: ``E[max(delta, 0)]`` and ``E[min(delta, 0)]``, the
+  inputs of the two filters (their long-run means are what the filters track).
+
+``position_system`` counts, for ``POSITION_BINS`` equal bins of episodes and the first
+``POSITIONS`` step positions of each episode, the steps controlled by each system.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from controllers.arbitration import ArbitratorConfig
+
+EPISODE_BIN = 100
+"""Episodes per row of the binned signals."""
+POSITIONS = 30
+"""Step positions within an episode kept in ``position_system``."""
+POSITION_BINS = 10
+"""Bins of episodes of ``position_system``."""
+
+SIGNALS = (
+    "d_neg", "d_pos", "gate_pav", "dneg_below_pav", "fear_below_pav", "dpos_above_mb",
+    "dneg_below_mb", "same", "delta_same", "reward_same", "delta_pos", "delta_neg",
+)  # fmt: skip
+
+
+def _bin_means(
+    values: np.ndarray, bins: np.ndarray, n_bins: int, where: np.ndarray | None = None
+) -> np.ndarray:
+    w = np.ones(len(values)) if where is None else where.astype(np.float64)
+    total = np.bincount(bins, weights=values * w, minlength=n_bins)
+    count = np.bincount(bins, weights=w, minlength=n_bins)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, total / np.maximum(count, 1e-300), np.nan)
+
+
+def summarise(
+    episode_steps: np.ndarray,
+    system: np.ndarray,
+    delta: np.ndarray,
+    d_pos: np.ndarray,
+    d_neg: np.ndarray,
+    reward: np.ndarray,
+    same: np.ndarray,
+    arbitrator: ArbitratorConfig,
+) -> dict[str, np.ndarray]:
+    """The ``mech_*`` arrays of one run (see the module docstring)."""
+    steps = np.asarray(episode_steps, dtype=np.int64)
+    n_eps = len(steps)
+    if int(steps.sum()) != len(system):
+        raise ValueError(f"step log has {len(system)} steps, the episodes {int(steps.sum())}")
+    episode_of = np.repeat(np.arange(n_eps), steps)
+    position = np.arange(len(system)) - np.repeat(np.cumsum(steps) - steps, steps)
+    n_bins = max(1, -(-n_eps // EPISODE_BIN))
+    b = episode_of // EPISODE_BIN
+    c = arbitrator
+    same_b = same.astype(bool)
+    fear_low = reward < c.kappa_pav_r
+    dneg_low = d_neg < c.kappa_pav_dneg
+    out = {
+        "d_neg": _bin_means(d_neg, b, n_bins),
+        "d_pos": _bin_means(d_pos, b, n_bins),
+        "gate_pav": _bin_means((dneg_low & fear_low).astype(np.float64), b, n_bins),
+        "dneg_below_pav": _bin_means(dneg_low.astype(np.float64), b, n_bins),
+        "fear_below_pav": _bin_means(fear_low.astype(np.float64), b, n_bins),
+        "dpos_above_mb": _bin_means((d_pos > c.kappa_modb_pos).astype(np.float64), b, n_bins),
+        "dneg_below_mb": _bin_means((d_neg < c.kappa_modb_neg).astype(np.float64), b, n_bins),
+        "same": _bin_means(same_b.astype(np.float64), b, n_bins),
+        "delta_same": _bin_means(delta, b, n_bins, same_b),
+        "reward_same": _bin_means(reward, b, n_bins, same_b),
+        "delta_pos": _bin_means(np.maximum(delta, 0.0), b, n_bins),
+        "delta_neg": _bin_means(np.minimum(delta, 0.0), b, n_bins),
+    }
+    arrays = {f"mech_{k}": v for k, v in out.items()}
+    pb = np.minimum(episode_of * POSITION_BINS // max(n_eps, 1), POSITION_BINS - 1)
+    keep = position < POSITIONS
+    counts = np.zeros((POSITION_BINS, POSITIONS, 3), dtype=np.int32)
+    np.add.at(counts, (pb[keep], position[keep], system[keep].astype(np.int64)), 1)
+    arrays["mech_position_system"] = counts
+    return arrays
+
+
+def pooled(runs: list[dict[str, np.ndarray]], name: str) -> np.ndarray:
+    """One signal of several runs, ``(runs, bins)``."""
+    return np.stack([r[f"mech_{name}"] for r in runs])
+
+
+def position_shares(runs: list[dict[str, np.ndarray]], system: int) -> np.ndarray:
+    """Share of control of ``system`` by episode bin and step position, pooled over runs."""
+    counts = np.sum([r["mech_position_system"] for r in runs], axis=0).astype(np.float64)
+    total = counts.sum(axis=2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(total > 0, counts[..., system] / np.maximum(total, 1), np.nan)
+
+
+# -- the analyses: figures and measured sentences ---------------------------------------------
+def _band_bins(ax: Any, runs: list[dict[str, np.ndarray]], name: str, colour: str, label: str,
+               scale: float = 1.0) -> None:  # fmt: skip
+    from scenarios.paper import t95
+
+    v = pooled(runs, name) * scale
+    x = (np.arange(v.shape[1]) + 0.5) * EPISODE_BIN
+    m = np.nanmean(v, axis=0)
+    ax.plot(x, m, color=colour, lw=1.1, label=label)
+    if len(v) > 1:
+        half = t95(len(v)) * np.nanstd(v, axis=0, ddof=1) / math.sqrt(len(v))
+        ax.fill_between(x, m - half, m + half, color=colour, alpha=0.2, lw=0)
+
+
+def _mean_over(runs: list[dict[str, np.ndarray]], name: str, lo: int, hi: int | None) -> float:
+    """Mean over runs of a signal's mean over episode bins [lo, hi) (bins of EPISODE_BIN)."""
+    return float(np.nanmean([np.nanmean(r[f"mech_{name}"][lo:hi]) for r in runs]))
+
+
+def fig4_mechanism(
+    arbitrator: ArbitratorConfig, runs: list[dict[str, np.ndarray]], out: Path, stem: str = "fig4"
+) -> tuple[str, list[str]]:
+    """Eq. 5's Pavlovian gate over learning in the Pavlovian + model-free runs."""
+    from scenarios.paper import DARK, LIGHT, _plt, _save
+
+    plt = _plt()
+    c = arbitrator
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9.5, 3.0))
+    _band_bins(ax1, runs, "d_neg", DARK, "d_neg (filtered negative surprise)")
+    ax1.axhline(c.kappa_pav_dneg, color="k", ls="--", lw=0.8)
+    ax1.text(
+        0, c.kappa_pav_dneg, f" kappa_pav_dneg = {c.kappa_pav_dneg:g}", fontsize=7, va="bottom"
+    )
+    ax1.set_xscale("log")
+    ax1.set_xlabel("episode (bins of 100)")
+    ax1.set_ylabel("mean over the bin's steps")
+    ax1.set_title("the gate's first test")
+    ax1.legend(fontsize=7, loc="lower right")
+    for name, colour, label in (
+        ("fear_below_pav", LIGHT, f"fear < {c.kappa_pav_r:g}"),
+        ("dneg_below_pav", DARK, f"d_neg < {c.kappa_pav_dneg:g}"),
+        ("gate_pav", "#e6550d", "both: the Pavlovian system acts"),
+    ):
+        _band_bins(ax2, runs, name, colour, label, scale=100.0)
+    ax2.set_xscale("log")
+    ax2.set_xlabel("episode (bins of 100)")
+    ax2.set_ylabel("% of steps")
+    ax2.set_title("Eq. 5's Pavlovian test")
+    ax2.legend(fontsize=7)
+    fig.tight_layout()
+    name = _save(fig, out / f"{stem}_mechanism.png")
+    n_bins = len(runs[0]["mech_d_neg"])
+    early, late = (0, max(1, n_bins // 20)), (n_bins - max(1, n_bins // 4), None)
+    lowest = float(np.nanmin(np.nanmean(pooled(runs, "d_neg"), axis=0)))
+    notes = [
+        f"Mechanism (Pavlovian + model-free, {len(runs)} runs): the mean of d_neg over a bin of "
+        f"100 episodes is at its lowest {lowest:+.2f}, against kappa_pav_dneg = {c.kappa_pav_dneg:g}. "
+        f"In the first {early[1] * EPISODE_BIN} episodes fear < {c.kappa_pav_r:g} on "
+        f"{_mean_over(runs, 'fear_below_pav', *early):.1%} of steps, d_neg < {c.kappa_pav_dneg:g} on "
+        f"{_mean_over(runs, 'dneg_below_pav', *early):.2%}, both (the Pavlovian system acts) on "
+        f"{_mean_over(runs, 'gate_pav', *early):.2%}; in the last quarter "
+        f"{_mean_over(runs, 'fear_below_pav', *late):.1%}, {_mean_over(runs, 'dneg_below_pav', *late):.2%} "
+        f"and {_mean_over(runs, 'gate_pav', *late):.2%}."
+    ]
+    return name, notes
+
+
+def fig7_mechanism(
+    arbitrator: ArbitratorConfig,
+    three: list[dict[str, np.ndarray]],
+    mf_only: list[dict[str, np.ndarray]],
+    out: Path,
+    stem: str = "fig7",
+) -> tuple[str, list[str]]:
+    """Why the planner keeps control: the surprise filters against Eq. 5's model-based
+    thresholds, self-transitions of a converged model-free run, and the model-free
+    share by step position within an episode."""
+    from scenarios.paper import DARK, LIGHT, _plt, _save
+
+    plt = _plt()
+    c = arbitrator
+    fig, (ax1, ax2, ax3) = plt.subplots(1, 3, figsize=(12.5, 3.1))
+    _band_bins(ax1, three, "d_pos", DARK, "d_pos (all three)")
+    _band_bins(ax1, three, "d_neg", LIGHT, "d_neg (all three)")
+    ax1.axhline(c.kappa_modb_pos, color=DARK, ls="--", lw=0.8)
+    ax1.axhline(c.kappa_modb_neg, color=LIGHT, ls="--", lw=0.8)
+    ax1.text(
+        0, c.kappa_modb_pos, f" kappa_modb_pos = {c.kappa_modb_pos:g}", fontsize=7, va="bottom"
+    )
+    ax1.text(0, c.kappa_modb_neg, f" kappa_modb_neg = {c.kappa_modb_neg:g}", fontsize=7, va="top")
+    ax1.set_xlabel("episode (bins of 100)")
+    ax1.set_ylabel("filtered surprise")
+    ax1.set_title("the model-based test (Eq. 5)")
+    ax1.legend(fontsize=7, loc="center right")
+    if mf_only:
+        _band_bins(ax2, mf_only, "delta_pos", DARK, "E[max(delta, 0)]")
+        _band_bins(ax2, mf_only, "delta_neg", LIGHT, "E[min(delta, 0)]")
+        _band_bins(ax2, mf_only, "delta_same", "#e6550d", "mean delta when s' = s")
+        ax2.axhline(c.kappa_modb_pos, color=DARK, ls="--", lw=0.8)
+        ax2.axhline(c.kappa_modb_neg, color=LIGHT, ls="--", lw=0.8)
+        ax2.set_xlabel("episode (bins of 100)")
+        ax2.set_ylabel("TD error")
+        ax2.set_title("model-free alone: the filters' inputs")
+        ax2.legend(fontsize=7, loc="center right")
+    shares = position_shares(three, 1) * 100
+    pos = np.arange(POSITIONS) + 1
+    for i, colour in ((0, LIGHT), (POSITION_BINS // 2, "#9ecae1"), (POSITION_BINS - 1, DARK)):
+        ax3.plot(pos, shares[i], "o-", ms=2, lw=1, color=colour,
+                 label=f"episodes {i * 10}-{(i + 1) * 10}% of the run")  # fmt: skip
+    ax3.set_xlabel("step position within the episode")
+    ax3.set_ylabel("% of steps under model-free control")
+    ax3.set_title("all three: model-free share by position")
+    ax3.legend(fontsize=7)
+    fig.tight_layout()
+    name = _save(fig, out / f"{stem}_mechanism.png")
+    n_bins = len(three[0]["mech_d_pos"])
+    late = (n_bins - max(1, n_bins // 4), None)
+    notes = []
+    if mf_only:
+        notes.append(
+            f"Mechanism, model-free alone ({len(mf_only)} runs, last quarter of the episodes): "
+            f"{_mean_over(mf_only, 'same', *late):.1%} of steps leave the aggregated state unchanged; "
+            f"on them the mean TD error is {_mean_over(mf_only, 'delta_same', *late):+.2f} and the mean "
+            f"reward {_mean_over(mf_only, 'reward_same', *late):+.2f}. Over all steps "
+            f"E[max(delta, 0)] = {_mean_over(mf_only, 'delta_pos', *late):+.2f} (kappa_modb_pos = "
+            f"{c.kappa_modb_pos:g}) and E[min(delta, 0)] = {_mean_over(mf_only, 'delta_neg', *late):+.2f} "
+            f"(kappa_modb_neg = {c.kappa_modb_neg:g}): these are the long-run means the filters track."
+        )
+    notes.append(
+        f"Mechanism, all three ({len(three)} runs, last quarter): d_pos > {c.kappa_modb_pos:g} after "
+        f"{_mean_over(three, 'dpos_above_mb', *late):.1%} of steps and d_neg < {c.kappa_modb_neg:g} after "
+        f"{_mean_over(three, 'dneg_below_mb', *late):.1%}. Model-free share by step position: "
+        f"first tenth of the run {np.nanmean(shares[0, :3]):.0f}% at positions 1-3 and "
+        f"{np.nanmean(shares[0, 9:]):.0f}% at 10-{POSITIONS}; last tenth {np.nanmean(shares[-1, :3]):.0f}% and "
+        f"{np.nanmean(shares[-1, 9:]):.0f}%."
+    )
+    return name, notes
