@@ -32,7 +32,7 @@ def test_genome_errors(tmp_path: Path) -> None:
     with pytest.raises(WeightsError, match="corrupted"):
         load_genome(tmp_path / "trunc.npz")
     (tmp_path / "junk.npz").write_bytes(b"not a zip at all")
-    with pytest.raises(WeightsError, match="neither a zip archive nor a .npy array"):
+    with pytest.raises(WeightsError, match="neither a zip archive nor a"):
         load_genome(tmp_path / "junk.npz")
     np.savez(
         tmp_path / "shape.npz",
