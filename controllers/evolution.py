@@ -9,6 +9,15 @@
 * fitness = mean reward over 28 fixed episodes x 80 steps, the starts drawn once
   from the seed and kept; steps after an escape count 0.
 
+Options that are not the paper's (the defaults are): ``episodes`` other than 28,
+``starts = "redraw"`` (new starts each generation from a seeded stream). Every
+``held_out_every`` generations the generation's best genome and the best-so-far
+genome are also scored on ``held_out_starts`` held-out starts drawn once from a
+stream of their own (``SeedSequence([seed, 2000])``): the GA's random stream,
+hence its trajectory, does not depend on them, and the held-out set is neither the
+training list nor the 1000-start test set of ``robotsim assess-pavlovian``
+(``SeedSequence([seed, 1000])``).
+
 Fitness is computed without torch: on a static map the net's input depends only
 on the prey's and the predator's areas, so each genome is evaluated lazily as a
 policy table inside a numba kernel that plays the 28 episodes with the HexWorld
@@ -27,7 +36,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numba
 import numpy as np
@@ -39,7 +48,15 @@ from robotsim.config import MAX_COUNT, MAX_SEED, MAX_STEPS, ConfigError, check_r
 from robotsim.files import atomic_path, load_npz
 from robotsim.hexworld import HexWorld, WorldConfig, world_tables
 
-CHECKPOINT_FORMAT = "robotsim-ga-checkpoint/1"
+CHECKPOINT_FORMAT = "robotsim-ga-checkpoint/2"
+HISTORY_COLUMNS = ("best", "mean", "worst", "held_out_best", "held_out_best_so_far")
+"""Columns of :attr:`EvolutionState.history` (one row per generation).
+
+``best``, ``mean``, ``worst``: training fitness of the generation; ``held_out_best``:
+held-out fitness of the generation's best genome; ``held_out_best_so_far``: held-out
+fitness of the best-so-far genome after that generation. The two held-out columns
+are NaN on generations where held-out fitness is not measured."""
+STARTS = ("fixed", "redraw")
 
 
 @dataclass(frozen=True)
@@ -57,7 +74,18 @@ class EvolutionConfig:
     mutation_range: float = 0.2
     """Mutation increment ~ U[-mutation_range, mutation_range]."""
     episodes: int = 28
-    """Fixed evaluation episodes per genome."""
+    """Evaluation episodes per genome (the paper: 28)."""
+    starts: Literal["fixed", "redraw"] = "fixed"
+    """``fixed``: the starts are drawn once from the seed and kept (the paper);
+    ``redraw``: each generation plays new starts from a seeded stream (the same for
+    a seed). With ``redraw`` fitnesses of different generations are not comparable,
+    so the best-so-far genome is the generation-best genome with the highest
+    held-out fitness among the generations where it is measured (the last
+    generation's best if ``held_out_every = 0``)."""
+    held_out_every: int = 100
+    """Generations between held-out measurements (0: none)."""
+    held_out_starts: int = 200
+    """Held-out starts the GA measures on (a stream of their own)."""
     steps: int = 80
     """Steps per evaluation episode."""
     hidden_layers: tuple[int, ...] = (10,)
@@ -82,6 +110,12 @@ class EvolutionConfig:
         check_range(self, "mutation_rate", 0.0, 1.0)
         check_range(self, "mutation_range", 0.0)
         check_range(self, "episodes", 1, MAX_COUNT)
+        if self.starts not in STARTS:
+            raise ConfigError(
+                f"EvolutionConfig.starts must be 'fixed' or 'redraw', got {self.starts!r}"
+            )
+        check_range(self, "held_out_every", 0, MAX_COUNT)
+        check_range(self, "held_out_starts", 1, MAX_COUNT)
         check_range(self, "steps", 1, MAX_STEPS)
         check_range(self, "seed", 0, MAX_SEED)
         check_range(self, "checkpoint_every", 1, MAX_COUNT)
@@ -246,6 +280,28 @@ def evaluation_starts(config: EvolutionConfig) -> np.ndarray:
     return HexWorld(config.world_config, np.random.default_rng(seq)).draw_starts(config.episodes)
 
 
+def redrawn_starts_seed(config: EvolutionConfig, generation: int) -> np.random.SeedSequence:
+    """The stream of generation ``generation``'s starts with ``starts = "redraw"``."""
+    return np.random.SeedSequence([config.seed, 29], spawn_key=(generation,))
+
+
+def redrawn_starts(config: EvolutionConfig, generation: int) -> np.ndarray:
+    """``starts = "redraw"``: generation ``generation``'s own starts, ``(episodes, 2)``."""
+    rng = np.random.default_rng(redrawn_starts_seed(config, generation))
+    return HexWorld(config.world_config, rng).draw_starts(config.episodes)
+
+
+def held_out_seed(config: EvolutionConfig) -> np.random.SeedSequence:
+    """The held-out starts' stream: not the training starts' (fixed or redrawn) nor the GA's."""
+    return np.random.SeedSequence([config.seed, 2000])
+
+
+def ga_held_out_starts(config: EvolutionConfig) -> np.ndarray:
+    """The held-out starts the GA measures on, ``(held_out_starts, 2)``, drawn once."""
+    rng = np.random.default_rng(held_out_seed(config))
+    return HexWorld(config.world_config, rng).draw_starts(config.held_out_starts)
+
+
 # -- the genetic algorithm ---------------------------------------------------------------------
 def roulette_weights(fitness: np.ndarray) -> np.ndarray:
     """Selection probabilities: fitness shifted by the worst (w = f - min f), normalised."""
@@ -325,7 +381,10 @@ class EvolutionState:
     rng_state: dict[str, Any]
     best_genome: np.ndarray
     best_fitness: float
-    history: np.ndarray  # (generation, 3): best, mean, worst per generation
+    history: np.ndarray
+    """``(generation, 5)``: the columns of :data:`HISTORY_COLUMNS`, one row per generation."""
+    best_held_out: float = -math.inf
+    """Held-out fitness of the best-so-far genome at the last measurement (-inf: none yet)."""
 
 
 def _save_checkpoint(path: Path, cfg: EvolutionConfig, state: EvolutionState) -> None:
@@ -339,6 +398,7 @@ def _save_checkpoint(path: Path, cfg: EvolutionConfig, state: EvolutionState) ->
             rng_state=np.array(json.dumps(state.rng_state)),
             best_genome=state.best_genome,
             best_fitness=np.array(state.best_fitness),
+            best_held_out=np.array(state.best_held_out),
             history=state.history,
         )
         fh.flush()
@@ -360,7 +420,14 @@ def load_checkpoint(path: Path, cfg: EvolutionConfig) -> EvolutionState:
         "best_fitness",
         "history",
     }
-    if str(d.get("format", "")) != CHECKPOINT_FORMAT or not needed <= set(d):
+    fmt = str(d.get("format", ""))
+    if fmt.startswith("robotsim-ga-checkpoint/") and fmt != CHECKPOINT_FORMAT:
+        raise WeightsError(
+            f"{path} is a GA checkpoint of another format ({fmt}; this version reads "
+            f"{CHECKPOINT_FORMAT}, which records held-out fitness): start a new run in another folder"
+        )
+    needed.add("best_held_out")
+    if fmt != CHECKPOINT_FORMAT or not needed <= set(d):
         raise WeightsError(f"{path} is not a GA checkpoint")
     stored = d["population"]
     if stored.ndim == 2 and stored.shape != (cfg.population, cfg.genome_length):
@@ -396,7 +463,20 @@ def load_checkpoint(path: Path, cfg: EvolutionConfig) -> EvolutionState:
             f"generations asked for; resume with --generations {int(gen_arr)} or more"
         )
     gen = int(gen_arr)
-    hist = real("history", (gen, 3))
+    n_cols = len(HISTORY_COLUMNS)
+    hist_arr = d["history"]
+    if (
+        hist_arr.dtype.kind != "f"
+        or hist_arr.shape != (gen, n_cols)
+        or not np.isfinite(hist_arr[:, :3]).all()
+        or np.isinf(hist_arr[:, 3:]).any()
+    ):
+        raise WeightsError(
+            f"checkpoint {path}: 'history' must be real numbers of shape {(gen, n_cols)} "
+            f"(training columns finite, held-out columns finite or NaN), got {hist_arr.dtype} "
+            f"{hist_arr.shape}"
+        )
+    hist = hist_arr.astype(np.float64)
     best = real("best_genome", (cfg.genome_length,))
     raw_best = d["best_fitness"]
     if (
@@ -407,20 +487,24 @@ def load_checkpoint(path: Path, cfg: EvolutionConfig) -> EvolutionState:
     ):
         raise WeightsError(f"checkpoint {path}: 'best_fitness' must be a number, got {raw_best!r}")
     best_fitness = float(raw_best)  # -inf before the first generation is scored
+    raw_ho = d["best_held_out"]
+    if raw_ho.shape != () or raw_ho.dtype.kind != "f" or np.isnan(raw_ho) or raw_ho == np.inf:
+        raise WeightsError(f"checkpoint {path}: 'best_held_out' must be a number, got {raw_ho!r}")
     try:
         rng_state = json.loads(str(d["rng_state"]))
         np.random.PCG64(0).state = rng_state  # refuses a malformed state (the GA's generator)
     except (ValueError, TypeError, KeyError) as exc:
         raise WeightsError(f"checkpoint {path}: unreadable generator state ({exc})") from None
-    return EvolutionState(gen, pop, rng_state, best, best_fitness, hist)
+    return EvolutionState(gen, pop, rng_state, best, best_fitness, hist, float(raw_ho))
 
 
 def write_history(path: Path, history: np.ndarray) -> None:
+    """One row per generation, the columns of :data:`HISTORY_COLUMNS`; empty = not measured."""
     with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["generation", "best", "mean", "worst"])
-        for g, (b, m, lo) in enumerate(history):
-            w.writerow([g, repr(float(b)), repr(float(m)), repr(float(lo))])
+        w.writerow(["generation", *HISTORY_COLUMNS])
+        for g, row in enumerate(history):
+            w.writerow([g, *("" if math.isnan(v) else repr(float(v)) for v in row)])
 
 
 def evolve(
@@ -433,6 +517,15 @@ def evolve(
 ) -> EvolutionState:
     """Run the GA, checkpointing into ``out``; ``resume`` continues from the last checkpoint.
 
+    The best-so-far genome: with ``starts = "fixed"`` (the paper) the genome of the
+    highest training fitness over all generations (the first on ties); with
+    ``starts = "redraw"`` training fitnesses of different generations were measured
+    on different starts, so it is the generation-best genome of the highest held-out
+    fitness over the generations where held-out fitness is measured (the earliest on
+    ties), or, with ``held_out_every = 0``, the last generation's best genome.
+    Held-out fitness never feeds back into selection, so it leaves the GA's random
+    stream and population untouched.
+
     ``stop_after`` stops (after checkpointing) once that many generations are done,
     as an interruption would; tests use it.
     """
@@ -440,6 +533,7 @@ def evolve(
 
     ckpt = out / "checkpoint.npz"
     evaluator = FitnessEvaluator(cfg)
+    held_eval = FitnessEvaluator(cfg, ga_held_out_starts(cfg)) if cfg.held_out_every else None
     if resume:
         if not ckpt.exists():
             raise WeightsError(
@@ -457,11 +551,17 @@ def evolve(
         rng = np.random.default_rng(ss)
         pop = rng.uniform(-cfg.init_range, cfg.init_range, (cfg.population, cfg.genome_length))
         state = EvolutionState(
-            0, pop, dict(rng.bit_generator.state), pop[0].copy(), -math.inf, np.zeros((0, 3))
+            0,
+            pop,
+            dict(rng.bit_generator.state),
+            pop[0].copy(),
+            -math.inf,
+            np.zeros((0, len(HISTORY_COLUMNS))),
         )
     out.mkdir(parents=True, exist_ok=True)  # only now: a refused run leaves no folder behind
     history = list(state.history)
     pop, best_g, best_f = state.population, state.best_genome, state.best_fitness
+    best_ho = state.best_held_out
     bar = tqdm(
         total=cfg.generations,
         initial=state.generation,
@@ -471,12 +571,41 @@ def evolve(
     )
     t0 = time.perf_counter()
     gen = state.generation
+    redraw = cfg.starts == "redraw"
+    nan = math.nan
+
+    def held(genome: np.ndarray) -> float:
+        assert held_eval is not None
+        return float(held_eval(genome[None, :])[0])
+
+    def snapshot() -> EvolutionState:
+        hist = np.asarray(history, dtype=np.float64).reshape(-1, len(HISTORY_COLUMNS))
+        return EvolutionState(
+            gen, pop, dict(rng.bit_generator.state), best_g, best_f, hist, best_ho
+        )
+
     while gen < cfg.generations:
+        if redraw:
+            evaluator.starts = redrawn_starts(cfg, gen)
         fit = evaluator(pop)
         i = int(np.argmax(fit))
-        if fit[i] > best_f:
-            best_f, best_g = float(fit[i]), pop[i].copy()
-        history.append((float(fit.max()), float(fit.mean()), float(fit.min())))
+        measure = held_eval is not None and gen % cfg.held_out_every == 0
+        ho_gen = ho_so_far = nan
+        if not redraw:
+            if fit[i] > best_f:
+                best_f, best_g = float(fit[i]), pop[i].copy()
+            if measure:
+                ho_gen = held(pop[i])
+                ho_so_far = ho_gen if np.array_equal(best_g, pop[i]) else held(best_g)
+                best_ho = ho_so_far
+        elif measure:
+            ho_gen = held(pop[i])
+            if ho_gen > best_ho:
+                best_ho, best_f, best_g = ho_gen, float(fit[i]), pop[i].copy()
+            ho_so_far = best_ho
+        elif held_eval is None:
+            best_f, best_g = float(fit[i]), pop[i].copy()  # the last generation's best
+        history.append((float(fit.max()), float(fit.mean()), float(fit.min()), ho_gen, ho_so_far))
         if on_generation is not None:
             on_generation(gen, fit)
         pop = next_generation(pop, fit, cfg, rng)
@@ -486,26 +615,27 @@ def evolve(
             bar.set_postfix(best=f"{best_f:.4f}", mean=f"{history[-1][1]:.4f}")
         stopping = stop_after is not None and gen >= stop_after
         if gen % cfg.checkpoint_every == 0 or gen == cfg.generations or stopping:
-            state = EvolutionState(
-                gen, pop, dict(rng.bit_generator.state), best_g, best_f, np.asarray(history)
-            )
+            state = snapshot()
             _save_checkpoint(ckpt, cfg, state)
             write_history(out / "history.csv", state.history)
         if stopping:
             break
     bar.close()
-    state = EvolutionState(
-        gen, pop, dict(rng.bit_generator.state), best_g, best_f, np.asarray(history)
-    )
+    state = snapshot()
     if gen == cfg.generations:
-        meta = {
+        meta: dict[str, Any] = {
             "fitness": best_f,
             "generations": cfg.generations,
             "population": cfg.population,
             "seed": cfg.seed,
             "map": cfg.map,
             "digest": cfg.digest,
+            "episodes": cfg.episodes,
+            "starts": cfg.starts,
             "seconds_this_session": round(time.perf_counter() - t0, 1),
         }
+        if held_eval is not None:
+            meta["held_out_fitness"] = held(best_g)
+            meta["held_out_starts"] = cfg.held_out_starts
         save_genome(out / "best_genome.npz", best_g, cfg.hidden_layers, meta)
     return state

@@ -164,14 +164,24 @@ def _cmd_evolve(args: argparse.Namespace) -> int:
         seed=args.seed,
         hidden_layers=hidden,
         checkpoint_every=args.checkpoint_every,
+        episodes=args.episodes,
+        starts=args.starts,
+        held_out_every=args.held_out_every,
+        held_out_starts=args.held_out_starts,
     )
     out = Path(args.out)
     _check_writable(out / "checkpoint.npz")
     t0 = time.perf_counter()
     state = evolve(cfg, out, resume=args.resume)
+    held = (
+        f", held-out {state.best_held_out:.4f} on {cfg.held_out_starts} starts"
+        if state.best_held_out > -float("inf")
+        else ""
+    )
     print(
         f"generation {state.generation}/{cfg.generations}: best fitness {state.best_fitness:.4f} "
-        f"(mean reward per step); {time.perf_counter() - t0:.1f} s; wrote {out}/best_genome.npz, history.csv"
+        f"(mean reward per step){held}; {time.perf_counter() - t0:.1f} s; "
+        f"wrote {out}/best_genome.npz, history.csv"
     )
     return 0
 
@@ -186,15 +196,19 @@ def _cmd_assess(args: argparse.Namespace) -> int:
     if args.out:
         _check_writable(Path(args.out))
     res = genome_summary(path, n=args.starts)
-    print(f"{'prey':24s} {'fitness':>9s} {'fear/step':>10s} {'escaped':>8s} {'steps':>6s}")
+    episodes = res["meta"].get("episodes", 28)
+    print(f"{'prey':34s} {'fitness':>9s} {'fear/step':>10s} {'escaped':>8s} {'steps':>6s}")
     for name in ("pavlovian_training", "pavlovian", "heuristic", "random"):
+        if name not in res:  # redrawn training starts: no one list to replay
+            continue
         r = res[name]
         label = {
-            "pavlovian_training": "net, 28 training starts",
+            "pavlovian_training": f"net, its {episodes} training starts",
             "pavlovian": f"net, {args.starts} held-out",
+            "heuristic": "heuristic (upper ref.: exact tiles)",
         }.get(name, name)
         print(
-            f"{label:24s} {r['fitness']:9.4f} {r['mean_fear_per_step']:10.3f} "
+            f"{label:34s} {r['fitness']:9.4f} {r['mean_fear_per_step']:10.3f} "
             f"{r['escape_rate']:8.1%} {r['mean_steps']:6.1f}"
         )
     if args.out:
@@ -394,6 +408,30 @@ def build_parser() -> argparse.ArgumentParser:
         type=_int_in(1, 10**7),
         default=250,
         help="generations between checkpoints",
+    )
+    p_evo.add_argument(
+        "--episodes",
+        type=_int_in(1, 10**6),
+        default=28,
+        help="training starts per genome (paper: 28)",
+    )
+    p_evo.add_argument(
+        "--starts",
+        choices=("fixed", "redraw"),
+        default="fixed",
+        help="fixed: drawn once and kept (paper); redraw: new starts every generation",
+    )
+    p_evo.add_argument(
+        "--held-out-every",
+        type=_int_in(0, 10**7),
+        default=100,
+        help="generations between held-out measurements (0: none)",
+    )
+    p_evo.add_argument(
+        "--held-out-starts",
+        type=_int_in(1, 10**6),
+        default=200,
+        help="held-out starts the GA measures on (a seed stream of their own)",
     )
     p_evo.add_argument(
         "--resume", action="store_true", help="continue from the checkpoint in --out"

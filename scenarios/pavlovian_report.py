@@ -1,10 +1,15 @@
 """How good is an evolved Pavlovian net? Held-out starts, baselines, the fitness curve, depth.
 
 * :func:`held_out` plays the net, a random prey and the hand-written heuristic on
-  the same held-out starts (not the GA's 28 training starts), episodes of the GA's
-  length, and reports the GA's fitness (mean reward over all 80 step slots, slots
-  after an escape count 0) and the mean fear per step actually played.
-* :func:`plot_history` draws the GA's convergence like the left panel of Fig. 3.
+  the same held-out starts (``SeedSequence([seed, 1000])``: neither the GA's
+  training starts nor the held-out starts the GA itself measures on), episodes of
+  the GA's length, and reports the GA's fitness (mean reward over all 80 step
+  slots, slots after an escape count 0) and the mean fear per step actually played.
+  The heuristic is an upper reference, not a peer of the net: it reads the exact
+  tiles and simulates each move with the world's own rules, while the net sees the
+  27 category bits of its 3x3 neighbourhood.
+* :func:`plot_history` draws the GA's convergence like the left panel of Fig. 3,
+  with the held-out fitness the GA records beside the training fitness.
 * :func:`depth_study` evolves nets without a hidden layer, with the default one and
   with two, at one scale, and compares them on training and held-out starts (the
   paper's two side remarks at the end of Sec. III-B).
@@ -13,6 +18,7 @@
 from __future__ import annotations
 
 import csv
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -20,7 +26,13 @@ from typing import Any
 import numpy as np
 
 from controllers.base import Controller, RandomController
-from controllers.evolution import EvolutionConfig, FitnessEvaluator, evaluation_starts, evolve
+from controllers.evolution import (
+    HISTORY_COLUMNS,
+    EvolutionConfig,
+    FitnessEvaluator,
+    evaluation_starts,
+    evolve,
+)
 from controllers.heuristic import EscapeHeuristic
 from controllers.pavlovian import PavlovianNet, WeightsError, load_genome
 from robotsim.files import atomic_path
@@ -70,29 +82,51 @@ def held_out(
         "random": play(RandomController(np.random.default_rng(cfg.seed + 7)), world, starts),
         "heuristic": play(EscapeHeuristic(world), world, starts),
     }
-    out["pavlovian_training"] = play(net, world, evaluation_starts(cfg))
+    if cfg.starts == "fixed":  # redrawn starts have no one training list to replay
+        out["pavlovian_training"] = play(net, world, evaluation_starts(cfg))
     return out
 
 
 def read_history(path: Path) -> np.ndarray:
+    """A GA ``history.csv`` as ``(rows, 6)``: generation, then :data:`HISTORY_COLUMNS`.
+
+    Held-out columns are NaN where not measured (or absent, in an older file).
+    """
+
+    def num(text: str | None) -> float:
+        return float(text) if text else math.nan
+
     with path.open() as fh:
         rows = list(csv.DictReader(fh))
-    return np.array([[float(r["best"]), float(r["mean"]), float(r["worst"])] for r in rows])
+    return np.array(
+        [[float(r["generation"]), *(num(r.get(c)) for c in HISTORY_COLUMNS)] for r in rows]
+    ).reshape(-1, 1 + len(HISTORY_COLUMNS))
 
 
 def plot_history(
     history: np.ndarray, out: Path, title: str = "Pavlovian module (neuroevolution)"
 ) -> None:
-    """Fitness per generation (best and population mean), like the left panel of Fig. 3."""
+    """Fitness per generation, like the left panel of Fig. 3, with held-out fitness beside it.
+
+    ``history``: rows of :func:`read_history` (generation first) or of
+    :attr:`~controllers.evolution.EvolutionState.history` (one row per generation).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    if history.shape[1] == 1 + len(HISTORY_COLUMNS):
+        gens, cols = history[:, 0], history[:, 1:]
+    else:
+        gens, cols = np.arange(len(history)), history
     fig, ax = plt.subplots(figsize=(4.2, 3.2), dpi=110)
-    gens = np.arange(len(history))
-    ax.plot(gens, history[:, 1], color="#9ecae1", lw=1.0, label="population mean")
-    ax.plot(gens, history[:, 0], color="#08519c", lw=1.2, label="best")
+    ax.plot(gens, cols[:, 1], color="#9ecae1", lw=1.0, label="population mean (training)")
+    ax.plot(gens, cols[:, 0], color="#08519c", lw=1.2, label="best (training)")
+    if cols.shape[1] > 3:
+        m = ~np.isnan(cols[:, 3])
+        if m.any():
+            ax.plot(gens[m], cols[m, 3], color="#d94801", lw=1.2, label="best, held-out starts")
     ax.set_xlabel("generation")
     ax.set_ylabel("fitness (mean reward per step)")
     ax.set_title(title, fontsize=10)
@@ -144,9 +178,19 @@ def genome_summary(path: Path, n: int = 1000) -> dict[str, Any]:
         raise WeightsError(f"{path}: its meta names map {map_name!r}, not a built-in map")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise WeightsError(f"{path}: its meta seed must be a non-negative integer, got {seed!r}")
-    cfg = EvolutionConfig(hidden_layers=hidden, seed=seed, map=map_name)
+    episodes, starts = meta.get("episodes", 28), meta.get("starts", "fixed")
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or not 1 <= episodes <= 10**6:
+        raise WeightsError(
+            f"{path}: its meta episodes must be an integer in 1..10^6, got {episodes!r}"
+        )
+    if starts not in ("fixed", "redraw"):
+        raise WeightsError(f"{path}: its meta starts must be 'fixed' or 'redraw', got {starts!r}")
+    cfg = EvolutionConfig(
+        hidden_layers=hidden, seed=seed, map=map_name, episodes=episodes, starts=starts
+    )
     res = held_out(genome, hidden, cfg, n)
     res["meta"] = meta
-    fit = FitnessEvaluator(cfg)(genome[None, :])[0]
-    res["check"] = {"training_fitness_recomputed": float(fit)}
+    if cfg.starts == "fixed":
+        fit = FitnessEvaluator(cfg)(genome[None, :])[0]
+        res["check"] = {"training_fitness_recomputed": float(fit)}
     return res

@@ -45,9 +45,24 @@ def parse_only(only: str | None) -> list[str]:
 
 
 def shipped_evolution_history() -> np.ndarray:
+    """The shipped paper-scale GA run, ``(rows, 5)``; one row per 10th generation, and the last.
+
+    Columns: 0 best, 1 mean, 2 worst training fitness of the generation; 3 held-out
+    fitness of the generation's best genome, 4 held-out fitness of the best-so-far
+    genome (both on the GA's 200 held-out starts, every 100th generation; NaN on the
+    other rows). Row ``i`` is generation ``10 * i`` except the last (generation
+    14999). The columns are those of ``EvolutionState.history``, which has a row
+    for every generation.
+    """
     text = (resources.files("controllers") / "weights" / "evolution_history.csv").read_text()
-    rows = [line.split(",") for line in text.strip().splitlines()[1:]]
-    return np.array([[float(r[1]), float(r[2]), float(r[3])] for r in rows])
+    lines = text.strip().splitlines()
+    header = lines[0].split(",")
+    names = ("best", "mean", "worst", "held_out_best", "held_out_best_so_far")
+    cols = [header.index(n) if n in header else -1 for n in names]
+    rows = [line.split(",") for line in lines[1:]]
+    return np.array(
+        [[float(r[c]) if c >= 0 and r[c] else np.nan for c in cols] for r in rows]
+    ).reshape(-1, len(names))
 
 
 def check_manifest(out: Path, configs: dict[str, ExperimentConfig], quick: bool) -> None:
@@ -134,6 +149,7 @@ def _reproduce(
         if missing:
             print(f"{stem}: some runs failed; its analysis is skipped")
             continue
+        first = len(outcomes)
         if cfg.kind == "convergence":
             outcomes.append(analyse_convergence(cfg, results, out, evolution))
         elif cfg.kind == "comparison":
@@ -146,6 +162,7 @@ def _reproduce(
             outcomes.append(analyse_shares(cfg, results, out))
         elif cfg.kind == "ocd":
             outcomes.append(analyse_ocd(cfg, results, out))
+        add_mechanism(stem, cfg, results, outcomes[first:], out)
     if "fig6" not in names:
         outcomes = [o for o in outcomes if o.name != "fig6"]
     video_name = None
@@ -173,6 +190,34 @@ def _reproduce(
     return outcomes
 
 
+def add_mechanism(
+    stem: str, cfg: ExperimentConfig, results: dict[str, list[dict[str, np.ndarray]]],
+    outcomes: list[Outcome], out: Path,
+) -> None:  # fmt: skip
+    """The cap note for every outcome of ``stem``; for Figs. 4 and 7 the mechanism figure."""
+    from scenarios.mechanism import fig4_mechanism, fig7_mechanism
+    from scenarios.paper import _brain, cap_note
+
+    note = cap_note(cfg, results)
+    for o in outcomes:
+        o.notes.append(note)
+    by_systems = {frozenset(a.systems): a for a in cfg.arms}
+    arbitrator = _brain(cfg.arms[0]).arbitrator
+    target = next((o for o in outcomes if o.name == stem), None)
+    if target is None:
+        return
+    if stem == "fig4" and frozenset({"pav", "mf"}) in by_systems:
+        arm = by_systems[frozenset({"pav", "mf"})]
+        target.mechanism, target.mechanism_notes = fig4_mechanism(arbitrator, results[arm.name], out)
+    if stem == "fig7":
+        three = by_systems.get(frozenset({"pav", "mf", "mb"}))
+        alone = by_systems.get(frozenset({"mf"}))
+        if three is not None:
+            target.mechanism, target.mechanism_notes = fig7_mechanism(
+                arbitrator, results[three.name], results[alone.name] if alone else [], out
+            )
+
+
 def _sample_video(out: Path, quick: bool, progress: bool) -> str | None:
     from robotsim.video import is_valid_video
     from scenarios.video import VideoConfig, make_video
@@ -196,7 +241,8 @@ def _save_outcomes(
 ) -> None:
     data = {"meta": meta, "video": video, "outcomes": [
         {"name": o.name, "title": o.title, "claim": o.claim, "figure": o.figure, "csv": o.csv, "table": o.table,
-         "notes": o.notes, "checks": [c.__dict__ for c in o.checks]} for o in outcomes]}  # fmt: skip
+         "notes": o.notes, "checks": [c.__dict__ for c in o.checks], "mechanism": o.mechanism,
+         "mechanism_notes": o.mechanism_notes} for o in outcomes]}  # fmt: skip
     write_text_atomic(out / "outcomes.json", json.dumps(data, indent=1, default=float))
 
 
@@ -217,6 +263,8 @@ def refresh_report(out: Path) -> Path:
             d["csv"],
             d["table"],
             d["notes"],
+            d.get("mechanism", ""),
+            d.get("mechanism_notes", []),
         )
         outcomes.append(o)
     return write_report(out, outcomes, data["meta"], data["video"])
