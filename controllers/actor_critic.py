@@ -12,13 +12,14 @@ the fused training engine, so both give the same numbers.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numba
 import numpy as np
 
 from controllers.base import Transition
 from robotsim.areas import N_ACTIONS, N_STATES
-from robotsim.config import check_range
+from robotsim.config import ConfigError, check_range
 from robotsim.percept import Percept
 
 
@@ -34,12 +35,22 @@ class ActorCriticConfig:
     """Discount factor (Eq. 1)."""
     epsilon: float = 0.1
     """Probability of a random action (epsilon-greedy actor)."""
+    terminal_value: Literal["zero", "bootstrap"] = "zero"
+    """The critic's value of the state after an escape: ``zero`` (an escape ends the
+    episode, V(terminal) = 0, the usual episodic TD) or ``bootstrap`` (the paper only
+    says "a new episode was started": the state seen at the escape is bootstrapped as
+    if the task went on)."""
 
     def __post_init__(self) -> None:
         check_range(self, "alpha", 0.0, 1.0)
         check_range(self, "beta", 0.0, 1.0)
         check_range(self, "gamma", 0.0, 1.0)
         check_range(self, "epsilon", 0.0, 1.0)
+        if self.terminal_value not in ("zero", "bootstrap"):
+            raise ConfigError(
+                "ActorCriticConfig.terminal_value must be 'zero' or 'bootstrap', got "
+                f"{self.terminal_value!r}"
+            )
 
 
 @numba.njit(cache=True)
@@ -121,7 +132,14 @@ class ActorCritic:
         """Eq. 1 for ``transition`` (no update)."""
         p, nxt = transition.percept, transition.next_percept
         return float(
-            td_error(self.v, p.state, nxt.reward, nxt.state, nxt.terminated, self.config.gamma)
+            td_error(
+                self.v,
+                p.state,
+                nxt.reward,
+                nxt.state,
+                nxt.terminated and self.config.terminal_value == "zero",
+                self.config.gamma,
+            )
         )
 
     def observe(self, transition: Transition) -> float:

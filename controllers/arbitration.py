@@ -24,6 +24,7 @@ systems present are kept; the last system left takes the ``else``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import Literal
@@ -71,6 +72,17 @@ class ArbitratorConfig:
     Fig. 7); ``literal``: kappa_modb_neg < d_neg as printed in Eq. 5."""
     reset_filters: bool = False
     """Reset both filters to 0 at the start of each episode (default: carry over)."""
+    pavlovian_gate: Literal["paper", "fear_only"] = "paper"
+    """``paper``: Eq. 5's test, d_neg < kappa_pav_dneg and last reward < kappa_pav_r;
+    ``fear_only`` (not the paper's): the reward test alone. With V initialised to 0,
+    delta = r >= -5 early on, so the filtered d_neg cannot reach kappa_pav_dneg = -7
+    until the critic has learned; this reading shows what the evolved net does when
+    fear alone lets it act."""
+
+    @property
+    def pav_dneg_threshold(self) -> float:
+        """The d_neg threshold the Pavlovian test uses (+inf: no d_neg test)."""
+        return math.inf if self.pavlovian_gate == "fear_only" else self.kappa_pav_dneg
 
     def __post_init__(self) -> None:
         check_range(self, "rho", 0.0, 1.0)
@@ -79,6 +91,11 @@ class ArbitratorConfig:
         if self.second_test not in ("below", "literal"):
             raise ConfigError(
                 f"ArbitratorConfig.second_test must be 'below' or 'literal', got {self.second_test!r}"
+            )
+        if self.pavlovian_gate not in ("paper", "fear_only"):
+            raise ConfigError(
+                "ArbitratorConfig.pavlovian_gate must be 'paper' or 'fear_only', got "
+                f"{self.pavlovian_gate!r}"
             )
         if not self.kappa_pav_dneg < self.kappa_modb_neg:
             raise ConfigError(
@@ -142,7 +159,7 @@ class PaperArbitrator:
         c = self.config
         return System(
             choose(
-                *self._flags, self.d_pos, self.d_neg, last_reward, c.kappa_pav_dneg, c.kappa_pav_r,
+                *self._flags, self.d_pos, self.d_neg, last_reward, c.pav_dneg_threshold, c.kappa_pav_r,
                 c.kappa_modb_neg, c.kappa_modb_pos, self._literal,
             )
         )  # fmt: skip

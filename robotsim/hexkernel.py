@@ -84,7 +84,7 @@ def make_kernel(config: WorldConfig, tables: WorldTables | None = None) -> HexKe
         centres=np.ascontiguousarray(grid.centres, dtype=np.float64),
         target=np.asarray(t.py_target, dtype=np.int32),
         levels=np.asarray(config.reward_levels, dtype=np.float64),
-        start_prey=t.start_prey.astype(np.int64),
+        start_prey=t.start_prey_for(config.start_sampling).astype(np.int64),
         start_ptr=ptr,
         start_idx=cols.astype(np.int64),
         escape=float(config.escape_distance * grid.side),

@@ -68,6 +68,10 @@ class WorldConfig:
     predator_wins_area: bool = False
     """When an area is both >= 20% obstacle and holds the predator: ``False`` (the
     paper's order) calls it ``obstacle``, ``True`` calls it ``predator``."""
+    start_sampling: Literal["prey_first", "pairs"] = "prey_first"
+    """How a random start is drawn (Sec. III-A says only "a random (free) position"):
+    ``prey_first``, a uniform prey tile with a valid start, then a uniform predator
+    tile for it; ``pairs``, a uniform valid (prey, predator) pair."""
     reward: RewardMode = "fear"
     """``fear``: Sec. III-A; ``reversed``: sign flipped (the OCD test, Sec. IV);
     ``neutral``: always 0 (devaluation)."""
@@ -95,6 +99,11 @@ class WorldConfig:
         if self.schedule not in ("paper", "alternating"):
             raise ConfigError(
                 f"WorldConfig.schedule must be 'paper' or 'alternating', got {self.schedule!r}"
+            )
+        if self.start_sampling not in ("prey_first", "pairs"):
+            raise ConfigError(
+                "WorldConfig.start_sampling must be 'prey_first' or 'pairs', got "
+                f"{self.start_sampling!r}"
             )
         if self.reward not in ("fear", "reversed", "neutral"):
             raise ConfigError(
@@ -178,6 +187,17 @@ class WorldTables:
         ]
         nb = self.neighbourhood.reshape(A.N_AREAS * A.N_AREAS, A.NEIGHBOURHOOD_SIZE)
         self.py_neighbourhood = [nb[k] for k in range(len(nb))]
+
+    def start_prey_for(self, sampling: str) -> np.ndarray:
+        """The prey tiles a start draws uniformly from: each once (``prey_first``) or
+        once per valid predator tile (``pairs``: then a uniform predator tile for the
+        drawn prey makes the pair uniform)."""
+        if sampling == "prey_first":
+            return self.start_prey
+        if getattr(self, "_by_pair", None) is None:
+            counts = self.start_ok[self.start_prey].sum(axis=1)
+            self._by_pair = np.repeat(self.start_prey, counts)
+        return self._by_pair
 
     def __reduce__(self) -> tuple[Any, tuple[HexGrid, float, bool]]:
         # Pickled as its recipe (a world pickles in kilobytes, not tens of MB).
@@ -310,6 +330,7 @@ class HexWorld:
         self.grid = config.grid
         self.side = self.grid.side
         self.tables = world_tables(self.grid, config.start_max_distance, config.predator_wins_area)
+        self._start_pool = self.tables.start_prey_for(config.start_sampling)
         self._levels = config.reward_levels
         self._escape = config.escape_distance * self.side
         self._max_steps = config.max_steps
@@ -342,6 +363,7 @@ class HexWorld:
             "grid",
             "side",
             "tables",
+            "_start_pool",
             "_levels",
             "_escape",
             "_max_steps",
@@ -363,7 +385,8 @@ class HexWorld:
         """Start a new episode at a random valid start, or at ``start = (prey, predator)``."""
         t = self.tables
         if start is None:
-            prey = int(t.start_prey[self.rng.integers(len(t.start_prey))])
+            pool = self._start_pool
+            prey = int(pool[self.rng.integers(len(pool))])
             candidates = np.flatnonzero(t.start_ok[prey])
             predator = int(candidates[self.rng.integers(len(candidates))])
         else:
@@ -384,8 +407,9 @@ class HexWorld:
         """``n`` random valid starts as an ``(n, 2)`` array of (prey, predator) tiles."""
         out = np.empty((n, 2), dtype=np.int64)
         t = self.tables
+        pool = self._start_pool
         for i in range(n):
-            prey = int(t.start_prey[self.rng.integers(len(t.start_prey))])
+            prey = int(pool[self.rng.integers(len(pool))])
             cand = np.flatnonzero(t.start_ok[prey])
             out[i] = prey, cand[self.rng.integers(len(cand))]
         return out

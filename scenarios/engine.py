@@ -58,7 +58,7 @@ def _run(
     world_rng,
     ac_rng,
     mb_rng,
-    flags,  # (has_pav, has_mf, has_mb, literal, reset_filters, log_steps)
+    flags,  # (has_pav, has_mf, has_mb, literal, reset_filters, log_steps, terminal_zero)
     ac_params,  # (alpha, beta, gamma, epsilon)
     mb_params,  # (rollouts, horizon) ints
     mb_eps,  # (epsilon_m, epsilon_g, gamma_m)
@@ -86,7 +86,7 @@ def _run(
 ):
     """Play ``n_episodes`` (fewer when logging and the log would overflow: the episodes
     played are returned with the steps logged)."""
-    has_pav, has_mf, has_mb, literal, reset_filters, log_steps = flags
+    has_pav, has_mf, has_mb, literal, reset_filters, log_steps, terminal_zero = flags
     alpha, beta, gamma, epsilon = ac_params
     rollouts, horizon = mb_params
     eps_m, eps_g, gamma_m = mb_eps
@@ -165,7 +165,7 @@ def _run(
             r = K.reward_of(levels, word)
             s2 = K.state_of(tiles, prey, word)
             terminal = code == K.ESCAPED_DISTANCE or code == K.ESCAPED_HIDDEN
-            delta = td_error(v, s, r, s2, terminal, gamma)
+            delta = td_error(v, s, r, s2, terminal and terminal_zero, gamma)
             ac_update(v, pref, s, a, delta, alpha, beta, has_mf)
             if has_mb:
                 record(
@@ -252,6 +252,7 @@ def run_hex(
         a_cfg.second_test == "literal",
         a_cfg.reset_filters,
         log_steps,
+        ac.config.terminal_value == "zero",
     )
     filters = np.array([arb.d_pos, arb.d_neg])
     # The step log is filled in blocks of at most LOG_BLOCK steps (an episode never
@@ -276,7 +277,7 @@ def run_hex(
         n, played = _run(
             k, world_rng, ac.rng, agent.planner.rng if agent.planner is not None else ac.rng, flags,
             (acc.alpha, acc.beta, acc.gamma, acc.epsilon), mb_params, mb_eps,
-            (a_cfg.rho, a_cfg.kappa_pav_dneg, a_cfg.kappa_pav_r, a_cfg.kappa_modb_neg, a_cfg.kappa_modb_pos),
+            (a_cfg.rho, a_cfg.pav_dneg_threshold, a_cfg.kappa_pav_r, a_cfg.kappa_modb_neg, a_cfg.kappa_modb_pos),
             filters, ac.v, ac.pref, *mem, table, episodes - done, ep_steps[done:], ep_reward[done:],
             ep_reason[done:], ep_system[done:], *logs,
         )  # fmt: skip

@@ -80,10 +80,11 @@ def summarise(
     same_b = same.astype(bool)
     fear_low = reward < c.kappa_pav_r
     dneg_low = d_neg < c.kappa_pav_dneg
+    gate = (d_neg < c.pav_dneg_threshold) & fear_low
     out = {
         "d_neg": _bin_means(d_neg, b, n_bins),
         "d_pos": _bin_means(d_pos, b, n_bins),
-        "gate_pav": _bin_means((dneg_low & fear_low).astype(np.float64), b, n_bins),
+        "gate_pav": _bin_means(gate.astype(np.float64), b, n_bins),
         "dneg_below_pav": _bin_means(dneg_low.astype(np.float64), b, n_bins),
         "fear_below_pav": _bin_means(fear_low.astype(np.float64), b, n_bins),
         "dpos_above_mb": _bin_means((d_pos > c.kappa_modb_pos).astype(np.float64), b, n_bins),

@@ -90,6 +90,53 @@ def test_fused_engine_equals_objects_with_options() -> None:
     assert a.rows() == b.rows()
 
 
+@pytest.mark.parametrize(
+    "reading",
+    [
+        {"arbitrator": {"pavlovian_gate": "fear_only"}},
+        {"actor_critic": {"terminal_value": "bootstrap"}},
+        {"world": {"start_sampling": "pairs"}},
+    ],
+    ids=["fear-only gate", "bootstrapped escapes", "uniform start pairs"],
+)
+def test_fused_engine_equals_objects_under_each_reading(reading: dict[str, dict[str, str]]) -> None:
+    brain = BrainConfig(pavlovian=RANDOM_PAV)
+    for part in ("arbitrator", "actor_critic"):
+        if part in reading:
+            brain = dataclasses.replace(
+                brain, **{part: dataclasses.replace(getattr(brain, part), **reading[part])}
+            )
+    world = WorldConfig(max_steps=80, **reading.get("world", {}))
+    a = train(TrainConfig(world=world, brain=brain, episodes=150, seed=4), log_steps=True)
+    b = train(
+        TrainConfig(world=world, brain=brain, episodes=150, seed=4, engine="python"), log_steps=True
+    )
+    assert a.rows() == b.rows()
+    default = train(TrainConfig(world=WorldConfig(max_steps=80), brain=BrainConfig(pavlovian=RANDOM_PAV),
+                                episodes=150, seed=4), log_steps=True)  # fmt: skip
+    assert a.rows() != default.rows()  # the reading changes something
+    if "arbitrator" in reading:  # fear alone opens the gate early: the net acts
+        assert a.steps is not None and (a.steps.system[:2000] == 0).mean() > 0.05
+
+
+def test_uniform_pairs_weights_prey_tiles_by_their_predator_tiles() -> None:
+    from robotsim.hexworld import HexWorld
+
+    rng = np.random.default_rng(0)
+    world = HexWorld(WorldConfig(start_sampling="pairs"), rng)
+    t = world.tables
+    pool = t.start_prey_for("pairs")
+    counts = t.start_ok.sum(axis=1)
+    assert len(pool) == int(t.start_ok.sum())
+    assert np.array_equal(np.bincount(pool, minlength=t.n_tiles), counts)
+    starts = world.draw_starts(20000)
+    assert t.start_ok[starts[:, 0], starts[:, 1]].all()
+    # prey tiles with many valid predator tiles are drawn more often than under prey_first
+    busy = counts[starts[:, 0]].mean()
+    first = HexWorld(WorldConfig(), np.random.default_rng(0)).draw_starts(20000)
+    assert busy > counts[first[:, 0]].mean() * 1.02
+
+
 def test_chunking_does_not_change_results() -> None:
     c = cfg(("pav", "mf", "mb"), 300, seed=2)
     assert train(c, chunk=300).rows() == train(c, chunk=37).rows()

@@ -136,6 +136,8 @@ class PhysicsWorld:
         """Tiles where both robots fit (valid starts)."""
         ok = self.tables.start_ok & self.clear[:, None] & self.clear[None, :]
         self._start_prey = np.flatnonzero(ok.any(axis=1))
+        if len(self._start_prey) and self.config.start_sampling == "pairs":
+            self._start_prey = np.repeat(self._start_prey, ok[self._start_prey].sum(axis=1))
         if len(self._start_prey) == 0:
             radius = max(ph.prey.radius, ph.predator.radius)
             raise MapError(
