@@ -290,6 +290,28 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_readings(args: argparse.Namespace) -> int:
+    from scenarios.readings import parse_only, run_readings
+
+    out = Path(args.out)
+    _check_writable(out / "readings.json")
+    _check_address(args)
+    parse_only(args.only)  # an unknown name fails before any work
+    matrix = run_readings(out, quick=args.quick, only=args.only, backend=args.backend,
+                          address=args.address, workers=args.workers)  # fmt: skip
+    for r in matrix["readings"]:
+        cells = matrix["cells"][r["name"]]
+        held = [c for c in matrix["claims"] if cells.get(c, {}).get("holds")]
+        print(f"{r['name']:24s} holds: {', '.join(held) or 'none'}")
+    print(f"matrix: {out / 'readings.md'}, {out / 'readings.png'}")
+    if (out / "outcomes.json").exists():
+        from scenarios.reproduce import refresh_report
+
+        refresh_report(out)
+        print(f"report with the readings matrix: {out / 'report.html'}")
+    return 0
+
+
 def _cmd_check(args: argparse.Namespace) -> int:
     from scenarios.check import check
 
@@ -340,7 +362,9 @@ def _cmd_agreement(args: argparse.Namespace) -> int:
 
 def _check_address(args: argparse.Namespace) -> None:
     if args.address and args.backend != "ray":
-        raise ValueError(f"--address {args.address} needs --backend ray (the backend is {args.backend})")
+        raise ValueError(
+            f"--address {args.address} needs --backend ray (the backend is {args.backend})"
+        )
 
 
 def _check_writable(path: Path) -> None:
@@ -506,6 +530,30 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_paper.set_defaults(func=_cmd_paper)
 
+    p_read = sub.add_parser(
+        "readings",
+        help="which of the paper's claims hold under which reading of its ambiguities",
+        description="Reruns Figs. 3-8 and Table I under each reading of the README's 'paper vs "
+        "this implementation' table that can change a verdict (5 seeds per arm, paper scale) "
+        "and writes the claims x readings matrix: readings.md, .csv, .json, .png. Run it in "
+        "the folder of `robotsim paper` to reuse its runs and add the matrix to its report. "
+        "Example: robotsim readings --out results/paper",
+    )
+    p_read.add_argument("--quick", action="store_true",
+                        help="a smoke version of the same matrix (300 episodes, 2 seeds; about a minute)")  # fmt: skip
+    p_read.add_argument(
+        "--only", help="comma-separated reading names (the paper's is always included)"
+    )
+    p_read.add_argument(
+        "--backend", choices=["local", "ray"], default="local", help="where runs execute"
+    )
+    p_read.add_argument("--address", help="Ray cluster address (with --backend ray)")
+    p_read.add_argument("--workers", type=_WORKERS, help="worker processes (default: all cores)")
+    p_read.add_argument(
+        "--out", default="results/paper", help="output folder (reruns reuse finished runs)"
+    )
+    p_read.set_defaults(func=_cmd_readings)
+
     p_check = sub.add_parser("check", help="run a headless scenario suite with thresholds (CI)")
     p_check.add_argument(
         "suite",
@@ -597,6 +645,7 @@ def run() -> NoReturn:
     down: objects left half-built by the interrupt (a pymunk space, numba and torch
     state) were seen to crash or hang their finalizers at exit.
     """
+
     def _terminate(signum: int, frame: object) -> None:
         # kill / a job scheduler's SIGTERM: unwind like Ctrl-C so partial files are removed
         raise KeyboardInterrupt(f"signal {signum}")

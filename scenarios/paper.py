@@ -8,6 +8,7 @@ numbers it used. Nothing here is tuned to the paper's figures.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import hashlib
@@ -15,7 +16,7 @@ import itertools
 import json
 import math
 import re
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -273,6 +274,11 @@ class Outcome:
     """A figure of the signals behind the verdict (what the arbitrator saw)."""
     mechanism_notes: list[str] = field(default_factory=list)
     """Measured sentences about that figure."""
+    keys: list[dict[str, Any]] = field(default_factory=list)
+    """The verdict's key numbers: ``{"label", "mean", "low", "high"}`` (95% interval)."""
+
+    def key(self, label: str, ci: tuple[float, float, float]) -> None:
+        self.keys.append({"label": label, "mean": ci[0], "low": ci[1], "high": ci[2]})
 
     @property
     def holds(self) -> bool:
@@ -308,6 +314,22 @@ def cap_note(cfg: ExperimentConfig, results: dict[str, list[dict[str, np.ndarray
     return text
 
 
+#: False while only verdicts are wanted (the readings study): figures and CSV files are
+#: not written (see :func:`verdicts_only`).
+WRITE_FILES = True
+
+
+@contextlib.contextmanager
+def verdicts_only() -> Iterator[None]:
+    """Analyses inside this block compute their checks and key numbers but write nothing."""
+    global WRITE_FILES
+    old, WRITE_FILES = WRITE_FILES, False
+    try:
+        yield
+    finally:
+        WRITE_FILES = old
+
+
 def write_rows(
     path: Path,
     experiment: str,
@@ -317,7 +339,9 @@ def write_rows(
 ) -> list[list[Any]]:
     from robotsim.percept import Termination
 
-    rows = []
+    rows: list[list[Any]] = []
+    if not WRITE_FILES:
+        return rows
     for seed, r in zip(seeds, results, strict=True):
         shares = r["system_steps"] / np.maximum(r["steps"], 1)[:, None]
         fear = r["reward_sum"] / np.maximum(r["steps"], 1)
@@ -331,6 +355,8 @@ CSV_HEADER = ["experiment", "arm", *CSV_FIELDS]
 
 
 def save_csv(path: Path, rows: list[list[Any]]) -> None:
+    if not WRITE_FILES:
+        return
     with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(CSV_HEADER)
@@ -359,6 +385,9 @@ def _band(ax: Any, curves: np.ndarray, x0: int, colour: str, label: str) -> None
 
 
 def _save(fig: Any, path: Path) -> str:
+    if not WRITE_FILES:
+        _plt().close(fig)
+        return ""
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=120)
     _plt().close(fig)
@@ -375,20 +404,36 @@ def analyse_convergence(
     results: dict[str, list[dict[str, np.ndarray]]],
     out: Path,
     evolution: np.ndarray | None,
+    generations: np.ndarray | None = None,
 ) -> Outcome:
+    """Fig. 3. ``evolution``: the GA's history (columns best, mean, worst training
+    fitness, then held-out fitness of the generation's best and of the best so far,
+    NaN where not measured); ``generations``: the generation of each row (default:
+    one row per generation)."""
     plt = _plt()
     o = Outcome(cfg.name, cfg.title, cfg.claim)
     fig, axes = plt.subplots(1, 3, figsize=(10.5, 3.0))
     if evolution is not None and len(evolution):
-        g = np.arange(len(evolution))
+        g = np.arange(len(evolution)) if generations is None else np.asarray(generations)
         axes[0].plot(g, evolution[:, 1], color=LIGHT, lw=1, label="population mean")
-        axes[0].plot(g, evolution[:, 0], color=DARK, lw=1.2, label="best")
+        axes[0].plot(g, evolution[:, 0], color=DARK, lw=1.2, label="best (28 training starts)")
+        if evolution.shape[1] > 3 and np.isfinite(evolution[:, 3]).any():
+            ok = np.isfinite(evolution[:, 3])
+            axes[0].plot(g[ok], evolution[ok, 3], color="#e6550d", lw=1, marker=".", ms=2,
+                         label="the same genome, 200 held-out starts")  # fmt: skip
+            peak = int(np.nanargmax(np.where(ok, evolution[:, 3], np.nan)))
+            o.notes.append(
+                f"Generalisation of the evolved net (Fig. 3, left): the generation's best genome scores "
+                f"{evolution[-1, 0]:+.3f} on the GA's training starts and {evolution[ok, 3][-1]:+.3f} on "
+                f"200 held-out starts at the end; held-out fitness peaks at {evolution[peak, 3]:+.3f} "
+                f"in generation {int(g[peak])}. The training curve alone cannot show this gap."
+            )
         axes[0].set_xlabel("generation")
         axes[0].set_ylabel("fitness (mean reward per step)")
-        axes[0].legend(loc="lower right", fontsize=7)
-        n = len(evolution)
+        axes[0].legend(loc="lower right", fontsize=6)
+        n = int(g[-1]) + 1
         total = evolution[-1, 0] - evolution[0, 0]
-        late = evolution[-1, 0] - evolution[int(0.8 * n), 0]
+        late = evolution[-1, 0] - evolution[int(np.searchsorted(g, 0.8 * n)), 0]
         o.checks.append(Check(
             "the neuroevolution converges (best fitness rises, then flattens: < 10% of the gain in the last 20% of generations)",
             total > 0 and late <= 0.1 * total,
@@ -410,6 +455,7 @@ def analyse_convergence(
         mid = fear[:, int(0.7 * n) : int(0.8 * n)].mean(axis=1)
         late = mean_ci(fear[:, -n // 10 :].mean(axis=1) - mid)
         gain = last[0] - first[0]
+        o.key(f"{arm.name}: gain", mean_ci(fear[:, -n // 10 :].mean(axis=1) - fear[:, : n // 10].mean(axis=1)))
         o.checks.append(Check(
             f"{arm.name}: learning improves (last 10% of episodes better than the first 10%) and converges "
             "(the change from 70-80% to the last 10% is under a fifth of the gain)",
@@ -452,6 +498,8 @@ def analyse_comparison(
     early_n = min(1000, n)
     early = mean_ci(diff[:, :early_n].mean(axis=1))
     late = mean_ci(diff[:, -n // 5 :].mean(axis=1))
+    o.key("early", early)
+    o.key("late", late)
     o.checks.append(Check(
         f"early advantage: over the first {early_n} episodes {other.name} feels less fear per step than {base.name}",
         early[1] > 0,
@@ -486,6 +534,9 @@ def analyse_comparison(
                     "runs": len(diff),
                 }
             )
+        for r in table.table:
+            if r["e"] in (100, 300):
+                table.key(f"e={r['e']}", (r["ours"], r["ci_low"], r["ci_high"]))
         gains = [r["ours"] for r in table.table]
         lows = [r["ci_low"] for r in table.table]
         table.checks.append(Check(
@@ -505,6 +556,8 @@ def analyse_comparison(
 
 
 def write_table_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    if not WRITE_FILES:
+        return
     with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
@@ -543,6 +596,8 @@ def analyse_shares(
         late.append([(s[-k:] == c).mean() for c in range(3)])
     early_a, late_a = np.array(early), np.array(late)
     mf_gain = mean_ci(late_a[:, 1] - early_a[:, 1])
+    o.key("model-free share, last - first 10%", mf_gain)
+    o.key("model-free share, last 10%", mean_ci(late_a[:, 1]))
     o.checks.append(Check(
         "control passes to the model-free system: its share of steps grows from the first to the last 10% of steps, and ends above 50%",
         mf_gain[1] > 0 and late_a[:, 1].mean() > 0.5,
@@ -560,6 +615,8 @@ def analyse_shares(
         k = len(s) // 10
         rows.append([cfg.name, cfg.arms[0].name, seed, len(s), *(repr(float((s[:k] == c).mean())) for c in range(3)),
                      *(repr(float((s[-k:] == c).mean())) for c in range(3))])  # fmt: skip
+    if not WRITE_FILES:
+        return o
     with atomic_path(out / f"{cfg.name}.csv") as tmp, tmp.open("w", newline="") as fh:
         wr = csv.writer(fh)
         wr.writerow(
@@ -620,6 +677,7 @@ def analyse_ocd(
     before = {a: tte[a][:, max(0, n1 - 500) : n1].mean(axis=1) for a in tte}
     after = {a: tte[a][:, n1 : n1 + k].mean(axis=1) for a in tte}
     diff = mean_ci(after[healthy.name] - after[ocd.name])
+    o.key("healthy - OCD, steps", diff)
     o.checks.append(Check(
         f"after the reversal the healthy prey takes longer to escape than the OCD prey (first {k} reversed episodes)",
         diff[1] > 0,

@@ -136,6 +136,9 @@ def write_report(
                 for c in v["checks"]
             )
             parts.append(f"<ul>{items}</ul>")
+    readings = out / "readings.json"
+    if readings.exists():
+        parts.append(_readings_section(readings))
     if video:
         parts.append("<h2 id='video'>A sample escape (physics world, three systems)</h2>")
         parts.append(f"<video src='{_attr(video)}' controls muted playsinline width='640'></video>")
@@ -148,6 +151,39 @@ def write_report(
     path = out / "report.html"
     write_text_atomic(path, "\n".join(parts))
     return path
+
+
+def _readings_section(path: Path) -> str:
+    """The claims x readings matrix of ``robotsim readings`` (the paper's reading first)."""
+    import json
+
+    from scenarios.readings import KEY_MEANING, TITLES, cell_text, reading_title
+
+    m = json.loads(path.read_text())
+    head = "".join(f"<th>{html.escape(TITLES.get(c, c))}</th>" for c in m["claims"])
+    rows = []
+    for r in m["readings"]:
+        cells = m["cells"][r["name"]]
+        tds = "".join(
+            f"<td class='{'holds' if cells.get(c, {}).get('holds') else 'fails'}'>"
+            f"{html.escape(cell_text(cells.get(c)))}</td>"
+            for c in m["claims"]
+        )
+        label = html.escape(reading_title(r))
+        rows.append(f"<tr><td title='{_attr(r['label'])}'>{label}</td>{tds}</tr>")
+    meaning = "".join(
+        f"<li>{html.escape(TITLES.get(c, c))}: {html.escape(KEY_MEANING[c])}</li>" for c in m["claims"]
+    )
+    meta = "; ".join(f"{k}: {v}" for k, v in m.get("meta", {}).items())
+    return (
+        "<h2 id='readings'>Which claims hold under which reading of the paper</h2>"
+        "<p>Each row reruns every experiment with one ambiguity of the paper read another way "
+        "(the README's 'paper vs this implementation' table); the same verdict code as above. "
+        f"{html.escape(meta)}</p>"
+        "<p><img src='readings.png' alt='claims x readings'></p>"
+        f"<table class='summary'><tr><th>reading</th>{head}</tr>{''.join(rows)}</table>"
+        f"<p>Key numbers (mean and 95% interval over seeds):</p><ul>{meaning}</ul>"
+    )
 
 
 def _attr(text: object) -> str:

@@ -6,6 +6,7 @@ import json
 import os
 import platform
 import time
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -27,7 +28,7 @@ from scenarios.paper import (
     load_experiment,
     sweep_arms,
 )
-from scenarios.runner import RunStore, run_all
+from scenarios.runner import RunSpec, RunStore, run_all
 
 
 def parse_only(only: str | None) -> list[str]:
@@ -63,6 +64,12 @@ def shipped_evolution_history() -> np.ndarray:
     return np.array(
         [[float(r[c]) if c >= 0 and r[c] else np.nan for c in cols] for r in rows]
     ).reshape(-1, len(names))
+
+
+def shipped_evolution_generations() -> np.ndarray:
+    """The generation of each row of :func:`shipped_evolution_history`."""
+    text = (resources.files("controllers") / "weights" / "evolution_history.csv").read_text()
+    return np.array([int(line.split(",")[0]) for line in text.strip().splitlines()[1:]])
 
 
 def check_manifest(out: Path, configs: dict[str, ExperimentConfig], quick: bool) -> None:
@@ -135,36 +142,8 @@ def _reproduce(
             resume=(out / "evolution" / "checkpoint.npz").exists(),
             progress=progress,
         ).history
-    outcomes: list[Outcome] = []
-    for stem, cfg in configs.items():
-        results: dict[str, list[dict[str, np.ndarray]]] = {}
-        missing = False
-        for arm in (*cfg.arms, *sweep_arms(cfg)):
-            seeds = range(cfg.sweep_seeds) if arm not in cfg.arms else range(cfg.seeds)
-            arm_runs = arm_specs(cfg, arm, seeds)
-            if not all(store.has(s) for s in arm_runs):
-                missing = True
-                continue
-            results[arm.name] = [store.load(s) for s in arm_runs]
-        if missing:
-            print(f"{stem}: some runs failed; its analysis is skipped")
-            continue
-        first = len(outcomes)
-        if cfg.kind == "convergence":
-            outcomes.append(analyse_convergence(cfg, results, out, evolution))
-        elif cfg.kind == "comparison":
-            o, table = analyse_comparison(cfg, results, out)
-            if stem in names or stem != "fig6" or "fig6" in names:
-                outcomes.append(o)
-            if table is not None and "table1" in names:
-                outcomes.append(table)
-        elif cfg.kind == "shares":
-            outcomes.append(analyse_shares(cfg, results, out))
-        elif cfg.kind == "ocd":
-            outcomes.append(analyse_ocd(cfg, results, out))
-        add_mechanism(stem, cfg, results, outcomes[first:], out)
-    if "fig6" not in names:
-        outcomes = [o for o in outcomes if o.name != "fig6"]
+    outcomes = analyse_all(configs, names, store, out, evolution,
+                           generations=None if evolve else shipped_evolution_generations())  # fmt: skip
     video_name = None
     if video:
         video_name = _sample_video(out, quick, progress)
@@ -218,6 +197,49 @@ def add_mechanism(
             )
 
 
+def analyse_all(
+    configs: dict[str, ExperimentConfig], names: list[str], store: RunStore, out: Path,
+    evolution: np.ndarray | None, transform: Callable[[RunSpec], RunSpec] | None = None,
+    quiet: bool = False, generations: np.ndarray | None = None,
+) -> list[Outcome]:  # fmt: skip
+    """Every asked-for outcome from the stored runs (``transform``: how each run spec is
+    changed, e.g. by a reading of the paper)."""
+    outcomes: list[Outcome] = []
+    for stem, cfg in configs.items():
+        results: dict[str, list[dict[str, np.ndarray]]] = {}
+        missing = False
+        for arm in (*cfg.arms, *sweep_arms(cfg)):
+            seeds = range(cfg.sweep_seeds) if arm not in cfg.arms else range(cfg.seeds)
+            arm_runs = arm_specs(cfg, arm, seeds)
+            if transform is not None:
+                arm_runs = [transform(r) for r in arm_runs]
+            if not all(store.has(s) for s in arm_runs):
+                missing = True
+                continue
+            results[arm.name] = [store.load(s) for s in arm_runs]
+        if missing:
+            if not quiet:
+                print(f"{stem}: some runs failed; its analysis is skipped")
+            continue
+        first = len(outcomes)
+        if cfg.kind == "convergence":
+            outcomes.append(analyse_convergence(cfg, results, out, evolution, generations))
+        elif cfg.kind == "comparison":
+            o, table = analyse_comparison(cfg, results, out)
+            if stem in names or stem != "fig6" or "fig6" in names:
+                outcomes.append(o)
+            if table is not None and "table1" in names:
+                outcomes.append(table)
+        elif cfg.kind == "shares":
+            outcomes.append(analyse_shares(cfg, results, out))
+        elif cfg.kind == "ocd":
+            outcomes.append(analyse_ocd(cfg, results, out))
+        add_mechanism(stem, cfg, results, outcomes[first:], out)
+    if "fig6" not in names:
+        outcomes = [o for o in outcomes if o.name != "fig6"]
+    return outcomes
+
+
 def _sample_video(out: Path, quick: bool, progress: bool) -> str | None:
     from robotsim.video import is_valid_video
     from scenarios.video import VideoConfig, make_video
@@ -242,7 +264,7 @@ def _save_outcomes(
     data = {"meta": meta, "video": video, "outcomes": [
         {"name": o.name, "title": o.title, "claim": o.claim, "figure": o.figure, "csv": o.csv, "table": o.table,
          "notes": o.notes, "checks": [c.__dict__ for c in o.checks], "mechanism": o.mechanism,
-         "mechanism_notes": o.mechanism_notes} for o in outcomes]}  # fmt: skip
+         "mechanism_notes": o.mechanism_notes, "keys": o.keys} for o in outcomes]}  # fmt: skip
     write_text_atomic(out / "outcomes.json", json.dumps(data, indent=1, default=float))
 
 
@@ -265,6 +287,7 @@ def refresh_report(out: Path) -> Path:
             d["notes"],
             d.get("mechanism", ""),
             d.get("mechanism_notes", []),
+            d.get("keys", []),
         )
         outcomes.append(o)
     return write_report(out, outcomes, data["meta"], data["video"])

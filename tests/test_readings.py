@@ -1,0 +1,77 @@
+"""The readings study: claims x readings of the paper's ambiguities."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from robotsim.config import ConfigError
+from scenarios.paper import experiment_specs, load_experiment
+from scenarios.readings import CLAIMS, READINGS, parse_only, study_configs
+
+BY_NAME = {r.name: r for r in READINGS}
+
+
+def _specs(stem: str) -> dict[str, object]:
+    return {s.label: s for s in experiment_specs(load_experiment(stem))}
+
+
+def test_a_reading_changes_only_the_runs_it_can_affect() -> None:
+    fig4 = _specs("fig4")
+    alone = next(s for s in fig4.values() if s.brain.systems == ("mf",))  # type: ignore[attr-defined]
+    pav = next(s for s in fig4.values() if "pav" in s.brain.systems)  # type: ignore[attr-defined]
+    for name in ("filters reset", "kappa_pav_dneg = -4", "fear-only gate", "Eq. 5 as printed"):
+        reading = BY_NAME[name]
+        assert reading.apply(alone).key == alone.key, name  # type: ignore[arg-type,attr-defined]
+    assert BY_NAME["kappa_pav_dneg = -4"].apply(pav).key != pav.key  # type: ignore[arg-type,attr-defined]
+    fig5 = _specs("fig5")
+    planner = next(s for s in fig5.values() if "mb" in s.brain.systems)  # type: ignore[attr-defined]
+    # the Pavlovian gate does not act without the Pavlovian system
+    assert BY_NAME["fear-only gate"].apply(planner).key == planner.key  # type: ignore[arg-type,attr-defined]
+    for name in ("cap 200", "escapes bootstrapped", "uniform start pairs", "alternating moves"):
+        assert BY_NAME[name].apply(alone).key != alone.key, name  # type: ignore[arg-type,attr-defined]
+
+
+def test_the_step_cap_reading_keeps_fig8s_reversal_window() -> None:
+    spec = next(iter(_specs("fig8").values()))
+    capped = BY_NAME["cap 200"].apply(spec)  # type: ignore[arg-type]
+    assert capped.world.max_steps == 200
+    assert capped.reversal is not None and capped.reversal.max_steps == 100
+    assert spec.world.max_steps == 2000  # type: ignore[attr-defined]
+
+
+def test_paper_reading_first_and_unknown_names_refused() -> None:
+    assert READINGS[0].paper and sum(r.paper for r in READINGS) == 1
+    assert [r.name for r in parse_only("cap 200")] == ["paper", "cap 200"]
+    with pytest.raises(ConfigError, match="unknown reading 'nope'"):
+        parse_only("nope")
+    with pytest.raises(ConfigError, match="names no reading"):
+        parse_only(" , ")
+    assert all(c.seeds == 5 and not c.sweep for c in study_configs(quick=False).values())
+
+
+def test_quick_matrix_is_complete_and_resumes(tmp_path: Path) -> None:
+    cmd = [sys.executable, "-m", "scenarios.cli", "readings", "--quick", "--out", str(tmp_path)]
+    first = subprocess.run(
+        cmd, capture_output=True, text=True, timeout=500, cwd=Path(__file__).parents[1]
+    )
+    assert first.returncode == 0, first.stderr[-2000:]
+    m = json.loads((tmp_path / "readings.json").read_text())
+    assert [r["name"] for r in m["readings"]] == [r.name for r in READINGS]
+    for r in READINGS:
+        assert set(m["cells"][r.name]) == set(CLAIMS), r.name
+        for cell in m["cells"][r.name].values():
+            assert cell["keys"] and all(k["label"] for k in cell["keys"])
+    for name in ("readings.md", "readings.csv", "readings.png"):
+        assert (tmp_path / name).stat().st_size > 100, name
+    again = subprocess.run(
+        cmd, capture_output=True, text=True, timeout=300, cwd=Path(__file__).parents[1]
+    )
+    assert again.returncode == 0, again.stderr[-2000:]
+    m2 = json.loads((tmp_path / "readings.json").read_text())
+    assert m2["meta"]["runs computed / reused / failed"].startswith("0 / ")
+    assert m2["cells"] == m["cells"]  # every run reused: the same numbers
