@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= results/paper
 
-.PHONY: paper quick test lint bench clean browser
+.PHONY: paper quick readings test lint bench clean browser
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -21,6 +21,11 @@ paper: $(STAMP)
 
 quick: $(STAMP)
 	$(BIN)/robotsim paper --quick --out results/quick
+
+# Which claims hold under which reading of the paper (about half an hour; reuses the
+# runs of `make paper` in the same folder and adds the matrix to its report).
+readings: $(STAMP)
+	$(BIN)/robotsim readings --out $(OUT)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
