@@ -9,7 +9,7 @@ import signal
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from robotsim.config import ConfigError
 from robotsim.files import write_text_atomic
@@ -18,8 +18,31 @@ from robotsim.maps import MapError
 Handler = Callable[[argparse.Namespace], int]
 
 
+class _HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Help that shows each flag's default (where it has one worth showing)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if (
+            "%(default)" not in text
+            and action.option_strings
+            and default is not None
+            and default is not False
+            and default != argparse.SUPPRESS
+            and "default" not in text
+        ):
+            text += " (default: %(default)s)"
+        return text
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors: ``robotsim train: error: argument --episodes: ...``."""
+    """argparse with one-line errors: ``robotsim train: error: argument --episodes: ...``,
+    and defaults in every ``--help``."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
@@ -383,11 +406,35 @@ def _check_writable(path: Path) -> None:
         raise OSError(f"cannot write {path}: it is a folder")
 
 
+def version_text() -> str:
+    """``robotsim 0.1.0`` plus ``(commit abc1234)`` when run from a git checkout."""
+    import subprocess
+    from importlib import metadata
+
+    try:
+        version = metadata.version("robotsim")
+    except metadata.PackageNotFoundError:  # pragma: no cover - run from a bare source tree
+        version = "unknown"
+    root = Path(__file__).resolve().parents[1]
+    commit = ""
+    if (root / ".git").exists():
+        try:
+            commit = subprocess.run(
+                ["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
+                capture_output=True, text=True, timeout=5, check=True,
+            ).stdout.strip()  # fmt: skip
+        except (OSError, subprocess.SubprocessError):
+            commit = ""
+    return f"robotsim {version}" + (f" (commit {commit})" if commit else "")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="robotsim",
         description="A prey robot escaping a predator with a three-system brain.",
     )
+    parser.add_argument("--version", action="version", version=version_text(),
+                        help="print the version (and the commit, in a checkout) and exit")  # fmt: skip
     sub = parser.add_subparsers(dest="command", required=True)
 
     p_map = sub.add_parser("map", help="list or draw the built-in maps")
@@ -474,16 +521,19 @@ def build_parser() -> argparse.ArgumentParser:
     p_depth = sub.add_parser(
         "depth-study", help="evolve linear / 1-layer / 2-layer nets and compare them"
     )
-    p_depth.add_argument("--population", type=_int_in(2, 100_000), default=500)
-    p_depth.add_argument("--generations", type=_int_in(1, 10**7), default=15000)
-    p_depth.add_argument("--seed", type=_SEED, default=0)
+    p_depth.add_argument("--population", type=_int_in(2, 100_000), default=500,
+                         help="GA population per net (paper: 500)")  # fmt: skip
+    p_depth.add_argument("--generations", type=_int_in(1, 10**7), default=15000,
+                         help="GA generations per net (paper: 15000)")  # fmt: skip
+    p_depth.add_argument("--seed", type=_SEED, default=0, help="seed of every GA run")
     p_depth.add_argument("--out", required=True, help="output folder (resumable)")
     p_depth.set_defaults(func=_cmd_depth)
 
     p_vid = sub.add_parser("video", help="record an escape video (MP4, GIF or PNG frames)")
-    p_vid.add_argument("--world", choices=["hex", "physics"], default="physics")
+    p_vid.add_argument("--world", choices=["hex", "physics"], default="physics",
+                       help="the hex grid of the paper or the pymunk robots")  # fmt: skip
     p_vid.add_argument("--systems", default="pav,mf,mb", help="comma-separated subset of pav,mf,mb")
-    p_vid.add_argument("--map", default="paper")
+    p_vid.add_argument("--map", default="paper", help="built-in map name or map TOML path")
     p_vid.add_argument(
         "--train-episodes",
         type=_int_in(0, 10**8),
@@ -497,7 +547,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_vid.add_argument(
         "--max-steps", type=_int_in(1, 10**5), default=60, help="decisions per recorded episode"
     )
-    p_vid.add_argument("--seed", type=_SEED, default=0)
+    p_vid.add_argument("--seed", type=_SEED, default=0, help="seed of training and of the episodes")
     p_vid.add_argument(
         "--fps", type=_float_in(0.0, 240.0), default=0.0, help="0 = real time (physics) / 4 (hex)"
     )
@@ -566,7 +616,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p_rob = sub.add_parser("robustness", help="noise sweeps and transfer in the physics world")
     p_rob.add_argument("--quick", action="store_true", help="a small version")
-    p_rob.add_argument("--backend", choices=["local", "ray"], default="local")
+    p_rob.add_argument("--backend", choices=["local", "ray"], default="local",
+                       help="where runs execute")  # fmt: skip
     p_rob.add_argument("--address", help="Ray cluster address")
     p_rob.add_argument("--workers", type=_WORKERS, help="worker processes (default: all cores)")
     p_rob.add_argument("--config", help="RobustnessConfig TOML")

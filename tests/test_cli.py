@@ -79,3 +79,26 @@ def test_agreement_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     data = json.loads((tmp_path / "agreement.json").read_text())
     assert data["agreement"]["pairs"] == 100 and data["contacts"]["touch_episodes"] == 0
     assert main(["agreement", "--map", "nowhere", "--out", str(tmp_path)]) == 2
+
+
+def test_every_flag_has_help_and_the_version_names_the_commit() -> None:
+    import argparse
+
+    from scenarios.cli import build_parser, version_text
+
+    missing = []
+
+    def walk(parser: argparse.ArgumentParser, path: str) -> None:
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for name, sub in action.choices.items():
+                    walk(sub, f"{path} {name}")
+            elif not action.help:
+                missing.append(f"{path} {'/'.join(action.option_strings) or action.dest}")
+
+    walk(build_parser(), "robotsim")
+    assert missing == []
+    text = version_text()
+    assert text.startswith("robotsim 0.")
+    if (Path(__file__).parents[1] / ".git").exists():
+        assert "(commit " in text
