@@ -75,6 +75,10 @@ class EvolutionConfig:
     """Mutation increment ~ U[-mutation_range, mutation_range]."""
     episodes: int = 28
     """Evaluation episodes per genome (the paper: 28)."""
+    roulette: Literal["shift", "rank"] = "shift"
+    """Roulette-wheel weights (fitness is <= 0, so the paper's roulette needs a reading):
+    ``shift``, w = f - min f (the worst gets 0); ``rank``, w = the rank from 1 (worst)
+    to N (best), ties sharing their mean rank."""
     starts: Literal["fixed", "redraw"] = "fixed"
     """``fixed``: the starts are drawn once from the seed and kept (the paper);
     ``redraw``: each generation plays new starts from a seeded stream (the same for
@@ -110,6 +114,10 @@ class EvolutionConfig:
         check_range(self, "mutation_rate", 0.0, 1.0)
         check_range(self, "mutation_range", 0.0)
         check_range(self, "episodes", 1, MAX_COUNT)
+        if self.roulette not in ("shift", "rank"):
+            raise ConfigError(
+                f"EvolutionConfig.roulette must be 'shift' or 'rank', got {self.roulette!r}"
+            )
         if self.starts not in STARTS:
             raise ConfigError(
                 f"EvolutionConfig.starts must be 'fixed' or 'redraw', got {self.starts!r}"
@@ -303,8 +311,16 @@ def ga_held_out_starts(config: EvolutionConfig) -> np.ndarray:
 
 
 # -- the genetic algorithm ---------------------------------------------------------------------
-def roulette_weights(fitness: np.ndarray) -> np.ndarray:
-    """Selection probabilities: fitness shifted by the worst (w = f - min f), normalised."""
+def roulette_weights(fitness: np.ndarray, kind: str = "shift") -> np.ndarray:
+    """Selection probabilities: fitness shifted by the worst (w = f - min f), normalised;
+    ``kind = "rank"``: proportional to the rank (1 = worst), ties sharing their mean rank."""
+    if kind == "rank":
+        order = np.argsort(fitness, kind="stable")
+        ranks = np.empty(len(fitness))
+        ranks[order] = np.arange(1, len(fitness) + 1)
+        _, inverse = np.unique(fitness, return_inverse=True)
+        ranks = (np.bincount(inverse, weights=ranks) / np.bincount(inverse))[inverse]
+        return ranks / ranks.sum()
     w = fitness - fitness.min()
     total = w.sum()
     if not total > 0:
@@ -312,9 +328,11 @@ def roulette_weights(fitness: np.ndarray) -> np.ndarray:
     return w / total
 
 
-def select(fitness: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+def select(
+    fitness: np.ndarray, n: int, rng: np.random.Generator, kind: str = "shift"
+) -> np.ndarray:
     """``n`` parent indices by roulette wheel."""
-    cdf = np.cumsum(roulette_weights(fitness))
+    cdf = np.cumsum(roulette_weights(fitness, kind))
     cdf[-1] = 1.0
     return np.searchsorted(cdf, rng.random(n), side="right").clip(0, len(fitness) - 1)
 
@@ -365,7 +383,7 @@ def next_generation(
     elites = pop[order[: cfg.elites]]
     n_kids = cfg.population - cfg.elites
     n_parents = n_kids + (n_kids % 2)
-    parents = pop[select(fitness, n_parents, rng)]
+    parents = pop[select(fitness, n_parents, rng, cfg.roulette)]
     kids = crossover(parents, cfg.crossover_rate, rng)[:n_kids]
     mutate(kids, cfg.mutation_rate, cfg.mutation_range, rng)
     return np.concatenate([elites, kids])

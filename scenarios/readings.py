@@ -53,6 +53,11 @@ class Reading:
     world: dict[str, Any] = field(default_factory=dict)
     arbitrator: dict[str, Any] = field(default_factory=dict)
     actor_critic: dict[str, Any] = field(default_factory=dict)
+    pavlovian: dict[str, Any] = field(default_factory=dict)
+    """Options of the Pavlovian net (arms with the Pavlovian system only)."""
+    evolution: dict[str, Any] = field(default_factory=dict)
+    """A GA reading: the net is evolved anew with these options (paper scale) and used
+    by every arm with the Pavlovian system."""
     paper: bool = False
     """This implementation's reading of the paper (the defaults)."""
     not_paper: bool = False
@@ -71,10 +76,12 @@ class Reading:
             for k, v in self.arbitrator.items()
             if len(systems) > 1 and (k not in PAVLOVIAN_FIELDS or "pav" in systems)
         }
+        pav = self.pavlovian if "pav" in systems else {}
         brain = dataclasses.replace(
             spec.brain,
             arbitrator=dataclasses.replace(spec.brain.arbitrator, **arb),
             actor_critic=dataclasses.replace(spec.brain.actor_critic, **self.actor_critic),
+            pavlovian=dataclasses.replace(spec.brain.pavlovian, **pav),
         )
         return dataclasses.replace(
             spec, world=world, reversal=reversal, brain=brain, label=f"{self.name}: {spec.label}"
@@ -115,6 +122,11 @@ READINGS = (
         "uniform start pairs",
         "starts uniform over valid (prey, predator) pairs",
         world={"start_sampling": "pairs"},
+    ),
+    Reading(
+        "rank roulette",
+        "the GA's roulette weighted by rank instead of f - min f (the net evolved anew)",
+        evolution={"roulette": "rank"},
     ),
     Reading(
         "kappa_pav_dneg = -5", "Pavlovian gate at d_neg < -5", arbitrator={"kappa_pav_dneg": -5.0}
@@ -173,6 +185,14 @@ def run_readings(
     configs = study_configs(quick)
     t0 = time.perf_counter()
     with folder_lock(out):
+        histories: dict[str, Any] = {}
+        for i, reading in enumerate(readings):
+            if reading.evolution:
+                genome, history = _evolve(reading, out, quick, progress)
+                readings[i] = dataclasses.replace(
+                    reading, pavlovian={**reading.pavlovian, "weights": str(genome)}
+                )
+                histories[reading.name] = history
         store = RunStore(out)
         specs: dict[str, RunSpec] = {}
         for reading in readings:
@@ -195,18 +215,20 @@ def run_readings(
         )
 
         evolution = shipped_evolution_history()
-        shipped_evolution_generations()
+        generations = shipped_evolution_generations()
         matrix: dict[str, Any] = {"readings": [], "claims": list(CLAIMS), "cells": {}}
         for reading in readings:
+            own = histories.get(reading.name)  # a GA reading: its own GA's history
             with verdicts_only():
                 outcomes = analyse_all(
                     configs,
                     list(CLAIMS),
                     store,
                     out,
-                    evolution,
+                    evolution if own is None else own,
                     transform=reading.apply,
                     quiet=True,
+                    generations=generations if own is None else None,
                 )
             matrix["readings"].append(dataclasses.asdict(reading))
             matrix["cells"][reading.name] = {o.name: _cell(o) for o in outcomes}
@@ -222,6 +244,17 @@ def run_readings(
         write_text_atomic(out / "readings.md", markdown(matrix))
         plot_matrix(matrix, out / "readings.png")
     return matrix
+
+
+def _evolve(reading: Reading, out: Path, quick: bool, progress: bool) -> tuple[Path, Any]:
+    """The net of a GA reading (resumable; quick: a tiny GA): its genome file and history."""
+    from controllers.evolution import EvolutionConfig, evolve
+
+    scale = {"population": 20, "generations": 30} if quick else {}
+    cfg = EvolutionConfig(**{**reading.evolution, **scale})
+    folder = out / "readings_ga" / "".join(c if c.isalnum() else "_" for c in reading.name)
+    state = evolve(cfg, folder, resume=(folder / "checkpoint.npz").exists(), progress=progress)
+    return folder / "best_genome.npz", state.history
 
 
 def _cell(o: Outcome) -> dict[str, Any]:
@@ -278,7 +311,9 @@ TITLES = {
 
 
 def reading_title(r: dict[str, Any]) -> str:
-    return r["name"] + (" (paper)" if r["paper"] else " (not the paper's)" if r["not_paper"] else "")
+    return r["name"] + (
+        " (paper)" if r["paper"] else " (not the paper's)" if r["not_paper"] else ""
+    )
 
 
 def cell_text(c: dict[str, Any] | None) -> str:

@@ -28,6 +28,7 @@ from controllers.evolution import (
 from controllers.pavlovian import PavlovianNet, WeightsError, genome_length
 from robotsim import HexWorld, WorldConfig
 from robotsim.batch import BatchHexWorld
+from robotsim.config import ConfigError
 
 
 def test_batch_world_equals_hexworld() -> None:
@@ -394,3 +395,16 @@ def test_bad_evolution_config(kw: dict[str, int], needle: str) -> None:
     with pytest.raises(ConfigError) as err:
         EvolutionConfig(**kw)  # type: ignore[arg-type]
     assert needle in str(err.value)
+
+
+def test_rank_roulette_weights_and_option() -> None:
+    from controllers.evolution import roulette_weights
+
+    w = roulette_weights(np.array([-3.0, -1.0, -1.0, -2.0]), "rank")
+    # ranks 1 (worst), 3.5 and 3.5 (a tie shares the mean of ranks 3 and 4), 2
+    assert np.allclose(w, np.array([1.0, 3.5, 3.5, 2.0]) / 10.0)
+    assert np.allclose(roulette_weights(np.array([-3.0, -1.0])), [0.0, 1.0])
+    with pytest.raises(ConfigError, match=r"EvolutionConfig\.roulette must be"):
+        EvolutionConfig(roulette="tournament")  # type: ignore[arg-type]
+    a = EvolutionConfig(population=12, generations=3, episodes=3, steps=20, roulette="rank")
+    assert a.digest != dataclasses.replace(a, roulette="shift").digest
