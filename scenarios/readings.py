@@ -232,6 +232,9 @@ def run_readings(
                 )
             matrix["readings"].append(dataclasses.asdict(reading))
             matrix["cells"][reading.name] = {o.name: _cell(o) for o in outcomes}
+            matrix.setdefault("mechanism", {})[reading.name] = _mechanism(
+                reading, configs, store, out / "readings_mechanism"
+            )
         matrix["meta"] = {
             "scale": "quick (300 episodes, 2 seeds per arm)" if quick
             else f"paper scale: {SEEDS} seeds per arm, episodes as in `robotsim paper`",
@@ -255,6 +258,45 @@ def _evolve(reading: Reading, out: Path, quick: bool, progress: bool) -> tuple[P
     folder = out / "readings_ga" / "".join(c if c.isalnum() else "_" for c in reading.name)
     state = evolve(cfg, folder, resume=(folder / "checkpoint.npz").exists(), progress=progress)
     return folder / "best_genome.npz", state.history
+
+
+def _mechanism(
+    reading: Reading, configs: dict[str, ExperimentConfig], store: RunStore, folder: Path
+) -> dict[str, Any]:
+    """Figs. 4 and 7's mechanism figures and sentences under ``reading`` (what the
+    arbitrator saw), plus the mean episode length by tenth of the run (all three)."""
+    import numpy as np
+
+    from scenarios.mechanism import fig4_mechanism, fig7_mechanism
+    from scenarios.paper import _brain, arm_specs
+
+    def runs(stem: str, systems: set[str]) -> tuple[Any, list[dict[str, Any]]]:
+        cfg = configs[stem]
+        arm = next(a for a in cfg.arms if set(a.systems) == systems)
+        specs = [reading.apply(s) for s in arm_specs(cfg, arm, range(cfg.seeds))]
+        if not all(store.has(s) for s in specs):
+            return None, []
+        return specs[0].brain.arbitrator, [store.load(s) for s in specs]
+
+    slug = "".join(c if c.isalnum() else "_" for c in reading.name)
+    out: dict[str, Any] = {}
+    arb4, pav = runs("fig4", {"pav", "mf"})
+    arb7, three = runs("fig7", {"pav", "mf", "mb"})
+    _, alone = runs("fig7", {"mf"})
+    if pav:
+        name, notes = fig4_mechanism(arb4, pav, folder, stem=f"{slug}_fig4")
+        out["fig4"] = {"figure": f"readings_mechanism/{name}", "notes": notes}
+    if three:
+        name, notes = fig7_mechanism(arb7 or _brain(configs["fig7"].arms[0]).arbitrator, three, alone,
+                                     folder, stem=f"{slug}_fig7")  # fmt: skip
+        steps = np.stack([r["steps"] for r in three]).astype(np.float64)
+        tenth = steps.shape[1] // 10
+        out["fig7"] = {
+            "figure": f"readings_mechanism/{name}",
+            "notes": notes,
+            "episode_steps_by_tenth": [float(steps[:, i * tenth : (i + 1) * tenth].mean()) for i in range(10)],
+        }  # fmt: skip
+    return out
 
 
 def _cell(o: Outcome) -> dict[str, Any]:

@@ -98,7 +98,9 @@ def write_report(
             parts.append(f"<p>{html.escape(note)}</p>")
         if o.mechanism:
             parts.append("<p><b>What the arbitrator saw</b> (measured on the same runs):</p>")
-            parts.append(f"<p><img src='{_attr(o.mechanism)}' alt='mechanism of {_attr(o.title)}'></p>")
+            parts.append(
+                f"<p><img src='{_attr(o.mechanism)}' alt='mechanism of {_attr(o.title)}'></p>"
+            )
         for note in o.mechanism_notes:
             parts.append(f"<p>{html.escape(note)}</p>")
         if o.csv:
@@ -172,9 +174,18 @@ def _readings_section(path: Path) -> str:
         label = html.escape(reading_title(r))
         rows.append(f"<tr><td title='{_attr(r['label'])}'>{label}</td>{tds}</tr>")
     meaning = "".join(
-        f"<li>{html.escape(TITLES.get(c, c))}: {html.escape(KEY_MEANING[c])}</li>" for c in m["claims"]
+        f"<li>{html.escape(TITLES.get(c, c))}: {html.escape(KEY_MEANING[c])}</li>"
+        for c in m["claims"]
     )
     meta = "; ".join(f"{k}: {v}" for k, v in m.get("meta", {}).items())
+    mech = []
+    for r in m["readings"]:
+        for fig, d in m.get("mechanism", {}).get(r["name"], {}).items():
+            notes = " ".join(d.get("notes", []))
+            mech.append(
+                f"<li><a href='{_attr(d['figure'])}'>{html.escape(reading_title(r))}, "
+                f"{html.escape(fig)}</a>: {html.escape(notes)}</li>"
+            )
     return (
         "<h2 id='readings'>Which claims hold under which reading of the paper</h2>"
         "<p>Each row reruns every experiment with one ambiguity of the paper read another way "
@@ -183,6 +194,11 @@ def _readings_section(path: Path) -> str:
         "<p><img src='readings.png' alt='claims x readings'></p>"
         f"<table class='summary'><tr><th>reading</th>{head}</tr>{''.join(rows)}</table>"
         f"<p>Key numbers (mean and 95% interval over seeds):</p><ul>{meaning}</ul>"
+        + (
+            f"<p>What the arbitrator saw under each reading:</p><ul>{''.join(mech)}</ul>"
+            if mech
+            else ""
+        )
     )
 
 
