@@ -17,7 +17,7 @@ from typing import Literal
 import numba
 import numpy as np
 
-from controllers.base import Transition
+from controllers.base import Transition, check_percept, check_transition
 from robotsim.areas import N_ACTIONS, N_STATES
 from robotsim.config import ConfigError, check_range
 from robotsim.percept import Percept
@@ -126,6 +126,7 @@ class ActorCritic:
         """The actor: action preferences pi(s, a)."""
 
     def act(self, percept: Percept) -> int:
+        check_percept(percept, "ActorCritic.act")
         return int(epsilon_greedy(self.pref[percept.state], self.config.epsilon, self.rng))
 
     def td_error(self, transition: Transition) -> float:
@@ -144,6 +145,7 @@ class ActorCritic:
 
     def observe(self, transition: Transition) -> float:
         """Learn from a transition (Eq. 1-3); returns the TD error."""
+        check_transition(transition, "ActorCritic.observe")
         delta = self.td_error(transition)
         c = self.config
         ac_update(

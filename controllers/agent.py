@@ -19,7 +19,7 @@ import numpy as np
 
 from controllers.actor_critic import ActorCritic, ActorCriticConfig, ac_update
 from controllers.arbitration import ArbitratorConfig, PaperArbitrator, System
-from controllers.base import Transition
+from controllers.base import Transition, check_percept, check_transition
 from controllers.pavlovian import PavlovianNet, load_genome, shipped_weights_path
 from controllers.planner import TERMINAL, MonteCarloPlanner, PlannerConfig
 from robotsim.areas import N_STATES
@@ -41,10 +41,21 @@ class PavlovianConfig:
     """Half-width of the uniform range of random weights (Sec. III-B: 0.1)."""
 
     def __post_init__(self) -> None:
-        check_range(self, "init_scale", 0.0, low_open=True)
-        if any(h <= 0 for h in self.hidden_layers):
+        check_range(self, "init_scale", 0.0, 1e3, low_open=True)
+        if not isinstance(self.weights, str) or not self.weights.strip():
             raise ConfigError(
-                f"PavlovianConfig.hidden_layers must be positive, got {self.hidden_layers}"
+                "PavlovianConfig.weights must be 'shipped', 'random' or a genome file path, "
+                f"got {self.weights!r}"
+            )
+        if (
+            not self.hidden_layers
+            or len(self.hidden_layers) > 8
+            or any(isinstance(h, bool) or not isinstance(h, int) or not 0 < h <= 10_000
+                   for h in self.hidden_layers)
+        ):  # fmt: skip
+            raise ConfigError(
+                "PavlovianConfig.hidden_layers must be 1 to 8 layer sizes of 1..10000 neurons, "
+                f"got {self.hidden_layers}"
             )
 
 
@@ -65,6 +76,15 @@ class BrainConfig:
                 f"BrainConfig.systems must be a list of names such as ('pav', 'mf'), "
                 f"got {self.systems!r}"
             )
+        for name, cls in (
+            ("actor_critic", ActorCriticConfig), ("planner", PlannerConfig),
+            ("arbitrator", ArbitratorConfig), ("pavlovian", PavlovianConfig),
+        ):  # fmt: skip
+            if not isinstance(getattr(self, name), cls):
+                raise ConfigError(
+                    f"BrainConfig.{name} must be a {cls.__name__} (from a mapping: "
+                    f"robotsim.config.from_mapping), got {type(getattr(self, name)).__name__}"
+                )
         if not self.systems:
             raise ConfigError("BrainConfig.systems must name at least one of pav, mf, mb")
         for name in self.systems:
@@ -126,6 +146,15 @@ class Agent:
         pavlovian: PavlovianNet | None = None,
         record: bool = True,
     ) -> None:
+        if not isinstance(config, BrainConfig):
+            raise TypeError(f"Agent needs a BrainConfig, got {type(config).__name__}")
+        if not isinstance(rngs, dict) or not all(
+            isinstance(rngs.get(k), np.random.Generator) for k in ("mf", "mb", "pav")
+        ):
+            raise TypeError(
+                "Agent needs rngs = {'mf', 'mb', 'pav': numpy Generator}, e.g. "
+                "agent_rngs(np.random.SeedSequence(seed))"
+            )
         self.config = config
         systems = config.system_set
         self.systems = systems
@@ -153,6 +182,7 @@ class Agent:
             raise TypeError(
                 f"Agent.act needs a Percept (from a world's reset/step), got {percept!r}"
             )
+        check_percept(percept, "Agent.act")
         system = self.arbitrator.choose(percept.reward)
         self.last_system = system
         if system == System.PAVLOVIAN:
@@ -165,6 +195,7 @@ class Agent:
 
     def observe(self, transition: Transition) -> float:
         """Every learner learns from the transition; returns the TD error."""
+        check_transition(transition, "Agent.observe")
         ac = self.actor_critic
         delta = ac.td_error(transition)
         c = ac.config

@@ -44,7 +44,15 @@ import numpy as np
 from controllers.pavlovian import WeightsError, genome_length, save_genome
 from robotsim import hexkernel as K
 from robotsim.areas import N_ACTIONS, N_AREAS
-from robotsim.config import MAX_COUNT, MAX_SEED, MAX_STEPS, ConfigError, check_range, to_mapping
+from robotsim.config import (
+    MAX_COUNT,
+    MAX_SEED,
+    MAX_STEPS,
+    ConfigError,
+    check_nested,
+    check_range,
+    to_mapping,
+)
 from robotsim.files import atomic_path, load_npz
 from robotsim.hexworld import HexWorld, WorldConfig, world_tables
 
@@ -102,6 +110,7 @@ class EvolutionConfig:
     """Generations between checkpoints."""
 
     def __post_init__(self) -> None:
+        check_nested(self)
         check_range(self, "population", 2, MAX_COUNT)
         check_range(self, "generations", 1, MAX_COUNT)
         check_range(self, "elites", 0, MAX_COUNT)
@@ -109,10 +118,10 @@ class EvolutionConfig:
             raise ConfigError(
                 f"EvolutionConfig.elites ({self.elites}) must be smaller than the population ({self.population})"
             )
-        check_range(self, "init_range", 0.0, low_open=True)
+        check_range(self, "init_range", 0.0, 1e6, low_open=True)
         check_range(self, "crossover_rate", 0.0, 1.0)
         check_range(self, "mutation_rate", 0.0, 1.0)
-        check_range(self, "mutation_range", 0.0)
+        check_range(self, "mutation_range", 0.0, 1e6)
         check_range(self, "episodes", 1, MAX_COUNT)
         if self.roulette not in ("shift", "rank"):
             raise ConfigError(
@@ -127,9 +136,9 @@ class EvolutionConfig:
         check_range(self, "steps", 1, MAX_STEPS)
         check_range(self, "seed", 0, MAX_SEED)
         check_range(self, "checkpoint_every", 1, MAX_COUNT)
-        if len(self.hidden_layers) > 2 or any(h <= 0 for h in self.hidden_layers):
+        if len(self.hidden_layers) > 2 or any(not 0 < h <= 1000 for h in self.hidden_layers):
             raise ConfigError(
-                f"EvolutionConfig.hidden_layers must be 0 to 2 positive sizes, got {self.hidden_layers}"
+                f"EvolutionConfig.hidden_layers must be 0 to 2 sizes of 1..1000 neurons, got {self.hidden_layers}"
             )
 
     @property
@@ -511,7 +520,7 @@ def load_checkpoint(path: Path, cfg: EvolutionConfig) -> EvolutionState:
     try:
         rng_state = json.loads(str(d["rng_state"]))
         np.random.PCG64(0).state = rng_state  # refuses a malformed state (the GA's generator)
-    except (ValueError, TypeError, KeyError) as exc:
+    except (ValueError, TypeError, KeyError, OverflowError) as exc:
         raise WeightsError(f"checkpoint {path}: unreadable generator state ({exc})") from None
     return EvolutionState(gen, pop, rng_state, best, best_fitness, hist, float(raw_ho))
 

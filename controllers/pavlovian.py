@@ -133,6 +133,8 @@ class PavlovianNet(torch.nn.Module):
     def __init__(self, genome: np.ndarray, hidden: Sequence[int] = (10,)) -> None:
         super().__init__()
         self.hidden = tuple(int(h) for h in hidden)
+        if not np.isfinite(np.asarray(genome, dtype=np.float64)).all():
+            raise WeightsError("PavlovianNet: the genome holds NaN or infinite values")
         layers = genome_to_layers(genome, self.hidden)
         lins: list[torch.nn.Linear] = []
         for w, b in layers:

@@ -20,7 +20,7 @@ import numba
 import numpy as np
 
 from controllers.actor_critic import greedy
-from controllers.base import Transition
+from controllers.base import Transition, check_percept, check_transition
 from robotsim.areas import N_ACTIONS, N_STATES
 from robotsim.config import check_range
 from robotsim.percept import Percept
@@ -187,6 +187,7 @@ class MonteCarloPlanner:
         """Scores of the first actions at the last decision (NaN after a random one)."""
 
     def act(self, percept: Percept) -> int:
+        check_percept(percept, "MonteCarloPlanner.act")
         c = self.config
         return int(
             plan(
@@ -196,6 +197,7 @@ class MonteCarloPlanner:
         )  # fmt: skip
 
     def observe(self, transition: Transition) -> None:
+        check_transition(transition, "MonteCarloPlanner.observe")
         p, nxt = transition.percept, transition.next_percept
         s2 = TERMINAL if nxt.terminated else nxt.state
         record(

@@ -84,6 +84,21 @@ def _hint(cls: type, name: str) -> Any:
     return hint
 
 
+def check_nested(obj: object) -> None:
+    """Raise :class:`ConfigError` when a field typed as a config dataclass holds something
+    else (a dict passed to the constructor instead of going through :func:`from_mapping`)."""
+    cls = type(obj)
+    for f in dataclasses.fields(obj):  # type: ignore[arg-type]
+        hint = _hint(cls, f.name)
+        if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+            value = getattr(obj, f.name)
+            if not isinstance(value, hint):
+                raise ConfigError(
+                    f"{cls.__name__}.{f.name} must be a {hint.__name__} (from a mapping: "
+                    f"robotsim.config.from_mapping), got {type(value).__name__}"
+                )
+
+
 def check_choice(obj: object, name: str, choices: tuple[Any, ...]) -> None:
     """Raise :class:`ConfigError` unless ``obj.name`` is one of ``choices``."""
     value = getattr(obj, name)

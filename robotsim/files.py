@@ -126,6 +126,20 @@ def folder_lock(folder: str | Path) -> Iterator[None]:
                 pass
 
 
+def probe_folder(existing: Path, path: Path) -> None:
+    """Create and remove an empty folder in ``existing``: a file system that refuses new
+    entries (``/proc``, a read-only mount that access() calls writable) fails here,
+    before any work, instead of after it."""
+    import tempfile
+
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".robotsim-probe-", dir=existing))
+    except OSError as exc:
+        raise OSError(
+            f"cannot write {path}: {existing} does not take new files ({exc.strerror})"
+        ) from None
+
+
 def check_input_file(
     path: str | Path, what: str, error: type[Exception] = ValueError, max_bytes: int | None = None
 ) -> Path:
@@ -168,15 +182,49 @@ def read_text_file(
         raise error(f"{what} {p}: cannot be read ({_short(exc)})") from None
 
 
+#: The most an ``.npz`` input file (a tables, genome or checkpoint file) may hold once
+#: decompressed; the largest this project writes is a GA checkpoint of a few MB.
+MAX_NPZ_BYTES = 512 << 20
+
+
 def load_npz(path: str | Path, what: str, error: type[Exception] = ValueError) -> dict[str, Any]:
     """Every array of an ``.npz`` archive, never unpickling; ``error`` (naming the file and
-    ``what`` it should be) for a missing, truncated, non-zip or ``.npy`` file."""
+    ``what`` it should be) for a missing, truncated, non-zip or ``.npy`` file, an object
+    array, or arrays that would decompress to more than ``MAX_NPZ_BYTES`` (each
+    member's header is read first, so a crafted shape or a zip bomb allocates nothing)."""
     import zipfile
 
     import numpy as np
 
     p = check_input_file(path, what, error)
     try:
+        if zipfile.is_zipfile(p):
+            with zipfile.ZipFile(p) as archive:
+                total = 0
+                for info in archive.infolist():
+                    total += info.file_size
+                    if total > MAX_NPZ_BYTES:
+                        raise error(
+                            f"{p}: its arrays hold more than {MAX_NPZ_BYTES >> 20} MiB once "
+                            f"decompressed, far more than any {what}"
+                        )
+                    with archive.open(info) as fh:
+                        version = np.lib.format.read_magic(fh)
+                        read_header = (
+                            np.lib.format.read_array_header_1_0
+                            if version == (1, 0)
+                            else np.lib.format.read_array_header_2_0
+                        )
+                        shape, _, dtype = read_header(fh)
+                    name = info.filename.removesuffix(".npy")
+                    if dtype.hasobject:
+                        raise error(f"{p}: array {name!r} holds Python objects (never loaded)")
+                    size = int(np.prod(shape, dtype=object)) * dtype.itemsize
+                    if size > MAX_NPZ_BYTES:
+                        raise error(
+                            f"{p}: array {name!r} declares shape {shape} ({size:,} bytes), more "
+                            f"than the limit of {MAX_NPZ_BYTES >> 20} MiB"
+                        )
         z = np.load(p, allow_pickle=False)
         if not isinstance(z, np.lib.npyio.NpzFile):  # a .npy file under another name
             raise error(f"{p}: a single .npy array, not an .npz {what}")
@@ -186,7 +234,9 @@ def load_npz(path: str | Path, what: str, error: type[Exception] = ValueError) -
         raise
     except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as exc:
         if "pickle" in str(exc):  # numpy's guess for bytes that are neither zip nor .npy
-            raise error(f"{p}: not an .npz {what} (neither a zip archive nor a .npy array)") from None
+            raise error(
+                f"{p}: not an .npz {what} (neither a zip archive nor a .npy array)"
+            ) from None
         raise error(f"{p}: corrupted or not an .npz {what} ({_short(exc)})") from None
 
 

@@ -83,8 +83,9 @@ class WorldConfig:
         except ValueError as exc:
             raise ConfigError(f"WorldConfig.{exc}") from None
         check_range(self, "max_steps", 0, MAX_STEPS)
-        check_range(self, "escape_distance", 0.0, 2.0, low_open=True)
-        check_range(self, "start_max_distance", 0.0, 2.0, low_open=True)
+        # beyond the diagonal (sqrt 2 of the side) no distance is an escape
+        check_range(self, "escape_distance", 0.0, 1.4, low_open=True)
+        check_range(self, "start_max_distance", 0.0, 1.4, low_open=True)
         if self.start_max_distance > self.escape_distance:
             raise ConfigError(
                 f"WorldConfig.start_max_distance ({self.start_max_distance}) must not exceed "
@@ -312,6 +313,11 @@ class HexWorld:
     """
 
     def __init__(self, config: WorldConfig, rng: np.random.Generator) -> None:
+        if not isinstance(config, WorldConfig):
+            raise TypeError(
+                f"HexWorld needs a WorldConfig (from a mapping: robotsim.config.from_mapping), "
+                f"got {type(config).__name__}"
+            )
         if not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         self.config = config

@@ -38,6 +38,9 @@ def check_output_path(path: str | Path, suffixes: tuple[str, ...] = (".mp4",)) -
         raise OSError(f"cannot write {p}: {existing} is not a folder")
     if not os.access(existing, os.W_OK):
         raise OSError(f"cannot write {p}: the folder {existing} is not writable")
+    from robotsim.files import probe_folder
+
+    probe_folder(existing, p)
     if p.exists() and p.is_dir():
         raise OSError(f"cannot write {p}: it is a folder")
     return p

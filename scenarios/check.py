@@ -36,8 +36,10 @@ from controllers.agent import Agent, BrainConfig, agent_rngs
 from controllers.base import Transition
 from robotsim.config import (
     MAX_EPISODES,
+    MAX_SEED,
     MAX_STEPS,
     ConfigError,
+    check_nested,
     check_range,
     from_mapping,
     load_toml,
@@ -76,6 +78,8 @@ class Threshold:
         for name in ("min", "max"):
             if getattr(self, name) is not None:
                 check_range(self, name)  # finite
+        if self.min is not None and self.max is not None and self.min > self.max:
+            raise ConfigError(f"a threshold's min ({self.min:g}) is above its max ({self.max:g})")
 
     def passes(self, value: float) -> bool:
         if math.isnan(value):
@@ -113,9 +117,11 @@ class Scenario:
     thresholds: dict[str, Threshold] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        check_nested(self)
         check_range(self, "train_episodes", 0, MAX_EPISODES)
         check_range(self, "eval_episodes", 1, MAX_EPISODES)
         check_range(self, "max_steps", 1, MAX_STEPS)
+        check_range(self, "seed", 0, MAX_SEED)
         check_range(self, "predator_speed", 0.0, 10.0, low_open=True)
         if self.world not in ("hex", "physics"):
             raise ConfigError(

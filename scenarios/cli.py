@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from robotsim.config import ConfigError
-from robotsim.files import write_text_atomic
+from robotsim.files import probe_folder, write_text_atomic
 from robotsim.maps import MapError
 
 Handler = Callable[[argparse.Namespace], int]
@@ -42,6 +42,7 @@ class _Parser(argparse.ArgumentParser):
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs.setdefault("formatter_class", _HelpFormatter)
+        kwargs.setdefault("allow_abbrev", False)  # --episode is an error, not --episodes
         super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
@@ -116,6 +117,7 @@ def _cmd_map_show(args: argparse.Namespace) -> int:
 def _cmd_demo(args: argparse.Namespace) -> int:
     from scenarios.demo import run_demo
 
+    _check_writable(Path(args.out) / "demo_episodes.csv")
     run_demo(Path(args.out), episodes=args.episodes, seed=args.seed)
     return 0
 
@@ -404,6 +406,7 @@ def _check_writable(path: Path) -> None:
         raise OSError(f"cannot write {path}: {existing} is not writable")
     if path.is_dir():
         raise OSError(f"cannot write {path}: it is a folder")
+    probe_folder(existing, path)
 
 
 def version_text() -> str:
@@ -659,6 +662,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    for name in ("out", "junit", "gif", "frames", "config", "style", "tables", "weights"):
+        if getattr(args, name, None) == "":
+            print(f"robotsim: error: --{name} must not be empty", file=sys.stderr)
+            return 2
     func: Handler = args.func
     try:
         return func(args)

@@ -148,13 +148,13 @@ def fig4_mechanism(
     _band_bins(ax1, runs, "d_neg", DARK, "d_neg (filtered negative surprise)")
     ax1.axhline(c.kappa_pav_dneg, color="k", ls="--", lw=0.8)
     ax1.text(
-        0, c.kappa_pav_dneg, f" kappa_pav_dneg = {c.kappa_pav_dneg:g}", fontsize=7, va="bottom"
+        EPISODE_BIN / 2, c.kappa_pav_dneg, f" kappa_pav_dneg = {c.kappa_pav_dneg:g}", fontsize=7, va="bottom"
     )
     ax1.set_xscale("log")
     ax1.set_xlabel("episode (bins of 100)")
     ax1.set_ylabel("mean over the bin's steps")
     ax1.set_title("the gate's first test")
-    ax1.legend(fontsize=7, loc="lower right")
+    ax1.legend(fontsize=7, loc="upper left")
     for name, colour, label in (
         ("fear_below_pav", LIGHT, f"fear < {c.kappa_pav_r:g}"),
         ("dneg_below_pav", DARK, f"d_neg < {c.kappa_pav_dneg:g}"),

@@ -96,6 +96,13 @@ class RobustnessConfig:
             )
         # every noise level and the time steps are checked now, not when their runs start
         for source, levels in self.sources.items():
+            if len(set(levels)) != len(levels):
+                raise ConfigError(f"RobustnessConfig.{source} lists a level twice: {list(levels)}")
+            if 0 in levels:
+                raise ConfigError(
+                    f"RobustnessConfig.{source}: level 0 (no noise) is always run; list only "
+                    f"the other levels, got {list(levels)}"
+                )
             for level in levels:
                 try:
                     physics_config(self, noise_of(source, level))

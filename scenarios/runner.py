@@ -141,6 +141,8 @@ class RunStore:
 
     def __init__(self, folder: Path) -> None:
         self.folder = folder / "runs"
+        if self.folder.exists() and not self.folder.is_dir():
+            raise OSError(f"cannot store runs in {self.folder}: it exists and is not a folder")
         self.folder.mkdir(parents=True, exist_ok=True)
         self._checked: set[str] = set()
 

@@ -19,6 +19,7 @@ from robotsim.config import (
     MAX_EPISODES,
     MAX_SEED,
     ConfigError,
+    check_nested,
     check_range,
     from_mapping,
     load_toml,
@@ -61,6 +62,7 @@ class TrainConfig:
     """The robots, time steps and noise of the physics world."""
 
     def __post_init__(self) -> None:
+        check_nested(self)
         check_range(self, "episodes", 1, MAX_EPISODES)
         check_range(self, "seed", 0, MAX_SEED)
         if self.world.max_steps <= 0:

@@ -21,7 +21,7 @@ from tqdm import tqdm
 
 from controllers.agent import Agent, BrainConfig, agent_rngs, load_tables
 from controllers.base import Transition
-from robotsim.config import MAX_EPISODES, MAX_STEPS, ConfigError, check_range
+from robotsim.config import MAX_EPISODES, MAX_STEPS, ConfigError, check_nested, check_range
 from robotsim.files import atomic_path, temporary_sibling
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.physics import PhysicsConfig, PhysicsWorld
@@ -52,14 +52,17 @@ class VideoConfig:
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
 
     def __post_init__(self) -> None:
+        check_nested(self)
         check_range(self, "train_episodes", 0, MAX_EPISODES)
         check_range(self, "episodes", 1, 10_000)
         check_range(self, "max_steps", 1, MAX_STEPS)
         check_range(self, "fps", 0.0, 240.0)
         if self.world not in ("hex", "physics"):
             raise ConfigError(f"VideoConfig.world must be 'hex' or 'physics', got {self.world!r}")
-        if self.tables and not Path(self.tables).is_file():
-            raise ConfigError(f"VideoConfig.tables: no such file {self.tables}")
+        if self.tables:
+            from robotsim.files import check_input_file
+
+            check_input_file(self.tables, "VideoConfig.tables: agent tables file", ConfigError)
 
 
 class Recorder:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
 
-from robotsim.config import ConfigError, check_range
+from robotsim.config import ConfigError, check_nested, check_range
 from robotsim.physics.drive import HeadingControl, RobotConfig
 
 
@@ -101,6 +101,7 @@ class PhysicsConfig:
     """Deepest allowed overlap of a robot with an obstacle or wall (m), checked in tests."""
 
     def __post_init__(self) -> None:
+        check_nested(self)
         check_range(self, "sim_dt", 0.0, 1.0, low_open=True)
         check_range(self, "ctrl_dt", 0.0, 10.0, low_open=True)
         check_range(self, "decision_dt", 0.0, 600.0, low_open=True)

@@ -95,6 +95,12 @@ class PhysicsWorld:
     def __init__(
         self, config: WorldConfig, physics: PhysicsConfig, rng: np.random.Generator
     ) -> None:
+        if not isinstance(config, WorldConfig) or not isinstance(physics, PhysicsConfig):
+            raise TypeError(
+                "PhysicsWorld needs a WorldConfig and a PhysicsConfig (from mappings: "
+                f"robotsim.config.from_mapping), got {type(config).__name__} and "
+                f"{type(physics).__name__}"
+            )
         if not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         self.config = config

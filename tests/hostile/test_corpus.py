@@ -150,6 +150,67 @@ def _bin(tmp: Path) -> Path:
     return p
 
 
+def _npz_with_header(tmp: Path, shape: tuple[int, ...]) -> str:
+    """An .npz whose one member's header claims ``shape`` (no data follows)."""
+    import io
+    import zipfile
+
+    buf = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        buf, {"descr": "<f8", "fortran_order": False, "shape": shape}
+    )
+    with zipfile.ZipFile(tmp / "h.npz", "w") as z:
+        z.writestr("v.npy", buf.getvalue())
+    return str(tmp / "h.npz")
+
+
+def _zip_bomb(tmp: Path) -> str:
+    """600 MiB of zeros that compress to under 1 MB."""
+    import zipfile
+
+    member = np.lib.format.header_data_from_array_1_0(np.zeros(1))
+    member["shape"] = (600 * 2**20 // 8,)
+    import io
+
+    head = io.BytesIO()
+    np.lib.format.write_array_header_1_0(head, member)
+    with zipfile.ZipFile(tmp / "bomb.npz", "w", compression=zipfile.ZIP_DEFLATED) as z:
+        with z.open("v.npy", "w", force_zip64=True) as fh:
+            fh.write(head.getvalue())
+            block = bytes(1 << 20)
+            for _ in range(600):
+                fh.write(block)
+    return str(tmp / "bomb.npz")
+
+
+def _object_npz(tmp: Path) -> str:
+    np.savez(tmp / "o.npz", v=np.array([1, "a", None], dtype=object))
+    return str(tmp / "o.npz")
+
+
+def _checkpoint_rng(tmp: Path, state: object) -> str:
+    """A real checkpoint whose generator state was edited."""
+    import json
+
+    from controllers.evolution import EvolutionConfig, evolve
+
+    out = tmp / "evo"
+    evolve(EvolutionConfig(population=10, generations=2), out, progress=False)
+    with np.load(out / "checkpoint.npz") as z:
+        arrays = {k: np.array(z[k]) for k in z.files}
+    rng = json.loads(str(arrays["rng_state"]))
+    rng["state"]["state"] = state
+    arrays["rng_state"] = np.array(json.dumps(rng))
+    np.savez(out / "checkpoint.npz", **arrays)  # type: ignore[arg-type]
+    return str(out)
+
+
+def _runs_is_a_file(tmp: Path) -> str:
+    (tmp / "p").mkdir()
+    (tmp / "p" / "runs").write_text("x")
+    return str(tmp / "p")
+
+
 CASES = [
     Case(
         "tables: mem_next out of range",
@@ -592,6 +653,143 @@ CASES = [
         lambda t: ["video", "--frames", _nonempty(t), "--episodes", "1"],
         "must be a new or empty folder",
     ),
+    Case(
+        "tables: a header claiming 8 TB",
+        lambda t: [
+            "video",
+            "--tables",
+            _npz_with_header(t, (10**6, 10**6)),
+            "--out",
+            str(t / "v.mp4"),
+        ],
+        "declares shape (1000000, 1000000)",
+    ),
+    Case(
+        "tables: a 600 MiB zip bomb",
+        lambda t: ["video", "--tables", _zip_bomb(t), "--out", str(t / "v.mp4")],
+        "more than 512 MiB once decompressed",
+    ),
+    Case(
+        "genome: an object array",
+        lambda t: ["assess-pavlovian", "--weights", _object_npz(t)],
+        "holds Python objects",
+    ),
+    Case(
+        "evolve --resume: generator state out of range",
+        lambda t: [
+            "evolve",
+            "--resume",
+            "--population",
+            "10",
+            "--generations",
+            "3",
+            "--out",
+            _checkpoint_rng(t, -1),
+        ],
+        "unreadable generator state",
+    ),
+    Case(
+        "evolve --resume: generator state too large",
+        lambda t: [
+            "evolve",
+            "--resume",
+            "--population",
+            "10",
+            "--generations",
+            "3",
+            "--out",
+            _checkpoint_rng(t, 10**40),
+        ],
+        "unreadable generator state",
+    ),
+    Case(
+        "evolve --hidden 1000000",
+        lambda t: ["evolve", "--hidden", "1000000", "--out", str(t / "e")],
+        "sizes of 1..1000 neurons",
+    ),
+    Case(
+        "train --out ''",
+        lambda t: ["train", "--out", "", "--episodes", "1"],
+        "--out must not be empty",
+    ),
+    Case(
+        "train --out /proc/x",
+        lambda t: ["train", "--out", "/proc/robotsim_x", "--episodes", "1"],
+        "does not take new files",
+    ),
+    Case(
+        "video --out /proc/v.mp4",
+        lambda t: ["video", "--out", "/proc/v.mp4"],
+        "does not take new files",
+    ),
+    Case(
+        "train --episode (an abbreviation)",
+        lambda t: ["train", "--episode", "1", "--out", str(t / "o")],
+        "unrecognized arguments: --episode",
+    ),
+    Case(
+        "check: threshold min above max",
+        lambda t: [
+            "check",
+            _write(
+                t,
+                "s.toml",
+                'name = "s"\n[[scenario]]\nname = "a"\n'
+                "thresholds = { escape_rate = { min = 0.9, max = 0.1 } }\n",
+            ),
+        ],
+        "is above its max",
+    ),
+    Case(
+        "check: negative seed",
+        lambda t: [
+            "check",
+            _write(
+                t,
+                "s.toml",
+                'name = "s"\n[[scenario]]\nname = "a"\nseed = -1\n'
+                "thresholds = { escape_rate = { min = 0.1 } }\n",
+            ),
+        ],
+        "seed must be >= 0",
+    ),
+    Case(
+        "robustness: a level listed twice",
+        lambda t: [
+            "robustness",
+            "--config",
+            _write(t, "r.toml", "wheel_speed = [0.1, 0.1]\n"),
+            "--out",
+            str(t / "r"),
+        ],
+        "lists a level twice",
+    ),
+    Case(
+        "robustness: level 0 listed",
+        lambda t: [
+            "robustness",
+            "--config",
+            _write(t, "r.toml", "wheel_speed = [0.0, 0.1]\n"),
+            "--out",
+            str(t / "r"),
+        ],
+        "level 0 (no noise) is always run",
+    ),
+    Case(
+        "paper: runs/ is a file",
+        lambda t: ["paper", "--quick", "--only", "fig4", "--out", _runs_is_a_file(t)],
+        "exists and is not a folder",
+    ),
+    Case(
+        "train: escape_distance 1.5",
+        _train_config("[world]\nescape_distance = 1.5\n"),
+        "escape_distance must be <= 1.4",
+    ),
+    Case(
+        "train: empty Pavlovian weights",
+        _train_config('[brain.pavlovian]\nweights = ""\n'),
+        "PavlovianConfig.weights must be",
+    ),
 ]
 
 
@@ -649,6 +847,36 @@ def _api_cases() -> dict[str, tuple[Callable[[], object], type[Exception], str]]
     def agent() -> Agent:
         return Agent(BrainConfig(), agent_rngs(np.random.SeedSequence(0)), record=False)
 
+    from controllers.actor_critic import ActorCritic, ActorCriticConfig
+    from controllers.base import Transition
+    from controllers.evolution import EvolutionConfig
+    from controllers.pavlovian import PavlovianNet
+    from robotsim.hexworld import HexWorld, WorldConfig
+    from robotsim.physics import PhysicsConfig
+
+    def transition(
+        action: object = 3, state: int | None = None, reward: float | None = None
+    ) -> Transition:
+        world = HexWorld(WorldConfig(), np.random.default_rng(0))
+        p = world.reset()
+        q = world.step(3)
+        if state is not None:
+            p = p._replace(state=state)
+        if reward is not None:
+            q = q._replace(reward=reward)
+        return Transition(p, action, q)  # type: ignore[arg-type]
+
+    def observe(**bad: object) -> Callable[[], object]:
+        return lambda: agent().observe(transition(**bad))  # type: ignore[arg-type]
+
+    def act(state: int) -> Callable[[], object]:
+        return lambda: agent().act(transition().percept._replace(state=state))
+
+    def critic_observe() -> object:
+        return ActorCritic(ActorCriticConfig(), np.random.default_rng(0)).observe(
+            transition(state=10**8)
+        )
+
     def wheels(action: object) -> Callable[[], object]:
         def go() -> object:
             env = gym.make("robotsim/PredatorAvoidance-v0", backend="physics", action="wheels")
@@ -672,6 +900,63 @@ def _api_cases() -> dict[str, tuple[Callable[[], object], type[Exception], str]]
         "complex wheels action": (wheels([1 + 2j, 0.5]), ValueError, "must hold real numbers"),
         "string wheels action": (wheels(["a", "b"]), ValueError, "must hold real numbers"),
         "NaN wheels action": (wheels([np.nan, 0.0]), ValueError, "must be finite"),
+        "Agent.observe, action 10**8 (was SIGSEGV)": (
+            observe(action=10**8),
+            ValueError,
+            "action must be an integer in 0..8",
+        ),
+        "Agent.observe, state 10**8 (was SIGSEGV)": (
+            observe(state=10**8),
+            ValueError,
+            "state must be an integer in 0..1175",
+        ),
+        "Agent.observe, NaN reward": (
+            observe(reward=float("nan")),
+            ValueError,
+            "reward must be a finite number",
+        ),
+        "Agent.observe, float action": (
+            observe(action=1.5),
+            ValueError,
+            "action must be an integer",
+        ),
+        "Agent.observe(None)": (lambda: agent().observe(None), TypeError, "expected a Transition"),  # type: ignore[arg-type]
+        "Agent.act, state -1": (act(state=-1), ValueError, "state must be an integer in 0..1175"),
+        "ActorCritic.observe, state 10**8": (
+            critic_observe,
+            ValueError,
+            "state must be an integer",
+        ),
+        "Agent without generators": (
+            lambda: Agent(BrainConfig(), None),
+            TypeError,
+            "Agent needs rngs",
+        ),  # type: ignore[arg-type]
+        "BrainConfig(planner=dict)": (
+            lambda: BrainConfig(planner={"memory": 3}),
+            ValueError,  # type: ignore[arg-type]
+            "must be a PlannerConfig",
+        ),
+        "PhysicsConfig(noise=dict)": (
+            lambda: PhysicsConfig(noise={"slip": 0.1}),
+            ValueError,  # type: ignore[arg-type]
+            "must be a NoiseConfig",
+        ),
+        "HexWorld(dict)": (
+            lambda: HexWorld({"map": "paper"}, np.random.default_rng(0)),
+            TypeError,  # type: ignore[arg-type]
+            "needs a WorldConfig",
+        ),
+        "PavlovianNet(NaN genome)": (
+            lambda: PavlovianNet(np.full(379, np.nan)),
+            ValueError,
+            "NaN or infinite",
+        ),
+        "EvolutionConfig(init_range=1e308)": (
+            lambda: EvolutionConfig(init_range=1e308),
+            ValueError,
+            "init_range must be <=",
+        ),
     }
 
 
