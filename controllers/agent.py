@@ -47,6 +47,10 @@ class PavlovianConfig:
                 "PavlovianConfig.weights must be 'shipped', 'random' or a genome file path, "
                 f"got {self.weights!r}"
             )
+        if self.weights not in ("shipped", "random"):  # a path: it must be there now
+            from robotsim.files import check_input_file
+
+            check_input_file(self.weights, "PavlovianConfig.weights: genome file", ConfigError)
         if (
             not self.hidden_layers
             or len(self.hidden_layers) > 8
@@ -227,6 +231,10 @@ class Agent:
 
 def agent_rngs(seed_sequence: np.random.SeedSequence) -> dict[str, np.random.Generator]:
     """Independent generators for the stochastic systems, split from one seed."""
+    if not isinstance(seed_sequence, np.random.SeedSequence):
+        raise TypeError(
+            f"agent_rngs needs a numpy.random.SeedSequence (e.g. SeedSequence(0)), got {seed_sequence!r}"
+        )
     mf, mb, pav = seed_sequence.spawn(3)
     return {
         "mf": np.random.default_rng(mf),

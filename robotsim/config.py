@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import re
 import tomllib
 import types
 import typing
@@ -192,6 +193,12 @@ def from_mapping(cls: type[T], data: Mapping[str, Any], *, where: str | None = N
     try:
         return cls(**kwargs)
     except TypeError as exc:  # a required field is missing
+        missing = re.findall(r"'(\w+)'", str(exc)) if "required" in str(exc) else []
+        if missing:
+            raise ConfigError(
+                f"{prefix}: missing required key{'s' if len(missing) > 1 else ''} "
+                + ", ".join(repr(m) for m in missing)
+            ) from None
         raise ConfigError(f"{prefix}: {exc}") from None
     except ConfigError as exc:  # a range check: say where in the file it was
         msg = str(exc)

@@ -163,6 +163,10 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         # Time limits belong to the TimeLimit wrapper (max_episode_steps), not the world.
         cfg = dataclasses.replace(cfg, max_steps=0)
         if map is not None:
+            if world is not None and cfg.map != WorldConfig().map and str(map) != cfg.map:
+                raise ValueError(
+                    f"map={map!r} and world.map={cfg.map!r} disagree; give the map once"
+                )
             if not isinstance(map, str | Path):
                 raise ValueError(f"map must be a built-in map name or a map file path, got {map!r}")
             cfg = dataclasses.replace(cfg, map=str(map))

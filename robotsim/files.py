@@ -34,6 +34,33 @@ def fsync_file(path: Path) -> None:
         os.close(fd)
 
 
+def remove_stale_partials(path: str | Path) -> None:
+    """Remove temporary siblings of ``path`` (see :func:`temporary_sibling`) left by a
+    process that no longer runs (killed with -9, say): files or folders."""
+    import shutil
+
+    final = Path(path)
+    pattern = f".{final.stem}.*.partial{final.suffix}"
+    for stale in final.parent.glob(pattern) if final.parent.is_dir() else ():
+        try:
+            pid = int(stale.name[len(final.stem) + 2 :].split("-", 1)[0])
+        except ValueError:
+            continue
+        if pid == os.getpid():
+            continue
+        try:
+            os.kill(pid, 0)
+            continue  # its writer is alive
+        except ProcessLookupError:
+            pass
+        except PermissionError:
+            continue  # another user's live process
+        if stale.is_dir() and not stale.is_symlink():
+            shutil.rmtree(stale, ignore_errors=True)
+        else:
+            stale.unlink(missing_ok=True)
+
+
 @contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
     """A temporary sibling of ``path`` to write to, renamed to ``path`` on success.
@@ -50,6 +77,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     tmp = temporary_sibling(final)
     try:
         final.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_partials(final)
         yield tmp
         if tmp.exists():
             fsync_file(tmp)

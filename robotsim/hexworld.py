@@ -93,7 +93,7 @@ class WorldConfig:
             )
         if isinstance(self.map, Path):
             object.__setattr__(self, "map", str(self.map))
-        if not isinstance(self.map, str):
+        if not isinstance(self.map, str) or not self.map.strip():
             raise ConfigError(
                 f"WorldConfig.map must be a built-in map name or a map file path, got {self.map!r}"
             )

@@ -204,7 +204,7 @@ def _validate(m: Map, where: str) -> None:
                     f"{at}[{v}] = ({x}, {y}) lies outside the arena [0, {m.side}] x [0, {m.side}]"
                 )
         if polygon_self_intersects(poly):
-            raise MapError(f"{at}: polygon is self-intersecting (two of its edges cross)")
+            raise MapError(f"{at}: polygon is self-intersecting or repeats a vertex (two of its edges cross or touch; do not repeat the first vertex at the end)")
         if polygon_area(poly) <= 0.0:
             raise MapError(f"{at}: polygon has zero area (all vertices on one line)")
 

@@ -69,7 +69,11 @@ class RenderStyle:
         for name in ("free", "obstacle", "prey", "predator", "tile_edge", "background", "text",
                      "pavlovian", "model_free", "model_based"):  # fmt: skip
             c = getattr(self, name)
-            if len(c) != 3 or not all(0 <= v <= 255 for v in c):
+            if (
+                not isinstance(c, tuple | list)
+                or len(c) != 3
+                or not all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 255 for v in c)
+            ):
                 raise ConfigError(
                     f"RenderStyle.{name} must be three integers 0..255 (B, G, R), got {c}"
                 )

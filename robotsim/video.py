@@ -78,6 +78,9 @@ class VideoWriter:
         self.width, self.height, self.fps = width, height, fps
         self.tmp = temporary_sibling(self.path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        from robotsim.files import remove_stale_partials
+
+        remove_stale_partials(self.path)
         self.frames = 0
         cmd = [
             imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-hide_banner", "-loglevel", "error",

@@ -50,6 +50,7 @@ from robotsim.maps import MapError
 from robotsim.percept import Termination
 from robotsim.physics import NoiseConfig, PhysicsConfig, PhysicsWorld
 
+PHYSICS_METRICS = frozenset({"arena_escapes", "max_penetration", "obstacle_contacts"})
 METRICS = {
     "escape_rate": "share of evaluation episodes that ended by an escape",
     "hidden_rate": "share that ended with the prey hidden",
@@ -128,6 +129,11 @@ class Scenario:
                 f"scenario {self.name!r}: world must be 'hex' or 'physics', got {self.world!r}"
             )
         for metric in self.thresholds:
+            if self.world == "hex" and metric in PHYSICS_METRICS:
+                raise ConfigError(
+                    f"scenario {self.name!r}: {metric!r} is measured in the physics world only "
+                    '(set world = "physics")'
+                )
             if metric not in METRICS:
                 raise ConfigError(
                     f"scenario {self.name!r}: unknown metric {metric!r} (known: {', '.join(METRICS)})"

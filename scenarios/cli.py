@@ -80,7 +80,7 @@ def _float_in(low: float, high: float) -> Callable[[str], float]:
 
 
 _SEED = _int_in(0, 2**63 - 1)
-_EPISODES = _int_in(1, 10**8)
+_EPISODES = _int_in(1, 10**7)  # robotsim.config.MAX_EPISODES
 _WORKERS = _int_in(1, 1024)
 
 
@@ -108,8 +108,13 @@ def _cmd_map_show(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {out} must end in .png")
     _check_writable(out)
     img = map_picture(hex_grid(load_map(args.name)), args.size)
-    if not cv2.imwrite(str(out), img):
-        raise OSError(f"could not write {out}")
+    from robotsim.files import atomic_path
+
+    with atomic_path(out) as tmp:
+        ok, data = cv2.imencode(".png", img)
+        if not ok:
+            raise OSError(f"could not encode the image for {out}")
+        tmp.write_bytes(data.tobytes())
     print(f"wrote {out}")
     return 0
 
@@ -467,7 +472,8 @@ def build_parser() -> argparse.ArgumentParser:
         "evolve", help="evolve the Pavlovian net with the paper's genetic algorithm"
     )
     p_evo.add_argument(
-        "--population", type=_int_in(2, 100_000), default=500, help="individuals (paper: 500)"
+        "--population", type=_int_in(5, 100_000), default=500,
+        help="individuals (paper: 500; more than the 4 elites)"
     )
     p_evo.add_argument(
         "--generations", type=_int_in(1, 10**7), default=15000, help="generations (paper: 15000)"
@@ -524,7 +530,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_depth = sub.add_parser(
         "depth-study", help="evolve linear / 1-layer / 2-layer nets and compare them"
     )
-    p_depth.add_argument("--population", type=_int_in(2, 100_000), default=500,
+    p_depth.add_argument("--population", type=_int_in(5, 100_000), default=500,
                          help="GA population per net (paper: 500)")  # fmt: skip
     p_depth.add_argument("--generations", type=_int_in(1, 10**7), default=15000,
                          help="GA generations per net (paper: 15000)")  # fmt: skip
@@ -539,7 +545,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_vid.add_argument("--map", default="paper", help="built-in map name or map TOML path")
     p_vid.add_argument(
         "--train-episodes",
-        type=_int_in(0, 10**8),
+        type=_int_in(0, 10**7),
         default=3000,
         help="hex-grid learning before recording",
     )
@@ -659,6 +665,10 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Commands whose --out folder is locked for the run by :func:`main`.
+LOCKED_COMMANDS = frozenset({"train", "evolve", "demo", "agreement", "depth-study"})
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -668,6 +678,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 2
     func: Handler = args.func
     try:
+        if args.command in LOCKED_COMMANDS and getattr(args, "out", None):
+            # a second process on the same --out folder is refused (paper, robustness and
+            # readings take the same lock themselves)
+            from robotsim.files import folder_lock
+
+            out = Path(args.out)
+            _check_writable(out / ".robotsim.lock")
+            with folder_lock(out):
+                return func(args)
         return func(args)
     except (ConfigError, MapError, OSError, ValueError) as exc:  # WeightsError is a ValueError
         print(f"robotsim: error: {_one_line(exc)}", file=sys.stderr)

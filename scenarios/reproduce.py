@@ -122,8 +122,11 @@ def _reproduce(
     out: Path, names: list[str], configs: dict[str, Any], quick: bool, backend: str, address: str | None,
     workers: int | None, progress: bool, video: bool, evolve: bool, t0: float,
 ) -> list[Outcome]:  # fmt: skip
-    store = RunStore(out)  # first: a runs/ that is not a folder fails before the manifest is written
+    runs = out / "runs"
+    if runs.exists() and not runs.is_dir():  # before the manifest is written
+        raise OSError(f"cannot store runs in {runs}: it exists and is not a folder")
     check_manifest(out, configs, quick)
+    store = RunStore(out)
     specs = [s for cfg in configs.values() for s in experiment_specs(cfg)]
     report = run_all(
         specs, store, backend=backend, address=address, workers=workers, progress=progress

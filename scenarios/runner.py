@@ -287,13 +287,22 @@ def _run_local(todo: list[RunSpec], finish: Callable[..., None], workers: int | 
             finish(spec, *_safe_execute(spec))
         return
     # "spawn": the numba threading layer is not fork-safe; workers load the numba cache.
-    with ProcessPoolExecutor(
+    import signal
+
+    pool = ProcessPoolExecutor(
         max_workers=min(n, len(todo)),
         mp_context=get_context("spawn"),
         initializer=_die_with_parent,
         initargs=(os.getpid(),),
-    ) as pool:
-        pending: dict[Future[Any], RunSpec] = {pool.submit(_safe_execute, s): s for s in todo}
+    )
+    try:
+        # Workers start with Ctrl-C ignored (a disposition they inherit): the parent alone
+        # handles it and stops them, so no worker prints a KeyboardInterrupt traceback.
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            pending: dict[Future[Any], RunSpec] = {pool.submit(_safe_execute, s): s for s in todo}
+        finally:
+            signal.signal(signal.SIGINT, previous)
         while pending:
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for fut in done:
@@ -303,6 +312,17 @@ def _run_local(todo: list[RunSpec], finish: Callable[..., None], workers: int | 
                 except Exception:
                     result, error = None, traceback.format_exc()
                 finish(spec, result, error)
+    except BaseException:
+        # Interrupted: stop the workers now instead of waiting for their runs to end
+        # (finished runs are stored; the others are recomputed on the next call).
+        procs = list(getattr(pool, "_processes", {}).values())
+        for proc in procs:
+            proc.terminate()
+        for proc in procs:
+            proc.join(timeout=5)
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
 
 
 def _run_ray(

@@ -248,7 +248,17 @@ def write_toml(data: Mapping[str, Any], path: Path) -> None:
 def train_to_folder(cfg: TrainConfig, out: Path, progress: bool = True) -> RunResult:
     """Run and write ``episodes.csv``, ``tables.npz`` and ``config.toml`` into ``out``."""
     result = train(cfg, progress=progress)  # ``out`` appears only when there is something to write
-    write_csv(result.rows(), out / "episodes.csv")
-    save_tables(result.agent, out / "tables.npz")
-    write_toml(to_mapping(cfg), out / "config.toml")
+    written: list[Path] = []
+    try:
+        for name, write in (
+            ("episodes.csv", lambda p: write_csv(result.rows(), p)),
+            ("tables.npz", lambda p: save_tables(result.agent, p)),
+            ("config.toml", lambda p: write_toml(to_mapping(cfg), p)),
+        ):
+            write(out / name)
+            written.append(out / name)
+    except BaseException:  # all three or none: a full disk leaves no half-written result
+        for path in written:
+            path.unlink(missing_ok=True)
+        raise
     return result

@@ -57,6 +57,8 @@ class VideoConfig:
         check_range(self, "episodes", 1, 10_000)
         check_range(self, "max_steps", 1, MAX_STEPS)
         check_range(self, "fps", 0.0, 240.0)
+        if 0 < self.fps < 0.1:
+            raise ConfigError(f"VideoConfig.fps must be 0 (automatic) or 0.1..240, got {self.fps!r}")
         if self.world not in ("hex", "physics"):
             raise ConfigError(f"VideoConfig.world must be 'hex' or 'physics', got {self.world!r}")
         if self.tables:
@@ -198,7 +200,11 @@ def make_video(
     gif_frames: list[np.ndarray] = []
     try:
         if frames_tmp is not None:  # PNGs go to a hidden sibling, renamed into place when done
-            frames_tmp.mkdir(parents=True)
+            from robotsim.files import remove_stale_partials
+
+            frames_tmp.parent.mkdir(parents=True, exist_ok=True)
+            remove_stale_partials(frames_path)  # type: ignore[arg-type]
+            frames_tmp.mkdir()
         if writer is not None:
             sinks.append(writer.write)
         if gif_path is not None:

@@ -55,7 +55,7 @@ def test_evolve_and_resume(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     assert main([*args, "--generations", "5", "--out", out, "--resume"]) == 0
     assert "generation 5/5" in capsys.readouterr().out
     rows = (tmp_path / "evo" / "history.csv").read_text().splitlines()
-    assert rows[0] == "generation,best,mean,worst" and len(rows) == 6
+    assert rows[0] == "generation,best,mean,worst,held_out_best,held_out_best_so_far" and len(rows) == 6
     assert (tmp_path / "evo" / "best_genome.npz").exists()
 
 

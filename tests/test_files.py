@@ -52,3 +52,19 @@ def test_atomic_write_refuses_devices_links_and_folders(tmp_path: Path) -> None:
             write_text_atomic(tmp_path / name, "x")
     assert real.read_text() == "{}" and (tmp_path / "link.json").is_symlink()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dir", "fifo", "link.json", "real.json"]
+
+
+def test_stale_partials_of_dead_writers_are_removed(tmp_path: Path) -> None:
+    """kill -9 leaves ``.name.PID-N.partial.ext``; the next writer of that name removes it."""
+    import os
+    import subprocess
+    import sys
+
+    from robotsim.files import write_text_atomic
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    (tmp_path / f".r.{dead.pid}-0.partial.json").write_text("half")
+    (tmp_path / f".r.{os.getppid()}-0.partial.json").write_text("a live writer's")
+    write_text_atomic(tmp_path / "r.json", "{}")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f".r.{os.getppid()}-0.partial.json", "r.json"]

@@ -323,7 +323,7 @@ def test_every_waypoint_leaves_room_for_the_robot(map_name: str) -> None:
 
 
 def test_predator_stops_at_the_standoff_distance() -> None:
-    cfg = WorldConfig(map="open", max_steps=0, escape_distance=1.9)
+    cfg = WorldConfig(map="open", max_steps=0, escape_distance=1.4)
     ph = PhysicsConfig()
     world = PhysicsWorld(cfg, ph, np.random.default_rng(0))
     grid = world.grid

@@ -616,11 +616,6 @@ CASES = [
         "--hidden must be layer sizes",
     ),
     Case(
-        "evolve --population 4",
-        lambda t: ["evolve", "--population", "4", "--out", str(t / "e")],
-        "--population 4: must be larger than the 4 elites",
-    ),
-    Case(
         "evolve --resume past --generations",
         lambda t: [
             "evolve",
@@ -790,6 +785,60 @@ CASES = [
         _train_config('[brain.pavlovian]\nweights = ""\n'),
         "PavlovianConfig.weights must be",
     ),
+    Case(
+        "train --pavlovian missing.npz (even without the Pavlovian system)",
+        lambda t: [
+            "train",
+            "--systems",
+            "mf",
+            "--pavlovian",
+            str(t / "nope.npz"),
+            "--episodes",
+            "1",
+            "--out",
+            str(t / "o"),
+        ],
+        "genome file not found",
+    ),
+    Case(
+        "robustness: transfer_population 2 (the GA keeps 4 elites)",
+        lambda t: [
+            "robustness",
+            "--config",
+            _write(t, "r.toml", "transfer_population = 2\n"),
+            "--out",
+            str(t / "r"),
+        ],
+        "transfer_population must be >= 5",
+    ),
+    Case(
+        "evolve --population 4",
+        lambda t: ["evolve", "--population", "4", "--out", str(t / "e")],
+        "--population: must be in 5..",
+    ),
+    Case(
+        "check: a scenario without a name",
+        lambda t: ["check", _write(t, "s.toml", 'name = "s"\n[[scenario]]\nseed = 1\n')],
+        "missing required key 'name'",
+    ),
+    Case(
+        "check: a physics metric on a hex scenario",
+        lambda t: [
+            "check",
+            _write(
+                t,
+                "s.toml",
+                'name = "s"\n[[scenario]]\nname = "a"\n'
+                "thresholds = { max_penetration = { max = 0.01 } }\n",
+            ),
+        ],
+        "measured in the physics world only",
+    ),
+    Case(
+        "video --fps 1e-300",
+        lambda t: ["video", "--fps", "1e-300", "--out", str(t / "v.mp4")],
+        "0 (automatic) or 0.1..240",
+    ),
 ]
 
 
@@ -853,6 +902,7 @@ def _api_cases() -> dict[str, tuple[Callable[[], object], type[Exception], str]]
     from controllers.pavlovian import PavlovianNet
     from robotsim.hexworld import HexWorld, WorldConfig
     from robotsim.physics import PhysicsConfig
+    from robotsim.render import RenderStyle
 
     def transition(
         action: object = 3, state: int | None = None, reward: float | None = None
@@ -900,6 +950,22 @@ def _api_cases() -> dict[str, tuple[Callable[[], object], type[Exception], str]]
         "complex wheels action": (wheels([1 + 2j, 0.5]), ValueError, "must hold real numbers"),
         "string wheels action": (wheels(["a", "b"]), ValueError, "must hold real numbers"),
         "NaN wheels action": (wheels([np.nan, 0.0]), ValueError, "must be finite"),
+        "agent_rngs(5)": (lambda: agent_rngs(5), TypeError, "needs a numpy.random.SeedSequence"),  # type: ignore[arg-type]
+        "gym.make(map='')": (
+            lambda: gym.make("robotsim/PredatorAvoidance-v0", map=""),
+            ValueError,
+            "map must be a built-in map name",
+        ),
+        "gym.make(map=..., world={'map': ...})": (
+            lambda: gym.make("robotsim/PredatorAvoidance-v0", map="open", world={"map": "forest"}),
+            ValueError,
+            "disagree",
+        ),
+        "RenderStyle(prey=floats)": (
+            lambda: RenderStyle(prey=(1.5, 2.2, 3.9)),
+            ValueError,  # type: ignore[arg-type]
+            "three integers 0..255",
+        ),
         "Agent.observe, action 10**8 (was SIGSEGV)": (
             observe(action=10**8),
             ValueError,

@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+ROOT = Path(__file__).parents[2]
+
 
 def _children(pid: int) -> list[int]:
     out = []
@@ -94,3 +96,21 @@ def test_second_process_on_one_folder_is_refused(tmp_path: Path) -> None:
         holder.wait()
     with folder_lock(tmp_path):  # free again once the holder is gone
         pass
+
+
+def test_second_train_on_one_folder_is_refused(tmp_path: Path) -> None:
+    """train, evolve, demo, agreement and depth-study lock their --out folder as paper does."""
+    out = tmp_path / "o"
+    cmd = [sys.executable, "-m", "scenarios.cli", "train", "--episodes", "20000", "--out", str(out)]
+    first = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
+    try:
+        deadline = time.time() + 60
+        while not (out / ".robotsim.lock").exists() and time.time() < deadline:
+            time.sleep(0.1)
+        second = subprocess.run([*cmd[:-4], "--episodes", "1", "--out", str(out)], capture_output=True,
+                                text=True, timeout=60, cwd=ROOT)  # fmt: skip
+        assert second.returncode == 2, second.stderr
+        assert "is in use by another robotsim process" in second.stderr
+    finally:
+        first.send_signal(signal.SIGTERM)
+        first.wait(timeout=60)
