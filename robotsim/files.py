@@ -154,6 +154,25 @@ def folder_lock(folder: str | Path) -> Iterator[None]:
                 pass
 
 
+def check_writable(path: str | Path) -> Path:
+    """Fail early, without creating anything, when ``path`` could not be written: the
+    nearest folder that exists must be a writable folder that takes new entries (the
+    writer makes the rest when it starts), and ``path`` must not be a folder."""
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    existing = parent
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise OSError(f"cannot write {p}: {existing} is not a folder")
+    if not os.access(existing, os.W_OK):
+        raise OSError(f"cannot write {p}: {existing} is not writable")
+    if p.is_dir():
+        raise OSError(f"cannot write {p}: it is a folder")
+    probe_folder(existing, p)
+    return p
+
+
 def probe_folder(existing: Path, path: Path) -> None:
     """Create and remove an empty folder in ``existing``: a file system that refuses new
     entries (``/proc``, a read-only mount that access() calls writable) fails here,

@@ -28,21 +28,10 @@ def check_output_path(path: str | Path, suffixes: tuple[str, ...] = (".mp4",)) -
     p = Path(path)
     if p.suffix.lower() not in suffixes:
         raise ValueError(f"output {p} must end in {' or '.join(suffixes)}")
-    # Nothing is created yet (a run that fails later leaves no folder behind): the nearest
-    # folder that exists must be writable; the writer makes the rest when it starts.
-    parent = p.parent if str(p.parent) else Path(".")
-    existing = parent
-    while not existing.exists() and existing != existing.parent:
-        existing = existing.parent
-    if not existing.is_dir():
-        raise OSError(f"cannot write {p}: {existing} is not a folder")
-    if not os.access(existing, os.W_OK):
-        raise OSError(f"cannot write {p}: the folder {existing} is not writable")
-    from robotsim.files import probe_folder
+    # Nothing is created yet: a run that fails later leaves no folder behind.
+    from robotsim.files import check_writable
 
-    probe_folder(existing, p)
-    if p.exists() and p.is_dir():
-        raise OSError(f"cannot write {p}: it is a folder")
+    check_writable(p)
     return p
 
 

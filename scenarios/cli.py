@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from robotsim.config import ConfigError
-from robotsim.files import probe_folder, write_text_atomic
+from robotsim.files import check_writable, write_text_atomic
 from robotsim.maps import MapError
 
 Handler = Callable[[argparse.Namespace], int]
@@ -398,20 +398,8 @@ def _check_address(args: argparse.Namespace) -> None:
 
 
 def _check_writable(path: Path) -> None:
-    """Fail early, without creating anything, when ``path`` could not be written: the
-    nearest folder that exists must be a writable folder (the command makes the rest)."""
-
-    parent = path.parent if str(path.parent) else Path(".")
-    existing = parent
-    while not existing.exists() and existing != existing.parent:
-        existing = existing.parent
-    if not existing.is_dir():
-        raise OSError(f"cannot write {path}: {existing} is not a folder")
-    if not os.access(existing, os.W_OK):
-        raise OSError(f"cannot write {path}: {existing} is not writable")
-    if path.is_dir():
-        raise OSError(f"cannot write {path}: it is a folder")
-    probe_folder(existing, path)
+    """Fail early, without creating anything, when ``path`` could not be written."""
+    check_writable(path)
 
 
 def version_text() -> str:
