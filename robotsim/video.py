@@ -66,6 +66,8 @@ class VideoWriter:
             raise ValueError(f"H.264 with yuv420p needs even frame sizes, got {width}x{height}")
         self.width, self.height, self.fps = width, height, fps
         self.tmp = temporary_sibling(self.path)
+        self._made = [d for d in (self.path.parent, *self.path.parent.parents) if not d.exists()]
+        """Folders this writer creates (removed again by :meth:`abort` if left empty)."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
         from robotsim.files import remove_stale_partials
 
@@ -190,6 +192,11 @@ class VideoWriter:
                     pass
             self._log.close()
         self.tmp.unlink(missing_ok=True)
+        for folder in self._made:  # deepest first
+            try:
+                folder.rmdir()
+            except OSError:
+                break
 
     def __enter__(self) -> VideoWriter:
         return self

@@ -653,6 +653,10 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Signals received by :func:`run`'s handler (an interrupt another library re-raised as
+#: its own error still ends as "interrupted", exit 130).
+INTERRUPTED: list[int] = []
+
 #: Commands whose --out folder is locked for the run by :func:`main`.
 LOCKED_COMMANDS = frozenset({"train", "evolve", "demo", "agreement", "depth-study"})
 
@@ -687,6 +691,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"robotsim: interrupted{how}", file=sys.stderr)
         return 130
     except Exception as exc:  # a bug: one line by default, the traceback on request
+        if INTERRUPTED:  # the interrupt surfaced as another library's error
+            print("robotsim: interrupted", file=sys.stderr)
+            return 130
         if os.environ.get("ROBOTSIM_DEBUG"):
             raise
         print(
@@ -712,10 +719,15 @@ def run() -> NoReturn:
     """
 
     def _terminate(signum: int, frame: object) -> None:
-        # kill / a job scheduler's SIGTERM: unwind like Ctrl-C so partial files are removed
+        # kill / a job scheduler's SIGTERM (and Ctrl-C): unwind so partial files are
+        # removed; remembered, because a library may turn the exception into its own
+        # (numba does, mid-compilation)
+        INTERRUPTED.append(signum)
         raise KeyboardInterrupt(f"signal {signum}")
 
     signal.signal(signal.SIGTERM, _terminate)
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _terminate)
     code = main()
     if code == 130:
         sys.stdout.flush()
