@@ -86,7 +86,7 @@ class RobustnessConfig:
         check_range(self, "max_steps", 1, MAX_STEPS)
         for name in ("transfer_starts", "transfer_population", "transfer_episodes"):
             check_range(self, name, 1, 100_000)
-        check_range(self, "transfer_population", 5, 100_000)  # more than the GA's 4 elites
+        check_range(self, "transfer_population", 3, 100_000)  # more than its GA's 2 elites
         check_range(self, "transfer_generations", 1, 100_000)
         check_range(self, "transfer_steps", 1, 100_000)
         if not self.sources:

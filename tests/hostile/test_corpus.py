@@ -801,7 +801,7 @@ CASES = [
         "genome file not found",
     ),
     Case(
-        "robustness: transfer_population 2 (the GA keeps 4 elites)",
+        "robustness: transfer_population 2 (its GA keeps 2 elites)",
         lambda t: [
             "robustness",
             "--config",
@@ -809,7 +809,7 @@ CASES = [
             "--out",
             str(t / "r"),
         ],
-        "transfer_population must be >= 5",
+        "transfer_population must be >= 3",
     ),
     Case(
         "evolve --population 4",
