@@ -350,27 +350,17 @@ def load_tables(agent: Agent, path: str | Path) -> None:
 
 def _stored_pavlovian(p: Path, data: dict[str, np.ndarray]) -> PavlovianNet | None:
     """The Pavlovian net saved with the tables (older files without one keep the agent's)."""
-    from controllers.pavlovian import WeightsError, genome_length
+    from controllers.pavlovian import WeightsError, checked_genome
 
     if "pav_genome" not in data and "pav_hidden" not in data:
         return None
     if "pav_genome" not in data or "pav_hidden" not in data:
         raise WeightsError(f"{p}: 'pav_genome' and 'pav_hidden' must be stored together")
-    genome, hidden = data["pav_genome"], data["pav_hidden"]
-    if hidden.dtype.kind not in "iu" or hidden.ndim != 1:
-        raise WeightsError(f"{p}: 'pav_hidden' must be a list of integers, got {hidden!r}")
-    sizes = tuple(int(h) for h in hidden)
-    if not sizes or len(sizes) > 8 or any(h <= 0 or h > 10_000 for h in sizes):
+    if data["pav_hidden"].ndim != 1:
         raise WeightsError(
-            f"{p}: 'pav_hidden' must be 1 to 8 layers of 1..10000 neurons, got {sizes}"
+            f"{p}: 'pav_hidden' must be a list of integers, got {data['pav_hidden']!r}"
         )
-    if genome.dtype.kind not in "fiu":
-        raise WeightsError(f"{p}: 'pav_genome' must hold real numbers, got dtype {genome.dtype}")
-    if genome.shape != (genome_length(sizes),):
-        raise WeightsError(
-            f"{p}: 'pav_genome' has shape {genome.shape}, hidden layers {sizes} need "
-            f"({genome_length(sizes)},)"
-        )
-    if not np.isfinite(genome).all():
-        raise WeightsError(f"{p}: 'pav_genome' holds NaN or infinite values")
-    return PavlovianNet(genome.astype(np.float64), sizes)
+    genome, sizes = checked_genome(
+        str(p), data["pav_genome"], data["pav_hidden"], ("pav_genome", "pav_hidden")
+    )
+    return PavlovianNet(genome, sizes)

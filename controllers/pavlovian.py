@@ -216,6 +216,36 @@ def save_genome(
         )
 
 
+def checked_genome(
+    where: str,
+    genome: np.ndarray,
+    hidden: np.ndarray,
+    names: tuple[str, str] = ("genome", "hidden"),
+) -> tuple[np.ndarray, tuple[int, ...]]:
+    """A stored genome and its hidden layer sizes, validated before a net is built from them
+    (real numbers, integer sizes of 1 to 8 layers of 1..10000 neurons, the matching length,
+    finite); ``names``: the arrays' names in the file, for the errors."""
+    g_name, h_name = names
+    if genome.dtype.kind not in "fiu":
+        raise WeightsError(f"{where}: '{g_name}' must hold real numbers, got dtype {genome.dtype}")
+    if hidden.dtype.kind not in "iu":
+        raise WeightsError(f"{where}: '{h_name}' must hold integers, got dtype {hidden.dtype}")
+    sizes = tuple(int(h) for h in hidden.reshape(-1))
+    if not sizes or len(sizes) > 8 or any(h <= 0 or h > 10_000 for h in sizes):
+        raise WeightsError(
+            f"{where}: '{h_name}' (hidden layer sizes) must be 1 to 8 layers of 1..10000 neurons, "
+            f"got {sizes}"
+        )
+    if genome.shape != (genome_length(sizes),):
+        raise WeightsError(
+            f"{where}: '{g_name}' has shape {genome.shape}, hidden layers {sizes} need "
+            f"({genome_length(sizes)},)"
+        )
+    if not np.isfinite(genome).all():
+        raise WeightsError(f"{where}: '{g_name}' holds NaN or infinite values")
+    return genome.astype(np.float64), sizes
+
+
 def load_genome(
     path: str | Path, hidden: Sequence[int] | None = None
 ) -> tuple[np.ndarray, tuple[int, ...], dict[str, Any]]:
@@ -226,13 +256,6 @@ def load_genome(
     if missing:
         raise WeightsError(f"{p}: not a Pavlovian genome file (missing {sorted(missing)})")
     fmt = str(z["format"])
-    raw_genome, raw_hidden = z["genome"], z["hidden"]
-    if raw_genome.dtype.kind not in "fiu":
-        raise WeightsError(f"{p}: 'genome' must hold real numbers, got dtype {raw_genome.dtype}")
-    if raw_hidden.dtype.kind not in "iu":
-        raise WeightsError(f"{p}: 'hidden' must hold integers, got dtype {raw_hidden.dtype}")
-    genome = raw_genome.astype(np.float64)
-    file_hidden = tuple(int(h) for h in raw_hidden.reshape(-1))
     try:
         meta = json.loads(str(z["meta"])) if "meta" in z else {}
     except ValueError as exc:
@@ -241,21 +264,13 @@ def load_genome(
         raise WeightsError(f"{p}: 'meta' must be a JSON object, got {type(meta).__name__}")
     if fmt != FORMAT:
         raise WeightsError(f"{p}: unknown format {fmt!r} (expected {FORMAT!r})")
-    if not file_hidden or len(file_hidden) > 8 or any(h <= 0 or h > 10_000 for h in file_hidden):
-        raise WeightsError(
-            f"{p}: hidden layer sizes must be 1 to 8 layers of 1..10000 neurons, got {file_hidden}"
-        )
-    if hidden is not None and tuple(hidden) != file_hidden:
-        raise WeightsError(
-            f"{p}: genome is for hidden layers {file_hidden}, expected {tuple(hidden)}"
-        )
-    if genome.shape != (genome_length(file_hidden),):
-        raise WeightsError(
-            f"{p}: genome has shape {genome.shape}, hidden layers {file_hidden} need "
-            f"({genome_length(file_hidden)},)"
-        )
-    if not np.isfinite(genome).all():
-        raise WeightsError(f"{p}: genome holds NaN or infinite values")
+    if z["hidden"].dtype.kind in "iu":  # a mismatch is clearer than a shape error
+        stored = tuple(int(h) for h in z["hidden"].reshape(-1))
+        if hidden is not None and tuple(hidden) != stored:
+            raise WeightsError(
+                f"{p}: genome is for hidden layers {stored}, expected {tuple(hidden)}"
+            )
+    genome, file_hidden = checked_genome(str(p), z["genome"], z["hidden"])
     return genome, file_hidden, meta
 
 
