@@ -18,6 +18,7 @@ import numpy as np
 
 from benchmarks.reference_planner import ReferencePlanner
 from controllers.agent import BrainConfig, PavlovianConfig
+from controllers.fastrng import seeded_state
 from controllers.planner import plan
 from scenarios.train import TrainConfig, train
 
@@ -42,7 +43,7 @@ def planner_rates(decisions: int, ref_decisions: int) -> tuple[float, float]:
     assert p is not None
     visited = np.flatnonzero(p.mem_n.sum(axis=1) > 0)
     states = np.random.default_rng(0).choice(visited, size=decisions)
-    rng = np.random.default_rng(1)
+    rng = seeded_state(np.random.default_rng(1))
     c = p.config
     values = np.zeros(9)
     args = (p.mem_next, p.mem_r, p.mem_n, p.mem_mean)

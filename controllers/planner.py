@@ -19,8 +19,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from controllers.actor_critic import greedy
 from controllers.base import Transition, check_percept, check_transition
+from controllers.fastrng import below, seeded_state, uniform
 from robotsim.areas import N_ACTIONS, N_STATES
 from robotsim.config import check_range
 from robotsim.percept import Percept
@@ -93,7 +93,7 @@ def rollout_value(
     horizon: int,
     epsilon_m: float,
     gamma_m: float,
-    rng: np.random.Generator,
+    rs: np.ndarray,
 ) -> float:
     """Mean discounted reward of ``rollouts`` simulations starting with (s, a)."""
     if mem_n[s, a] == 0:
@@ -103,8 +103,8 @@ def rollout_value(
         state, action, disc, ret = s, a, 1.0, 0.0
         for i in range(horizon):
             if i > 0:
-                if rng.random() < epsilon_m:
-                    action = int(rng.integers(0, N_ACTIONS))
+                if uniform(rs) < epsilon_m:
+                    action = below(rs, N_ACTIONS)
                 else:
                     # greedy on the expected immediate reward, ties at random (inlined
                     # ``greedy``: a call per step costs more than the loop)
@@ -115,7 +115,7 @@ def rollout_value(
                             best, count = m, 1
                         elif m == best:
                             count += 1
-                    pick = int(rng.integers(0, count)) if count > 1 else 0
+                    pick = below(rs, count) if count > 1 else 0
                     for b in range(N_ACTIONS):
                         if mem_mean[state, b] == best:
                             if pick == 0:
@@ -125,7 +125,7 @@ def rollout_value(
             n = mem_n[state, action]
             if n == 0:
                 break  # unexplored pair: worth 0, ends the rollout
-            j = rng.integers(0, n) if n > 1 else 0
+            j = below(rs, n) if n > 1 else 0
             ret += disc * mem_r[state, action, j]
             nxt = mem_next[state, action, j]
             if nxt < 0:
@@ -148,22 +148,35 @@ def plan(
     epsilon_m: float,
     epsilon_g: float,
     gamma_m: float,
-    rng: np.random.Generator,
+    rs: np.ndarray,
     values: np.ndarray,
 ) -> int:
     """The planner's action in state ``s``; ``values`` receives each first action's score.
 
     The epsilon_G draw comes first so that a random choice skips the simulations
-    (the same distribution of actions as drawing after them).
+    (the same distribution of actions as drawing after them). ``rs`` is the planner's
+    generator state (:mod:`controllers.fastrng`), advanced in place.
     """
-    if rng.random() < epsilon_g:
+    if uniform(rs) < epsilon_g:
         values[:] = np.nan
-        return int(rng.integers(0, N_ACTIONS))
+        return below(rs, N_ACTIONS)
     for a in range(N_ACTIONS):
         values[a] = rollout_value(
-            mem_next, mem_r, mem_n, mem_mean, s, a, rollouts, horizon, epsilon_m, gamma_m, rng
+            mem_next, mem_r, mem_n, mem_mean, s, a, rollouts, horizon, epsilon_m, gamma_m, rs
         )
-    return greedy(values, rng)
+    best, count = values[0], 1
+    for a in range(1, N_ACTIONS):
+        if values[a] > best:
+            best, count = values[a], 1
+        elif values[a] == best:
+            count += 1
+    pick = below(rs, count) if count > 1 else 0
+    for a in range(N_ACTIONS):
+        if values[a] == best:
+            if pick == 0:
+                return a
+            pick -= 1
+    return 0  # unreachable
 
 
 class MonteCarloPlanner:
@@ -171,7 +184,9 @@ class MonteCarloPlanner:
 
     def __init__(self, config: PlannerConfig, rng: np.random.Generator) -> None:
         self.config = config
-        self.rng = rng
+        self.rng_state = seeded_state(rng)
+        """State of the planner's own generator, seeded once from ``rng`` (every draw
+        of the simulations and the final choice; :mod:`controllers.fastrng`)."""
         L = config.memory
         self.mem_next = np.full((N_STATES, N_ACTIONS, L), TERMINAL, dtype=np.int32)
         """Next state of each stored outcome (``TERMINAL`` when the episode ended)."""
@@ -192,7 +207,8 @@ class MonteCarloPlanner:
         return int(
             plan(
                 self.mem_next, self.mem_r, self.mem_n, self.mem_mean, percept.state,
-                c.rollouts, c.horizon, c.epsilon_m, c.epsilon_g, c.gamma_m, self.rng, self.values,
+                c.rollouts, c.horizon, c.epsilon_m, c.epsilon_g, c.gamma_m, self.rng_state,
+                self.values,
             )
         )  # fmt: skip
 

@@ -57,7 +57,7 @@ def _run(
     k,
     world_rng,
     ac_rng,
-    mb_rng,
+    mb_state,
     flags,  # (has_pav, has_mf, has_mb, literal, reset_filters, log_steps, terminal_zero)
     ac_params,  # (alpha, beta, gamma, epsilon)
     mb_params,  # (rollouts, horizon) ints
@@ -144,7 +144,7 @@ def _run(
                     eps_m,
                     eps_g,
                     gamma_m,
-                    mb_rng,
+                    mb_state,
                     values,
                 )
             prey, pred, code, word = K.step(
@@ -273,9 +273,10 @@ def run_hex(
     acc = ac.config
     blocks: list[list[np.ndarray]] = []
     done = 0
+    mb_state = agent.planner.rng_state if agent.planner is not None else np.ones(4, np.uint64)
     while done < episodes:
         n, played = _run(
-            k, world_rng, ac.rng, agent.planner.rng if agent.planner is not None else ac.rng, flags,
+            k, world_rng, ac.rng, mb_state, flags,
             (acc.alpha, acc.beta, acc.gamma, acc.epsilon), mb_params, mb_eps,
             (a_cfg.rho, a_cfg.pav_dneg_threshold, a_cfg.kappa_pav_r, a_cfg.kappa_modb_neg, a_cfg.kappa_modb_pos),
             filters, ac.v, ac.pref, *mem, table, episodes - done, ep_steps[done:], ep_reward[done:],

@@ -32,7 +32,7 @@ from robotsim.files import atomic_path
 from robotsim.hexworld import WorldConfig
 from robotsim.physics import PhysicsConfig
 
-RESULT_FORMAT = "robotsim-run/2"  # 2: with the mech_* summaries of the step log
+RESULT_FORMAT = "robotsim-run/3"  # 2: the mech_* summaries of the step log; 3: the planner's own generator
 
 
 @dataclass(frozen=True)

@@ -266,11 +266,16 @@ def test_brain_runs_unchanged_in_physics() -> None:
 
 def test_agent_trained_on_hex_continues_in_physics_with_all_systems() -> None:
     from controllers.agent import Agent, BrainConfig, agent_rngs
+    from controllers.arbitration import ArbitratorConfig
     from scenarios.engine import run_hex
     from scenarios.train import _python_world
 
     # The same Agent object: 3000 episodes on the hex grid, then 200 on the robots.
-    agent = Agent(BrainConfig(), agent_rngs(np.random.SeedSequence(0)))
+    # Under the paper's gate (d_neg < -7) the Pavlovian system acts in about 0.1% of
+    # steps, too rarely to be sure of it in 5000; the readings' gate at -4 makes it act
+    # often, so the test sees all three systems take turns on the robots.
+    arb = ArbitratorConfig(kappa_pav_dneg=-4.0)
+    agent = Agent(BrainConfig(arbitrator=arb), agent_rngs(np.random.SeedSequence(0)))
     run_hex(agent, WorldConfig(), np.random.default_rng(1), 3000)
     world = PhysicsWorld(
         WorldConfig(max_steps=60),
@@ -279,7 +284,7 @@ def test_agent_trained_on_hex_continues_in_physics_with_all_systems() -> None:
     )
     _, log = _python_world(agent, world, 200, log_steps=True)
     counts = np.bincount(log.system, minlength=3)  # type: ignore[union-attr]
-    # Measured (seed 0): Pavlovian 5, model-free 253, model-based 6788 steps.
+    # Measured (seed 0): Pavlovian 3685, model-free 187, model-based 1225 steps.
     assert (counts > 0).all(), counts
     assert np.isfinite(log.delta).all()  # type: ignore[union-attr]
 
