@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= results/paper
 
-.PHONY: paper quick readings test lint bench clean browser
+.PHONY: paper quick readings test lint bench clean browser docs
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -26,6 +26,11 @@ quick: $(STAMP)
 # runs of `make paper` in the same folder and adds the matrix to its report).
 readings: $(STAMP)
 	$(BIN)/robotsim readings --out $(OUT)
+
+# The API reference from the docstrings (Sphinx; fails on a broken cross-reference).
+docs: $(STAMP)
+	$(BIN)/python -m sphinx -b html -n -W --keep-going -q docs results/docs
+	@echo "API reference: results/docs/index.html"
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

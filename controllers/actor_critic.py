@@ -126,6 +126,7 @@ class ActorCritic:
         """The actor: action preferences pi(s, a)."""
 
     def act(self, percept: Percept) -> int:
+        """Epsilon-greedy on the actor's preferences of the percept's state."""
         check_percept(percept, "ActorCritic.act")
         return int(epsilon_greedy(self.pref[percept.state], self.config.epsilon, self.rng))
 

@@ -14,18 +14,22 @@ from __future__ import annotations
 from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from controllers.actor_critic import ActorCritic, ActorCriticConfig, ac_update
 from controllers.arbitration import ArbitratorConfig, PaperArbitrator, System
 from controllers.base import Transition, check_percept, check_transition
-from controllers.pavlovian import PavlovianNet, load_genome, shipped_weights_path
+from controllers.pavlovian import load_genome, shipped_weights_path
 from controllers.planner import TERMINAL, MonteCarloPlanner, PlannerConfig
 from robotsim.areas import N_STATES
 from robotsim.config import ConfigError, check_range
 from robotsim.files import atomic_path, load_npz
 from robotsim.percept import Percept
+
+if TYPE_CHECKING:  # torch is imported when a net is built, not with the configs
+    from controllers.pavlovian_net import PavlovianNet
 
 
 @dataclass(frozen=True)
@@ -98,11 +102,14 @@ class BrainConfig:
 
     @property
     def system_set(self) -> frozenset[System]:
+        """The systems as :class:`~controllers.arbitration.System` members."""
         return frozenset(System.parse(s) for s in self.systems)
 
 
 def build_pavlovian(config: PavlovianConfig, rng: np.random.Generator) -> PavlovianNet:
     """The Pavlovian net a config asks for."""
+    from controllers.pavlovian_net import PavlovianNet
+
     if config.weights == "random":
         return PavlovianNet.random(rng, config.hidden_layers, config.init_scale)
     path = shipped_weights_path() if config.weights == "shipped" else Path(config.weights)
@@ -126,6 +133,7 @@ class StepLog:
         return len(self.system)
 
     def as_arrays(self) -> dict[str, np.ndarray]:
+        """The log as numpy arrays (copies): system, TD error, filters, reward, ``same``."""
         return {
             "system": np.frombuffer(self.system, dtype=np.int8).copy(),
             "delta": np.frombuffer(self.delta, dtype=np.float64).copy(),
@@ -351,6 +359,7 @@ def load_tables(agent: Agent, path: str | Path) -> None:
 def _stored_pavlovian(p: Path, data: dict[str, np.ndarray]) -> PavlovianNet | None:
     """The Pavlovian net saved with the tables (older files without one keep the agent's)."""
     from controllers.pavlovian import WeightsError, checked_genome
+    from controllers.pavlovian_net import PavlovianNet
 
     if "pav_genome" not in data and "pav_hidden" not in data:
         return None

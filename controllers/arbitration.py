@@ -43,6 +43,7 @@ class System(IntEnum):
 
     @property
     def short(self) -> str:
+        """The short name used in configs: ``pav``, ``mf`` or ``mb``."""
         return ("pav", "mf", "mb")[self]
 
     @classmethod
@@ -156,6 +157,7 @@ class PaperArbitrator:
         self._literal = config.second_test == "literal"
 
     def choose(self, last_reward: float) -> System:
+        """The system in control for the next decision (Eq. 5), given the last reward."""
         c = self.config
         return System(
             choose(
@@ -165,9 +167,11 @@ class PaperArbitrator:
         )  # fmt: skip
 
     def update(self, delta: float) -> None:
+        """Low-pass filter the TD error ``delta`` into d_pos and d_neg (Eq. 4)."""
         self.d_pos, self.d_neg = filter_surprise(self.d_pos, self.d_neg, delta, self.config.rho)
 
     def episode_start(self) -> None:
+        """At an episode's start: reset the filters to 0 if ``reset_filters`` (else keep them)."""
         if self.config.reset_filters:
             self.d_pos = self.d_neg = 0.0
 
@@ -180,4 +184,5 @@ class FixedArbitrator(PaperArbitrator):
         self.system = system
 
     def choose(self, last_reward: float) -> System:
+        """Always the one system this arbitrator was made with."""
         return self.system

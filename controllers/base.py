@@ -70,7 +70,9 @@ class RandomController:
         self.rng = rng
 
     def act(self, percept: Percept) -> int:
+        """A uniformly random action 0..8."""
         return int(self.rng.integers(9))
 
     def observe(self, transition: Transition) -> None:
+        """A random prey learns nothing."""
         return None

@@ -22,7 +22,7 @@ Fitness is computed without torch: on a static map the net's input depends only
 on the prey's and the predator's areas, so each genome is evaluated lazily as a
 policy table inside a numba kernel that plays the 28 episodes with the HexWorld
 kernel (both cores, one genome per task). A test proves the fitness equals a
-step-by-step run of :class:`~controllers.pavlovian.PavlovianNet` on HexWorld.
+step-by-step run of :class:`~controllers.pavlovian_net.PavlovianNet` on HexWorld.
 """
 
 from __future__ import annotations
@@ -150,6 +150,7 @@ class EvolutionConfig:
 
     @property
     def genome_length(self) -> int:
+        """Genes per individual for these hidden layers."""
         return genome_length(self.hidden_layers)
 
     @property

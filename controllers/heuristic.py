@@ -27,6 +27,8 @@ class EscapeHeuristic:
         self._moves = 2 if config.schedule == "paper" else 1
 
     def act(self, percept: Percept) -> int:
+        """The action whose simulated move (the world's own rules, exact tiles) ends
+        farthest from the predator, hiding first."""
         t = self.tables
         n = t.n_tiles
         best_action, best_score = 4, -1.0
@@ -47,4 +49,5 @@ class EscapeHeuristic:
         return best_action
 
     def observe(self, transition: Transition) -> None:
+        """The heuristic does not learn."""
         return None

@@ -202,6 +202,8 @@ class MonteCarloPlanner:
         """Scores of the first actions at the last decision (NaN after a random one)."""
 
     def act(self, percept: Percept) -> int:
+        """Plan from the percept's state (:func:`plan`); the first actions' scores stay in
+        ``values``."""
         check_percept(percept, "MonteCarloPlanner.act")
         c = self.config
         return int(
@@ -213,6 +215,8 @@ class MonteCarloPlanner:
         )  # fmt: skip
 
     def observe(self, transition: Transition) -> None:
+        """Store the transition's outcome (next state or ``TERMINAL``, reward) in the memory
+        of its (state, action)."""
         check_transition(transition, "MonteCarloPlanner.observe")
         p, nxt = transition.percept, transition.next_percept
         s2 = TERMINAL if nxt.terminated else nxt.state

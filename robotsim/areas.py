@@ -41,6 +41,7 @@ MOORE_OFFSETS: tuple[tuple[int, int], ...] = tuple(
 )
 #: Fear band edges as fractions of the map side, and the reward of each band (Sec. III-A).
 FEAR_EDGES = (0.1, 0.25, 0.3, 0.4, 0.5)
+#: Fear (reward) per distance band, nearest band first (Sec. III-A).
 FEAR_LEVELS = (-5.0, -4.0, -3.0, -2.0, -1.0, 0.0)
 #: Distance band edges of the state (Sec. III-C), as fractions of the map side.
 STATE_DISTANCE_EDGES = (0.1, 0.25)

@@ -221,6 +221,7 @@ class BatchHexWorld:
 
     @property
     def done(self) -> np.ndarray:
+        """Per world: whether its episode has ended (any termination reason)."""
         return self.reason != 0
 
     def _check_starts(self, starts: np.ndarray) -> None:

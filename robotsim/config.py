@@ -229,3 +229,95 @@ def to_mapping(obj: Any) -> dict[str, Any]:
         if value is not None:
             out[f.name] = value
     return out
+
+
+def field_docs(cls: type) -> dict[str, str]:
+    """The attribute docstrings of a dataclass's fields (the string under each field),
+    read from its source; fields without one map to ``""``."""
+    import ast
+    import inspect
+    import textwrap
+
+    try:
+        tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
+    except (OSError, TypeError):  # no source (a frozen build): no docs
+        return {}
+    body = tree.body[0].body if tree.body and isinstance(tree.body[0], ast.ClassDef) else []
+    docs: dict[str, str] = {}
+    for node, nxt in zip(body, [*body[1:], None], strict=True):
+        if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            text = ""
+            if (
+                isinstance(nxt, ast.Expr)
+                and isinstance(nxt.value, ast.Constant)
+                and isinstance(nxt.value.value, str)
+            ):
+                text = " ".join(nxt.value.value.split())
+            docs[node.target.id] = text
+    return docs
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(float(value)) if isinstance(value, float) else str(value)
+    if isinstance(value, str):
+        import json
+
+        return json.dumps(value)
+    if isinstance(value, tuple | list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"no TOML form for {value!r}")
+
+
+def annotated_toml(obj: Any, header: str = "", table: str = "", skip: tuple[str, ...] = ()) -> str:
+    """A dataclass config as TOML with every field, its value and its docstring as a
+    comment: the annotated example files in ``scenarios/examples/`` are made by this.
+    ``None`` fields are written commented out (TOML has no null); ``table``: write it
+    as the array-of-tables item ``[[table]]``; ``skip``: fields left out, as dotted paths
+    below the top (``"brain.systems"``)."""
+    import textwrap
+
+    out = [f"# {line}".rstrip() for line in header.splitlines()] if header else []
+    if table:
+        out += ["", f"[[{table}]]"]
+
+    def comment(text: str, indent: str = "") -> list[str]:
+        return [f"{indent}# {line}" for line in textwrap.wrap(text, 86)] if text else []
+
+    def emit(o: Any, path: str) -> None:
+        docs = field_docs(type(o))
+        nested = []
+        for f in dataclasses.fields(o):
+            full = f"{path}.{f.name}" if path else f.name
+            if not f.init or (full[len(table) + 1 :] if table else full) in skip:
+                continue
+            value = getattr(o, f.name)
+            if dataclasses.is_dataclass(value):
+                nested.append(f)
+                continue
+            out.extend(comment(docs.get(f.name, "")))
+            if value is None:
+                out.append(f"# {f.name} = (not set)")
+            elif isinstance(value, tuple) and value and dataclasses.is_dataclass(value[0]):
+                nested.append(f)
+            else:
+                out.append(f"{f.name} = {_toml_value(value)}")
+        for f in nested:
+            value = getattr(o, f.name)
+            name = f"{path}.{f.name}" if path else f.name
+            if isinstance(value, tuple):
+                for item in value:
+                    out.append("")
+                    out.append(f"[[{name}]]")
+                    emit(item, name)
+                continue
+            out.append("")
+            doc = docs.get(f.name) or (type(value).__doc__ or "").strip().splitlines()[0]
+            out.extend(comment(doc))
+            out.append(f"[{name}]")
+            emit(value, name)
+
+    emit(obj, table)
+    return "\n".join(out).strip("\n") + "\n"

@@ -36,36 +36,42 @@ VECTOR_FIELDS = (
 class PredatorAvoidanceEnv(gym.Env[Any, Any]):
     """A prey escaping a predator whose closeness is felt as fear (Sec. III-A of the paper).
 
-    ## Description
+    **Description**
+
     A prey and a predator live on a hex-tiled square arena with obstacles. The
     predator always walks straight at the prey; the prey moves twice per predator
     move. The prey feels fear growing as the predator gets closer and escapes by
     getting far away (distance > l/2) or by hiding behind an obstacle.
 
-    ## Action Space
+    **Action Space**
+
     ``Discrete(9)``: head for the centre of one of the 7x7 areas of the prey's Moore
     neighbourhood, index ``(dy + 1) * 3 + (dx + 1)``; 4 is the prey's own area.
     Anything outside 0..8 raises ``ValueError``.
 
-    ## Observation Space
+    **Observation Space**
+
     ``Dict(state=Discrete(1176), neighbourhood=MultiBinary(27))``: the paper's state
     (area x direction sector of the predator x distance band, Sec. III-C) and the
     1-of-3 coded categories (obstacle / predator / empty) of the prey's 3x3 areas
     (Sec. III-B).
 
-    ## Rewards
+    **Rewards**
+
     The fear at the new distance ``d``: -5 (d < 0.1 l), -4 (< 0.25 l), -3 (< 0.3 l),
     -2 (< 0.4 l), -1 (< 0.5 l), else 0. ``world=WorldConfig(reward="reversed")``
     flips the sign (the paper's OCD test).
 
-    ## Starting State
+    **Starting State**
+
     Prey and predator on random free tiles, at most l/2 apart and in sight, drawn
     from the env's ``np_random`` (seed it with ``reset(seed=...)``), or the tiles
     given with ``reset(options={"start": (prey_tile, predator_tile)})``. In the physics
     world a start tile needs room for the robot (about 12% of the hex world's starts
     on the paper map lie too close to a wall or obstacle and are refused).
 
-    ## Episode End
+    **Episode End**
+
     Terminated when the prey escapes (distance > escape distance, or hidden behind
     an obstacle); truncated by the ``max_episode_steps`` time limit (200 by default).
     ``info["reason"]`` says which. In the physics world ``info`` also has the
@@ -107,9 +113,10 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
 
       Values are clipped to the Box's bounds (speeds to 1.5x the top speeds).
 
-    ## Arguments
+    **Arguments**
+
     * ``backend``: ``"hex"`` (the paper's discrete world) or ``"physics"`` (pymunk robots).
-    * ``physics``: a :class:`~robotsim.physics.PhysicsConfig` (physics backend).
+    * ``physics``: a :class:`~robotsim.physics.config.PhysicsConfig` (physics backend).
     * ``action``: ``"area"`` (Discrete(9), default) or ``"wheels"`` (physics only).
     * ``hold_time``: seconds a wheels action is held, a positive multiple of
       ``physics.ctrl_dt`` (wheels only; default one control period).
@@ -218,6 +225,8 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Start an episode (Gymnasium's ``reset``): a random start drawn with the env's
+        ``np_random``, or ``options={"start": (prey_tile, predator_tile)}``; returns (obs, info)."""
         super().reset(seed=seed)
         start = None
         if options:
@@ -239,6 +248,8 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         return self._obs(percept), self._info(percept)
 
     def step(self, action: Any) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
+        """One decision (an area action 0..8) or, with ``action="wheels"``, one held wheel
+        command; returns (obs, reward, terminated, truncated, info) as Gymnasium's ``step``."""
         if self._world is None:
             raise RuntimeError("call reset() before step()")
         if self.action_mode == "wheels":
@@ -263,6 +274,8 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         )
 
     def render(self) -> np.ndarray | None:
+        """The current frame as an RGB ``uint8`` array with ``render_mode="rgb_array"``
+        (``None`` otherwise or before ``reset``)."""
         if self.render_mode is None or self._world is None:
             return None
         from robotsim.render import render_rgb

@@ -114,10 +114,12 @@ class WorldConfig:
 
     @property
     def arena(self) -> Map:
+        """The map this config names, loaded and validated."""
         return load_map(self.map)
 
     @property
     def grid(self) -> HexGrid:
+        """The hex tiling of the map at ``tiles_across`` tiles per row."""
         return hex_grid(self.arena, self.tiles_across)
 
     @property
@@ -213,7 +215,7 @@ class WorldTables:
         reason: Termination,
         step: int,
     ) -> Percept:
-        """The :class:`Percept` of two tiles (the discretisation layer's last step)."""
+        """The :class:`~robotsim.percept.Percept` of two tiles (the discretisation layer's last step)."""
         k = prey * self.n_tiles + predator
         pa, qa = self.py_tile_area[prey], self.py_tile_area[predator]
         return Percept(
@@ -309,7 +311,7 @@ class HexWorld:
 
     ``reset()`` draws a start from the world's generator (free tiles, distance <=
     ``start_max_distance * l``, in sight); ``step(action)`` takes one decision and
-    returns the new :class:`Percept`. Stepping a finished episode is an error.
+    returns the new :class:`~robotsim.percept.Percept`. Stepping a finished episode is an error.
     """
 
     def __init__(self, config: WorldConfig, rng: np.random.Generator) -> None:

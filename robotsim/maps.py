@@ -36,6 +36,7 @@ Polygon = tuple[Vertex, ...]
 #: Limits on what a map may hold: beyond them no robot of this simulator moves meaningfully
 #: or a check would take minutes. Errors name the limit.
 MIN_SIDE, MAX_SIDE = 1.0, 1000.0
+#: Most vertices one obstacle polygon may have (a map file with more is refused).
 MAX_POLYGON_VERTICES = 1000
 MAX_MAP_VERTICES = 10_000
 MAX_MAP_BYTES = 1 << 20
@@ -131,7 +132,7 @@ def _segments_cross(p1: Vertex, p2: Vertex, p3: Vertex, p4: Vertex) -> bool:
 def polygon_self_intersects(poly: Polygon) -> bool:
     """True when two non-adjacent edges of the closed polygon touch or cross.
 
-    All edge pairs at once with numpy (the same tests as :func:`_segments_cross`):
+    All edge pairs at once with numpy (the same tests as ``_segments_cross``):
     O(n^2) in memory and time, a fraction of a second at :data:`MAX_POLYGON_VERTICES`.
     """
     p = np.asarray(poly, dtype=np.float64)

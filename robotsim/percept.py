@@ -21,10 +21,12 @@ class Termination(IntEnum):
 
     @property
     def escaped(self) -> bool:
+        """Whether the episode ended by an escape (by distance or hidden)."""
         return self in (Termination.ESCAPED_DISTANCE, Termination.ESCAPED_HIDDEN)
 
     @property
     def label(self) -> str:
+        """A short human-readable name (``escaped hidden``, ``time-out``, ...)."""
         return _LABELS[self]
 
 
@@ -62,6 +64,7 @@ class Percept(NamedTuple):
 
     @property
     def done(self) -> bool:
+        """Whether the episode has ended (escape or time-out)."""
         return self.reason != Termination.NONE
 
     @property
@@ -71,4 +74,5 @@ class Percept(NamedTuple):
 
     @property
     def truncated(self) -> bool:
+        """Whether the episode was cut by the step limit (Gymnasium's ``truncated``)."""
         return self.reason == Termination.TIMEOUT

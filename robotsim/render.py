@@ -40,12 +40,19 @@ class RenderStyle:
     """Frame height in pixels. The map is a square of this side (minus the HUD band
     when the frame is not wider than tall)."""
     free: BGR = (200, 120, 40)
+    """Colour of free tiles (B, G, R; blue as in the paper's Fig. 2)."""
     obstacle: BGR = (128, 128, 128)
+    """Colour of obstacle tiles (grey)."""
     prey: BGR = (0, 220, 255)
+    """Colour of the prey (yellow)."""
     predator: BGR = (0, 0, 0)
+    """Colour of the predator (black)."""
     tile_edge: BGR = (160, 95, 30)
+    """Colour of the tile outlines."""
     background: BGR = (40, 32, 28)
+    """Colour behind the map and of the HUD band."""
     text: BGR = (245, 245, 245)
+    """Colour of the HUD's text."""
     pavlovian: BGR = (60, 60, 230)
     """Colour of the Pavlovian system in the HUD (red)."""
     model_free: BGR = (80, 190, 60)
@@ -59,7 +66,9 @@ class RenderStyle:
     trail: int = 40
     """Trail length in frames (0: none)."""
     hud: bool = True
+    """Draw the HUD (episode, step, fear, the system in control, the surprise filters)."""
     font_scale: float = 0.5
+    """OpenCV font scale of the HUD's text (0.5: about 11 px high)."""
 
     def __post_init__(self) -> None:
         check_range(self, "width", 64, 8192)
@@ -80,6 +89,7 @@ class RenderStyle:
 
     @property
     def system_colours(self) -> tuple[BGR, BGR, BGR]:
+        """The HUD colours of the Pavlovian, model-free and model-based systems, in order."""
         return (self.pavlovian, self.model_free, self.model_based)
 
     @classmethod
@@ -143,6 +153,8 @@ class Layout:
 
 
 def layout(style: RenderStyle) -> Layout:
+    """Where the map and the HUD go in a frame of this style: a side panel when the
+    frame is much wider than tall, a band on top otherwise, none without a HUD."""
     w, h = style.width, style.height
     if not style.hud:
         side = min(w, h)

@@ -34,7 +34,8 @@ _INFO_KEYS = ("distance", "fear", "reason", "prey_tile", "predator_tile")
 class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
     """``num_envs`` copies of the hex-world ``PredatorAvoidanceEnv``, stepped in one kernel.
 
-    ## Description
+    **Description**
+
     The same task as :class:`~robotsim.env.PredatorAvoidanceEnv` with
     ``backend="hex"``: a prey escaping a predator on the paper's hex grid, the fear
     felt as the predator comes closer as reward. Every sub-env is one row of a
@@ -43,20 +44,23 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
     (the time limit included), bit for bit, so this is a drop-in, much faster
     replacement for ``gymnasium.make_vec(..., vectorization_mode="sync")``.
 
-    ## Action Space
+    **Action Space**
+
     ``MultiDiscrete([9] * num_envs)``: per sub-env the Moore cell of its prey's area
     to head for (see the single env). ``step`` takes an integer array of shape
     ``(num_envs,)`` (a list works too); another shape or dtype, or a value outside
     0..8 in any row, raises ``ValueError`` before any sub-env moves. Actions of
     sub-envs that are being autoreset are checked but otherwise ignored.
 
-    ## Observation Space
+    **Observation Space**
+
     ``Dict(state=MultiDiscrete([1176] * num_envs), neighbourhood=Box(0, 1, (num_envs, 27), int8))``,
     the single env's ``Dict(state=Discrete(1176), neighbourhood=MultiBinary(27))``
     batched as ``SyncVectorEnv`` batches it: ``obs["state"]`` int64 ``(num_envs,)``,
     ``obs["neighbourhood"]`` int8 ``(num_envs, 27)``; fresh arrays every call.
 
-    ## Rewards, Episode End and Infos
+    **Rewards, Episode End and Infos**
+
     Per sub-env as in the single env: the fear at the new distance; terminated on
     escape; truncated after ``max_episode_steps`` steps, exactly as Gymnasium's
     ``TimeLimit`` wrapper truncates (both can be true on the same step). Infos are
@@ -65,7 +69,8 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
     each with its boolean mask ``_distance``, ``_fear``, ... of the sub-envs that
     reported it.
 
-    ## Autoreset
+    **Autoreset**
+
     ``metadata["autoreset_mode"]`` is the ``autoreset_mode`` argument, with the
     semantics of ``SyncVectorEnv`` (https://farama.org/Vector-Autoreset-Mode):
 
@@ -79,14 +84,16 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
     * ``AutoresetMode.DISABLED``: nothing is reset; ``reset(options={"reset_mask": m})``
       restarts the sub-envs where ``m`` is true; stepping an ended sub-env raises.
 
-    ## Seeding
+    **Seeding**
+
     Every sub-env has its own ``np.random.Generator`` (``np_random`` is their tuple),
     used only to draw starts, exactly as the single env's ``HexWorld.reset`` draws
     them. ``reset(seed=s)`` seeds sub-env ``i`` with ``s + i``; a list seeds each
     sub-env with its entry (``None``: keep its generator), as ``SyncVectorEnv`` does.
     Autoresets continue each sub-env's generator.
 
-    ## Arguments
+    **Arguments**
+
     * ``num_envs``: number of sub-envs (``make_vec`` passes it).
     * ``backend``: only ``"hex"``; anything else raises ``ValueError`` (use
       ``vectorization_mode="sync"`` for the physics world).

@@ -94,6 +94,7 @@ class VideoWriter:
         return lines[-1] if lines else "no message"
 
     def write(self, frame: np.ndarray) -> None:
+        """Encode one BGR ``uint8`` frame of the writer's size."""
         if frame.shape != (self.height, self.width, 3) or frame.dtype != np.uint8:
             raise ValueError(
                 f"frame must be uint8 of shape ({self.height}, {self.width}, 3), got {frame.dtype} {frame.shape}"

@@ -187,6 +187,7 @@ class Transfer:
     rows: list[EvalRow]
 
     def row(self, name: str) -> EvalRow:
+        """The evaluation row of the brain named ``name``."""
         return next(r for r in self.rows if r.name == name)
 
 

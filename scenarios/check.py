@@ -18,10 +18,20 @@ non-zero when any threshold fails::
     escape_rate = { min = 0.8 }
     mean_fear = { min = -3.6 }
     nan_count = { max = 0 }
+
+A scenario can set everything ``robotsim train --config`` can, in tables named as
+there: ``[scenario.brain]`` (BrainConfig: ``pavlovian``, ``actor_critic``, ``planner``,
+``arbitrator``; the systems come from ``systems``), ``[scenario.task]`` (WorldConfig:
+``tiles_across``, ``escape_distance``, ``schedule``, ...; the map and the step limit
+come from ``map`` and ``max_steps``) and ``[scenario.physics]`` (PhysicsConfig: the
+robots, time steps, sensor, ``noise``). Every scenario needs a ``[scenario.thresholds]``
+table; ``thresholds = {}`` runs a scenario unjudged (with a warning). The packaged
+suite ``scenarios/ci.toml`` (:func:`default_suite`) is the annotated example.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 import xml.etree.ElementTree as ET
@@ -83,11 +93,13 @@ class Threshold:
             raise ConfigError(f"a threshold's min ({self.min:g}) is above its max ({self.max:g})")
 
     def passes(self, value: float) -> bool:
+        """Whether ``value`` is within the bounds (NaN never is)."""
         if math.isnan(value):
             return False
         return (self.min is None or value >= self.min) and (self.max is None or value <= self.max)
 
     def text(self) -> str:
+        """The bounds as text, e.g. ``>= 0.9 and <= 1``."""
         parts = []
         if self.min is not None:
             parts.append(f">= {self.min:g}")
@@ -101,21 +113,59 @@ class Scenario:
     """One headless scenario."""
 
     name: str
+    """Shown in the table and as the JUnit test case's name (unique in a suite)."""
     world: Literal["hex", "physics"] = "hex"
+    """Where the evaluation episodes run: the hex grid or the pymunk robots."""
     map: str = "paper"
+    """Built-in map name or path to a map TOML file."""
     systems: tuple[str, ...] = ("pav", "mf", "mb")
+    """The prey's systems: a non-empty subset of ``pav``, ``mf``, ``mb``."""
     train_episodes: int = 1000
     """Episodes of learning on the hex grid before the evaluation."""
     eval_episodes: int = 100
+    """Episodes played (learning on) in ``world``; the metrics are computed over them."""
     max_steps: int = 200
+    """Decisions before an episode times out (training and evaluation)."""
     seed: int = 0
+    """Seed of everything random in the scenario."""
     predator_speed: float = 1.0
     """Physics: the predator's top speed as a multiple of its default (half the prey's)."""
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     """Physics: disturbances."""
     coarse_time: bool = True
-    """Physics: 60 Hz physics and 10 Hz control (faster, for CI) instead of 120/30 Hz."""
+    """Physics: 60 Hz physics and 10 Hz control (faster, for CI) instead of the
+    ``[physics]`` table's time steps (120/30 Hz by default)."""
     thresholds: dict[str, Threshold] = field(default_factory=dict)
+    brain: BrainConfig = field(default_factory=BrainConfig)
+    """Brain parameters (its ``systems`` are replaced by the scenario's ``systems``)."""
+    task: WorldConfig = field(default_factory=WorldConfig)
+    """Task parameters (its ``map`` and ``max_steps`` by the scenario's)."""
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    """Physics world: robots, time steps, sensor; ``noise`` and ``predator_speed`` above
+    apply on top (``noise`` replaces this table's ``noise``)."""
+
+    @property
+    def brain_config(self) -> BrainConfig:
+        """The brain the scenario trains: ``brain`` with the scenario's systems."""
+        return dataclasses.replace(self.brain, systems=self.systems)
+
+    @property
+    def world_config(self) -> WorldConfig:
+        """The task of both worlds: ``task`` with the scenario's map and step limit."""
+        return dataclasses.replace(self.task, map=self.map, max_steps=self.max_steps)
+
+    @property
+    def physics_config(self) -> PhysicsConfig:
+        """The physics world's configuration, with the scenario's predator speed, noise and
+        (when ``coarse_time``) CI time steps."""
+        ph = self.physics
+        pred = dataclasses.replace(
+            ph.predator, max_wheel_speed=ph.predator.max_wheel_speed * self.predator_speed
+        )
+        ph = dataclasses.replace(ph, predator=pred, noise=self.noise)
+        if self.coarse_time:
+            ph = dataclasses.replace(ph, sim_dt=1 / 60, ctrl_dt=0.1)
+        return ph
 
     def __post_init__(self) -> None:
         check_nested(self)
@@ -138,9 +188,10 @@ class Scenario:
                 raise ConfigError(
                     f"scenario {self.name!r}: unknown metric {metric!r} (known: {', '.join(METRICS)})"
                 )
-        BrainConfig(systems=self.systems)
         try:
-            WorldConfig(map=self.map)
+            self.brain_config  # noqa: B018  (validates the systems)
+            self.world_config  # noqa: B018  (validates the map)
+            self.physics_config  # noqa: B018
         except MapError as exc:
             raise ConfigError(f"scenario {self.name!r}: {exc}") from None
 
@@ -167,6 +218,8 @@ def load_suite(path: str | Path) -> Suite:
             raise ConfigError(f"{p.name}: scenario[{i}] must be a table")
         where = f"{p.name}: scenario[{i}] ({sc.get('name', '?')})"
         sc = dict(sc)
+        _check_shorthands(sc, where)
+        judged = "thresholds" in sc
         th = sc.pop("thresholds", {})
         if not isinstance(th, Mapping):
             raise ConfigError(
@@ -185,6 +238,11 @@ def load_suite(path: str | Path) -> Suite:
             scenario = from_mapping(Scenario, sc, where=where)
         except ConfigError:
             raise
+        if not judged:
+            raise ConfigError(
+                f"{where}: no [scenario.thresholds] table: a scenario without thresholds always "
+                "passes (write thresholds = {{}} to run it unjudged)"
+            )
         names = [s.name for s in scenarios]
         if scenario.name in names:
             raise ConfigError(f"{where}: duplicate scenario name {scenario.name!r}")
@@ -195,27 +253,53 @@ def load_suite(path: str | Path) -> Suite:
     return Suite(str(data.get("name", p.stem)), tuple(scenarios))
 
 
+#: Keys of the nested tables that the scenario's own keys set (one place for each).
+_SHORTHANDS = {
+    "brain": {"systems": "systems"},
+    "task": {"map": "map", "max_steps": "max_steps"},
+    "physics": {"noise": "noise", "sim_dt": "coarse_time", "ctrl_dt": "coarse_time"},
+}
+
+
+def _check_shorthands(sc: Mapping[str, object], where: str) -> None:
+    """A value given twice (a scenario key and the same field in a nested table) is an error."""
+    for table, keys in _SHORTHANDS.items():
+        sub = sc.get(table)
+        if not isinstance(sub, Mapping):
+            continue  # from_mapping reports the wrong type
+        for key, own in keys.items():
+            if key not in sub:
+                continue
+            if own == "coarse_time":
+                if sc.get("coarse_time", True):
+                    raise ConfigError(
+                        f"{where}.{table}.{key}: the time steps are set by coarse_time "
+                        "(true by default); write coarse_time = false to use the table's"
+                    )
+                continue
+            raise ConfigError(
+                f"{where}.{table}.{key}: set it with the scenario's own key {own!r} instead"
+            )
+
+
+def default_suite() -> Path:
+    """The packaged default suite (``scenarios/ci.toml``), found from any folder."""
+    return Path(__file__).resolve().with_name("ci.toml")
+
+
 def evaluate(sc: Scenario) -> dict[str, float]:
     """Train (hex grid), then play ``eval_episodes`` in the scenario's world; the metrics."""
     from scenarios.engine import run_hex
 
     world_ss, agent_ss, eval_ss = np.random.SeedSequence(sc.seed).spawn(3)
-    agent = Agent(BrainConfig(systems=sc.systems), agent_rngs(agent_ss), record=False)
-    world_cfg = WorldConfig(map=sc.map, max_steps=sc.max_steps)
+    agent = Agent(sc.brain_config, agent_rngs(agent_ss), record=False)
+    world_cfg = sc.world_config
     if sc.train_episodes:
         run_hex(agent, world_cfg, np.random.default_rng(world_ss), sc.train_episodes)
     rng = np.random.default_rng(eval_ss)
     world: HexWorld | PhysicsWorld
     if sc.world == "physics":
-        base = PhysicsConfig()
-        pred = base.predator
-        import dataclasses
-
-        pred = dataclasses.replace(pred, max_wheel_speed=pred.max_wheel_speed * sc.predator_speed)
-        ph = dataclasses.replace(base, predator=pred, noise=sc.noise)
-        if sc.coarse_time:
-            ph = dataclasses.replace(ph, sim_dt=1 / 60, ctrl_dt=0.1)
-        world = PhysicsWorld(world_cfg, ph, rng)
+        world = PhysicsWorld(world_cfg, sc.physics_config, rng)
     else:
         world = HexWorld(world_cfg, rng)
     reasons, fears, steps, contacts = [], [], [], []
@@ -275,6 +359,8 @@ class ScenarioResult:
 
 
 def run_suite(suite: Suite, progress: bool = True) -> list[ScenarioResult]:
+    """Evaluate every scenario of ``suite`` (a progress bar per scenario); an error in
+    one scenario is its result, not the end of the suite."""
     from tqdm import tqdm
 
     out = []
@@ -302,18 +388,20 @@ def run_suite(suite: Suite, progress: bool = True) -> list[ScenarioResult]:
 
 
 def table(results: list[ScenarioResult]) -> str:
-    lines = [f"{'scenario':34s} {'result':6s} {'time':>6s}  metrics (threshold)"]
+    """The console table: one line per scenario (names in full), failures below it."""
+    w = max([len("scenario"), *(len(r.scenario.name) for r in results)])
+    lines = [f"{'scenario':{w}s} {'result':6s} {'time':>6s}  metrics (threshold)"]
     for r in results:
         status = "FAIL" if r.failures else "pass"
         shown = []
         for m, t in r.scenario.thresholds.items():
             v = r.metrics.get(m, math.nan)
             shown.append(f"{m}={v:.3g} ({t.text()})")
-        lines.append(
-            f"{r.scenario.name[:34]:34s} {status:6s} {r.seconds:5.1f}s  " + ", ".join(shown)
-        )
+        if not r.scenario.thresholds and not r.failures:
+            status, shown = "ran", ["no thresholds (unjudged)"]
+        lines.append(f"{r.scenario.name:{w}s} {status:6s} {r.seconds:5.1f}s  " + ", ".join(shown))
         for f in r.failures:
-            lines.append(f"{'':34s}   - {f}")
+            lines.append(f"{'':{w}s}   - {f}")
     return "\n".join(lines)
 
 
@@ -342,10 +430,13 @@ def junit_xml(suite: Suite, results: list[ScenarioResult], path: Path) -> None:
 
 
 def check(
-    path: str | Path, junit: str | Path | None = None, progress: bool = True
+    path: str | Path | None, junit: str | Path | None = None, progress: bool = True
 ) -> tuple[int, str]:
-    """Run a suite; returns (exit code, table)."""
-    suite = load_suite(path)
+    """Run a suite (``None``: the packaged default suite); returns (exit code, table)."""
+    suite = load_suite(default_suite() if path is None else path)
+    for sc in suite.scenarios:
+        if not sc.thresholds:
+            print(f"warning: scenario {sc.name!r} has thresholds = {{}}: it is run, not judged")
     results = run_suite(suite, progress)
     if junit is not None:
         junit_xml(suite, results, Path(junit))

@@ -311,13 +311,40 @@ def _cmd_paper(args: argparse.Namespace) -> int:
         out, quick=args.quick, only=args.only, backend=args.backend, address=args.address,
         workers=args.workers, evolve=args.evolve,
     )  # fmt: skip
-    print(f"{'experiment':62s} verdict")
-    for o in outcomes:
-        print(f"{o.title[:62]:62s} {'holds' if o.holds else 'does not hold'}")
-        for c in o.checks:
-            print(f"   {'+' if c.holds else '-'} {c.claim[:90]}")
+    print_verdicts(outcomes, out)
     print(f"report: {out / 'report.html'}")
     return 0
+
+
+def print_verdicts(outcomes: Sequence[Any], out: Path) -> None:
+    """The verdicts, wrapped to the terminal (never cut), under the run's scale; a quick
+    run says first that its verdicts are a smoke test."""
+    import json
+    import shutil
+    import textwrap
+
+    width = max(60, min(shutil.get_terminal_size((100, 24)).columns, 120))
+    meta: dict[str, Any] = {}
+    try:
+        meta = json.loads((out / "outcomes.json").read_text()).get("meta", {})
+    except (OSError, ValueError):
+        pass
+    if str(meta.get("mode", "")).startswith("quick"):
+        print(textwrap.fill(
+            "QUICK SMOKE RUN: far fewer episodes and runs than the paper; these verdicts are "
+            "not expected to match it (make paper runs the paper scale).", width,
+        ))  # fmt: skip
+    for key in ("scale", "date", "version"):
+        if key in meta:
+            print(textwrap.fill(f"{key}: {meta[key]}", width, subsequent_indent="    "))
+    for o in outcomes:
+        verdict = "holds" if o.holds else "does not hold"
+        print(textwrap.fill(f"{verdict:13s}  {o.title}", width, subsequent_indent=" " * 15))
+        for c in o.checks:
+            print(textwrap.fill(
+                c.claim, width, initial_indent=f"   {'+' if c.holds else '-'} ",
+                subsequent_indent="     ",
+            ))  # fmt: skip
 
 
 def _cmd_readings(args: argparse.Namespace) -> int:
@@ -339,6 +366,13 @@ def _cmd_readings(args: argparse.Namespace) -> int:
 
         refresh_report(out)
         print(f"report with the readings matrix: {out / 'report.html'}")
+    return 0
+
+
+def _cmd_example_config(args: argparse.Namespace) -> int:
+    from scenarios.config_examples import FOLDER
+
+    sys.stdout.write((FOLDER / f"{args.kind}.toml").read_text(encoding="utf-8"))
     return 0
 
 
@@ -404,27 +438,71 @@ def _check_writable(path: Path) -> None:
 
 def version_text() -> str:
     """``robotsim 0.1.0`` plus ``(commit abc1234)`` when run from a git checkout."""
-    import subprocess
-    from importlib import metadata
+    from robotsim.version import commit, version
 
-    try:
-        version = metadata.version("robotsim")
-    except metadata.PackageNotFoundError:  # pragma: no cover - run from a bare source tree
-        version = "unknown"
-    root = Path(__file__).resolve().parents[1]
-    commit = ""
-    if (root / ".git").exists():
-        try:
-            commit = subprocess.run(
-                ["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
-                capture_output=True, text=True, timeout=5, check=True,
-            ).stdout.strip()  # fmt: skip
-        except (OSError, subprocess.SubprocessError):
-            commit = ""
-    return f"robotsim {version}" + (f" (commit {commit})" if commit else "")
+    c = commit()
+    return f"robotsim {version()}" + (f" (commit {c})" if c else "")
+
+
+#: Each subcommand's examples and the formats of the files its flags read (its --help
+#: ends with them; a test checks every subcommand has one).
+EXAMPLES: dict[str, str] = {
+    "map list": "robotsim map list",
+    "map show": "robotsim map show forest --out forest.png --size 800\n"
+    "robotsim map show my_map.toml --out mine.png   # a map file: README, 'Maps are TOML files'",
+    "train": "robotsim train --systems pav,mf,mb --map paper --episodes 3000 --seed 0 --out results/run\n"
+    "robotsim train --config scenarios/examples/train.toml --episodes 500 --out results/run2\n"
+    "robotsim example-config train > train.toml   # every key, its default and meaning\n"
+    "--config: a TrainConfig TOML (scenarios/examples/train.toml in a checkout); a run writes\n"
+    "the config it used to OUT/config.toml.",
+    "evolve": "robotsim evolve --population 500 --generations 15000 --seed 0 --out results/ga\n"
+    "robotsim evolve --out results/ga --resume          # continue after an interrupt",
+    "assess-pavlovian": "robotsim assess-pavlovian\n"
+    "robotsim assess-pavlovian --weights results/ga/best_genome.npz --out assess.json",
+    "depth-study": "robotsim depth-study --population 100 --generations 300 --out results/depth",
+    "video": "robotsim video --world physics --map paper --episodes 3 --seed 0 --out escape.mp4\n"
+    "robotsim video --world hex --tables results/run/tables.npz --gif escape.gif --out escape.mp4\n"
+    "robotsim example-config style > style.toml   # every style key, its default and meaning\n"
+    "robotsim video --style style.toml --size 1920x1080 --out talk.mp4",
+    "paper": "robotsim paper --out results/paper          # the whole reproduction (make paper)\n"
+    "robotsim paper --quick --out results/quick    # a smoke run, not the paper's scale\n"
+    "robotsim paper --only fig4,table1 --out results/paper",
+    "readings": "robotsim readings --out results/paper     # beside make paper's runs\n"
+    "robotsim readings --quick --only 'cap 200' --out results/readings-quick",
+    "check": "robotsim check                               # the packaged CI suite\n"
+    "robotsim check my_suite.toml --junit results/ci.xml\n"
+    "robotsim example-config suite > suite.toml   # every key of a scenario, every metric\n"
+    "SUITE: a suite TOML; a scenario's brain, task and physics tables are those of train --config.",
+    "robustness": "robotsim robustness --quick --out results/paper/robustness\n"
+    "robotsim example-config robustness > rob.toml   # every key, its default and meaning\n"
+    "robotsim robustness --config rob.toml --out results/rob",
+    "agreement": "robotsim agreement --quick --out results/agreement\n"
+    "robotsim agreement --map forest --seed 1 --out results/agreement-forest",
+    "demo": "robotsim demo --episodes 200 --out results/demo",
+    "example-config": "robotsim example-config train > train.toml\nrobotsim example-config suite",
+}
+
+
+def _add_examples(parser: argparse.ArgumentParser, name: str) -> None:
+    parser.epilog = "examples:\n" + "\n".join(f"  {line}" for line in EXAMPLES[name].splitlines())
+
+
+def _subparsers(
+    parser: argparse.ArgumentParser, prefix: str = ""
+) -> dict[str, argparse.ArgumentParser]:
+    """Every (nested) subcommand's parser by its name, e.g. ``map show``."""
+    found = {}
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                full = f"{prefix}{name}"
+                nested = _subparsers(sub, f"{full} ")
+                found.update(nested or {full: sub})
+    return found
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``robotsim`` argument parser: every subcommand, its flags, defaults and examples."""
     parser = _Parser(
         prog="robotsim",
         description="A prey robot escaping a predator with a three-system brain.",
@@ -460,8 +538,10 @@ def build_parser() -> argparse.ArgumentParser:
         "evolve", help="evolve the Pavlovian net with the paper's genetic algorithm"
     )
     p_evo.add_argument(
-        "--population", type=_int_in(5, 100_000), default=500,
-        help="individuals (paper: 500; more than the 4 elites)"
+        "--population",
+        type=_int_in(5, 100_000),
+        default=500,
+        help="individuals (paper: 500; more than the 4 elites)",
     )
     p_evo.add_argument(
         "--generations", type=_int_in(1, 10**7), default=15000, help="generations (paper: 15000)"
@@ -605,8 +685,8 @@ def build_parser() -> argparse.ArgumentParser:
     p_check.add_argument(
         "suite",
         nargs="?",
-        default="scenarios/ci.toml",
-        help="suite TOML (default scenarios/ci.toml)",
+        default=None,
+        help="suite TOML (default: the packaged CI suite, scenarios/ci.toml, from any folder)",
     )
     p_check.add_argument("--junit", help="write JUnit XML here")
     p_check.set_defaults(func=_cmd_check)
@@ -650,6 +730,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_demo.add_argument("--seed", type=_SEED, default=0, help="random seed")
     p_demo.set_defaults(func=_cmd_demo)
+
+    p_ex = sub.add_parser(
+        "example-config",
+        help="print an annotated example of a TOML file a flag reads (every key, its default)",
+    )
+    p_ex.add_argument(
+        "kind",
+        choices=("train", "style", "suite", "robustness"),
+        help="train: train --config; style: video --style; suite: check; robustness: robustness --config",
+    )
+    p_ex.set_defaults(func=_cmd_example_config)
+    for name, sub_parser in _subparsers(parser).items():
+        _add_examples(sub_parser, name)
     return parser
 
 
@@ -662,6 +755,8 @@ LOCKED_COMMANDS = frozenset({"train", "evolve", "demo", "agreement", "depth-stud
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line on ``argv``; returns the exit code (0 done, 1 a check failed or
+    an internal error, 2 bad input, 130 interrupted)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     for name in ("out", "junit", "gif", "frames", "config", "style", "tables", "weights"):

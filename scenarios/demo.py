@@ -22,6 +22,8 @@ from scenarios.rollout import run_episodes
 
 
 def run_demo(out: Path, episodes: int = 1000, seed: int = 0) -> Path:
+    """Heuristic and random prey on every built-in map; writes ``demo_episodes.csv`` and
+    a summary to ``out`` and returns the CSV's path."""
     out.mkdir(parents=True, exist_ok=True)
     rows: list[dict[str, object]] = []
     jobs = [(m, p) for m in builtin_maps() for p in ("random", "heuristic")]

@@ -36,6 +36,7 @@ class EpisodeTable:
 
     @property
     def mean_fear(self) -> np.ndarray:
+        """Mean fear (reward) per step of each episode."""
         return self.reward_sum / np.maximum(self.steps, 1)
 
 

@@ -121,6 +121,7 @@ class ExperimentConfig:
             raise ConfigError(f"{self.name}: no arms")
 
     def scaled(self, quick: bool) -> ExperimentConfig:
+        """This experiment at the quick smoke scale (``quick``), or unchanged."""
         if not quick:
             return self
         return dataclasses.replace(
@@ -136,6 +137,7 @@ class ExperimentConfig:
 
     @property
     def digest(self) -> str:
+        """A hash of the whole config (the manifest refuses mixing runs of different configs)."""
         return hashlib.sha256(json.dumps(to_mapping(self), sort_keys=True).encode()).hexdigest()[
             :16
         ]
@@ -174,6 +176,7 @@ def _brain(arm: ArmConfig) -> BrainConfig:
 
 
 def arm_specs(cfg: ExperimentConfig, arm: ArmConfig, seeds: Sequence[int]) -> list[RunSpec]:
+    """The runs of one arm for ``seeds`` (with the reversal phase where the experiment has one)."""
     world = _world(cfg)
     reversal = (
         dataclasses.replace(
@@ -197,6 +200,7 @@ def arm_specs(cfg: ExperimentConfig, arm: ArmConfig, seeds: Sequence[int]) -> li
 
 
 def sweep_arms(cfg: ExperimentConfig) -> list[ArmConfig]:
+    """The arms of the kappa_modb_pos sweep (Fig. 8's supplement), one per value."""
     base = cfg.arms[0]
     return [
         dataclasses.replace(base, name=f"kappa_modb_pos={k:g}", kappa_modb_pos=k) for k in cfg.sweep
@@ -204,6 +208,7 @@ def sweep_arms(cfg: ExperimentConfig) -> list[ArmConfig]:
 
 
 def experiment_specs(cfg: ExperimentConfig) -> list[RunSpec]:
+    """Every run an experiment needs: its arms for all seeds, then its sweep."""
     specs = [s for arm in cfg.arms for s in arm_specs(cfg, arm, range(cfg.seeds))]
     for arm in sweep_arms(cfg):
         specs += arm_specs(cfg, arm, range(cfg.sweep_seeds))
@@ -243,6 +248,7 @@ def mean_ci(values: Sequence[float] | np.ndarray) -> tuple[float, float, float]:
 
 
 def fmt_ci(m: float, lo: float, hi: float, digits: int = 3) -> str:
+    """A mean and its 95% interval as ``+m [+lo, +hi]``."""
     return f"{m:+.{digits}f} [{lo:+.{digits}f}, {hi:+.{digits}f}]"
 
 
@@ -278,10 +284,12 @@ class Outcome:
     """The verdict's key numbers: ``{"label", "mean", "low", "high"}`` (95% interval)."""
 
     def key(self, label: str, ci: tuple[float, float, float]) -> None:
+        """Record a key number (mean and 95% interval) under ``label``."""
         self.keys.append({"label": label, "mean": ci[0], "low": ci[1], "high": ci[2]})
 
     @property
     def holds(self) -> bool:
+        """Whether every check of the claim holds."""
         return all(c.holds for c in self.checks)
 
 
@@ -337,6 +345,7 @@ def write_rows(
     results: list[dict[str, np.ndarray]],
     seeds: Sequence[int],
 ) -> list[list[Any]]:
+    """The tidy per-episode rows of one arm's runs (and the CSV rows written to ``path``)."""
     from robotsim.percept import Termination
 
     rows: list[list[Any]] = []
@@ -355,6 +364,7 @@ CSV_HEADER = ["experiment", "arm", *CSV_FIELDS]
 
 
 def save_csv(path: Path, rows: list[list[Any]]) -> None:
+    """Write ``rows`` under the tidy CSV header (atomically)."""
     if not WRITE_FILES:
         return
     with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
@@ -472,11 +482,16 @@ def analyse_convergence(
 def analyse_comparison(
     cfg: ExperimentConfig, results: dict[str, list[dict[str, np.ndarray]]], out: Path
 ) -> tuple[Outcome, Outcome | None]:
+    """Figs. 4-6: the two arms' learning curves, the early advantage and the long-run
+    cost, paired by seed; for Fig. 6 also Table I."""
     plt = _plt()
     base, other = cfg.arms[0], cfg.arms[1]
     fb, fo = fear_matrix(results[base.name]), fear_matrix(results[other.name])
     o = Outcome(cfg.name, cfg.title, cfg.claim)
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9.0, 3.2))
+    z = cfg.zoom_episodes
+    zoom = z < fb.shape[1]  # a zoom on all the episodes would repeat the main panel
+    fig, axes = plt.subplots(1, 2 if zoom else 1, figsize=(9.0 if zoom else 5.0, 3.2))
+    ax1 = axes[0] if zoom else axes
     # the paper: the baseline darker, the added system lighter (Fig. 6: the reverse)
     dark_first = cfg.name != "fig6"
     cb, co = (DARK, LIGHT) if dark_first else (LIGHT, DARK)
@@ -485,11 +500,12 @@ def analyse_comparison(
     ax1.set_xlabel("episode")
     ax1.set_ylabel(f"mean fear per step (moving average {cfg.window})")
     ax1.legend(loc="lower right", fontsize=7)
-    z = cfg.zoom_episodes
-    _band(ax2, _curves(fb[:, :z], cfg.zoom_window), cfg.zoom_window, cb, base.name)
-    _band(ax2, _curves(fo[:, :z], cfg.zoom_window), cfg.zoom_window, co, other.name)
-    ax2.set_xlabel("episode")
-    ax2.set_title(f"first {z} episodes (moving average {cfg.zoom_window})")
+    if zoom:
+        ax2 = axes[1]
+        _band(ax2, _curves(fb[:, :z], cfg.zoom_window), cfg.zoom_window, cb, base.name)
+        _band(ax2, _curves(fo[:, :z], cfg.zoom_window), cfg.zoom_window, co, other.name)
+        ax2.set_xlabel("episode")
+        ax2.set_title(f"first {z} episodes (moving average {cfg.zoom_window})")
     fig.suptitle(cfg.title, fontsize=9)
     fig.tight_layout()
     o.figure = _save(fig, out / f"{cfg.name}.png")
@@ -556,6 +572,7 @@ def analyse_comparison(
 
 
 def write_table_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    """Write a list of dicts as CSV (atomically), columns in the first row's order."""
     if not WRITE_FILES:
         return
     with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
@@ -567,6 +584,7 @@ def write_table_csv(path: Path, rows: list[dict[str, Any]]) -> None:
 def analyse_shares(
     cfg: ExperimentConfig, results: dict[str, list[dict[str, np.ndarray]]], out: Path
 ) -> Outcome:
+    """Fig. 7: each system's share of steps over learning and the checks on who gains control."""
     plt = _plt()
     res = results[cfg.arms[0].name]
     sample = res[0]["step_system"]
@@ -641,6 +659,7 @@ def analyse_shares(
 def analyse_ocd(
     cfg: ExperimentConfig, results: dict[str, list[dict[str, np.ndarray]]], out: Path
 ) -> Outcome:
+    """Fig. 8: time to escape around the reward reversal, healthy vs OCD prey."""
     plt = _plt()
 
     o = Outcome(cfg.name, cfg.title, cfg.claim)

@@ -169,6 +169,7 @@ def depth_study(
 
 
 def genome_summary(path: Path, n: int = 1000) -> dict[str, Any]:
+    """An evolved genome on ``n`` held-out starts against a random prey and the heuristic."""
     from robotsim.maps import builtin_maps
 
     genome, hidden, meta = load_genome(path)

@@ -163,6 +163,8 @@ def study_configs(quick: bool) -> dict[str, ExperimentConfig]:
 
 
 def parse_only(only: str | None) -> list[Reading]:
+    """The readings ``--only`` names (the paper's reading always first); unknown names are
+    an error listing the known ones."""
     if not only:
         return list(READINGS)
     names = [s.strip() for s in only.split(",") if s.strip()]
@@ -353,6 +355,7 @@ TITLES = {
 
 
 def reading_title(r: dict[str, Any]) -> str:
+    """A reading's name, marked ``(paper)`` or ``(not the paper's)``."""
     return r["name"] + (
         " (paper)" if r["paper"] else " (not the paper's)" if r["not_paper"] else ""
     )

@@ -66,6 +66,8 @@ h1 { font-size: 1.5em; } h2 { font-size: 1.15em; margin-top: 2em; border-bottom:
 img { max-width: 100%; border: 1px solid #ddd; } code { font-size: 0.85em; color: #444; }
 table { border-collapse: collapse; margin: 0.5em 0; } td, th { border: 1px solid #ccc; padding: 0.2em 0.6em; text-align: right; }
 .summary td:first-child { text-align: left; }
+.facts th, .facts td { text-align: left; font-weight: normal; } .facts th { color: #555; }
+.banner { background: #fff4d6; border: 1px solid #e0b000; padding: 0.6em 1em; }
 """
 
 
@@ -81,6 +83,8 @@ def write_report(
         "<!doctype html><html><head><meta charset='utf-8'><title>robotsim: paper reproduction</title>",
         f"<style>{STYLE}</style></head><body>",
         "<h1>Pain and self-preservation in autonomous robots: reproduction</h1>",
+        _banner(meta),
+        _facts(meta),
         f"<p>{html.escape(meta.get('description', ''))}</p>",
         f"<table class='summary'><tr><th>experiment</th><th>verdict</th></tr>{summary}</table>",
     ]
@@ -146,13 +150,49 @@ def write_report(
         parts.append(f"<video src='{_attr(video)}' controls muted playsinline width='640'></video>")
     parts.append(
         "<h2>Run</h2><ul>"
-        + "".join(f"<li>{html.escape(str(k))}: {html.escape(str(v))}</li>" for k, v in meta.items())
+        + "".join(
+            f"<li>{html.escape(str(k))}: {html.escape(str(v))}</li>"
+            for k, v in meta.items()
+            if k != "description"
+        )
         + "</ul>"
     )
     parts.append("</body></html>")
     path = out / "report.html"
     write_text_atomic(path, "\n".join(parts))
     return path
+
+
+def _banner(meta: dict[str, Any]) -> str:
+    """A quick run says so first: its verdicts are a smoke test, not the reproduction."""
+    if not str(meta.get("mode", "")).startswith("quick"):
+        return ""
+    return (
+        "<p class='banner'><b>Quick smoke run.</b> Fewer runs per arm and far fewer episodes "
+        "than the paper (scale below): it checks that every experiment runs end to end. Its "
+        "verdicts are <b>not</b> expected to match the paper's; <code>make paper</code> runs "
+        "the paper-scale reproduction.</p>"
+    )
+
+
+def _facts(meta: dict[str, Any]) -> str:
+    """Scale, date, version and wall time, above everything else."""
+    rows = [
+        (label, meta[key])
+        for key, label in (
+            ("scale", "scale"),
+            ("date", "date"),
+            ("version", "version"),
+            ("wall time this invocation (s)", "wall time (s)"),
+        )
+        if key in meta
+    ]
+    if not rows:
+        return ""
+    body = "".join(
+        f"<tr><th>{html.escape(k)}</th><td>{html.escape(str(v))}</td></tr>" for k, v in rows
+    )
+    return f"<table class='facts'>{body}</table>"
 
 
 def _readings_section(path: Path) -> str:

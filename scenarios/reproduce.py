@@ -32,6 +32,7 @@ from scenarios.runner import RunSpec, RunStore, run_all
 
 
 def parse_only(only: str | None) -> list[str]:
+    """The experiments ``--only`` names, in the paper's order; unknown names are an error."""
     if not only:
         return list(EXPERIMENTS)
     names = [s.strip() for s in only.split(",") if s.strip()]
@@ -108,6 +109,8 @@ def reproduce(
     workers: int | None = None, progress: bool = True, video: bool = True, evolve: bool = False,
     config_dir: Path | None = None,
 ) -> list[Outcome]:  # fmt: skip
+    """Run the paper's experiments into ``out`` (resumable, locked), analyse them, write
+    the figures, CSVs, ``verdicts.json`` and ``report.html``; returns the outcomes."""
     t0 = time.perf_counter()
     names = parse_only(only)
     stems = sorted({"fig6" if n == "table1" else n for n in names}, key=EXPERIMENTS.index)
@@ -151,9 +154,14 @@ def _reproduce(
     if video:
         video_name = _sample_video(out, quick, progress)
     elapsed = time.perf_counter() - t0
+    from robotsim.version import commit, version
+
     meta = {
-        "description": "Every run is seeded; rerunning this command reuses the stored runs (out/runs) and reproduces these numbers bit for bit.",
-        "mode": "quick" if quick else "full (paper scale: 10 runs per arm)",
+        "description": f"Every run is seeded; rerunning this command reuses the stored runs ({out / 'runs'}) and reproduces these numbers bit for bit.",
+        "mode": "quick" if quick else "full (paper scale)",
+        "scale": scale_text(configs),
+        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        "version": version() + (f", commit {commit()}" if commit() else ""),
         "experiments": ", ".join(names),
         "runs computed / reused / failed": f"{len(report.computed)} / {len(report.reused)} / {len(report.failed)}",
         "backend": backend,
@@ -170,6 +178,18 @@ def _reproduce(
     }
     write_text_atomic(out / "verdicts.json", json.dumps(summary, indent=1, default=float))
     return outcomes
+
+
+def scale_text(configs: dict[str, Any]) -> str:
+    """Runs per arm and episodes per run of each experiment, e.g.
+    ``fig3: 10 runs per arm x 20000 episodes; fig8: ... + 5000 after the reversal``."""
+    parts = []
+    for stem, cfg in configs.items():
+        text = f"{stem}: {cfg.seeds} runs per arm x {cfg.episodes} episodes"
+        if cfg.reversal_episodes:
+            text += f" + {cfg.reversal_episodes} after the reversal"
+        parts.append(text)
+    return "; ".join(parts)
 
 
 def add_mechanism(

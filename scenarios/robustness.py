@@ -28,7 +28,7 @@ import numpy as np
 from controllers.agent import BrainConfig
 from controllers.base import Controller
 from controllers.evolution import EvolutionConfig, next_generation
-from controllers.pavlovian import PavlovianNet, genome_length, load_genome, shipped_weights_path
+from controllers.pavlovian import genome_length, load_genome, shipped_weights_path
 from robotsim.config import (
     MAX_EPISODES,
     MAX_SEEDS,
@@ -122,6 +122,7 @@ class RobustnessConfig:
         return {name: levels for name, levels in every.items() if levels}
 
     def scaled(self, quick: bool) -> RobustnessConfig:
+        """This study at the quick smoke scale (``quick``), or unchanged."""
         if not quick:
             return self
         return dataclasses.replace(
@@ -134,6 +135,7 @@ class RobustnessConfig:
 
 
 def noise_of(source: str, level: float) -> NoiseConfig:
+    """The noise config of one source at one level (0: none)."""
     if level == 0:
         return NoiseConfig()
     if source == "slip":
@@ -145,10 +147,12 @@ def noise_of(source: str, level: float) -> NoiseConfig:
 
 
 def physics_config(cfg: RobustnessConfig, noise: NoiseConfig) -> PhysicsConfig:
+    """The study's physics world (its time steps) with ``noise``."""
     return PhysicsConfig(sim_dt=cfg.sim_dt, ctrl_dt=cfg.ctrl_dt, noise=noise)
 
 
 def specs(cfg: RobustnessConfig) -> dict[tuple[str, float, str], list[RunSpec]]:
+    """Every run of the sweeps, by (source, level, arm)."""
     world = WorldConfig(max_steps=cfg.max_steps)
     out: dict[tuple[str, float, str], list[RunSpec]] = {}
     for source, levels in cfg.sources.items():
@@ -187,6 +191,8 @@ def play(controller: Controller, world: HexWorld | PhysicsWorld, starts: np.ndar
 def transfer(cfg: RobustnessConfig, out: Path, progress: bool = True) -> dict[str, Any]:
     """Hex-evolved vs physics-evolved Pavlovian nets, each in both worlds, same held-out starts."""
     from tqdm import tqdm
+
+    from controllers.pavlovian_net import PavlovianNet
 
     cache = out / "transfer.json"
     if cache.exists():
@@ -291,6 +297,7 @@ def analyse(
     all_specs: dict[tuple[str, float, str], list[RunSpec]],
     out: Path,
 ) -> Outcome:
+    """The sweeps' figure and verdict: does the planner's early gain survive each source?"""
     plt = _plt()
     o = Outcome("robustness", "Robustness of the early-learning advantage under noise (physics world)",
                 "Not in the paper. Question: does the early advantage of the Pavlovian and model-based systems "
@@ -377,6 +384,7 @@ def analyse(
 
 
 def transfer_outcome(data: dict[str, Any]) -> Outcome:
+    """The transfer study's verdict from its stored results."""
     o = Outcome("transfer", "Transfer of the Pavlovian net between the worlds",
                 "Not in the paper. The net evolved on the hex grid, deployed on the robots; and a net evolved on the robots.")  # fmt: skip
     rows = {r["net"]: r for r in data["rows"]}
@@ -405,6 +413,7 @@ def transfer_outcome(data: dict[str, Any]) -> Outcome:
 
 def run_robustness(out: Path, quick: bool = False, backend: str = "local", address: str | None = None,
                    workers: int | None = None, progress: bool = True, config: Path | None = None) -> list[Outcome]:  # fmt: skip
+    """Run the study into ``out`` (resumable, locked) and return its outcomes."""
     base = from_mapping(RobustnessConfig, load_toml(config)) if config else RobustnessConfig()
     cfg = base.scaled(quick)
     with folder_lock(out):

@@ -52,6 +52,7 @@ class RunSpec:
 
     @property
     def config_hash(self) -> str:
+        """A content hash of everything that determines the run except its seed."""
         d = {
             "physics": to_mapping(self.physics) if self.physics is not None else None,
             "brain": to_mapping(self.brain),
@@ -66,6 +67,7 @@ class RunSpec:
 
     @property
     def key(self) -> str:
+        """The run's name in the store: config hash and seed."""
         return f"{self.config_hash}-s{self.seed}"
 
     @property
@@ -147,6 +149,7 @@ class RunStore:
         self._checked: set[str] = set()
 
     def path(self, spec: RunSpec) -> Path:
+        """Where the run's ``.npz`` lives."""
         return self.folder / f"{spec.key}.npz"
 
     def has(self, spec: RunSpec) -> bool:
@@ -177,11 +180,13 @@ class RunStore:
         return ok
 
     def save(self, spec: RunSpec, arrays: dict[str, np.ndarray]) -> None:
+        """Store a finished run's arrays (atomically, with the result format)."""
         target = self.path(spec)
         with atomic_path(target) as tmp, tmp.open("wb") as fh:
             np.savez_compressed(fh, format=np.array(RESULT_FORMAT), **arrays)  # type: ignore[arg-type]
 
     def load(self, spec: RunSpec) -> dict[str, np.ndarray]:
+        """A stored run's arrays."""
         with np.load(self.path(spec), allow_pickle=False) as z:
             return {k: np.array(z[k]) for k in z.files if k != "format"}
 

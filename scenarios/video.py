@@ -81,11 +81,13 @@ class Recorder:
         self.frames = 0
 
     def new_episode(self, episode: int) -> None:
+        """Start episode ``episode``: clear the trails."""
         self.episode = episode
         self.trail_prey.clear()
         self.trail_pred.clear()
 
     def snap(self, world: Any) -> Frame:
+        """The frame of the world's present state with the HUD's numbers."""
         arb = self.agent.arbitrator
         total = max(1, int(self.counts.sum()))
         hud: dict[str, Any] = {
@@ -106,6 +108,7 @@ class Recorder:
         )
 
     def emit(self, world: Any) -> None:
+        """Render the present state and hand the image to every sink (video, GIF, PNGs)."""
         img = render(self.snap(world), self.cfg.style)
         for sink in self.sinks:
             sink(img)

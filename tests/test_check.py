@@ -88,7 +88,31 @@ def test_impossible_threshold_fails(tmp_path: Path, capsys: pytest.CaptureFixtur
         ),
         ('[[scenario]]\nname = "a"\nmap = "atlantis"\n', "unknown map 'atlantis'"),
         ('[[scenario]]\nname = "a"\nworld = "mujoco"\n', "world must be one of"),
-        ('[[scenario]]\nname = "a"\n[[scenario]]\nname = "a"\n', "duplicate scenario name"),
+        (
+            '[[scenario]]\nname = "a"\nthresholds = {}\n[[scenario]]\nname = "a"\nthresholds = {}\n',
+            "duplicate scenario name",
+        ),
+        ('[[scenario]]\nname = "a"\n', "no [scenario.thresholds] table"),
+        (
+            '[[scenario]]\nname = "a"\nthresholds = {}\n[scenario.brain]\nsystems = ["mf"]\n',
+            "brain.systems: set it with the scenario's own key 'systems'",
+        ),
+        (
+            '[[scenario]]\nname = "a"\nthresholds = {}\n[scenario.task]\nmap = "open"\n',
+            "task.map: set it with the scenario's own key 'map'",
+        ),
+        (
+            '[[scenario]]\nname = "a"\nthresholds = {}\n[scenario.physics]\nsim_dt = 0.01\n',
+            "write coarse_time = false",
+        ),
+        (
+            '[[scenario]]\nname = "a"\nthresholds = {}\n[scenario.brain.planner]\nrolouts = 3\n',
+            "brain.planner: unknown key 'rolouts'",
+        ),
+        (
+            '[[scenario]]\nname = "a"\nthresholds = {}\n[scenario.physics.prey]\nradius = -1.0\n',
+            "radius",
+        ),
         ('name = "x"\n', "at least one [[scenario]]"),
     ],
 )
@@ -98,3 +122,67 @@ def test_bad_suite_is_named(tmp_path: Path, body: str, needle: str) -> None:
     with pytest.raises(ConfigError) as err:
         load_suite(p)
     assert needle in str(err.value)
+
+
+def test_suite_sets_what_train_config_sets(tmp_path: Path) -> None:
+    p = tmp_path / "s.toml"
+    p.write_text(
+        '[[scenario]]\nname = "tuned"\nworld = "physics"\nsystems = ["mf", "mb"]\n'
+        "coarse_time = false\nmax_steps = 50\nthresholds = {}\n"
+        "[scenario.brain.planner]\nrollouts = 3\n[scenario.brain.arbitrator]\nkappa_modb_pos = 2.0\n"
+        '[scenario.task]\nschedule = "alternating"\n'
+        "[scenario.physics]\nctrl_dt = 0.05\n[scenario.physics.prey]\nmax_wheel_speed = 40.0\n"
+        "[scenario.noise]\nwheel_speed = 0.1\n"
+    )
+    sc = load_suite(p).scenarios[0]
+    assert sc.brain_config.systems == ("mf", "mb") and sc.brain_config.planner.rollouts == 3
+    assert sc.brain_config.arbitrator.kappa_modb_pos == 2.0
+    assert sc.world_config.schedule == "alternating" and sc.world_config.max_steps == 50
+    ph = sc.physics_config
+    assert ph.ctrl_dt == 0.05 and ph.prey.max_wheel_speed == 40.0 and ph.noise.wheel_speed == 0.1
+
+
+def test_default_suite_is_found_from_any_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import scenarios.check as check_module
+
+    monkeypatch.chdir(tmp_path)
+    suite = load_suite(check_module.default_suite())
+    assert suite.name == "ci" and len(suite.scenarios) >= 7
+    seen: list[object] = []
+    monkeypatch.setattr(check_module, "run_suite", lambda s, progress=True: seen.append(s) or [])
+    assert main(["check"]) == 0
+    assert seen == [suite]
+
+
+def test_table_shows_whole_names_and_unjudged_scenarios(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    name = "a scenario with a name much longer than thirty-four characters"
+    p = tmp_path / "s.toml"
+    p.write_text(
+        f'[[scenario]]\nname = "{name}"\ntrain_episodes = 0\neval_episodes = 3\n'
+        "max_steps = 20\nthresholds = {}\n"
+    )
+    assert main(["check", str(p)]) == 0
+    out = capsys.readouterr().out
+    assert "has thresholds = {}: it is run, not judged" in out
+    line = next(x for x in out.splitlines() if x.startswith(name))
+    assert " ran " in line and "no thresholds" in line
+
+
+def test_a_missing_suite_fails_before_torch_is_imported(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from scenarios.cli import main; "
+        f"rc = main(['check', {str(tmp_path / 'none.toml')!r}]); "
+        "print(rc, 'torch' in sys.modules)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True
+    )
+    assert out.stdout.split() == ["2", "False"], out
+    assert "suite file not found" in out.stderr

@@ -81,6 +81,42 @@ def test_agreement_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert main(["agreement", "--map", "nowhere", "--out", str(tmp_path)]) == 2
 
 
+def test_every_subcommand_has_examples_that_parse() -> None:
+    import shlex
+
+    from scenarios.cli import _subparsers, build_parser
+
+    parser = build_parser()
+    subs = _subparsers(parser)
+    assert {"train", "video", "paper", "check", "map show", "example-config"} <= set(subs)
+    for name, sub in subs.items():
+        help_text = sub.format_help()
+        assert "examples:" in help_text, name
+        commands = [
+            line.strip().split("#")[0].split(" > ")[0]
+            for line in (sub.epilog or "").splitlines()
+            if line.strip().startswith("robotsim ")
+        ]
+        assert commands, name
+        for command in commands:
+            argv = shlex.split(command)[1:]
+            parser.parse_args(argv)  # a stale flag in an example fails here (SystemExit)
+
+
+def test_example_config_prints_the_annotated_files(capsys: pytest.CaptureFixture[str]) -> None:
+    from robotsim.config import from_mapping
+    from scenarios.train import TrainConfig
+
+    assert main(["example-config", "train"]) == 0
+    text = capsys.readouterr().out
+    import tomllib
+
+    assert from_mapping(TrainConfig, tomllib.loads(text)) == TrainConfig()
+    with pytest.raises(SystemExit) as exc:
+        main(["example-config", "nothing"])
+    assert exc.value.code == 2
+
+
 def test_every_flag_has_help_and_the_version_names_the_commit() -> None:
     import argparse
 

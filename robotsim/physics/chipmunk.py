@@ -26,6 +26,7 @@ from numba import types
 from numba.extending import intrinsic
 from pymunk._chipmunk import ffi, lib
 
+#: Whether Chipmunk can be called from numba on this platform (not on Windows; x86-64 and arm64).
 AVAILABLE = sys.platform != "win32" and platform.machine().lower() in (
     "x86_64",
     "amd64",

@@ -48,6 +48,7 @@ class NoiseConfig:
 
     @property
     def any(self) -> bool:
+        """Whether any noise source is on."""
         return any(getattr(self, f.name) for f in fields(self))
 
 

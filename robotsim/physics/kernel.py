@@ -97,6 +97,8 @@ class KernelState:
         """A direct wheel command for the prey (rad/s), used instead of its waypoints."""
 
     def reset(self, x_prey: float, y_prey: float, x_pred: float, y_pred: float) -> None:
+        """Clear the wheel speeds, waypoints and latency queue and park both robots at
+        the given positions (m), for a new episode."""
         self.wheels[:] = 0.0
         self.waypoints[0, 0] = x_prey, y_prey
         self.waypoints[1, 0] = x_pred, y_pred

@@ -115,6 +115,7 @@ class Robot:
         self.shape = shape
 
     def pose(self) -> tuple[float, float, float]:
+        """The body's (x, y, heading): metres and radians, heading unwrapped."""
         p = self.body.position
         return float(p.x), float(p.y), float(self.body.angle)
 

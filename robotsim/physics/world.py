@@ -83,7 +83,7 @@ class PhysicsSnapshot:
 class PhysicsWorld:
     """Prey and predator robots in a pymunk space built from a :class:`~robotsim.maps.Map`.
 
-    Same episode rules and the same :class:`Percept` as :class:`~robotsim.hexworld.HexWorld`;
+    Same episode rules and the same :class:`~robotsim.percept.Percept` as :class:`~robotsim.hexworld.HexWorld`;
     ``step(action)`` runs one decision period, ``step_wheels`` drives the prey's wheels
     directly for a number of control periods.
     """
@@ -402,6 +402,7 @@ class PhysicsWorld:
         return float(self.state.acc[K.ACC_MIN_GAP])
 
     def robot_states(self) -> tuple[RobotState, RobotState]:
+        """Pose (heading wrapped to (-pi, pi]) and wheel speeds of the prey and the predator."""
         assert self.prey is not None and self.predator is not None
         w = self.state.wheels
         (x, y, h), (qx, qy, qh) = self.prey.pose(), self.predator.pose()
@@ -411,6 +412,7 @@ class PhysicsWorld:
         )
 
     def snapshot(self) -> PhysicsSnapshot:
+        """Everything a frame shows (the robots, the target, the areas), for the renderer."""
         prey, pred = self.robot_states()
         s = self.state
         return PhysicsSnapshot(
