@@ -323,6 +323,9 @@ def print_verdicts(outcomes: Sequence[Any], out: Path) -> None:
     import shutil
     import textwrap
 
+    def _fill(text: str, width: int, **kw: Any) -> str:
+        return textwrap.fill(text, width, break_on_hyphens=False, break_long_words=False, **kw)
+
     width = max(60, min(shutil.get_terminal_size((100, 24)).columns, 120))
     meta: dict[str, Any] = {}
     try:
@@ -330,18 +333,18 @@ def print_verdicts(outcomes: Sequence[Any], out: Path) -> None:
     except (OSError, ValueError):
         pass
     if str(meta.get("mode", "")).startswith("quick"):
-        print(textwrap.fill(
+        print(_fill(
             "QUICK SMOKE RUN: far fewer episodes and runs than the paper; these verdicts are "
             "not expected to match it (make paper runs the paper scale).", width,
         ))  # fmt: skip
     for key in ("scale", "date", "version"):
         if key in meta:
-            print(textwrap.fill(f"{key}: {meta[key]}", width, subsequent_indent="    "))
+            print(_fill(f"{key}: {meta[key]}", width, subsequent_indent="    "))
     for o in outcomes:
         verdict = "holds" if o.holds else "does not hold"
-        print(textwrap.fill(f"{verdict:13s}  {o.title}", width, subsequent_indent=" " * 15))
+        print(_fill(f"{verdict:13s}  {o.title}", width, subsequent_indent=" " * 15))
         for c in o.checks:
-            print(textwrap.fill(
+            print(_fill(
                 c.claim, width, initial_indent=f"   {'+' if c.holds else '-'} ",
                 subsequent_indent="     ",
             ))  # fmt: skip
@@ -636,10 +639,18 @@ def build_parser() -> argparse.ArgumentParser:
     p_vid.set_defaults(func=_cmd_video)
 
     p_paper = sub.add_parser(
-        "paper", help="reproduce the paper's Figures 3-8 and Table I, with a report"
+        "paper",
+        help="reproduce the paper's Figures 3-8 and Table I, with a report",
+        description="Every experiment of the paper's Sec. IV at paper scale (10 runs per arm),\n"
+        "resumable: about 3 minutes on a 2-core machine (2 min 41 s measured). Writes a CSV\n"
+        "and a PNG per figure, table1.csv, verdicts.json and report.html to --out.",
+
     )
     p_paper.add_argument(
-        "--quick", action="store_true", help="a few-minute version (fewer episodes and runs)"
+        "--quick",
+        action="store_true",
+        help="a smoke run (3 runs per arm, 2000 episodes; about 30 s): checks that everything "
+        "runs; its verdicts are not expected to match the paper's",
     )
     p_paper.add_argument(
         "--only", help="comma-separated experiments: fig3,fig4,fig5,fig6,table1,fig7,fig8"

@@ -2,14 +2,15 @@
 
 The paper leaves choices open (README, "Paper vs this implementation"); some can
 change a verdict. For each reading this study reruns the experiments of Figs. 3-8 and
-Table I with that one choice changed, 5 seeds per arm at paper scale, and evaluates
+Table I with that one choice changed, 10 seeds per arm at paper scale, and evaluates
 the same verdict code as ``robotsim paper``. The result is a matrix (claims x
 readings), the paper's reading first.
 
 A reading changes only the runs it can affect: arbitrator options only arms with more
 than one system, the Pavlovian gate only arms with the Pavlovian system. Every other
 run is the same run (by its content hash) as under the paper's reading, stored once;
-run in the folder of ``robotsim paper`` the paper's own runs (seeds 0-4) are reused.
+run in the folder of ``robotsim paper`` the paper's own runs are reused, so the paper's
+reading gives exactly the verdicts of ``robotsim paper``.
 """
 
 from __future__ import annotations
@@ -37,8 +38,9 @@ from scenarios.paper import (
 )
 from scenarios.runner import RunSpec, RunStore, run_all
 
-#: Seeds per arm (the paper: 10; 5 keep the study within its time budget).
-SEEDS = 5
+#: Seeds per arm, as in the paper (with 5, verdicts near their threshold, Fig. 8's and
+#: Table I's, changed with the random stream; 10 fit the study's 30-minute budget).
+SEEDS = 10
 
 #: Arbitrator fields that only act through the Pavlovian branch of Eq. 5.
 PAVLOVIAN_FIELDS = frozenset({"kappa_pav_dneg", "kappa_pav_r", "pavlovian_gate"})

@@ -66,6 +66,44 @@ def test_quick_reproduction_writes_everything(quick_report: Path) -> None:
     assert rows[0].startswith("e,paper,ours,ci_low,ci_high") and len(rows) == 7
 
 
+def test_quick_report_says_what_it_is(quick_report: Path) -> None:
+    html = (quick_report / "report.html").read_text()
+    assert "Quick smoke run." in html and "not</b> expected to match" in html
+    facts = html[html.index("<table class='facts'>") :].split("</table>")[0]
+    for label in ("scale", "date", "version", "wall time (s)"):
+        assert f"<th>{label}</th>" in facts, label
+    assert "runs per arm x" in facts
+    assert "(out/runs)" not in html and str(quick_report / "runs") in html
+    # quick runs are no longer than the zoom: one panel, not a repeated one
+    from PIL import Image
+
+    wide = Image.open(quick_report / "fig4.png").size
+    assert wide[0] < 1.2 * wide[1] * 5.0 / 3.2, wide
+
+
+def test_terminal_verdicts_wrap_and_are_never_cut(
+    quick_report: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from scenarios.cli import print_verdicts
+
+    outcomes = json.loads((quick_report / "outcomes.json").read_text())["outcomes"]
+
+    class Stored:
+        def __init__(self, d: dict) -> None:  # type: ignore[type-arg]
+            self.title, self.holds = d["title"], all(c["holds"] for c in d["checks"])
+            self.checks = [type("C", (), c) for c in d["checks"]]
+
+    monkeypatch.setenv("COLUMNS", "70")
+    print_verdicts([Stored(d) for d in outcomes], quick_report)
+    text = capsys.readouterr().out
+    assert text.startswith("QUICK SMOKE RUN")
+    assert max(len(line) for line in text.splitlines()) <= 70
+    flat = " ".join(text.split())
+    for d in outcomes:
+        for c in d["checks"]:
+            assert " ".join(c["claim"].split()) in flat  # whole, only wrapped
+
+
 def test_report_opens_in_chromium(quick_report: Path) -> None:
     out = quick_report
     page = out / "check.html"

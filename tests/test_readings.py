@@ -51,7 +51,14 @@ def test_paper_reading_first_and_unknown_names_refused() -> None:
         parse_only("nope")
     with pytest.raises(ConfigError, match="names no reading"):
         parse_only(" , ")
-    assert all(c.seeds == 5 and not c.sweep for c in study_configs(quick=False).values())
+    configs = study_configs(quick=False)
+    assert all(c.seeds == 10 and not c.sweep for c in configs.values())
+    # the paper's reading is exactly the runs of `robotsim paper` (reused, same verdicts)
+    from scenarios.paper import experiment_specs, load_experiment
+
+    for stem, cfg in configs.items():
+        own = {READINGS[0].apply(s).key for s in experiment_specs(cfg)}
+        assert own <= {s.key for s in experiment_specs(load_experiment(stem))}, stem
 
 
 def test_quick_matrix_is_complete_and_resumes(tmp_path: Path) -> None:

@@ -1,0 +1,111 @@
+"""The README's cookbook: every block runs as written, with the smallest settings appended
+(argparse keeps a repeated flag's last value), and writes what the README says."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: Appended to the commands that start with these words, to keep the test small.
+SMALL = {
+    "robotsim video": "--train-episodes 30 --episodes 1 --max-steps 6 --size 320x180",
+    "robotsim train": "--episodes 30",
+    "robotsim robustness": "--config {tmp}/tiny_robustness.toml",
+    "python examples/ppo_physics.py": "--steps 256 --eval-episodes 2 --episode-seconds 6 "
+    "--n-envs 2 --n-steps 64 --batch-size 64",
+}
+TINY_ROBUSTNESS = (
+    "episodes = 12\nseeds = 2\nmax_steps = 30\ntransfer_starts = 8\ntransfer_population = 4\n"
+    "transfer_generations = 2\ntransfer_episodes = 2\ntransfer_steps = 15\n"
+)
+
+
+def recipes() -> dict[str, tuple[str, str]]:
+    """name -> (language, code) of every ``<!-- cookbook: name -->`` block of the README."""
+    text = (ROOT / "README.md").read_text()
+    found = re.findall(r"<!-- cookbook: ([\w-]+) -->\n```(\w+)\n(.*?)```", text, flags=re.S)
+    return {name: (lang, code) for name, lang, code in found}
+
+
+def commands(code: str, tmp: Path) -> list[str]:
+    """The block's command lines (continuations joined), each with its small settings."""
+    out = []
+    for line in code.replace("\\\n", " ").splitlines():
+        line = line.split("  #")[0].strip()
+        if not line:
+            continue
+        command, redirect = [*line.split(" > "), ""][:2]
+        for prefix, extra in SMALL.items():
+            if command.startswith(prefix):
+                command = f"{command} {extra.format(tmp=tmp)}"
+        out.append(command + (f" > {redirect}" if redirect else ""))
+    return out
+
+
+def run_block(code: str, cwd: Path) -> str:
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    env["PYTHONPATH"] = str(ROOT)
+    (cwd / "examples").mkdir(exist_ok=True)
+    if not (cwd / "examples" / "ppo_physics.py").exists():
+        (cwd / "examples" / "ppo_physics.py").symlink_to(ROOT / "examples" / "ppo_physics.py")
+    printed = []
+    for command in commands(code, cwd):
+        command = command.replace("python ", f"{sys.executable} ", 1)
+        done = subprocess.run(
+            ["bash", "-c", command], cwd=cwd, env=env, capture_output=True, text=True
+        )
+        assert done.returncode == 0, (command, done.stdout[-2000:], done.stderr[-2000:])
+        printed.append(done.stdout)
+    return "\n".join(printed)
+
+
+def test_the_cookbook_has_the_recipes_the_readme_promises() -> None:
+    assert set(recipes()) == {"video", "robustness", "check", "ppo", "brain", "brain-python"}
+
+
+def test_video_recipe(tmp_path: Path) -> None:
+    printed = run_block(recipes()["video"][1], tmp_path)
+    assert "wrote results/talk/escape.mp4" in printed
+    assert (tmp_path / "results/talk/escape.mp4").stat().st_size > 1000
+    assert (tmp_path / "results/talk/escape.gif").stat().st_size > 1000
+
+
+def test_robustness_recipe(tmp_path: Path) -> None:
+    (tmp_path / "tiny_robustness.toml").write_text(TINY_ROBUSTNESS)
+    printed = run_block(recipes()["robustness"][1], tmp_path)
+    assert "holds" in printed
+    for name in ("robustness.png", "verdicts.json", "robustness_episodes.csv"):
+        assert (tmp_path / "results/rob" / name).exists(), name
+
+
+def test_check_recipe(tmp_path: Path) -> None:
+    printed = run_block(recipes()["check"][1], tmp_path)
+    assert "FAIL" not in printed and "pass" in printed
+    root = ET.parse(tmp_path / "results/ci.xml").getroot()
+    assert root.tag == "testsuites" and int(root.get("tests", 0)) >= 7
+    assert "paper map, hex, three systems" in printed  # the example suite ran too
+
+
+def test_ppo_recipe(tmp_path: Path) -> None:
+    pytest.importorskip("stable_baselines3")
+    printed = run_block(recipes()["ppo"][1], tmp_path)
+    assert "mean fear/step" in printed
+    assert (tmp_path / "results/ppo/ppo_model.zip").exists()
+    assert (tmp_path / "results/ppo/results.json").exists()
+
+
+def test_brain_recipes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    run_block(recipes()["brain"][1], tmp_path)
+    for name in ("episodes.csv", "tables.npz", "config.toml", "replay.mp4"):
+        assert (tmp_path / "results/brain" / name).exists(), name
+    monkeypatch.chdir(tmp_path)
+    exec(compile(recipes()["brain-python"][1], "README.md", "exec"), {})
+    assert (tmp_path / "results/brain/copy.npz").exists()
