@@ -19,7 +19,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from controllers.actor_critic import ActorCritic, ActorCriticConfig, ac_update
-from controllers.arbitration import ArbitratorConfig, PaperArbitrator, System
+from controllers.arbitration import (
+    ArbitratorConfig,
+    PaperArbitrator,
+    ReliabilityArbitrator,
+    System,
+    reliability_state_problem,
+    spe_of,
+)
 from controllers.base import Transition, check_percept, check_transition
 from controllers.pavlovian import load_genome, shipped_weights_path
 from controllers.planner import TERMINAL, MonteCarloPlanner, PlannerConfig
@@ -178,7 +185,14 @@ class Agent:
         self.pavlovian: PavlovianNet | None = None
         if System.PAVLOVIAN in systems:
             self.pavlovian = pavlovian or build_pavlovian(config.pavlovian, rngs["pav"])
-        self.arbitrator = PaperArbitrator(config.arbitrator, systems)
+        self.arbitrator: PaperArbitrator
+        if config.arbitrator.kind == "reliability":
+            rel = ReliabilityArbitrator(config.arbitrator, systems)
+            if self.planner is not None:
+                rel.draw_state = self.planner.rng_state
+            self.arbitrator = rel
+        else:
+            self.arbitrator = PaperArbitrator(config.arbitrator, systems)
         self._has_mf = System.MODEL_FREE in systems
         self.log = StepLog() if record else None
         self.last_system = System.MODEL_FREE
@@ -222,6 +236,13 @@ class Agent:
             self._has_mf,
         )
         if self.planner is not None:
+            if isinstance(self.arbitrator, ReliabilityArbitrator):  # before it is stored
+                nxt = transition.next_percept
+                p = self.planner
+                s2 = TERMINAL if nxt.terminated else nxt.state
+                self.arbitrator.observe_spe(
+                    spe_of(p.mem_next, p.mem_n, transition.percept.state, transition.action, s2)
+                )
             self.planner.observe(transition)
         self.arbitrator.update(delta)
         self.last_delta = delta
@@ -275,6 +296,8 @@ def save_tables(agent: Agent, path: str | Path) -> None:
             mem_head=p.mem_head,
             mem_mean=p.mem_mean,
         )
+    if isinstance(agent.arbitrator, ReliabilityArbitrator):
+        arrays["reliability"] = agent.arbitrator.state
     if agent.pavlovian is not None:
         arrays["pav_genome"] = agent.pavlovian.genome()
         arrays["pav_hidden"] = np.asarray(agent.pavlovian.hidden, dtype=np.int64)
@@ -348,7 +371,15 @@ def load_tables(agent: Agent, path: str | Path) -> None:
         for name, (low, high) in ranges.items():
             planner_arrays[name] = take(name, getattr(pl, name), low, high)
     pavlovian = _stored_pavlovian(p, data) if agent.pavlovian is not None else None
+    reliability = None
+    if isinstance(agent.arbitrator, ReliabilityArbitrator) and "reliability" in data:
+        reliability = take("reliability", agent.arbitrator.state)
+        problem = reliability_state_problem(reliability)
+        if problem:
+            raise WeightsError(f"{p}: 'reliability' {problem}")
     ac.v[:], ac.pref[:] = new_v, new_pref
+    if reliability is not None:
+        agent.arbitrator.state[:] = reliability  # type: ignore[attr-defined]
     agent.arbitrator.d_pos, agent.arbitrator.d_neg = float(filters[0]), float(filters[1])
     for name, arr in planner_arrays.items():
         getattr(agent.planner, name)[...] = arr

@@ -20,18 +20,26 @@ frequent unexpected changes ... the model-based subsystem should be prioritized"
 The default is therefore ``d_neg < kappa_modb_neg``; ``second_test = "literal"``
 gives the printed version. With a subset of systems only the branches of the
 systems present are kept; the last system left takes the ``else``.
+
+``kind = "reliability"`` replaces the model-based / model-free test by the arbitration
+of Lee, Shimojo and O'Doherty (2014), the comparison the paper names as future work
+(:class:`ReliabilityConfig`, :class:`ReliabilityArbitrator`): each system's
+reliability is estimated from its own prediction errors, and the probability P_MB
+that the model-based system controls follows their transition rates. The Pavlovian
+test of Eq. 5 stays as an override.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import Literal
 
 import numba
+import numpy as np
 
-from robotsim.config import ConfigError, check_range
+from robotsim.config import ConfigError, check_nested, check_range
 
 
 class System(IntEnum):
@@ -55,9 +63,73 @@ class System(IntEnum):
 
 
 @dataclass(frozen=True)
-class ArbitratorConfig:
-    """Parameters of the paper's arbitrator (Sec. III-E)."""
+class ReliabilityConfig:
+    """The reliability-based arbitration after Lee, Shimojo and O'Doherty (2014).
 
+    Model-based reliability from the state prediction error SPE = 1 - T(s, a, s'), T
+    the share of the planner's stored next states of (s, a) equal to s' before the new
+    outcome is stored (0 for a pair never tried, so SPE = 1). Each SPE falls in one of
+    K = 3 bins (negative, zero when |SPE| < ``spe_zero``, positive); over the last
+    ``window`` events with counts n_k (N = sum n_k), mean_k = (1 + n_k)/(K + N),
+    var_k = (1 + n_k)(K + N - 1 - n_k)/((K + N)^2 (K + N + 1)), chi_k = mean_k / var_k
+    and chi_MB = chi_zero / sum_k chi_k. Model-free reliability from the critic's TD
+    error: Omega <- Omega + eta (|delta| - Omega), chi_MF = (delta_max - Omega) /
+    delta_max, clipped to [0, 1]. Transition rates alpha = A_alpha / (1 + exp(B_alpha
+    chi_MF)) (model-free -> model-based) and beta = A_beta / (1 + exp(B_beta chi_MB))
+    (model-based -> model-free); P_MB follows dP/dt = alpha (1 - P) - beta P,
+    integrated exactly over one step. The defaults are Lee et al.'s initial values.
+    """
+
+    spe_zero: float = 0.5
+    """|SPE| below this counts as a zero prediction error (Lee et al.'s code: 0.5)."""
+    window: int = 10
+    """T: the last this-many SPE events make the counts n_k."""
+    eta: float = 0.1
+    """Learning rate of Omega, the mean absolute TD error."""
+    delta_max: float = 5.0
+    """The TD error magnitude at which the model-free system counts as unreliable
+    (chi_MF = 0); 5 is the largest fear."""
+    a_alpha: float = 1.2
+    """A_alpha: the largest model-free -> model-based rate."""
+    b_alpha: float = 10.0
+    """B_alpha: how fast that rate falls as chi_MF rises."""
+    a_beta: float = 1.0
+    """A_beta: the largest model-based -> model-free rate."""
+    b_beta: float = 2.0
+    """B_beta: how fast that rate falls as chi_MB rises."""
+    p0: float = 0.7
+    """P_MB at the start of learning."""
+    choice: Literal["threshold", "sample"] = "threshold"
+    """``threshold``: the model-based system acts when P_MB > 0.5 (default: the systems'
+    values are on different scales, so the probability decides, deterministically);
+    ``sample``: it acts with probability P_MB (drawn from the planner's generator)."""
+    reset_each_episode: bool = False
+    """Reset Omega, the SPE counts and P_MB at each episode start (default: carry over,
+    as the paper's filters do)."""
+
+    def __post_init__(self) -> None:
+        check_range(self, "spe_zero", 0.0, 1.0)
+        check_range(self, "window", 1, 10_000)
+        check_range(self, "eta", 0.0, 1.0, low_open=True)
+        check_range(self, "delta_max", 0.0, 1e6, low_open=True)
+        check_range(self, "a_alpha", 0.0, 100.0)
+        check_range(self, "b_alpha", -1000.0, 1000.0)
+        check_range(self, "a_beta", 0.0, 100.0)
+        check_range(self, "b_beta", -1000.0, 1000.0)
+        check_range(self, "p0", 0.0, 1.0)
+        if self.choice not in ("threshold", "sample"):
+            raise ConfigError(
+                f"ReliabilityConfig.choice must be 'threshold' or 'sample', got {self.choice!r}"
+            )
+
+
+@dataclass(frozen=True)
+class ArbitratorConfig:
+    """Parameters of the arbitrator: the paper's (Sec. III-E) or the reliability-based one."""
+
+    kind: Literal["paper", "reliability"] = "paper"
+    """``paper``: Eq. 5; ``reliability``: Lee et al. (2014) between the model-based and
+    model-free systems (``reliability``), Eq. 5's Pavlovian test kept as an override."""
     rho: float = 0.1
     """Low-pass filter constant of the surprise signals (Eq. 4)."""
     kappa_pav_dneg: float = -7.0
@@ -79,6 +151,8 @@ class ArbitratorConfig:
     delta = r >= -5 early on, so the filtered d_neg cannot reach kappa_pav_dneg = -7
     until the critic has learned; this reading shows what the evolved net does when
     fear alone lets it act."""
+    reliability: ReliabilityConfig = field(default_factory=ReliabilityConfig)
+    """Parameters of ``kind = "reliability"`` (ignored by the paper's arbitrator)."""
 
     @property
     def pav_dneg_threshold(self) -> float:
@@ -86,6 +160,11 @@ class ArbitratorConfig:
         return math.inf if self.pavlovian_gate == "fear_only" else self.kappa_pav_dneg
 
     def __post_init__(self) -> None:
+        check_nested(self)
+        if self.kind not in ("paper", "reliability"):
+            raise ConfigError(
+                f"ArbitratorConfig.kind must be 'paper' or 'reliability', got {self.kind!r}"
+            )
         check_range(self, "rho", 0.0, 1.0)
         for name in ("kappa_pav_dneg", "kappa_pav_r", "kappa_modb_neg", "kappa_modb_pos"):
             check_range(self, name)  # finite (thresholds on filtered TD errors and fear)
@@ -186,3 +265,224 @@ class FixedArbitrator(PaperArbitrator):
     def choose(self, last_reward: float) -> System:
         """Always the one system this arbitrator was made with."""
         return self.system
+
+
+# -- the reliability-based arbitrator (Lee, Shimojo and O'Doherty 2014) ----------------------
+
+#: Layout of a reliability state vector (float64): Omega, P_MB, chi_MB, chi_MF, then the
+#: SPE-bin counts (negative, zero, positive), the ring's next slot and its fill, then the
+#: ring of the last ``window`` bins.
+R_OMEGA, R_P, R_CHI_MB, R_CHI_MF, R_COUNTS, R_HEAD, R_FILL, R_RING = 0, 1, 2, 3, 4, 7, 8, 9
+
+
+def reliability_state(config: ReliabilityConfig) -> np.ndarray:
+    """A fresh reliability state: Omega 0, P_MB = p0, no SPE events yet."""
+    state = np.zeros(R_RING + config.window)
+    reset_reliability(state, config.p0, config.delta_max)
+    return state
+
+
+def reliability_state_problem(state: np.ndarray) -> str:
+    """What is wrong with a stored reliability state (``""``: nothing): Omega >= 0,
+    P_MB and both chi in [0, 1], bins 0..2 whose counts match the ring's fill."""
+    window = len(state) - R_RING
+    omega, p, c_mb, c_mf = state[R_OMEGA], state[R_P], state[R_CHI_MB], state[R_CHI_MF]
+    counts, head, fill = state[R_COUNTS : R_COUNTS + 3], state[R_HEAD], state[R_FILL]
+    ring = state[R_RING:]
+    if not np.isfinite(state).all():
+        return "holds NaN or infinite values"
+    if omega < 0 or not (0 <= p <= 1 and 0 <= c_mb <= 1 and 0 <= c_mf <= 1):
+        return f"has Omega {omega}, P_MB {p}, chi_MB {c_mb}, chi_MF {c_mf} out of range"
+    if not (fill == int(fill) and 0 <= fill <= window and head == int(head) and 0 <= head < window):
+        return f"has a window fill {fill} / head {head} that do not fit a window of {window}"
+    if not np.isin(ring, (0.0, 1.0, 2.0)).all() or (counts < 0).any() or counts.sum() != fill:
+        return "has SPE bins or counts that do not match"
+    return ""
+
+
+@numba.njit(cache=True)
+def reset_reliability(state: np.ndarray, p0: float, delta_max: float) -> None:
+    """Omega 0, no SPE events, P_MB = p0 (chi values of that empty history)."""
+    state[:] = 0.0
+    state[R_P] = p0
+    state[R_CHI_MB] = chi_mb(0.0, 0.0, 0.0)
+    state[R_CHI_MF] = chi_mf(0.0, delta_max)
+
+
+@numba.njit(cache=True)
+def spe_of(mem_next: np.ndarray, mem_n: np.ndarray, s: int, a: int, s2: int) -> float:
+    """SPE = 1 - T(s, a, s'), T the share of the stored next states of (s, a) equal to s'
+    (call before the new outcome is stored; a pair never tried has T = 0)."""
+    n = mem_n[s, a]
+    if n == 0:
+        return 1.0
+    same = 0
+    for j in range(n):
+        if mem_next[s, a, j] == s2:
+            same += 1
+    return 1.0 - same / n
+
+
+@numba.njit(cache=True)
+def chi_mb(n_neg: float, n_zero: float, n_pos: float) -> float:
+    """chi_MB from the SPE-bin counts: the zero bin's mean/variance ratio over all three
+    (Dirichlet posterior with a flat prior, K = 3)."""
+    k = 3.0
+    total = n_neg + n_zero + n_pos
+    chis = np.empty(3)
+    counts = (n_neg, n_zero, n_pos)
+    for i in range(3):
+        n = counts[i]
+        mean = (1.0 + n) / (k + total)
+        var = (1.0 + n) * (k + total - 1.0 - n) / ((k + total) ** 2 * (k + total + 1.0))
+        chis[i] = mean / var
+    return chis[1] / (chis[0] + chis[1] + chis[2])
+
+
+@numba.njit(cache=True)
+def chi_mf(omega: float, delta_max: float) -> float:
+    """chi_MF = (delta_max - Omega) / delta_max, clipped to [0, 1]."""
+    return min(1.0, max(0.0, (delta_max - omega) / delta_max))
+
+
+@numba.njit(cache=True)
+def p_update(p: float, alpha: float, beta: float) -> float:
+    """P_MB after one step of dP/dt = alpha (1 - P) - beta P, integrated exactly."""
+    rate = alpha + beta
+    if rate <= 0.0:
+        return p
+    p_inf = alpha / rate
+    return p_inf + (p - p_inf) * math.exp(-rate)
+
+
+@numba.njit(cache=True)
+def reliability_update(
+    state: np.ndarray,
+    delta: float,
+    spe: float,
+    has_spe: bool,
+    spe_zero: float,
+    eta: float,
+    delta_max: float,
+    a_alpha: float,
+    b_alpha: float,
+    a_beta: float,
+    b_beta: float,
+) -> None:
+    """One transition: Omega from |delta|; the SPE's bin into the window (when the planner
+    exists, ``has_spe``); both reliabilities; the rates; P_MB one step on."""
+    state[R_OMEGA] += eta * (abs(delta) - state[R_OMEGA])
+    window = len(state) - R_RING
+    if has_spe:
+        b = 1 if abs(spe) < spe_zero else (0 if spe < 0.0 else 2)
+        head = int(state[R_HEAD])
+        if state[R_FILL] >= window:  # the oldest event leaves the window
+            state[R_COUNTS + int(state[R_RING + head])] -= 1.0
+        else:
+            state[R_FILL] += 1.0
+        state[R_RING + head] = b
+        state[R_COUNTS + b] += 1.0
+        state[R_HEAD] = (head + 1) % window
+    c_mb = chi_mb(state[R_COUNTS], state[R_COUNTS + 1], state[R_COUNTS + 2])
+    c_mf = chi_mf(state[R_OMEGA], delta_max)
+    state[R_CHI_MB] = c_mb
+    state[R_CHI_MF] = c_mf
+    alpha = a_alpha / (1.0 + math.exp(b_alpha * c_mf))
+    beta = a_beta / (1.0 + math.exp(b_beta * c_mb))
+    state[R_P] = p_update(state[R_P], alpha, beta)
+
+
+@numba.njit(cache=True)
+def choose_reliability(
+    has_pav: bool,
+    has_mf: bool,
+    has_mb: bool,
+    d_neg: float,
+    last_reward: float,
+    kappa_pav_dneg: float,
+    kappa_pav_r: float,
+    p_mb: float,
+    draw: float,
+) -> int:
+    """The Pavlovian test of Eq. 5, then model-based when ``draw < p_mb`` (``draw`` = 0.5
+    for the threshold rule, a uniform number for sampling), else model-free."""
+    if has_pav and d_neg < kappa_pav_dneg and last_reward < kappa_pav_r:
+        return 0
+    if has_mb and has_mf:
+        return 2 if draw < p_mb else 1
+    if has_mf:
+        return 1
+    if has_mb:
+        return 2
+    return 0
+
+
+class ReliabilityArbitrator(PaperArbitrator):
+    """Lee et al.'s (2014) reliability-based arbitration between the model-based and
+    model-free systems, with Eq. 5's Pavlovian override (:class:`ReliabilityConfig`).
+
+    The surprise filters of Eq. 4 are still kept (the Pavlovian test reads d_neg).
+    :meth:`observe_spe` must see each transition before the planner stores it.
+    """
+
+    def __init__(self, config: ArbitratorConfig, systems: frozenset[System]) -> None:
+        super().__init__(config, systems)
+        self.state = reliability_state(config.reliability)
+        """Omega, P_MB, chi_MB, chi_MF, the SPE-bin counts and their window."""
+        self._spe = 0.0
+        self._has_spe = False
+        self.draw_state: np.ndarray | None = None
+        """The generator state the ``sample`` choice draws from (the planner's)."""
+
+    @property
+    def p_mb(self) -> float:
+        """P_MB: the probability (or, with the threshold rule, the weight) of model-based control."""
+        return float(self.state[R_P])
+
+    @property
+    def chi_mb(self) -> float:
+        """The model-based system's reliability, 0..1."""
+        return float(self.state[R_CHI_MB])
+
+    @property
+    def chi_mf(self) -> float:
+        """The model-free system's reliability, 0..1."""
+        return float(self.state[R_CHI_MF])
+
+    def choose(self, last_reward: float) -> System:
+        """The Pavlovian test of Eq. 5, then model-based or model-free by P_MB."""
+        c = self.config
+        r = c.reliability
+        draw = 0.5
+        if r.choice == "sample" and self._flags[1] and self._flags[2]:
+            from controllers.fastrng import uniform_draw
+
+            assert self.draw_state is not None, "the sample rule draws from the planner's generator"
+            draw = uniform_draw(self.draw_state)
+        return System(
+            choose_reliability(
+                *self._flags, self.d_neg, last_reward, c.pav_dneg_threshold, c.kappa_pav_r,
+                self.p_mb, draw,
+            )
+        )  # fmt: skip
+
+    def observe_spe(self, spe: float) -> None:
+        """The state prediction error of the coming transition (before it is stored)."""
+        self._spe, self._has_spe = spe, True
+
+    def update(self, delta: float) -> None:
+        """Eq. 4's filters, then the reliabilities and P_MB from this step's errors."""
+        super().update(delta)
+        r = self.config.reliability
+        reliability_update(
+            self.state, delta, self._spe, self._has_spe, r.spe_zero, r.eta, r.delta_max,
+            r.a_alpha, r.b_alpha, r.a_beta, r.b_beta,
+        )  # fmt: skip
+        self._has_spe = False
+
+    def episode_start(self) -> None:
+        """Reset the filters (``reset_filters``) and the reliabilities (``reset_each_episode``)."""
+        super().episode_start()
+        r = self.config.reliability
+        if r.reset_each_episode:
+            reset_reliability(self.state, r.p0, r.delta_max)

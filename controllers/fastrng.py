@@ -59,3 +59,9 @@ def below(s: np.ndarray, n: int) -> int:
     # np.int64, not int(): numba's int() of a uint64 stays unsigned, and unsigned and
     # signed indices unify to float64 in the callers
     return np.int64(((next_u64(s) >> np.uint64(32)) * np.uint64(n)) >> np.uint64(32))  # type: ignore[return-value]
+
+
+@numba.njit(cache=True)
+def uniform_draw(s: np.ndarray) -> float:
+    """:func:`uniform` callable from Python (the arbitrator's ``sample`` rule)."""
+    return uniform(s)

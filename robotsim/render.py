@@ -129,6 +129,8 @@ class Frame:
     """Share of steps each system has controlled so far."""
     d_pos: float = 0.0
     d_neg: float = 0.0
+    reliability: tuple[float, float, float] | None = None
+    """(P_MB, chi_MB, chi_MF) of the reliability-based arbitrator (``None``: the paper's)."""
     target: tuple[float, float] | None = None
     trail_prey: tuple[tuple[float, float], ...] = ()
     trail_predator: tuple[tuple[float, float], ...] = ()
@@ -344,6 +346,15 @@ def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
         y += line
         _text(img, f"d_neg {f.d_neg:+7.2f}", (x0, y), style)
         _bar(img, x0 + 120, y - line // 2, w - 120, line // 2 + 2, -f.d_neg / 10.0, (60, 60, 230))
+        if f.reliability is not None:  # the reliability-based arbitrator (Lee et al. 2014)
+            y += int(line * 1.6)
+            _text(img, "reliability (Lee et al.)", (x0, y), style)
+            for name, value, colour in zip(
+                ("P_MB", "chi_MB", "chi_MF"), f.reliability, (cols[2], cols[2], cols[1]), strict=True
+            ):
+                y += line
+                _text(img, f"{name} {value:5.2f}", (x0, y), style)
+                _bar(img, x0 + 120, y - line // 2, w - 120, line // 2 + 2, value, colour)
         return
     # a compact band on top
     y = y0 + line
@@ -361,7 +372,11 @@ def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
     y += line
     _text(img, f"fear {f.fear:+.0f}", (x0, y), style)
     _bar(img, x0 + 70, y - line // 2, w // 2 - 90, line // 2 + 2, fear_frac, (40, 40, 230))
-    _text(img, f"d+ {f.d_pos:+.1f} d- {f.d_neg:+.1f}", (x0 + w // 2 + 20, y), style)
+    signals = f"d+ {f.d_pos:+.1f} d- {f.d_neg:+.1f}"
+    if f.reliability is not None:
+        p_mb, c_mb, c_mf = f.reliability
+        signals = f"P_MB {p_mb:.2f} chiMB {c_mb:.2f} chiMF {c_mf:.2f}"
+    _text(img, signals, (x0 + w // 2 + 20, y), style)
     y += 6
     bx = x0
     for k in range(3):  # stacked share bar

@@ -142,6 +142,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
     if args.max_steps is not None:
         world = dataclasses.replace(world, max_steps=args.max_steps)
     brain = cfg.brain
+    if args.arbitrator is not None:
+        brain = dataclasses.replace(
+            brain, arbitrator=dataclasses.replace(brain.arbitrator, kind=args.arbitrator)
+        )
     if args.systems is not None:
         brain = dataclasses.replace(
             brain, systems=tuple(s.strip() for s in args.systems.split(",") if s.strip())
@@ -285,6 +289,7 @@ def _cmd_video(args: argparse.Namespace) -> int:
         world=args.world,
         map=args.map,
         systems=tuple(s.strip() for s in args.systems.split(",") if s.strip()),
+        arbitrator=args.arbitrator,
         train_episodes=args.train_episodes,
         episodes=args.episodes,
         max_steps=args.max_steps,
@@ -465,6 +470,7 @@ EXAMPLES: dict[str, str] = {
     "depth-study": "robotsim depth-study --population 100 --generations 300 --out results/depth",
     "video": "robotsim video --world physics --map paper --episodes 3 --seed 0 --out escape.mp4\n"
     "robotsim video --world hex --tables results/run/tables.npz --gif escape.gif --out escape.mp4\n"
+    "robotsim video --arbitrator reliability --systems mf,mb --out lee.mp4   # P_MB in the HUD\n"
     "robotsim example-config style > style.toml   # every style key, its default and meaning\n"
     "robotsim video --style style.toml --size 1920x1080 --out talk.mp4",
     "paper": "robotsim paper --out results/paper          # the whole reproduction (make paper)\n"
@@ -526,6 +532,9 @@ def build_parser() -> argparse.ArgumentParser:
     p_train = sub.add_parser("train", help="let a prey learn and write a tidy CSV and its tables")
     p_train.add_argument("--config", help="TrainConfig TOML (flags below override it)")
     p_train.add_argument("--systems", help="comma-separated subset of pav,mf,mb (default all)")
+    p_train.add_argument("--arbitrator", choices=["paper", "reliability"],
+                         help="the paper's arbitrator (default) or the reliability-based one "
+                         "(Lee et al. 2014; [brain.arbitrator.reliability] in --config)")  # fmt: skip
     p_train.add_argument("--map", help="built-in map or map TOML (default paper)")
     p_train.add_argument("--world", choices=["hex", "physics"], help="world backend (default hex)")
     p_train.add_argument("--episodes", type=_EPISODES, help="episodes to learn for (default 1000)")
@@ -613,6 +622,9 @@ def build_parser() -> argparse.ArgumentParser:
     p_vid.add_argument("--world", choices=["hex", "physics"], default="physics",
                        help="the hex grid of the paper or the pymunk robots")  # fmt: skip
     p_vid.add_argument("--systems", default="pav,mf,mb", help="comma-separated subset of pav,mf,mb")
+    p_vid.add_argument("--arbitrator", choices=["paper", "reliability"], default="paper",
+                       help="the paper's arbitrator (Eq. 5) or the reliability-based one "
+                       "(Lee et al. 2014; the HUD shows P_MB, chi_MB, chi_MF)")  # fmt: skip
     p_vid.add_argument("--map", default="paper", help="built-in map name or map TOML path")
     p_vid.add_argument(
         "--train-episodes",

@@ -17,7 +17,19 @@ import numpy as np
 
 from controllers.actor_critic import ac_update, epsilon_greedy, td_error
 from controllers.agent import Agent
-from controllers.arbitration import System, choose, filter_surprise
+from controllers.arbitration import (
+    R_P,
+    R_RING,
+    ReliabilityArbitrator,
+    System,
+    choose,
+    choose_reliability,
+    filter_surprise,
+    reliability_update,
+    reset_reliability,
+    spe_of,
+)
+from controllers.fastrng import uniform
 from controllers.planner import TERMINAL, plan, record
 from robotsim import hexkernel as K
 from robotsim.areas import N_AREAS, N_STATES
@@ -59,12 +71,15 @@ def _run(
     world_rng,
     ac_rng,
     mb_state,
-    flags,  # (has_pav, has_mf, has_mb, literal, reset_filters, log_steps, terminal_zero)
+    flags,  # (has_pav, has_mf, has_mb, literal, reset_filters, log_steps, terminal_zero,
+    #          reliability, sample, reset_reliability)
     ac_params,  # (alpha, beta, gamma, epsilon)
     mb_params,  # (rollouts, horizon) ints
     mb_eps,  # (epsilon_m, epsilon_g, gamma_m)
     kappas,  # (rho, k_pav_dneg, k_pav_r, k_modb_neg, k_modb_pos)
     filters,  # float64[2]: d_pos, d_neg (updated in place)
+    rel_state,  # the reliability arbitrator's state (updated in place; unused otherwise)
+    rel_params,  # (spe_zero, eta, delta_max, a_alpha, b_alpha, a_beta, b_beta, p0)
     v,
     pref,
     mem_next,
@@ -87,7 +102,11 @@ def _run(
 ):
     """Play ``n_episodes`` (fewer when logging and the log would overflow: the episodes
     played are returned with the steps logged)."""
-    has_pav, has_mf, has_mb, literal, reset_filters, log_steps, terminal_zero = flags
+    (
+        has_pav, has_mf, has_mb, literal, reset_filters, log_steps, terminal_zero,
+        reliability, sample, reset_rel,
+    ) = flags  # fmt: skip
+    spe_zero, eta, delta_max, a_alpha, b_alpha, a_beta, b_beta, p0 = rel_params
     alpha, beta, gamma, epsilon = ac_params
     rollouts, horizon = mb_params
     eps_m, eps_g, gamma_m = mb_eps
@@ -118,6 +137,8 @@ def _run(
         if reset_filters:
             d_pos = 0.0
             d_neg = 0.0
+        if reliability and reset_rel:
+            reset_reliability(rel_state, p0, delta_max)
         prey, pred = K.draw_start(sp, sptr, sidx, world_rng)
         word = pairs[prey, pred]
         s = K.state_of(tiles, prey, word)
@@ -126,9 +147,15 @@ def _run(
         total = 0.0
         code = 0
         while code == 0:
-            system = choose(
-                has_pav, has_mf, has_mb, d_pos, d_neg, last_r, k_pd, k_pr, k_mn, k_mp, literal
-            )
+            if reliability:
+                draw = uniform(mb_state) if (sample and has_mb and has_mf) else 0.5
+                system = choose_reliability(
+                    has_pav, has_mf, has_mb, d_neg, last_r, k_pd, k_pr, rel_state[R_P], draw
+                )
+            else:
+                system = choose(
+                    has_pav, has_mf, has_mb, d_pos, d_neg, last_r, k_pd, k_pr, k_mn, k_mp, literal
+                )
             if system == 0:
                 a = pav_table[tiles[prey, 0] * N_AREAS + tiles[pred, 0]]
             elif system == 1:
@@ -168,7 +195,10 @@ def _run(
             terminal = code == K.ESCAPED_DISTANCE or code == K.ESCAPED_HIDDEN
             delta = td_error(v, s, r, s2, terminal and terminal_zero, gamma)
             ac_update(v, pref, s, a, delta, alpha, beta, has_mf)
+            spe = 0.0
             if has_mb:
+                if reliability:  # before the outcome is stored
+                    spe = spe_of(mem_next, mem_n, s, a, TERMINAL if terminal else s2)
                 record(
                     mem_next,
                     mem_r,
@@ -181,6 +211,11 @@ def _run(
                     r,
                 )
             d_pos, d_neg = filter_surprise(d_pos, d_neg, delta, rho)
+            if reliability:
+                reliability_update(
+                    rel_state, delta, spe, has_mb, spe_zero, eta, delta_max, a_alpha, b_alpha,
+                    a_beta, b_beta,
+                )  # fmt: skip
             ep_system[e, system] += 1
             if log_steps:
                 log_system[t] = system
@@ -246,6 +281,8 @@ def run_hex(
     arb = agent.arbitrator
     a_cfg = arb.config
     systems = agent.systems
+    rel = a_cfg.reliability
+    reliability = isinstance(arb, ReliabilityArbitrator)
     flags = (
         System.PAVLOVIAN in systems,
         System.MODEL_FREE in systems,
@@ -254,8 +291,16 @@ def run_hex(
         a_cfg.reset_filters,
         log_steps,
         ac.config.terminal_value == "zero",
+        reliability,
+        rel.choice == "sample",
+        rel.reset_each_episode,
     )
     filters = np.array([arb.d_pos, arb.d_neg])
+    rel_state = arb.state if isinstance(arb, ReliabilityArbitrator) else np.zeros(R_RING + 1)
+    rel_params = (
+        rel.spe_zero, rel.eta, rel.delta_max, rel.a_alpha, rel.b_alpha, rel.a_beta, rel.b_beta,
+        rel.p0,
+    )  # fmt: skip
     # The step log is filled in blocks of at most LOG_BLOCK steps (an episode never
     # straddles two): memory stays bounded whatever the safety cap on episode length.
     n_log = max(LOG_BLOCK, config.max_steps) if log_steps else 1
@@ -280,7 +325,7 @@ def run_hex(
             k, world_rng, ac.rng, mb_state, flags,
             (acc.alpha, acc.beta, acc.gamma, acc.epsilon), mb_params, mb_eps,
             (a_cfg.rho, a_cfg.pav_dneg_threshold, a_cfg.kappa_pav_r, a_cfg.kappa_modb_neg, a_cfg.kappa_modb_pos),
-            filters, ac.v, ac.pref, *mem, table, episodes - done, ep_steps[done:], ep_reward[done:],
+            filters, rel_state, rel_params, ac.v, ac.pref, *mem, table, episodes - done, ep_steps[done:], ep_reward[done:],
             ep_reason[done:], ep_system[done:], *logs,
         )  # fmt: skip
         done += played

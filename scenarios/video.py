@@ -20,6 +20,7 @@ import numpy as np
 from tqdm import tqdm
 
 from controllers.agent import Agent, BrainConfig, agent_rngs, load_tables
+from controllers.arbitration import ArbitratorConfig, ReliabilityArbitrator
 from controllers.base import Transition
 from robotsim.config import MAX_EPISODES, MAX_STEPS, ConfigError, check_nested, check_range
 from robotsim.files import atomic_path, temporary_sibling
@@ -37,6 +38,9 @@ class VideoConfig:
     world: Literal["hex", "physics"] = "physics"
     map: str = "paper"
     systems: tuple[str, ...] = ("pav", "mf", "mb")
+    arbitrator: Literal["paper", "reliability"] = "paper"
+    """The arbitrator: the paper's (Eq. 5) or the reliability-based one (the HUD then
+    shows P_MB, chi_MB and chi_MF)."""
     train_episodes: int = 3000
     """Episodes of learning on the hex grid (fused engine) before recording."""
     episodes: int = 3
@@ -98,6 +102,8 @@ class Recorder:
             "d_neg": arb.d_neg,
             "label": self.label,
         }
+        if isinstance(arb, ReliabilityArbitrator):
+            hud["reliability"] = (arb.p_mb, arb.chi_mb, arb.chi_mf)
         if isinstance(world, HexWorld):
             hud["prev_area"] = self.prev_area
         f = frame_of(world, **hud)
@@ -119,7 +125,8 @@ def prepare_agent(cfg: VideoConfig, progress: bool = True) -> Agent:
     """An agent trained on the hex grid for ``train_episodes`` (or loaded from ``tables``)."""
     world_cfg = WorldConfig(map=cfg.map)
     agent_ss, world_ss = np.random.SeedSequence(cfg.seed).spawn(2)
-    agent = Agent(BrainConfig(systems=cfg.systems), agent_rngs(agent_ss), record=False)
+    brain = BrainConfig(systems=cfg.systems, arbitrator=ArbitratorConfig(kind=cfg.arbitrator))
+    agent = Agent(brain, agent_rngs(agent_ss), record=False)
     if cfg.tables:
         load_tables(agent, cfg.tables)
     elif cfg.train_episodes:
