@@ -384,6 +384,49 @@ def _cmd_example_config(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from scenarios.sweep import SweepConfig, resolve, run_sweep
+
+    params = args.param or []
+    raw = args.values or []
+    if not params or len(params) != len(raw):
+        raise ValueError("give --param NAME --values V1,V2,... (one --values after each --param)")
+    values = []
+    for name, text in zip(params, raw, strict=True):
+        resolve(name)  # an unknown name fails before any work
+        try:
+            values.append(tuple(float(v) for v in text.split(",") if v.strip()))
+        except ValueError:
+            raise ValueError(
+                f"--values for {name!r} must be numbers separated by commas, got {text!r}"
+            ) from None
+    scale = {"episodes": 1500, "after": 400, "seeds": 2, "window": 50} if args.quick else {}
+    own = {
+        k: getattr(args, k)
+        for k in ("episodes", "after", "seeds", "window")
+        if getattr(args, k) is not None
+    }
+    cfg = SweepConfig(tuple(params), tuple(values), arbitrator=args.arbitrator, change=args.change,
+                      **{**scale, **own})  # fmt: skip
+    out = Path(args.out)
+    _check_writable(out / "sweep.json")
+    _check_address(args)
+    result = run_sweep(cfg, out, backend=args.backend, address=args.address, workers=args.workers)
+    names = result["params"]
+    print(f"{' x '.join(names)}: episodes to stop avoiding after the reward became {cfg.change} "
+          f"(95% CI over {cfg.seeds} runs); model-based share before -> after")  # fmt: skip
+    for p in result["points"]:
+        point = ", ".join(
+            f"{n.split('.')[-1]}={v:g}" for n, v in zip(names, p["point"], strict=True)
+        )
+        m, lo, hi = p["stop_episodes"]
+        b, a = p["mb_share_before"][0], p["mb_share_after"][0]
+        cens = f", {p['censored']:.0%} never stopped" if p["censored"] else ""
+        print(f"  {point:32s} {m:7.1f} [{lo:7.1f}, {hi:7.1f}]   {b:4.0%} -> {a:4.0%}{cens}")
+    print(f"wrote {out / 'sweep.png'}, {out / 'sweep.csv'}, {out / 'sweep.json'}")
+    return 0
+
+
 def _cmd_check(args: argparse.Namespace) -> int:
     from scenarios.check import check
 
@@ -488,6 +531,10 @@ EXAMPLES: dict[str, str] = {
     "agreement": "robotsim agreement --quick --out results/agreement\n"
     "robotsim agreement --map forest --seed 1 --out results/agreement-forest",
     "demo": "robotsim demo --episodes 200 --out results/demo",
+    "sweep": "robotsim sweep --param kappa_modb_pos --values 1,2,3,5,10,30 --out results/sweep-kappa\n"
+    "robotsim sweep --arbitrator reliability --param b_alpha --values 2,5,10,20 --out results/sweep-b\n"
+    "robotsim sweep --param kappa_modb_pos --values 1,10 --param planner.memory --values 2,4,8 "
+    "--change neutral --quick --out results/sweep-grid",
     "example-config": "robotsim example-config train > train.toml\nrobotsim example-config suite",
 }
 
@@ -656,7 +703,6 @@ def build_parser() -> argparse.ArgumentParser:
         description="Every experiment of the paper's Sec. IV at paper scale (10 runs per arm),\n"
         "resumable: about 3 minutes on a 2-core machine (2 min 41 s measured). Writes a CSV\n"
         "and a PNG per figure, table1.csv, verdicts.json and report.html to --out.",
-
     )
     p_paper.add_argument(
         "--quick",
@@ -753,6 +799,43 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_demo.add_argument("--seed", type=_SEED, default=0, help="random seed")
     p_demo.set_defaults(func=_cmd_demo)
+
+    p_sw = sub.add_parser(
+        "sweep",
+        help="psychiatric sweeps: how a brain parameter changes the time to stop avoiding "
+        "after the reward reverses (Fig. 8's protocol) or is devalued",
+        description="One or two brain parameters (a grid when two) on Fig. 8's protocol: 8000\n"
+        "episodes of learning, then the reward reversed (or neutral) for 2000. Per point: the\n"
+        "episodes until the prey stops escaping, and the model-based share before and after,\n"
+        "with 95% intervals over the seeds. Resumable; --backend ray runs it on a cluster.",
+    )
+    p_sw.add_argument("--param", action="append", metavar="NAME",
+                      help="brain parameter to vary: a path in the brain config or its unique "
+                      "last part (kappa_modb_pos, a_alpha, b_alpha, planner.memory, "
+                      "actor_critic.alpha); give it twice for a grid")  # fmt: skip
+    p_sw.add_argument("--values", action="append", metavar="V1,V2,...",
+                      help="its values, comma-separated (one --values per --param)")  # fmt: skip
+    p_sw.add_argument("--arbitrator", choices=["paper", "reliability"], default="paper",
+                      help="the paper's arbitrator or the reliability-based one")  # fmt: skip
+    p_sw.add_argument("--change", choices=["reversed", "neutral"], default="reversed",
+                      help="after learning, the reward's sign flips (Fig. 8) or it becomes 0 "
+                      "(devaluation, Gillan et al.)")  # fmt: skip
+    p_sw.add_argument(
+        "--episodes", type=_EPISODES, help="episodes before the change (default 8000)"
+    )
+    p_sw.add_argument("--after", type=_EPISODES, help="episodes after the change (default 2000)")
+    p_sw.add_argument("--seeds", type=_int_in(1, 10_000), help="runs per point (default 10)")
+    p_sw.add_argument("--window", type=_int_in(1, 100_000),
+                      help="episodes over which escaping and shares are measured (default 100)")  # fmt: skip
+    p_sw.add_argument("--quick", action="store_true",
+                      help="a smoke scale: 1500 + 400 episodes, 2 seeds, window 50")  # fmt: skip
+    p_sw.add_argument(
+        "--backend", choices=["local", "ray"], default="local", help="where runs execute"
+    )
+    p_sw.add_argument("--address", help="Ray cluster address (with --backend ray)")
+    p_sw.add_argument("--workers", type=_WORKERS, help="worker processes (default: all cores)")
+    p_sw.add_argument("--out", required=True, help="output folder (resumable)")
+    p_sw.set_defaults(func=_cmd_sweep)
 
     p_ex = sub.add_parser(
         "example-config",
