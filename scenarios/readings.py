@@ -7,7 +7,8 @@ the same verdict code as ``robotsim paper``. The result is a matrix (claims x
 readings), the paper's reading first.
 
 A reading changes only the runs it can affect: arbitrator options only arms with more
-than one system, the Pavlovian gate only arms with the Pavlovian system. Every other
+than one system, the Pavlovian gate only arms with the Pavlovian system, the
+reliability-based arbitrator only arms with both the model-free and model-based systems. Every other
 run is the same run (by its content hash) as under the paper's reading, stored once;
 run in the folder of ``robotsim paper`` the paper's own runs are reused, so the paper's
 reading gives exactly the verdicts of ``robotsim paper``.
@@ -45,6 +46,10 @@ SEEDS = 10
 #: Arbitrator fields that only act through the Pavlovian branch of Eq. 5.
 PAVLOVIAN_FIELDS = frozenset({"kappa_pav_dneg", "kappa_pav_r", "pavlovian_gate"})
 
+#: Arbitrator fields that only act between the model-based and model-free systems (the
+#: reliability-based arbitrator decides like the paper's without one of them).
+PLANNER_FIELDS = frozenset({"kind", "reliability"})
+
 
 @dataclass(frozen=True)
 class Reading:
@@ -76,7 +81,9 @@ class Reading:
         arb = {
             k: v
             for k, v in self.arbitrator.items()
-            if len(systems) > 1 and (k not in PAVLOVIAN_FIELDS or "pav" in systems)
+            if len(systems) > 1
+            and (k not in PAVLOVIAN_FIELDS or "pav" in systems)
+            and (k not in PLANNER_FIELDS or {"mf", "mb"} <= systems)
         }
         pav = self.pavlovian if "pav" in systems else {}
         brain = dataclasses.replace(
@@ -140,6 +147,13 @@ READINGS = (
         "fear-only gate",
         "NOT the paper's: the Pavlovian gate on fear alone",
         arbitrator={"pavlovian_gate": "fear_only"},
+        not_paper=True,
+    ),
+    Reading(
+        "reliability arbitrator",
+        "NOT the paper's: model-based vs model-free by reliability (Lee et al. 2014), "
+        "Eq. 5's Pavlovian test kept; its defaults are Lee et al.'s",
+        arbitrator={"kind": "reliability"},
         not_paper=True,
     ),
 )

@@ -52,10 +52,18 @@ class RunSpec:
 
     @property
     def config_hash(self) -> str:
-        """A content hash of everything that determines the run except its seed."""
+        """A content hash of everything that determines the run except its seed.
+
+        Parameters the run cannot read are left out, so that adding an option does not
+        orphan the runs stored before it: the reliability-based arbitrator's table and
+        kind when the paper's arbitrator decides."""
+        brain = to_mapping(self.brain)
+        if self.brain.arbitrator.kind == "paper":
+            for key in ("kind", "reliability"):
+                brain["arbitrator"].pop(key, None)
         d = {
             "physics": to_mapping(self.physics) if self.physics is not None else None,
-            "brain": to_mapping(self.brain),
+            "brain": brain,
             "world": to_mapping(self.world),
             "episodes": self.episodes,
             "reversal_episodes": self.reversal_episodes,

@@ -34,6 +34,11 @@ def test_a_reading_changes_only_the_runs_it_can_affect() -> None:
     assert BY_NAME["fear-only gate"].apply(planner).key == planner.key  # type: ignore[arg-type,attr-defined]
     for name in ("cap 200", "escapes bootstrapped", "uniform start pairs", "alternating moves"):
         assert BY_NAME[name].apply(alone).key != alone.key, name  # type: ignore[arg-type,attr-defined]
+    # the reliability arbitrator acts only between the model-free and model-based systems
+    lee = BY_NAME["reliability arbitrator"]
+    assert lee.apply(pav).key == pav.key  # type: ignore[arg-type,attr-defined]
+    assert lee.apply(planner).key != planner.key  # type: ignore[arg-type,attr-defined]
+    assert lee.apply(planner).brain.arbitrator.kind == "reliability"  # type: ignore[arg-type,attr-defined]
 
 
 def test_the_step_cap_reading_keeps_fig8s_reversal_window() -> None:

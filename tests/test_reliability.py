@@ -161,3 +161,18 @@ def test_hud_shows_the_reliabilities() -> None:
     rows = np.flatnonzero(diff.any(axis=1))
     assert rows.size > 0 and rows.min() > 300  # drawn below the filters, nowhere else
     assert np.array_equal(a[:, :600], b[:, :600])  # the map is untouched
+
+
+def test_run_identity_ignores_the_reliability_table_under_the_paper_arbitrator() -> None:
+    from robotsim.hexworld import WorldConfig
+    from scenarios.runner import RunSpec
+
+    def spec(arb: ArbitratorConfig) -> RunSpec:
+        return RunSpec(BrainConfig(arbitrator=arb), WorldConfig(), 100, 0)
+
+    paper = spec(ArbitratorConfig())
+    tuned = spec(ArbitratorConfig(reliability=ReliabilityConfig(a_alpha=3.0)))
+    assert paper.key == tuned.key  # the paper's arbitrator never reads the table
+    lee = spec(ArbitratorConfig(kind="reliability"))
+    lee_tuned = spec(ArbitratorConfig(kind="reliability", reliability=ReliabilityConfig(a_alpha=3.0)))
+    assert len({paper.key, lee.key, lee_tuned.key}) == 3
