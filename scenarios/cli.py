@@ -400,7 +400,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             raise ValueError(
                 f"--values for {name!r} must be numbers separated by commas, got {text!r}"
             ) from None
-    scale = {"episodes": 1500, "after": 400, "seeds": 2, "window": 50} if args.quick else {}
+    scale = {"episodes": 1500, "after": 400, "seeds": 2, "window": 100} if args.quick else {}
     own = {
         k: getattr(args, k)
         for k in ("episodes", "after", "seeds", "window")
@@ -413,16 +413,20 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     _check_address(args)
     result = run_sweep(cfg, out, backend=args.backend, address=args.address, workers=args.workers)
     names = result["params"]
-    print(f"{' x '.join(names)}: episodes to stop avoiding after the reward became {cfg.change} "
-          f"(95% CI over {cfg.seeds} runs); model-based share before -> after")  # fmt: skip
+    print(f"{' x '.join(names)}, reward {cfg.change} after {cfg.episodes} episodes ({cfg.seeds} "
+          f"runs per point, 95% CI): decisions per episode over the first {cfg.window} after the "
+          "change (higher: stopped avoiding sooner); episodes to stop avoiding; model-based "
+          "share before -> after")  # fmt: skip
     for p in result["points"]:
         point = ", ".join(
             f"{n.split('.')[-1]}={v:g}" for n, v in zip(names, p["point"], strict=True)
         )
-        m, lo, hi = p["stop_episodes"]
+        m, lo, hi = p["steps_after"]
+        stop = p["stop_episodes"][0]
         b, a = p["mb_share_before"][0], p["mb_share_after"][0]
         cens = f", {p['censored']:.0%} never stopped" if p["censored"] else ""
-        print(f"  {point:32s} {m:7.1f} [{lo:7.1f}, {hi:7.1f}]   {b:4.0%} -> {a:4.0%}{cens}")
+        print(f"  {point:28s} {m:6.1f} [{lo:6.1f}, {hi:6.1f}]  stop {stop:6.1f}  "
+              f"{b:4.0%} -> {a:4.0%}{cens}")  # fmt: skip
     print(f"wrote {out / 'sweep.png'}, {out / 'sweep.csv'}, {out / 'sweep.json'}")
     return 0
 
@@ -826,9 +830,9 @@ def build_parser() -> argparse.ArgumentParser:
     p_sw.add_argument("--after", type=_EPISODES, help="episodes after the change (default 2000)")
     p_sw.add_argument("--seeds", type=_int_in(1, 10_000), help="runs per point (default 10)")
     p_sw.add_argument("--window", type=_int_in(1, 100_000),
-                      help="episodes over which escaping and shares are measured (default 100)")  # fmt: skip
+                      help="episodes over which decisions and shares are measured (default 500)")  # fmt: skip
     p_sw.add_argument("--quick", action="store_true",
-                      help="a smoke scale: 1500 + 400 episodes, 2 seeds, window 50")  # fmt: skip
+                      help="a smoke scale: 1500 + 400 episodes, 2 seeds, window 100")  # fmt: skip
     p_sw.add_argument(
         "--backend", choices=["local", "ray"], default="local", help="where runs execute"
     )

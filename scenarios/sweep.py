@@ -3,12 +3,14 @@
 The prey (all three systems) learns for ``episodes`` under the fear reward; then the
 reward changes (``reversed``: its sign flips, the paper's OCD test; ``neutral``: it is
 always 0, the devaluation of Gillan et al.) for ``after`` episodes. Avoiding is escaping:
-once the change makes it pointless, a prey that "stops avoiding" stops escaping, and its
-episodes run into the window of ``reversal_max_steps`` decisions. Per run:
+once the change makes it pointless, a prey that stops avoiding stops escaping, and its
+episodes run into the window of 100 decisions. Per run:
 
+* **decisions per episode after the change** (Fig. 8's measure: the time it takes to
+  escape, censored at 100) over the first ``window`` episodes after it: the higher, the
+  sooner the prey stopped avoiding;
 * **episodes to stop avoiding**: the first episode after the change from which at most
-  half of the next ``window`` episodes end by an escape (censored at ``after`` when the
-  prey never stops; the share of censored runs is reported);
+  half of the next ``STOP_WINDOW`` episodes end by an escape (censored at ``after``);
 * **model-based share** of steps over the last ``window`` episodes before the change and
   the first ``window`` after it.
 
@@ -41,6 +43,9 @@ from scenarios.runner import RunSpec, RunStore, run_all
 
 MODEL_BASED = 2
 
+#: Episodes over which "stopped avoiding" (at most half of them escapes) is judged.
+STOP_WINDOW = 10
+
 
 @dataclass(frozen=True)
 class SweepConfig:
@@ -58,8 +63,9 @@ class SweepConfig:
     after: int = 2000
     """Episodes after the change (Fig. 8: 2000)."""
     seeds: int = 10
-    window: int = 100
-    """Episodes over which escaping and the model-based share are measured."""
+    window: int = 500
+    """Episodes after (and before) the change over which the decisions per episode and
+    the model-based share are measured (Fig. 8's check: 500)."""
 
     def __post_init__(self) -> None:
         if not 1 <= len(self.params) <= 2 or len(self.values) != len(self.params):
@@ -168,7 +174,8 @@ def measure(run: dict[str, np.ndarray], cfg: SweepConfig) -> dict[str, float]:
     reason = run["reason"]
     escaped = (reason == Termination.ESCAPED_DISTANCE) | (reason == Termination.ESCAPED_HIDDEN)
     after = escaped[n:].astype(np.float64)
-    rolling = np.convolve(after, np.ones(w) / w, mode="valid")  # window starting at each e
+    k = min(STOP_WINDOW, len(after))
+    rolling = np.convolve(after, np.ones(k) / k, mode="valid")  # the k episodes from each e
     stopped = np.flatnonzero(rolling <= 0.5)
     stop = float(stopped[0]) if stopped.size else float(cfg.after)
     sys_steps = run["system_steps"].astype(np.float64)
@@ -177,6 +184,7 @@ def measure(run: dict[str, np.ndarray], cfg: SweepConfig) -> dict[str, float]:
         return float(rows[:, MODEL_BASED].sum() / max(1.0, rows.sum()))
 
     return {
+        "steps_after": float(run["steps"][n : n + w].mean()),
         "stop_episodes": stop,
         "censored": float(not stopped.size),
         "mb_share_before": share(sys_steps[n - w : n]),
@@ -206,7 +214,7 @@ def run_sweep(
             for spec, m in zip(done, per, strict=True):
                 rows.append({**dict(zip(cfg.params, point, strict=True)), "seed": spec.seed, **m})
             summary: dict[str, Any] = {"point": list(point), "runs": len(per)}
-            for key in ("stop_episodes", "mb_share_before", "mb_share_after"):
+            for key in ("steps_after", "stop_episodes", "mb_share_before", "mb_share_after"):
                 summary[key] = mean_ci([m[key] for m in per]) if per else (math.nan,) * 3
             summary["censored"] = float(np.mean([m["censored"] for m in per])) if per else math.nan
             points.append(summary)
@@ -246,10 +254,13 @@ def plot(result: dict[str, Any], path: Path) -> None:
     if len(params) == 1:
         x = np.array([p["point"][0] for p in points])
         fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9.0, 3.4))
-        stop = np.array([p["stop_episodes"] for p in points])
-        ax1.plot(x, stop[:, 0], "o-", color="#3b6fb6")
-        ax1.fill_between(x, stop[:, 1], stop[:, 2], color="#3b6fb6", alpha=0.25)
-        ax1.set_ylabel(f"episodes to stop avoiding\n(after the change; censored at {cfg['after']})")
+        steps = np.array([p["steps_after"] for p in points])
+        ax1.plot(x, steps[:, 0], "o-", color="#3b6fb6")
+        ax1.fill_between(x, steps[:, 1], steps[:, 2], color="#3b6fb6", alpha=0.25)
+        ax1.set_ylabel(
+            f"decisions per episode, first {cfg['window']}\nafter the change (higher: stopped "
+            "avoiding sooner)"
+        )
         for key, colour, label in (("mb_share_before", "#555555", "before the change"),
                                    ("mb_share_after", "#c0392b", "after the change")):  # fmt: skip
             v = np.array([p[key] for p in points])
@@ -266,14 +277,14 @@ def plot(result: dict[str, Any], path: Path) -> None:
         ys = sorted({p["point"][1] for p in points})
         z = np.full((len(ys), len(xs)), np.nan)
         for p in points:
-            z[ys.index(p["point"][1]), xs.index(p["point"][0])] = p["stop_episodes"][0]
+            z[ys.index(p["point"][1]), xs.index(p["point"][0])] = p["steps_after"][0]
         fig, ax = plt.subplots(figsize=(5.5, 4.2))
         im = ax.imshow(z, origin="lower", cmap="viridis", aspect="auto")
         ax.set_xticks(range(len(xs)), [f"{v:g}" for v in xs])
         ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys])
         ax.set_xlabel(params[0])
         ax.set_ylabel(params[1])
-        fig.colorbar(im, label="episodes to stop avoiding (mean)")
+        fig.colorbar(im, label=f"decisions per episode, first {cfg['window']} after the change")
     fig.suptitle(
         f"{cfg['arbitrator']} arbitrator, {change}: {cfg['seeds']} runs per point", fontsize=9
     )

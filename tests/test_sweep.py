@@ -39,18 +39,24 @@ def test_bad_values_are_named_before_any_run() -> None:
         SweepConfig(("kappa_modb_pos",), ((1.0,),), episodes=50, window=100)
 
 
-def test_measure_by_hand() -> None:
+def test_measure_by_hand(monkeypatch: pytest.MonkeyPatch) -> None:
+    import scenarios.sweep as sweep_module
+
+    monkeypatch.setattr(sweep_module, "STOP_WINDOW", 2)
     cfg = SweepConfig(("kappa_modb_pos",), ((1.0,),), episodes=4, after=6, window=2)
     esc, out = Termination.ESCAPED_HIDDEN, Termination.TIMEOUT
     reason = np.array([esc] * 4 + [esc, esc, esc, out, out, esc], dtype=np.int8)
+    steps = np.array([5, 5, 5, 5, 10, 30, 40, 100, 100, 20])
     system_steps = np.zeros((10, 3), dtype=np.int32)
     system_steps[:4] = [0, 3, 1]  # before: model-based 1 of 4 steps
     system_steps[4:] = [0, 0, 2]  # after: all model-based
-    m = measure({"reason": reason, "system_steps": system_steps}, cfg)
-    # windows of 2 after the change: [1, 1], [1, 0] -> 0.5 <= 0.5 at episode 2
+    run = {"reason": reason, "system_steps": system_steps, "steps": steps}
+    m = measure(run, cfg)
+    assert m["steps_after"] == 20.0  # the first 2 episodes after the change: 10 and 30
+    # 2-episode windows after the change: [1, 1], [1, 0] -> 0.5 <= 0.5 at episode 2
     assert m["stop_episodes"] == 2.0 and m["censored"] == 0.0
     assert m["mb_share_before"] == pytest.approx(0.25) and m["mb_share_after"] == 1.0
-    never = measure({"reason": np.full(10, esc, np.int8), "system_steps": system_steps}, cfg)
+    never = measure({**run, "reason": np.full(10, esc, np.int8)}, cfg)
     assert never["stop_episodes"] == 6.0 and never["censored"] == 1.0
 
 
@@ -65,7 +71,7 @@ def test_tiny_sweep_end_to_end_and_resume(tmp_path: Path, two: bool) -> None:
     assert len(res["points"]) == (4 if two else 2) and all(p["runs"] == 2 for p in res["points"])
     assert res["runs computed / reused / failed"] == f"{4 * len(res['points']) // 2} / 0 / 0"
     rows = list(csv.DictReader((tmp_path / "sweep.csv").open()))
-    assert len(rows) == 2 * len(res["points"]) and "stop_episodes" in rows[0]
+    assert len(rows) == 2 * len(res["points"]) and {"steps_after", "stop_episodes"} <= set(rows[0])
     assert (tmp_path / "sweep.png").stat().st_size > 5000
     again = run_sweep(cfg, tmp_path, progress=False)
     assert again["runs computed / reused / failed"].startswith("0 / ")
@@ -79,6 +85,8 @@ def test_cli_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert "unknown parameter 'kappa'" in capsys.readouterr().err
     assert main(["sweep", "--param", "kappa_modb_pos", "--out", str(tmp_path)]) == 2
     assert "one --values after each --param" in capsys.readouterr().err
-    assert main(["sweep", "--param", "kappa_modb_pos", "--values", "1,x", "--out", str(tmp_path)]) == 2
+    assert (
+        main(["sweep", "--param", "kappa_modb_pos", "--values", "1,x", "--out", str(tmp_path)]) == 2
+    )
     assert "must be numbers" in capsys.readouterr().err
     assert not (tmp_path / "sweep.json").exists()
