@@ -268,10 +268,14 @@ def plot(result: dict[str, Any], path: Path) -> None:
             ax2.fill_between(x, v[:, 1], v[:, 2], color=colour, alpha=0.2)
         ax2.set_ylabel(f"model-based share of steps\n({cfg['window']} episodes each side)")
         ax2.legend(fontsize=7)
+        from matplotlib.ticker import NullFormatter
+
         for ax in (ax1, ax2):
             ax.set_xlabel(params[0])
             if x.min() > 0 and x.max() / x.min() >= 10:
                 ax.set_xscale("log")
+                ax.xaxis.set_minor_formatter(NullFormatter())
+            ax.set_xticks(x, [f"{v:g}" for v in x])  # the swept values, not decades
     else:
         xs = sorted({p["point"][0] for p in points})
         ys = sorted({p["point"][1] for p in points})
