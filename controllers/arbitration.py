@@ -69,11 +69,11 @@ class ReliabilityConfig:
     Model-based reliability from the state prediction error SPE = 1 - T(s, a, s'), T
     the share of the planner's stored next states of (s, a) equal to s' before the new
     outcome is stored (0 for a pair never tried, so SPE = 1). Each SPE falls in one of
-    K = 3 bins (negative, zero when |SPE| < ``spe_zero``, positive); over the last
+    K = 3 bins (negative, zero when abs(SPE) < ``spe_zero``, positive); over the last
     ``window`` events with counts n_k (N = sum n_k), mean_k = (1 + n_k)/(K + N),
     var_k = (1 + n_k)(K + N - 1 - n_k)/((K + N)^2 (K + N + 1)), chi_k = mean_k / var_k
     and chi_MB = chi_zero / sum_k chi_k. Model-free reliability from the critic's TD
-    error: Omega <- Omega + eta (|delta| - Omega), chi_MF = (delta_max - Omega) /
+    error: Omega <- Omega + eta (abs(delta) - Omega), chi_MF = (delta_max - Omega) /
     delta_max, clipped to [0, 1]. Transition rates alpha = A_alpha / (1 + exp(B_alpha
     chi_MF)) (model-free -> model-based) and beta = A_beta / (1 + exp(B_beta chi_MB))
     (model-based -> model-free); P_MB follows dP/dt = alpha (1 - P) - beta P,
@@ -81,7 +81,7 @@ class ReliabilityConfig:
     """
 
     spe_zero: float = 0.5
-    """|SPE| below this counts as a zero prediction error (Lee et al.'s code: 0.5)."""
+    """abs(SPE) below this counts as a zero prediction error (Lee et al.'s code: 0.5)."""
     window: int = 10
     """T: the last this-many SPE events make the counts n_k."""
     eta: float = 0.1
@@ -369,7 +369,7 @@ def reliability_update(
     a_beta: float,
     b_beta: float,
 ) -> None:
-    """One transition: Omega from |delta|; the SPE's bin into the window (when the planner
+    """One transition: Omega from abs(delta); the SPE's bin into the window (when the planner
     exists, ``has_spe``); both reliabilities; the rates; P_MB one step on."""
     state[R_OMEGA] += eta * (abs(delta) - state[R_OMEGA])
     window = len(state) - R_RING
