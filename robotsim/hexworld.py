@@ -48,6 +48,11 @@ _TIMEOUT = Termination.TIMEOUT
 _new_percept = tuple.__new__
 
 
+class MapConfigError(MapError, ConfigError):
+    """A config names a map that cannot be loaded: a :class:`~robotsim.maps.MapError` and a
+    :class:`~robotsim.config.ConfigError`, so a config file's error names the file and key."""
+
+
 @dataclass(frozen=True)
 class WorldConfig:
     """Parameters of the predator-avoidance task (shared by the hex and physics worlds)."""
@@ -110,7 +115,10 @@ class WorldConfig:
             raise ConfigError(
                 f"WorldConfig.reward must be 'fear', 'reversed' or 'neutral', got {self.reward!r}"
             )
-        load_map(self.map)  # a bad map is reported when the config is made, not mid-run
+        try:  # a bad map is reported when the config is made (naming the key), not mid-run
+            load_map(self.map)
+        except MapError as exc:
+            raise MapConfigError(f"map: {exc}") from None
 
     @property
     def arena(self) -> Map:

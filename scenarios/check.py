@@ -241,7 +241,7 @@ def load_suite(path: str | Path) -> Suite:
         if not judged:
             raise ConfigError(
                 f"{where}: no [scenario.thresholds] table: a scenario without thresholds always "
-                "passes (write thresholds = {{}} to run it unjudged)"
+                "passes (write thresholds = {} to run it unjudged)"
             )
         names = [s.name for s in scenarios]
         if scenario.name in names:

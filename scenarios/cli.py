@@ -413,6 +413,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     _check_address(args)
     result = run_sweep(cfg, out, backend=args.backend, address=args.address, workers=args.workers)
     names = result["params"]
+    if args.quick:
+        print("QUICK SMOKE RUN: 2 runs per point, 1500 + 400 episodes; not the scale of the "
+              "README's sweeps (drop --quick for 10 runs, 8000 + 2000 episodes).")  # fmt: skip
     print(f"{' x '.join(names)}, reward {cfg.change} after {cfg.episodes} episodes ({cfg.seeds} "
           f"runs per point, 95% CI): decisions per episode over the first {cfg.window} after the "
           "change (higher: stopped avoiding sooner); episodes to stop avoiding; model-based "
@@ -454,10 +457,14 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     _check_address(args)
     outcomes = run_robustness(out, quick=args.quick, backend=args.backend, address=args.address, workers=args.workers,
                               config=Path(args.config) if args.config else None)  # fmt: skip
+    if args.quick:
+        print("QUICK SMOKE RUN: one level per noise source, 2 seeds, 60 episodes; its verdicts "
+              "are not expected to match the full study (drop --quick).")  # fmt: skip
     for o in outcomes:
         print(f"{o.title}: {'holds' if o.holds else 'does not hold'}")
         for c in o.checks:
             print(f"   {'+' if c.holds else '-'} {c.claim}\n       {c.numbers}")
+    print(f"wrote {out / 'robustness.png'}, {out / 'verdicts.json'}, {out / 'robustness_episodes.csv'}")
     parent = out.parent
     if (parent / "outcomes.json").exists():  # a paper reproduction beside it: refresh its report
         from scenarios.reproduce import refresh_report
@@ -566,6 +573,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="robotsim",
         description="A prey robot escaping a predator with a three-system brain.",
+        epilog="examples:\n"
+        "  robotsim paper --out results/paper     # the paper's experiments, with a report\n"
+        "  robotsim video --out escape.mp4        # an escape video of the robots\n"
+        "  robotsim check                         # the packaged CI suite\n"
+        "  robotsim example-config train          # every key of a train config\n"
+        "Each subcommand's --help has its own examples.",
     )
     parser.add_argument("--version", action="version", version=version_text(),
                         help="print the version (and the commit, in a checkout) and exit")  # fmt: skip
@@ -813,11 +826,11 @@ def build_parser() -> argparse.ArgumentParser:
         "episodes until the prey stops escaping, and the model-based share before and after,\n"
         "with 95% intervals over the seeds. Resumable; --backend ray runs it on a cluster.",
     )
-    p_sw.add_argument("--param", action="append", metavar="NAME",
+    p_sw.add_argument("--param", action="append", metavar="NAME", required=True,
                       help="brain parameter to vary: a path in the brain config or its unique "
                       "last part (kappa_modb_pos, a_alpha, b_alpha, planner.memory, "
                       "actor_critic.alpha); give it twice for a grid")  # fmt: skip
-    p_sw.add_argument("--values", action="append", metavar="V1,V2,...",
+    p_sw.add_argument("--values", action="append", metavar="V1,V2,...", required=True,
                       help="its values, comma-separated (one --values per --param)")  # fmt: skip
     p_sw.add_argument("--arbitrator", choices=["paper", "reliability"], default="paper",
                       help="the paper's arbitrator or the reliability-based one")  # fmt: skip

@@ -70,6 +70,8 @@ class SweepConfig:
     def __post_init__(self) -> None:
         if not 1 <= len(self.params) <= 2 or len(self.values) != len(self.params):
             raise ConfigError("a sweep varies one or two parameters, each with its values")
+        if len(self.params) == 2 and resolve(self.params[0])[0] == resolve(self.params[1])[0]:
+            raise ConfigError(f"sweep: {resolve(self.params[0])[0]} is given twice")
         for name, vals in zip(self.params, self.values, strict=True):
             if not vals:
                 raise ConfigError(f"sweep: no values for {name!r}")
@@ -214,8 +216,12 @@ def run_sweep(
             for spec, m in zip(done, per, strict=True):
                 rows.append({**dict(zip(cfg.params, point, strict=True)), "seed": spec.seed, **m})
             summary: dict[str, Any] = {"point": list(point), "runs": len(per)}
-            for key in ("steps_after", "stop_episodes", "mb_share_before", "mb_share_after"):
-                summary[key] = mean_ci([m[key] for m in per]) if per else (math.nan,) * 3
+            bounds = {"steps_after": (0.0, math.inf), "stop_episodes": (0.0, float(cfg.after)),
+                      "mb_share_before": (0.0, 1.0), "mb_share_after": (0.0, 1.0)}  # fmt: skip
+            for key, (low, high) in bounds.items():
+                # a t interval of a bounded quantity can leave its range with few runs: clipped
+                mean, lo, hi = mean_ci([r[key] for r in per]) if per else (math.nan,) * 3
+                summary[key] = (mean, max(lo, low), min(hi, high))
             summary["censored"] = float(np.mean([m["censored"] for m in per])) if per else math.nan
             points.append(summary)
         result = {

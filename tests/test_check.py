@@ -92,7 +92,7 @@ def test_impossible_threshold_fails(tmp_path: Path, capsys: pytest.CaptureFixtur
             '[[scenario]]\nname = "a"\nthresholds = {}\n[[scenario]]\nname = "a"\nthresholds = {}\n',
             "duplicate scenario name",
         ),
-        ('[[scenario]]\nname = "a"\n', "no [scenario.thresholds] table"),
+        ('[[scenario]]\nname = "a"\n', "write thresholds = {} to run it unjudged"),
         (
             '[[scenario]]\nname = "a"\nthresholds = {}\n[scenario.brain]\nsystems = ["mf"]\n',
             "brain.systems: set it with the scenario's own key 'systems'",

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from robotsim.config import ConfigError, from_mapping, to_mapping
+from robotsim.hexworld import WorldConfig
 from scenarios.train import TrainConfig
 
 
@@ -88,3 +89,15 @@ def test_config_sweep_covers_the_configs() -> None:
     names = {c.__name__ for c in _config_classes()}
     assert {"PhysicsConfig", "NoiseConfig", "WorldConfig", "ArbitratorConfig", "RenderStyle",
             "RobustnessConfig", "TrainConfig", "VideoConfig", "HeadingControl"} <= names  # fmt: skip
+
+
+def test_a_bad_map_in_a_config_file_names_the_file_and_key(tmp_path: Path) -> None:
+    from robotsim import MapError
+    from scenarios.train import TrainConfig
+
+    p = tmp_path / "run.toml"
+    p.write_text('[world]\nmap = "papr"\n')
+    with pytest.raises(ConfigError, match=r"run\.toml\.world: map: unknown map 'papr'"):
+        TrainConfig.from_toml(p)
+    with pytest.raises(MapError, match="unknown map 'papr'"):  # still a MapError in code
+        WorldConfig(map="papr")

@@ -33,6 +33,8 @@ def test_bad_values_are_named_before_any_run() -> None:
         brain_for(SweepConfig(("p0",), ((2.0,),), arbitrator="reliability"), (2.0,))
     with pytest.raises(ConfigError, match="repeated values"):
         SweepConfig(("kappa_modb_pos",), ((1.0, 1.0),))
+    with pytest.raises(ConfigError, match=r"arbitrator\.kappa_modb_pos is given twice"):
+        SweepConfig(("kappa_modb_pos", "arbitrator.kappa_modb_pos"), ((1.0,), (2.0,)))
     with pytest.raises(ConfigError, match="one or two parameters"):
         SweepConfig(("a", "b", "c"), ((1.0,), (1.0,), (1.0,)))
     with pytest.raises(ConfigError, match="window"):
@@ -83,7 +85,11 @@ def test_tiny_sweep_end_to_end_and_resume(tmp_path: Path, two: bool) -> None:
 def test_cli_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["sweep", "--param", "kappa", "--values", "1", "--out", str(tmp_path)]) == 2
     assert "unknown parameter 'kappa'" in capsys.readouterr().err
-    assert main(["sweep", "--param", "kappa_modb_pos", "--out", str(tmp_path)]) == 2
+    with pytest.raises(SystemExit):  # --values is required
+        main(["sweep", "--param", "kappa_modb_pos", "--out", str(tmp_path)])
+    capsys.readouterr()
+    argv = ["sweep", "--param", "kappa_modb_pos", "--values", "1", "--param", "rho"]
+    assert main([*argv, "--out", str(tmp_path)]) == 2
     assert "one --values after each --param" in capsys.readouterr().err
     assert (
         main(["sweep", "--param", "kappa_modb_pos", "--values", "1,x", "--out", str(tmp_path)]) == 2

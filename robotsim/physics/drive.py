@@ -40,7 +40,8 @@ class RobotConfig:
     wheel_base: float = 0.2
     """Distance b between the wheels (m)."""
     max_wheel_speed: float = 50.0
-    """Wheel speed limit (rad/s); 50 rad/s x 0.03 m = 1.5 m/s top speed."""
+    """Wheel speed limit (rad/s); the prey's default 50 rad/s x 0.03 m = 1.5 m/s top speed
+    (the predator's default: half of it)."""
     max_wheel_accel: float = 300.0
     """Wheel acceleration limit (rad/s^2): 9 m/s^2 at the rim."""
     friction_force: float = 40.0
