@@ -249,7 +249,8 @@ def load_suite(path: str | Path) -> Suite:
         try:
             scenarios.append(Scenario(**{**scenario.__dict__, "thresholds": thresholds}))
         except ConfigError as exc:
-            raise ConfigError(f"{where}: {exc}") from None
+            msg = str(exc).removeprefix(f"scenario {scenario.name!r}: ")  # named once
+            raise ConfigError(f"{where}: {msg}") from None
     return Suite(str(data.get("name", p.stem)), tuple(scenarios))
 
 
