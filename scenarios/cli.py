@@ -941,6 +941,10 @@ def run() -> NoReturn:
         # removed; remembered, because a library may turn the exception into its own
         # (numba does, mid-compilation)
         INTERRUPTED.append(signum)
+        from robotsim.interrupts import defer
+
+        if defer(signum):  # inside compiled code: raised when it returns
+            return
         raise KeyboardInterrupt(f"signal {signum}")
 
     signal.signal(signal.SIGTERM, _terminate)

@@ -34,6 +34,7 @@ from controllers.planner import TERMINAL, plan, record
 from robotsim import hexkernel as K
 from robotsim.areas import N_AREAS, N_STATES
 from robotsim.hexworld import WorldConfig, world_tables
+from robotsim.interrupts import critical
 
 
 @dataclass
@@ -321,13 +322,14 @@ def run_hex(
     done = 0
     mb_state = agent.planner.rng_state if agent.planner is not None else np.ones(4, np.uint64)
     while done < episodes:
-        n, played = _run(
-            k, world_rng, ac.rng, mb_state, flags,
-            (acc.alpha, acc.beta, acc.gamma, acc.epsilon), mb_params, mb_eps,
-            (a_cfg.rho, a_cfg.pav_dneg_threshold, a_cfg.kappa_pav_r, a_cfg.kappa_modb_neg, a_cfg.kappa_modb_pos),
-            filters, rel_state, rel_params, ac.v, ac.pref, *mem, table, episodes - done, ep_steps[done:], ep_reward[done:],
-            ep_reason[done:], ep_system[done:], *logs,
-        )  # fmt: skip
+        with critical:  # an interrupt waits until the kernel (and its loading) is done
+            n, played = _run(
+                k, world_rng, ac.rng, mb_state, flags,
+                (acc.alpha, acc.beta, acc.gamma, acc.epsilon), mb_params, mb_eps,
+                (a_cfg.rho, a_cfg.pav_dneg_threshold, a_cfg.kappa_pav_r, a_cfg.kappa_modb_neg, a_cfg.kappa_modb_pos),
+                filters, rel_state, rel_params, ac.v, ac.pref, *mem, table, episodes - done, ep_steps[done:], ep_reward[done:],
+                ep_reason[done:], ep_system[done:], *logs,
+            )  # fmt: skip
         done += played
         if log_steps:
             blocks.append([a[:n].copy() for a in logs])

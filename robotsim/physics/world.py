@@ -37,6 +37,7 @@ from robotsim import areas as A
 from robotsim.config import ConfigError
 from robotsim.hexgrid import HexGrid
 from robotsim.hexworld import WorldConfig, WorldTables, _as_action, _start_tiles, world_tables
+from robotsim.interrupts import critical
 from robotsim.maps import MapError
 from robotsim.percept import Percept, Termination
 from robotsim.physics import chipmunk as C
@@ -327,11 +328,12 @@ class PhysicsWorld:
                     self.geometry.edges, self.rng,
                 )  # fmt: skip
             else:
-                K.run_ticks(
-                    self._handles, K.FUNCTIONS, self._tick, chunk, p, s.wheels, s.waypoints,
-                    s.n_waypoints, s.index, s.queue, s.queue_pos, s.acc, s.command, use_command,
-                    self.geometry.edges, self.rng,
-                )  # fmt: skip
+                with critical:  # an interrupt waits until the kernel (and its loading) is done
+                    K.run_ticks(
+                        self._handles, K.FUNCTIONS, self._tick, chunk, p, s.wheels, s.waypoints,
+                        s.n_waypoints, s.index, s.queue, s.queue_pos, s.acc, s.command,
+                        use_command, self.geometry.edges, self.rng,
+                    )  # fmt: skip
             self._tick = (self._tick + chunk) % p.ticks
             n -= chunk
             if self.on_tick is not None:
