@@ -2,11 +2,12 @@
 
 The command line turns SIGINT and SIGTERM into ``KeyboardInterrupt`` so that partial
 files are removed (``scenarios/cli.py``). Python raises it at the next bytecode, which
-can be inside numba's dispatcher while it loads or compiles a kernel on its first call;
-an exception there can leave the dispatcher half-built, and a later call crashed the
-process (a segmentation fault, seen when a recording was killed). Calls into compiled
-kernels are therefore wrapped in :data:`critical`: a signal that arrives inside is
-remembered and raised when the outermost block ends. A kernel cannot be interrupted
+can be inside numba's dispatcher while it loads or compiles a kernel on its first call.
+Once, a recording killed by SIGTERM crashed with a segmentation fault inside the physics
+kernel's call; an exception that leaves numba's dispatcher half-built is the likely
+cause (not proven: the crash is rare and did not recur in the runs since). Calls into
+compiled kernels are therefore wrapped in :data:`critical`: a signal that arrives inside
+is remembered and raised when the outermost block ends. A kernel cannot be interrupted
 mid-call anyway, so nothing waits longer than before.
 """
 
