@@ -746,11 +746,11 @@ def build_parser() -> argparse.ArgumentParser:
     p_read = sub.add_parser(
         "readings",
         help="which of the paper's claims hold under which reading of its ambiguities",
-        description="Reruns Figs. 3-8 and Table I under each reading of the README's 'paper vs "
-        "this implementation' table that can change a verdict (5 seeds per arm, paper scale) "
-        "and writes the claims x readings matrix: readings.md, .csv, .json, .png. Run it in "
-        "the folder of `robotsim paper` to reuse its runs and add the matrix to its report. "
-        "Example: robotsim readings --out results/paper",
+        description="Reruns Figs. 3-8 and Table I under each reading of the README's 'paper vs\n"
+        "this implementation' table that can change a verdict (10 seeds per arm, paper scale;\n"
+        "about 25 minutes on a 2-core machine) and writes the claims x readings matrix:\n"
+        "readings.md, .csv, .json, .png. Run it in the folder of `robotsim paper` to reuse its\n"
+        "runs (its row is then make paper's verdicts) and add the matrix to its report.",
     )
     p_read.add_argument("--quick", action="store_true",
                         help="a smoke version of the same matrix (300 episodes, 2 seeds; about a minute)")  # fmt: skip
