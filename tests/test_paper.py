@@ -174,13 +174,16 @@ def test_killed_reproduction_resumes_with_finished_runs(tmp_path: Path) -> None:
         time.sleep(0.1)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    finished = sorted(p.name for p in runs.glob("*.npz"))
+    def results() -> list[Path]:  # final names only: the killed writer's hidden .partial stays
+        return [p for p in runs.glob("*.npz") if not p.name.startswith(".")]
+
+    finished = sorted(p.name for p in results())
     assert len(finished) >= 2
-    for p in runs.glob("*.npz"):  # no half-written result under a final name
+    for p in results():  # no half-written result under a final name
         with np.load(p) as z:
             assert "steps" in z.files
     store = RunStore(out)
-    before = {p.name: p.stat().st_mtime_ns for p in runs.glob("*.npz")}
+    before = {p.name: p.stat().st_mtime_ns for p in results()}
     reproduce(
         out,
         quick=True,
@@ -190,7 +193,7 @@ def test_killed_reproduction_resumes_with_finished_runs(tmp_path: Path) -> None:
         workers=1,
         config_dir=cfgs,
     )
-    after = {p.name: p.stat().st_mtime_ns for p in runs.glob("*.npz")}
+    after = {p.name: p.stat().st_mtime_ns for p in results()}
     assert all(after[n] == before[n] for n in before)  # finished runs were reused, not recomputed
     assert len(after) > len(before)
     assert not list(runs.glob(".*.partial*"))
