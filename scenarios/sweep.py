@@ -23,7 +23,6 @@ or Ray. Writes ``sweep.csv`` (one row per run), ``sweep.json`` and ``sweep.png``
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import json
 import math
@@ -37,7 +36,7 @@ import numpy as np
 from controllers.agent import BrainConfig
 from controllers.arbitration import ArbitratorConfig
 from robotsim.config import MAX_EPISODES, MAX_SEEDS, ConfigError, check_range
-from robotsim.files import atomic_path, folder_lock, write_text_atomic
+from robotsim.files import folder_lock, write_text_atomic
 from robotsim.hexworld import WorldConfig
 from scenarios.runner import RunSpec, RunStore, run_all
 
@@ -200,7 +199,7 @@ def run_sweep(
     workers: int | None = None, progress: bool = True,
 ) -> dict[str, Any]:  # fmt: skip
     """Run (resumably) and analyse the sweep into ``out``; returns the summary."""
-    from scenarios.paper import mean_ci
+    from scenarios.paper import mean_ci, write_table_csv
 
     all_specs = specs(cfg)  # every value is checked before any run starts
     t0 = time.perf_counter()
@@ -231,21 +230,13 @@ def run_sweep(
             "runs computed / reused / failed": f"{len(report.computed)} / {len(report.reused)} / {len(report.failed)}",
             "wall time (s)": round(time.perf_counter() - t0, 1),
         }
-        _write_csv(out / "sweep.csv", rows)
+        if rows:
+            write_table_csv(out / "sweep.csv", rows)
         write_text_atomic(out / "sweep.json", json.dumps(result, indent=1, default=float))
         plot(result, out / "sweep.png")
     if report.failed:
         print(f"{len(report.failed)} run(s) failed; the others are stored. Rerun to retry them.")
     return result
-
-
-def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
-    if not rows:
-        return
-    with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
 
 
 def plot(result: dict[str, Any], path: Path) -> None:

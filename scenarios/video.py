@@ -22,7 +22,14 @@ from tqdm import tqdm
 from controllers.agent import Agent, BrainConfig, agent_rngs, load_tables
 from controllers.arbitration import ArbitratorConfig, ReliabilityArbitrator
 from controllers.base import Transition
-from robotsim.config import MAX_EPISODES, MAX_STEPS, ConfigError, check_nested, check_range
+from robotsim.config import (
+    MAX_EPISODES,
+    MAX_STEPS,
+    ConfigError,
+    check_choice,
+    check_nested,
+    check_range,
+)
 from robotsim.files import atomic_path, temporary_sibling
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.physics import PhysicsConfig, PhysicsWorld
@@ -65,6 +72,7 @@ class VideoConfig:
             raise ConfigError(f"VideoConfig.fps must be 0 (automatic) or 0.1..240, got {self.fps!r}")
         if self.world not in ("hex", "physics"):
             raise ConfigError(f"VideoConfig.world must be 'hex' or 'physics', got {self.world!r}")
+        check_choice(self, "arbitrator", ("paper", "reliability"))
         if self.tables:
             from robotsim.files import check_input_file
 

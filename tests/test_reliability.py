@@ -176,3 +176,10 @@ def test_run_identity_ignores_the_reliability_table_under_the_paper_arbitrator()
     lee = spec(ArbitratorConfig(kind="reliability"))
     lee_tuned = spec(ArbitratorConfig(kind="reliability", reliability=ReliabilityConfig(a_alpha=3.0)))
     assert len({paper.key, lee.key, lee_tuned.key}) == 3
+
+
+def test_video_config_refuses_an_unknown_arbitrator() -> None:
+    from scenarios.video import VideoConfig
+
+    with pytest.raises(ConfigError, match=r"VideoConfig\.arbitrator must be one of"):
+        VideoConfig(arbitrator="lee")  # type: ignore[arg-type]
