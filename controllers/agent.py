@@ -152,7 +152,8 @@ class StepLog:
 
 
 class Agent:
-    """Pavlovian, model-free and model-based systems under the paper's arbitrator.
+    """Pavlovian, model-free and model-based systems under an arbitrator: the paper's
+    (Eq. 5) or, with ``arbitrator.kind = "reliability"``, Lee et al.'s (2014).
 
     ``rngs``: one generator per stochastic system (``mf``, ``mb``; ``pav`` for a
     random-weight net), e.g. from :func:`agent_rngs`.

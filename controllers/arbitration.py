@@ -39,6 +39,7 @@ from typing import Literal
 import numba
 import numpy as np
 
+from controllers.fastrng import uniform_draw
 from robotsim.config import ConfigError, check_nested, check_range
 
 
@@ -455,8 +456,6 @@ class ReliabilityArbitrator(PaperArbitrator):
         r = c.reliability
         draw = 0.5
         if r.choice == "sample" and self._flags[1] and self._flags[2]:
-            from controllers.fastrng import uniform_draw
-
             assert self.draw_state is not None, "the sample rule draws from the planner's generator"
             draw = uniform_draw(self.draw_state)
         return System(
