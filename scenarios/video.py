@@ -167,9 +167,16 @@ def record(
     if isinstance(world, PhysicsWorld):
         world.on_tick = rec.emit
     outcomes = []
-    bar = tqdm(total=cfg.episodes, desc="record", unit="ep", disable=not progress, leave=False)
+    hold = 8 if cfg.world == "physics" else 3  # the last frame, held a moment
+    per_decision = cfg.physics.ticks if cfg.world == "physics" else 1  # frames per decision
+    budget = 1 + cfg.max_steps * per_decision + hold  # the most frames an episode can take
+    # The bar counts frames (one long episode moves it too); an episode that ends early
+    # jumps it to its budget's end, so it reaches 100% with the last frame.
+    bar = tqdm(total=cfg.episodes * budget, desc="record", unit="frame", disable=not progress,
+               leave=False)  # fmt: skip
     for ep in range(cfg.episodes):
         rec.new_episode(ep)
+        start = rec.frames
         p = world.reset()
         agent.episode_start()
         rec.emit(world)
@@ -182,10 +189,12 @@ def record(
             if isinstance(world, HexWorld):
                 rec.emit(world)
             p = nxt
-        for _ in range(8 if cfg.world == "physics" else 3):  # hold the last frame a moment
+            bar.update(ep * budget + rec.frames - start - bar.n)
+        for _ in range(hold):
             rec.emit(world)
         outcomes.append(p.reason.label)
-        bar.update(1)
+        bar.set_postfix_str(f"episode {ep + 1}/{cfg.episodes}: {p.reason.label}")
+        bar.update((ep + 1) * budget - bar.n)
     bar.close()
     return {
         "frames": rec.frames,

@@ -344,3 +344,37 @@ def test_hex_world_frame_shows_tiles() -> None:
 
     img = render(frame_of(world), RenderStyle(width=1280, height=720))
     assert img.shape == (720, 1280, 3)
+
+
+@pytest.mark.parametrize("world", ["hex", "physics"])
+def test_the_recording_bar_counts_frames(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, world: str
+) -> None:
+    import scenarios.video as video_module
+
+    bars: list[dict] = []  # type: ignore[type-arg]
+
+    class Bar:
+        def __init__(self, total: int = 0, desc: str = "", unit: str = "", **kw: object) -> None:
+            self.total, self.desc, self.unit, self.n, self.steps = total, desc, unit, 0, []
+            bars.append(self.__dict__)
+
+        def update(self, k: int) -> None:
+            assert k >= 0
+            self.n += k
+            self.steps.append(self.n)
+
+        def set_postfix_str(self, text: str) -> None:
+            self.postfix = text
+
+        def close(self) -> None:
+            pass
+
+    monkeypatch.setattr(video_module, "tqdm", Bar)
+    cfg = VideoConfig(world=world, train_episodes=50, episodes=2, max_steps=15,  # type: ignore[arg-type]
+                      style=RenderStyle(width=160, height=160))  # fmt: skip
+    res = make_video(cfg, tmp_path / "v.mp4", progress=False)
+    rec = next(b for b in bars if b["desc"] == "record")
+    assert rec["unit"] == "frame" and rec["n"] == rec["total"]  # ends at 100%
+    assert len(rec["steps"]) > cfg.episodes  # moves within an episode, not once per episode
+    assert res["frames"] <= rec["total"] and "episode 2/2" in rec["postfix"]
