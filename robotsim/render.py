@@ -397,12 +397,20 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
         a, b = _area_rect(lay, pa % 7, pa // 7)
         cv2.rectangle(img, a, b, style.predator, 2)
     if style.show_target and frame.target is not None:
-        tx, ty = frame.target
-        ax = min(max(int(tx * A.AREAS_PER_SIDE // grid.side), -1), A.AREAS_PER_SIDE)
-        ay = min(max(int(ty * A.AREAS_PER_SIDE // grid.side), -1), A.AREAS_PER_SIDE)
+        # a target beyond the rim (the prey heads out of the arena) is drawn on the rim:
+        # nothing is drawn outside the map, over the HUD
+        tx = min(max(frame.target[0], 0.0), grid.side)
+        ty = min(max(frame.target[1], 0.0), grid.side)
+        last = A.AREAS_PER_SIDE - 1
+        ax = min(max(int(tx * A.AREAS_PER_SIDE // grid.side), 0), last)
+        ay = min(max(int(ty * A.AREAS_PER_SIDE // grid.side), 0), last)
         a, b = _area_rect(lay, ax, ay)
         cv2.rectangle(img, (a[0] + 3, a[1] + 3), (b[0] - 3, b[1] - 3), style.prey, 1, cv2.LINE_AA)
-        cv2.drawMarker(img, _px(lay, grid, tx, ty), style.prey, cv2.MARKER_CROSS, 10, 2)
+        mx, my = _px(lay, grid, tx, ty)
+        m = 6  # half the cross and its line: the cross stays inside the map at the rim
+        mx = min(max(mx, lay.map_x + m), lay.map_x + lay.map_size - 1 - m)
+        my = min(max(my, lay.map_y + m), lay.map_y + lay.map_size - 1 - m)
+        cv2.drawMarker(img, (mx, my), style.prey, cv2.MARKER_CROSS, 10, 2)
     if style.trail:
         _trail(img, lay, grid, frame.trail_predator[-style.trail :], (20, 20, 20))
         _trail(img, lay, grid, frame.trail_prey[-style.trail :], style.prey)

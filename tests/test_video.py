@@ -378,3 +378,22 @@ def test_the_recording_bar_counts_frames(
     assert rec["unit"] == "frame" and rec["n"] == rec["total"]  # ends at 100%
     assert len(rec["steps"]) > cfg.episodes  # moves within an episode, not once per episode
     assert res["frames"] <= rec["total"] and "episode 2/2" in rec["postfix"]
+
+
+def test_a_target_beyond_the_rim_is_drawn_inside_the_map() -> None:
+    from robotsim import HexWorld, WorldConfig
+    from robotsim.render import frame_of, layout, render
+
+    world = HexWorld(WorldConfig(), np.random.default_rng(0))
+    world.reset()
+    style = RenderStyle(width=900, height=600)
+    lay = layout(style)
+    side = world.grid.side
+    plain = render(frame_of(world, target=None), style)
+    for target in ((-3.0, side / 2), (side + 3.0, side + 3.0), (side / 2, -0.5)):
+        img = render(frame_of(world, target=target), style)
+        changed = np.abs(img.astype(int) - plain.astype(int)).sum(axis=2) > 0
+        ys, xs = np.nonzero(changed)
+        assert xs.size, target  # drawn
+        assert lay.map_x <= xs.min() and xs.max() < lay.map_x + lay.map_size, target
+        assert lay.map_y <= ys.min() and ys.max() < lay.map_y + lay.map_size, target
