@@ -138,6 +138,8 @@ class Frame:
     """Free text for the HUD (e.g. the world and map)."""
     status: str = ""
     """The episode's state: running, escaped_hidden, ..."""
+    card: tuple[str, ...] = ()
+    """Lines of an outcome card drawn over the map's centre (empty: none)."""
     extra: dict[str, float] = field(default_factory=dict)
 
 
@@ -416,9 +418,37 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
         _trail(img, lay, grid, frame.trail_prey[-style.trail :], style.prey)
     _robot(img, lay, grid, frame.predator, frame.predator_tile, style.predator, (200, 200, 200))
     _robot(img, lay, grid, frame.prey, frame.prey_tile, style.prey, (0, 0, 0))
+    if frame.card:
+        _card(img, lay, frame.card, style)
     if style.hud:
         _hud(img, lay, frame, style)
     return img
+
+
+def _card(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: RenderStyle) -> None:
+    """An outcome card: the lines centred on a dark box over the map's centre, the first
+    larger; the box is sized to the text and kept inside the map."""
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    scales = [style.font_scale * 2.0] + [style.font_scale * 1.3] * (len(lines) - 1)
+    sizes = [cv2.getTextSize(t, font, sc, 2)[0] for t, sc in zip(lines, scales, strict=True)]
+    fit = min(1.0, 0.9 * lay.map_size / (max(w for w, _ in sizes) + 40))  # long lines shrink
+    scales = [sc * fit for sc in scales]
+    sizes = [(round(w * fit), round(h * fit)) for w, h in sizes]
+    gap = round(14 * fit * style.font_scale / 0.5)
+    width = max(w for w, _ in sizes) + 2 * gap
+    height = sum(h for _, h in sizes) + gap * (len(lines) + 1)
+    cx, cy = lay.map_x + lay.map_size // 2, lay.map_y + lay.map_size // 2
+    x0, y0 = max(lay.map_x, cx - width // 2), max(lay.map_y, cy - height // 2)
+    x1 = min(lay.map_x + lay.map_size, x0 + width)
+    y1 = min(lay.map_y + lay.map_size, y0 + height)
+    roi = img[y0:y1, x0:x1]
+    roi[:] = (roi * 0.25 + np.array(style.background) * 0.75).astype(np.uint8)
+    cv2.rectangle(img, (x0, y0), (x1 - 1, y1 - 1), style.prey, 2)
+    y = y0 + gap
+    for text, sc, (w, h) in zip(lines, scales, sizes, strict=True):
+        y += h
+        cv2.putText(img, text, (cx - w // 2, y), font, sc, style.text, 2, cv2.LINE_AA)
+        y += gap
 
 
 # -- conveniences --------------------------------------------------------------------------------

@@ -32,6 +32,7 @@ from robotsim.config import (
 )
 from robotsim.files import atomic_path, temporary_sibling
 from robotsim.hexworld import HexWorld, WorldConfig
+from robotsim.percept import Termination
 from robotsim.physics import PhysicsConfig, PhysicsWorld
 from robotsim.render import Frame, RenderStyle, frame_of, render
 from robotsim.video import VideoWriter, check_output_path
@@ -121,9 +122,11 @@ class Recorder:
             f, trail_prey=tuple(self.trail_prey), trail_predator=tuple(self.trail_pred)
         )
 
-    def emit(self, world: Any) -> None:
-        """Render the present state and hand the image to every sink (video, GIF, PNGs)."""
-        img = render(self.snap(world), self.cfg.style)
+    def emit(self, world: Any, card: tuple[str, ...] = ()) -> None:
+        """Render the present state (with an outcome ``card``) and hand the image to every
+        sink (video, GIF, PNGs)."""
+        frame = self.snap(world)
+        img = render(dataclasses.replace(frame, card=card) if card else frame, self.cfg.style)
         for sink in self.sinks:
             sink(img)
         self.frames += 1
@@ -152,6 +155,32 @@ def prepare_agent(cfg: VideoConfig, progress: bool = True) -> Agent:
     return agent
 
 
+#: How long each episode's outcome card stays on screen (s).
+OUTCOME_SECONDS = 1.5
+
+#: What an episode's end says on its card.
+OUTCOME_TEXT = {
+    Termination.ESCAPED_HIDDEN: "escaped: hid behind an obstacle",
+    Termination.ESCAPED_DISTANCE: "escaped: out of reach",
+    Termination.TIMEOUT: "time-out: still within reach",
+}
+
+
+def video_fps(cfg: VideoConfig) -> float:
+    """Frames per second: ``cfg.fps`` or one frame per control period (physics) or 4
+    decisions per second (hex)."""
+    return cfg.fps or (1.0 / cfg.physics.ctrl_dt if cfg.world == "physics" else 4.0)
+
+
+def outcome_card(p: Any, cfg: VideoConfig) -> tuple[str, str]:
+    """The two lines of an ended episode's card: how it ended, and when."""
+    if cfg.world == "physics":
+        when = f"after {p.step * cfg.physics.decision_dt:.1f} s ({p.step} decisions)"
+    else:
+        when = f"after {p.step} decisions"
+    return OUTCOME_TEXT.get(p.reason, p.reason.label), when
+
+
 def record(
     cfg: VideoConfig, agent: Agent, sinks: list[Any], progress: bool = True
 ) -> dict[str, Any]:
@@ -167,7 +196,7 @@ def record(
     if isinstance(world, PhysicsWorld):
         world.on_tick = rec.emit
     outcomes = []
-    hold = 8 if cfg.world == "physics" else 3  # the last frame, held a moment
+    hold = max(1, round(OUTCOME_SECONDS * video_fps(cfg)))  # the outcome card's frames
     per_decision = cfg.physics.ticks if cfg.world == "physics" else 1  # frames per decision
     budget = 1 + cfg.max_steps * per_decision + hold  # the most frames an episode can take
     # The bar counts frames (one long episode moves it too); an episode that ends early
@@ -190,8 +219,9 @@ def record(
                 rec.emit(world)
             p = nxt
             bar.update(ep * budget + rec.frames - start - bar.n)
+        card = outcome_card(p, cfg)
         for _ in range(hold):
-            rec.emit(world)
+            rec.emit(world, card)
         outcomes.append(p.reason.label)
         bar.set_postfix_str(f"episode {ep + 1}/{cfg.episodes}: {p.reason.label}")
         bar.update((ep + 1) * budget - bar.n)
@@ -221,7 +251,7 @@ def make_video(
         frames_tmp = temporary_sibling(frames_path)
     WorldConfig(map=cfg.map)  # an unknown map fails here, before any work
     agent = prepare_agent(cfg, progress)
-    fps = cfg.fps or (1.0 / cfg.physics.ctrl_dt if cfg.world == "physics" else 4.0)
+    fps = video_fps(cfg)
     sinks: list[Any] = []
     writer = VideoWriter(mp4, cfg.style.width, cfg.style.height, fps) if mp4 is not None else None
     gif_frames: list[np.ndarray] = []

@@ -397,3 +397,51 @@ def test_a_target_beyond_the_rim_is_drawn_inside_the_map() -> None:
         assert xs.size, target  # drawn
         assert lay.map_x <= xs.min() and xs.max() < lay.map_x + lay.map_size, target
         assert lay.map_y <= ys.min() and ys.max() < lay.map_y + lay.map_size, target
+
+
+@pytest.mark.parametrize(("size", "font"), [((640, 360), 0.5), ((1920, 1080), 0.5),
+                                            ((640, 640), 2.0), ((3840, 2160), 1.0)])  # fmt: skip
+def test_the_outcome_card_stays_inside_the_map(size: tuple[int, int], font: float) -> None:
+    from robotsim import HexWorld, WorldConfig
+    from robotsim.render import frame_of, layout, render
+
+    world = HexWorld(WorldConfig(), np.random.default_rng(0))
+    world.reset()
+    style = RenderStyle(width=size[0], height=size[1], font_scale=font, hud=False)
+    lay = layout(style)
+    plain = render(frame_of(world), style)
+    card = ("escaped: hid behind an obstacle", "after 6.5 s (13 decisions)")
+    img = render(frame_of(world, card=card), style)
+    ys, xs = np.nonzero(np.abs(img.astype(int) - plain.astype(int)).sum(axis=2) > 0)
+    assert xs.size > 100
+    assert lay.map_x <= xs.min() and xs.max() < lay.map_x + lay.map_size
+    assert lay.map_y <= ys.min() and ys.max() < lay.map_y + lay.map_size
+
+
+def test_each_episode_ends_on_its_outcome_card_for_about_1_5_s(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import scenarios.video as video_module
+    from scenarios.video import OUTCOME_TEXT, video_fps
+
+    cards: list[tuple[str, ...]] = []
+    emit = video_module.Recorder.emit
+
+    def spy(self: object, world: object, card: tuple[str, ...] = ()) -> None:
+        cards.append(card)
+        emit(self, world, card)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(video_module.Recorder, "emit", spy)
+    cfg = VideoConfig(world="hex", train_episodes=50, episodes=2, max_steps=12,
+                      style=RenderStyle(width=160, height=160))  # fmt: skip
+    res = make_video(cfg, tmp_path / "v.mp4", progress=False)
+    hold = round(1.5 * video_fps(cfg))
+    assert len(cards) == res["frames"] and hold == 6
+    ends = [i for i in range(len(cards)) if cards[i] and (i + 1 == len(cards) or not cards[i + 1])]
+    assert len(ends) == cfg.episodes
+    for end, outcome in zip(ends, res["outcomes"], strict=True):
+        held = cards[end - hold + 1 : end + 1]
+        assert all(c == held[0] for c in held) and not cards[end - hold]  # exactly `hold` frames
+        assert held[0][0] in OUTCOME_TEXT.values() and held[0][1].startswith("after ")
+        word = held[0][0].split(":")[0].replace("-", "")  # "escaped" / "timeout"
+        assert word in outcome.replace("_", "").replace(" ", ""), (held[0], outcome)
