@@ -161,7 +161,7 @@ def _reproduce(
         "mode": "quick" if quick else "full (paper scale)",
         "scale": scale_text(configs),
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-        "version": version() + (f", commit {commit()}" if commit() else ""),
+        "version": version() + (f", commit {sha}" if (sha := commit()) else ""),
         "experiments": ", ".join(names),
         "runs computed / reused / failed": f"{len(report.computed)} / {len(report.reused)} / {len(report.failed)}",
         "backend": backend,

@@ -24,6 +24,7 @@ or Ray. Writes ``sweep.csv`` (one row per run), ``sweep.json`` and ``sweep.png``
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import time
@@ -95,6 +96,7 @@ class SweepConfig:
             )
 
 
+@functools.cache
 def _paths(cls: type, prefix: str = "") -> dict[str, type]:
     """Every numeric leaf of a config dataclass by its dotted path, with its type."""
     import typing
