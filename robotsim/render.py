@@ -68,13 +68,21 @@ class RenderStyle:
     hud: bool = True
     """Draw the HUD (episode, step, fear, the system in control, the surprise filters)."""
     font_scale: float = 0.5
-    """OpenCV font scale of the HUD's text (0.5: about 11 px high)."""
+    """OpenCV font scale of the HUD's text in a frame up to 720 px high (0.5: about 11 px
+    high); taller frames scale it with their height. Where the HUD would not fit the
+    frame at this scale its text is set smaller (see :func:`layout`)."""
+    robot_scale: float = 1.0
+    """Drawn size of the robots: 1 draws each at its true size but at least 3% of the
+    map's width across; 2 twice that (0.25..5)."""
+    legend: bool = True
+    """Draw a legend in the HUD: the prey, the predator, the prey's target, the predator's area."""
 
     def __post_init__(self) -> None:
         check_range(self, "width", 64, 8192)
         check_range(self, "height", 64, 8192)
         check_range(self, "trail", 0, 10000)
         check_range(self, "font_scale", 0.1, 10.0)
+        check_range(self, "robot_scale", 0.25, 5.0)
         for name in ("free", "obstacle", "prey", "predator", "tile_edge", "background", "text",
                      "pavlovian", "model_free", "model_based"):  # fmt: skip
             c = getattr(self, name)
@@ -140,51 +148,315 @@ class Frame:
     """The episode's state: running, escaped_hidden, ..."""
     card: tuple[str, ...] = ()
     """Lines of an outcome card drawn over the map's centre (empty: none)."""
+    hex_world: bool = False
+    """A hex-world frame: the agents' tiles are outlined (their discrete state)."""
     extra: dict[str, float] = field(default_factory=dict)
+
+
+FONT = cv2.FONT_HERSHEY_SIMPLEX
+
+#: The longest values the HUD's numbers take; the layout reserves their width, so the
+#: layout stays put while the numbers change.
+_TEMPLATES = {
+    "episode": "episode 99999   step 99999",
+    "status": "escaped distance",
+    "fear": "fear -99",
+    "system": "model-based",
+    "pct": "100%",
+    "signal": "chi_MB +999.99",
+    "band_head": "ep 99999  step 99999",
+    "band_signals": "P_MB 0.00 chiMB 0.00 chiMF 0.00",
+}
+_LEGEND = (("prey", "prey"), ("predator", "predator"), ("target", "prey's target"),
+           ("area", "predator's area"))  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Box:
+    """The rectangle of the frame one HUD element is drawn into (pixels, top-left corner)."""
+
+    name: str
+    x: int
+    y: int
+    w: int
+    h: int
+
+    def overlaps(self, other: Box) -> bool:
+        """Whether the two rectangles share a pixel."""
+        return (
+            self.x < other.x + other.w
+            and other.x < self.x + self.w
+            and self.y < other.y + other.h
+            and other.y < self.y + self.h
+        )
+
+    def inside(self, width: int, height: int) -> bool:
+        """Whether the rectangle lies within a ``width`` x ``height`` frame."""
+        return self.x >= 0 and self.y >= 0 and self.x + self.w <= width and self.y + self.h <= height
 
 
 @dataclass(frozen=True)
 class Layout:
-    """Where the map and the HUD go in the frame."""
+    """Where the map and every HUD element go in the frame.
+
+    Computed from the frame size, the font scale and what the HUD shows
+    (:func:`layout`): a side panel when the frame is much wider than tall, a band on
+    top otherwise. When the HUD would not fit at the style's ``font_scale`` its text
+    is set smaller (``font``), so no two elements overlap and none leaves the frame.
+    """
 
     map_x: int
     map_y: int
     map_size: int
-    hud_x: int
-    hud_y: int
-    hud_w: int
-    hud_h: int
+    hud_x: int = 0
+    hud_y: int = 0
+    hud_w: int = 0
+    hud_h: int = 0
+    font: float = 0.5
+    """The HUD's font scale after fitting (the style's, or smaller where it would not fit)."""
+    boxes: tuple[Box, ...] = ()
+    """Every HUD element's rectangle."""
+    label: str = ""
+    """The label as it fits (shortened with "..." where it is too long)."""
+
+    @property
+    def map_box(self) -> Box:
+        """The map's square."""
+        return Box("map", self.map_x, self.map_y, self.map_size, self.map_size)
+
+    def box(self, name: str) -> Box | None:
+        """The rectangle of the element ``name`` (``None``: not drawn in this layout)."""
+        return self._index.get(name)
+
+    @functools.cached_property
+    def _index(self) -> dict[str, Box]:
+        return {b.name: b for b in self.boxes}
 
 
-def layout(style: RenderStyle) -> Layout:
-    """Where the map and the HUD go in a frame of this style: a side panel when the
-    frame is much wider than tall, a band on top otherwise, none without a HUD."""
+def _text_size(text: str, scale: float, thickness: int = 1) -> tuple[int, int, int]:
+    """Width, height above the baseline and depth below it of ``text`` (pixels); the
+    depth is the font's deepest descender, whatever the text, so rows line up."""
+    (w, h), _ = cv2.getTextSize(text, FONT, scale, thickness)
+    _, base = cv2.getTextSize("gjpqy_", FONT, scale, thickness)
+    return w, h, base
+
+
+# A HUD element before placement: (name, kind, text or "", size multiplier). Kinds:
+# "text" (measured), "bar" (takes the row's free width), "swatch" (a legend symbol).
+_Item = tuple[str, str, str, float]
+
+
+def _row_boxes(
+    items: list[_Item], x0: int, y0: int, width: int, f: float
+) -> tuple[list[Box], int] | None:
+    """Place one row's items left to right from ``(x0, y0)`` within ``width``; bars
+    share what is left. ``None`` when the row does not fit; else its boxes and height."""
+    gap = max(2, round(12 * f))
+    sizes = []
+    for _, kind, text, mult in items:
+        if kind == "text":
+            w, h, base = _text_size(text, f * mult)
+            sizes.append((w + 1, h + base + 3))  # 1 px above and 2 below for antialiasing
+        else:
+            th = _text_size("Ag", f)[1]
+            side = round(th * 1.5) + 2
+            sizes.append((side, side) if kind == "swatch" else (0, th + 2))
+    bars = sum(1 for it in items if it[1] == "bar")
+    fixed = sum(w for w, _ in sizes) + gap * (len(items) - 1)
+    free = width - fixed
+    min_bar = max(8, round(60 * f))
+    if (bars and free < bars * min_bar) or (not bars and free < 0):
+        return None
+    row_h = max(h for _, h in sizes)
+    boxes, x = [], x0
+    for (name, kind, _, _), (w, h) in zip(items, sizes, strict=True):
+        if kind == "bar":
+            w = free // bars
+        boxes.append(Box(name, x, y0 + (row_h - h) // 2, w, h))
+        x += w + gap
+    return boxes, row_h
+
+
+def _flow_boxes(
+    groups: list[list[_Item]], x0: int, y0: int, width: int, f: float
+) -> tuple[list[Box], int] | None:
+    """Legend groups (a symbol and its name) placed in rows, wrapping at ``width``."""
+    gap = max(4, round(24 * f))
+    boxes: list[Box] = []
+    y, x, row_h = y0, x0, 0
+    for group in groups:
+        placed = _row_boxes(group, 0, 0, 10**6, f)
+        assert placed is not None
+        gb, gh = placed
+        gw = gb[-1].x + gb[-1].w
+        if gw > width:
+            return None
+        if x > x0 and x + gw > x0 + width:  # wrap
+            y, x, row_h = y + row_h + max(2, round(6 * f)), x0, 0
+        boxes += [Box(b.name, b.x + x, b.y + y, b.w, b.h) for b in gb]
+        x += gw + gap
+        row_h = max(row_h, gh)
+    return boxes, y + row_h - y0
+
+
+def _legend_groups() -> list[list[_Item]]:
+    return [[(f"legend_{k}", "swatch", "", 1.0), (f"legend_{k}_text", "text", t, 1.0)]
+            for k, t in _LEGEND]  # fmt: skip
+
+
+def _fit_label(label: str, f: float, width: int) -> str:
+    if _text_size(label, f)[0] <= width:
+        return label
+    while label and _text_size(label + "...", f)[0] > width:
+        label = label[:-1]
+    return label + "..." if label else ""
+
+
+def _side_rows(label: str, reliability: bool) -> list[list[_Item] | float]:
+    """The side panel's rows, top to bottom; a float is a vertical gap in line heights."""
+    T = _TEMPLATES
+    rows: list[list[_Item] | float] = []
+    if label:
+        rows.append([("label", "text", label, 1.0)])
+    rows += [
+        [("episode", "text", T["episode"], 1.0)],
+        [("status", "text", T["status"], 1.0)],
+        [("fear", "text", T["fear"], 1.0), ("fear_bar", "bar", "", 1.0)],
+        0.6,
+        [("control_title", "text", "in control:", 1.0)],
+        [("system", "text", T["system"], 1.5)],
+        0.6,
+        [("shares_title", "text", "share of steps so far", 1.0)],
+    ]
+    for k in range(3):
+        rows.append([(f"share{k}_name", "text", T["system"], 1.0), (f"share{k}_bar", "bar", "", 1.0),
+                     (f"share{k}_pct", "text", T["pct"], 1.0)])  # fmt: skip
+    rows += [0.6, [("filters_title", "text", "surprise filters (Eq. 4)", 1.0)]]
+    for name in ("d_pos", "d_neg"):
+        rows.append([(name, "text", T["signal"], 1.0), (f"{name}_bar", "bar", "", 1.0)])
+    if reliability:
+        rows += [0.6, [("reliability_title", "text", "reliability (Lee et al.)", 1.0)]]
+        for name in ("P_MB", "chi_MB", "chi_MF"):
+            rows.append([(name, "text", T["signal"], 1.0), (f"{name}_bar", "bar", "", 1.0)])
+    return rows
+
+
+def _try_layout(style: RenderStyle, f: float, label: str, reliability: bool) -> Layout | None:
+    """The layout at font scale ``f``, or ``None`` when the HUD does not fit."""
     w, h = style.width, style.height
-    if not style.hud:
-        side = min(w, h)
-        return Layout((w - side) // 2, (h - side) // 2, side, 0, 0, 0, 0)
-    if w - h >= 220:  # a side panel
-        return Layout(0, 0, h, h, 0, w - h, h)
-    band = max(56, int(h * 0.11))  # a band on top
+    pad = max(4, round(16 * f))
+    vgap = max(1, round(6 * f))
+    line = _text_size("Ag", f)[1] + _text_size("Ag", f)[2] + vgap
+    if w - h >= 220:  # a side panel right of the map
+        px, pw = h, w - h
+        label = _fit_label(label, f, pw - 2 * pad)
+        boxes: list[Box] = []
+        y = pad
+        for row in _side_rows(label, reliability):
+            if isinstance(row, float):
+                y += round(row * line)
+                continue
+            placed = _row_boxes(row, px + pad, y, pw - 2 * pad, f)
+            if placed is None:
+                return None
+            boxes += placed[0]
+            y += placed[1] + vgap
+        if style.legend:
+            y += round(0.6 * line)
+            flow = _flow_boxes(_legend_groups(), px + pad, y, pw - 2 * pad, f)
+            if flow is None:
+                return None
+            boxes += flow[0]
+            y += flow[1]
+        if y + pad > h:
+            return None
+        return Layout(0, 0, h, px, 0, pw, h, f, tuple(boxes), label)
+    # a band on top of the map
+    T = _TEMPLATES
+    inner = w - 2 * pad
+    label = _fit_label(label, f, max(0, inner // 3))
+    rows: list[list[_Item]] = [
+        [("episode", "text", T["band_head"], 1.0)]
+        + ([("label", "text", label, 1.0)] if label else [])
+        + [("system", "text", T["system"], 1.2)],
+        [("fear", "text", T["fear"], 1.0), ("fear_bar", "bar", "", 1.0),
+         ("signals", "text", T["band_signals"] if reliability else "d+ +99.9 d- -99.9", 1.0)],
+    ]  # fmt: skip
+    boxes = []
+    y = pad // 2
+    for row in rows:
+        placed = _row_boxes(row, pad, y, inner, f)
+        if placed is None:
+            return None
+        boxes += placed[0]
+        y += placed[1] + vgap
+    stack_h = max(3, round(10 * f))
+    boxes.append(Box("share_stack", pad, y, inner, stack_h))
+    y += stack_h + vgap
+    if style.legend:
+        flow = _flow_boxes(_legend_groups(), pad, y, inner, f)
+        if flow is None:
+            return None
+        boxes += flow[0]
+        y += flow[1]
+    band = y + pad // 2
+    if band > 0.3 * h:
+        return None
     side = min(w, h - band)
-    return Layout((w - side) // 2, band, side, 0, 0, w, band)
+    return Layout((w - side) // 2, band, side, 0, 0, w, band, f, tuple(boxes), label)
 
 
-def _hex_corners(grid: HexGrid, scale: float, size: int) -> np.ndarray:
-    """Pixel corners ``(n, 6, 2)`` of every tile, 4 fractional bits (y flipped: +y up)."""
+@functools.lru_cache(maxsize=64)
+def layout(style: RenderStyle, label: str = "", reliability: bool = False) -> Layout:
+    """Where the map and the HUD's elements go in a frame of this style (see :class:`Layout`).
+
+    ``label`` is the HUD's free text and ``reliability`` whether the reliability-based
+    arbitrator's rows are shown; both change what must fit. The font scale is the
+    style's, times the frame's height over 720 px for taller frames (so text keeps its
+    share of a 1080p or 4K frame); it is set smaller,
+    in steps of 8%, until the HUD fits; a frame too small for any legible HUD draws
+    the map alone.
+    """
+    w, h = style.width, style.height
+    if style.hud:
+        f = style.font_scale * max(1.0, h / 720)
+        while f >= 0.12:
+            lay = _try_layout(style, f, label, reliability)
+            if lay is not None:
+                return lay
+            f *= 0.92
+    side = min(w, h)
+    return Layout((w - side) // 2, (h - side) // 2, side)
+
+
+@functools.lru_cache(maxsize=16)
+def _hex_corners(grid: HexGrid, size: int) -> np.ndarray:
+    """Pixel corners ``(n, 6, 2)`` of every tile on a ``size`` px map, 4 fractional bits
+    (y flipped: +y up; read-only)."""
+    scale = size / grid.side
     angles = np.deg2rad(30.0 + 60.0 * np.arange(6))
     cx = grid.centres[:, 0:1] + grid.size * np.cos(angles)[None, :]
     cy = grid.centres[:, 1:2] + grid.size * np.sin(angles)[None, :]
-    return np.round(np.stack([cx * scale, size - cy * scale], axis=2) * 16).astype(np.int32)
+    out = np.round(np.stack([cx * scale, size - cy * scale], axis=2) * 16).astype(np.int32)
+    out.setflags(write=False)
+    return out
+
+
+#: The colour of the hatching over obstacle areas.
+HATCH: BGR = (40, 40, 40)
 
 
 @functools.lru_cache(maxsize=16)
 def static_layer(grid: HexGrid, size: int, style: RenderStyle | None = None) -> np.ndarray:
-    """The map drawn once (``size`` x ``size``): tiles, obstacles, static area overlay (read-only)."""
+    """The map drawn once (``size`` x ``size``): tiles, obstacles, static area overlay (read-only).
+
+    Areas that count as ``obstacle`` (20% of their tiles or more, Sec. III-A) are
+    hatched with dark diagonal lines; the 7x7 grid is drawn in white.
+    """
     style = style or RenderStyle()
     scale = size / grid.side
     img = np.full((size, size, 3), 255, dtype=np.uint8)
-    corners = _hex_corners(grid, scale, size)
+    corners = _hex_corners(grid, size)
     for mask, colour in ((~grid.obstacle, style.free), (grid.obstacle, style.obstacle)):
         polys = list(corners[mask])
         if polys:
@@ -197,20 +469,16 @@ def static_layer(grid: HexGrid, size: int, style: RenderStyle | None = None) -> 
         blocked = world_tables(grid, 0.5, False).area_is_obstacle
         cell = size / A.AREAS_PER_SIDE
         hatch = img.copy()
+        spacing = max(6, round(cell / 7))
+        thick = max(2, round(size / 360))
         for a in np.flatnonzero(blocked):
-            x0, y1 = (a % 7) * cell, size - (a // 7) * cell
-            x1, y0 = x0 + cell, y1 - cell
-            for k in range(-int(cell), int(cell), 8):
-                cv2.line(
-                    hatch,
-                    (int(x0 + k), int(y1)),
-                    (int(x0 + k + cell), int(y0)),
-                    (90, 90, 90),
-                    1,
-                    cv2.LINE_AA,
-                )
-            cv2.rectangle(hatch, (int(x0), int(y0)), (int(x1), int(y1)), (90, 90, 90), -1)
-        img = np.asarray(cv2.addWeighted(hatch, 0.18, img, 0.82, 0), dtype=np.uint8)
+            x0, y0 = round((a % 7) * cell), round(size - (a // 7 + 1) * cell)
+            x1, y1 = round((a % 7 + 1) * cell), round(size - (a // 7) * cell)
+            roi = hatch[y0:y1, x0:x1]  # lines drawn into the cell's view are clipped to it
+            n = x1 - x0
+            for k in range(-n, n, spacing):
+                cv2.line(roi, (k, y1 - y0), (k + (y1 - y0), 0), HATCH, thick, cv2.LINE_AA)
+        img = np.asarray(cv2.addWeighted(hatch, 0.6, img, 0.4, 0), dtype=np.uint8)
         for i in range(1, A.AREAS_PER_SIDE):
             p = round(i * cell)
             cv2.line(img, (p, 0), (p, size), (255, 255, 255), 1, cv2.LINE_AA)
@@ -220,9 +488,8 @@ def static_layer(grid: HexGrid, size: int, style: RenderStyle | None = None) -> 
 
 
 @functools.lru_cache(maxsize=16)
-def _base(grid: HexGrid, style: RenderStyle) -> np.ndarray:
+def _base(grid: HexGrid, style: RenderStyle, lay: Layout) -> np.ndarray:
     """The whole static frame: background, map layer in place, HUD panel background."""
-    lay = layout(style)
     img = np.full((style.height, style.width, 3), style.background, dtype=np.uint8)
     img[lay.map_y : lay.map_y + lay.map_size, lay.map_x : lay.map_x + lay.map_size] = static_layer(
         grid, lay.map_size, style
@@ -256,148 +523,76 @@ def _trail(
         cv2.line(img, px[i - 1], px[i], c, 2, cv2.LINE_AA)
 
 
-def _robot(
-    img: np.ndarray, lay: Layout, grid: HexGrid, r: Robot, tile: int, colour: BGR, edge: BGR
+def _prey_shape(
+    img: np.ndarray, c: tuple[int, int], rad: int, heading: float | None, colour: BGR, edge: BGR
 ) -> None:
-    s = lay.map_size / grid.side
-    if r.heading is None:  # the hex world: fill the agent's tile
-        corners = _hex_corners(grid, s, lay.map_size)[tile].copy()
-        corners[:, 0] += lay.map_x * 16
-        corners[:, 1] += lay.map_y * 16
-        cv2.fillPoly(img, [corners], colour, lineType=cv2.LINE_AA, shift=4)
-        return
-    c = _px(lay, grid, r.x, r.y)
-    rad = max(3, round(r.radius * s))
+    """The prey: a disc, with a line to its heading."""
     cv2.circle(img, c, rad, colour, -1, cv2.LINE_AA)
-    cv2.circle(img, c, rad, edge, 1, cv2.LINE_AA)
-    hx, hy = math.cos(r.heading), math.sin(r.heading)
-    tip = (round(c[0] + hx * rad * 1.4), round(c[1] - hy * rad * 1.4))
-    cv2.line(img, c, tip, edge, 2, cv2.LINE_AA)
-    if r.wheels is not None:  # an arrow per wheel, length ~ wheel speed
+    cv2.circle(img, c, rad, edge, max(1, rad // 8), cv2.LINE_AA)
+    if heading is not None:
+        tip = (round(c[0] + math.cos(heading) * rad * 1.4), round(c[1] - math.sin(heading) * rad * 1.4))
+        cv2.line(img, c, tip, edge, max(2, rad // 5), cv2.LINE_AA)
+
+
+def _predator_shape(
+    img: np.ndarray, c: tuple[int, int], rad: int, heading: float | None, colour: BGR, edge: BGR
+) -> None:
+    """The predator: a triangle pointing where it heads (up when it has no heading)."""
+    h = math.pi / 2 if heading is None else heading
+    pts = [
+        (c[0] + math.cos(h + da) * rad * k, c[1] - math.sin(h + da) * rad * k)
+        for da, k in ((0.0, 1.7), (2.45, 1.35), (-2.45, 1.35))
+    ]
+    poly = np.round(np.array(pts) * 16).astype(np.int32)
+    cv2.fillPoly(img, [poly], colour, cv2.LINE_AA, shift=4)
+    cv2.polylines(img, [poly], True, edge, max(1, rad // 8), cv2.LINE_AA, shift=4)
+
+
+def robot_radius(lay: Layout, grid: HexGrid, r: Robot, style: RenderStyle) -> int:
+    """The drawn radius (px) of a robot: its true size, but at least 1.5% of the map's
+    width (a robot 3% across), times the style's ``robot_scale``."""
+    true = r.radius * lay.map_size / grid.side
+    return max(2, math.ceil(style.robot_scale * max(true, 0.015 * lay.map_size)))
+
+
+def _robot(
+    img: np.ndarray, lay: Layout, grid: HexGrid, r: Robot, style: RenderStyle, predator: bool
+) -> None:
+    c = _px(lay, grid, r.x, r.y)
+    rad = robot_radius(lay, grid, r, style)
+    if predator:
+        _predator_shape(img, c, rad, r.heading, style.predator, (200, 200, 200))
+    else:
+        _prey_shape(img, c, rad, r.heading, style.prey, (0, 0, 0))
+    if r.wheels is not None and r.heading is not None:  # an arrow per wheel, length ~ speed
+        hx, hy = math.cos(r.heading), math.sin(r.heading)
+        off = rad * 0.7 / (lay.map_size / grid.side)  # in metres, so the arrows sit on the shape
         for side, w in ((1.0, r.wheels[0]), (-1.0, r.wheels[1])):
-            wx, wy = r.x - hy * side * r.radius * 0.7, r.y + hx * side * r.radius * 0.7
-            base = _px(lay, grid, wx, wy)
+            base = _px(lay, grid, r.x - hy * side * off, r.y + hx * side * off)
             length = rad * 1.6 * w / max(r.max_wheel_speed, 1e-9)
             end = (round(base[0] + hx * length), round(base[1] - hy * length))
-            cv2.arrowedLine(img, base, end, (40, 40, 220), 1, cv2.LINE_AA, tipLength=0.35)
+            cv2.arrowedLine(img, base, end, (40, 40, 220), max(1, rad // 10), cv2.LINE_AA,
+                            tipLength=0.35)  # fmt: skip
 
 
-def _text(
-    img: np.ndarray,
-    s: str,
-    org: tuple[int, int],
-    style: RenderStyle,
-    colour: BGR | None = None,
-    scale: float = 1.0,
-) -> None:
-    cv2.putText(
-        img,
-        s,
-        org,
-        cv2.FONT_HERSHEY_SIMPLEX,
-        style.font_scale * scale,
-        colour or style.text,
-        1,
-        cv2.LINE_AA,
-    )
-
-
-def _bar(img: np.ndarray, x: int, y: int, w: int, h: int, frac: float, colour: BGR) -> None:
-    cv2.rectangle(img, (x, y), (x + w, y + h), (90, 90, 90), 1)
-    fill = round(max(0.0, min(1.0, frac)) * (w - 2))
-    if fill > 0:
-        cv2.rectangle(img, (x + 1, y + 1), (x + 1 + fill, y + h - 1), colour, -1)
-
-
-def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
-    x0, y0, w = lay.hud_x + 10, lay.hud_y, lay.hud_w - 20
-    line = int(22 * style.font_scale / 0.5)
-    names = SYSTEM_NAMES
-    cols = style.system_colours
-    fear_frac = min(1.0, abs(f.fear) / 5.0)
-    if lay.hud_h >= 240:  # side panel
-        y = y0 + line
-        if f.label:
-            _text(img, f.label, (x0, y), style)
-            y += line
-        _text(img, f"episode {f.episode}   step {f.step}", (x0, y), style)
-        y += line
-        if f.status and f.status != "running":
-            _text(img, f.status.replace("_", " "), (x0, y), style, (80, 220, 255))
-        y += line
-        _text(img, f"fear {f.fear:+.0f}", (x0, y), style)
-        _bar(img, x0 + 80, y - line // 2 - 2, w - 80, line // 2 + 4, fear_frac, (40, 40, 230))
-        y += int(line * 1.6)
-        _text(img, "in control:", (x0, y), style)
-        y += line
-        if f.system is not None:
-            _text(img, names[f.system], (x0, y + 4), style, cols[f.system], 1.5)
-        y += int(line * 1.6)
-        _text(img, "share of steps so far", (x0, y), style)
-        y += line // 2
-        for k in range(3):
-            y += line
-            _text(img, names[k], (x0, y), style, cols[k])
-            _bar(img, x0 + 110, y - line // 2, w - 160, line // 2 + 2, f.shares[k], cols[k])
-            _text(img, f"{f.shares[k]:4.0%}", (x0 + w - 45, y), style)
-        y += int(line * 1.8)
-        _text(img, "surprise filters (Eq. 4)", (x0, y), style)
-        y += line
-        _text(img, f"d_pos {f.d_pos:+7.2f}", (x0, y), style)
-        _bar(img, x0 + 120, y - line // 2, w - 120, line // 2 + 2, f.d_pos / 3.0, (80, 190, 60))
-        y += line
-        _text(img, f"d_neg {f.d_neg:+7.2f}", (x0, y), style)
-        _bar(img, x0 + 120, y - line // 2, w - 120, line // 2 + 2, -f.d_neg / 10.0, (60, 60, 230))
-        if f.reliability is not None:  # the reliability-based arbitrator (Lee et al. 2014)
-            y += int(line * 1.6)
-            _text(img, "reliability (Lee et al.)", (x0, y), style)
-            for name, value, colour in zip(
-                ("P_MB", "chi_MB", "chi_MF"), f.reliability, (cols[2], cols[2], cols[1]), strict=True
-            ):
-                y += line
-                _text(img, f"{name} {value:5.2f}", (x0, y), style)
-                _bar(img, x0 + 120, y - line // 2, w - 120, line // 2 + 2, value, colour)
-        return
-    # a compact band on top
-    y = y0 + line
-    sys_name = names[f.system] if f.system is not None else "-"
-    head = f"ep {f.episode}  step {f.step}  {f.label}"
-    _text(img, head, (x0, y), style)
-    _text(
-        img,
-        sys_name,
-        (x0 + w // 2 + 20, y),
-        style,
-        cols[f.system] if f.system is not None else None,
-        1.2,
-    )
-    y += line
-    _text(img, f"fear {f.fear:+.0f}", (x0, y), style)
-    _bar(img, x0 + 70, y - line // 2, w // 2 - 90, line // 2 + 2, fear_frac, (40, 40, 230))
-    signals = f"d+ {f.d_pos:+.1f} d- {f.d_neg:+.1f}"
-    if f.reliability is not None:
-        p_mb, c_mb, c_mf = f.reliability
-        signals = f"P_MB {p_mb:.2f} chiMB {c_mb:.2f} chiMF {c_mf:.2f}"
-    _text(img, signals, (x0 + w // 2 + 20, y), style)
-    y += 6
-    bx = x0
-    for k in range(3):  # stacked share bar
-        seg = round(f.shares[k] * w)
-        if seg > 0:
-            cv2.rectangle(img, (bx, y), (bx + seg, y + 5), cols[k], -1)
-        bx += seg
+def _tile_outline(img: np.ndarray, lay: Layout, grid: HexGrid, tile: int, colour: BGR) -> None:
+    """The outline of an agent's tile (the hex world's discrete state)."""
+    corners = _hex_corners(grid, lay.map_size).copy()[tile]
+    corners[:, 0] += lay.map_x * 16
+    corners[:, 1] += lay.map_y * 16
+    cv2.polylines(img, [corners], True, colour, 2, cv2.LINE_AA, shift=4)
 
 
 def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
     """The BGR image of a frame (a fresh array; the inputs are not modified)."""
     style = style or RenderStyle()
     grid = frame.grid
-    lay = layout(style)
-    img = _base(grid, style).copy()
+    lay = layout(style, frame.label, frame.reliability is not None)
+    img = _base(grid, style, lay).copy()
     if style.show_areas:
         pa = int(grid.tile_area[frame.predator_tile])
-        a, b = _area_rect(lay, pa % 7, pa // 7)
-        cv2.rectangle(img, a, b, style.predator, 2)
+        a, b = _area_rect(lay, pa % 7, pa // 7)  # inset: the 2 px frame stays on the map
+        cv2.rectangle(img, (a[0] + 1, a[1] + 1), (b[0] - 2, b[1] - 2), style.predator, 2)
     if style.show_target and frame.target is not None:
         # a target beyond the rim (the prey heads out of the arena) is drawn on the rim:
         # nothing is drawn outside the map, over the HUD
@@ -416,13 +611,124 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
     if style.trail:
         _trail(img, lay, grid, frame.trail_predator[-style.trail :], (20, 20, 20))
         _trail(img, lay, grid, frame.trail_prey[-style.trail :], style.prey)
-    _robot(img, lay, grid, frame.predator, frame.predator_tile, style.predator, (200, 200, 200))
-    _robot(img, lay, grid, frame.prey, frame.prey_tile, style.prey, (0, 0, 0))
+    if frame.hex_world:  # the tiles the agents are on: the discrete state
+        _tile_outline(img, lay, grid, frame.predator_tile, style.predator)
+        _tile_outline(img, lay, grid, frame.prey_tile, style.prey)
+    _robot(img, lay, grid, frame.predator, style, predator=True)
+    _robot(img, lay, grid, frame.prey, style, predator=False)
     if frame.card:
         _card(img, lay, frame.card, style)
-    if style.hud:
+    if style.hud and lay.boxes:
         _hud(img, lay, frame, style)
     return img
+
+
+def _put(
+    img: np.ndarray, lay: Layout, name: str, text: str, colour: BGR, mult: float = 1.0
+) -> None:
+    """Write ``text`` into the box ``name`` (set smaller if it would not fit the box)."""
+    box = lay.box(name)
+    if box is None:
+        return
+    scale = lay.font * mult
+    w, h, _ = _text_size(text, scale)
+    if w + 1 > box.w:
+        scale *= (box.w - 1) / w
+        h = _text_size(text, scale)[1]
+    cv2.putText(img, text, (box.x, box.y + 1 + h), FONT, scale, colour, 1, cv2.LINE_AA)
+
+
+def _bar(img: np.ndarray, lay: Layout, name: str, frac: float, colour: BGR) -> None:
+    """A horizontal bar filled to ``frac`` (0..1) inside the box ``name``, vertically centred."""
+    box = lay.box(name)
+    if box is None:
+        return
+    bh = max(3, round(box.h * 0.6))
+    y = box.y + (box.h - bh) // 2
+    cv2.rectangle(img, (box.x, y), (box.x + box.w - 1, y + bh - 1), (90, 90, 90), 1)
+    fill = round(max(0.0, min(1.0, frac)) * (box.w - 2))
+    if fill > 0:
+        cv2.rectangle(img, (box.x + 1, y + 1), (box.x + fill, y + bh - 2), colour, -1)
+
+
+def _legend(img: np.ndarray, lay: Layout, style: RenderStyle) -> None:
+    """The symbols and names of the prey, the predator, the prey's target and the
+    predator's area (each symbol on a free tile's colour, as on the map)."""
+    for key, text in _LEGEND:
+        box = lay.box(f"legend_{key}")
+        if box is None:
+            continue
+        x0, y0, s = box.x, box.y, box.w
+        cv2.rectangle(img, (x0, y0), (x0 + s - 1, y0 + s - 1), style.free, -1)
+        # the shapes reach 1.7 radii from their centre (the predator's tip)
+        c, r = (x0 + s // 2, y0 + s // 2), max(1, int((s // 2 - 1) / 1.7))
+        if key == "prey":
+            _prey_shape(img, c, r, math.pi / 2, style.prey, (0, 0, 0))
+        elif key == "predator":
+            _predator_shape(img, c, r, math.pi / 2, style.predator, (200, 200, 200))
+        elif key == "target":
+            cv2.rectangle(img, (x0 + 1, y0 + 1), (x0 + s - 2, y0 + s - 2), style.prey, 1)
+            cv2.drawMarker(img, c, style.prey, cv2.MARKER_CROSS, max(3, s // 2), 1)
+        else:
+            cv2.rectangle(img, (x0 + 1, y0 + 1), (x0 + s - 2, y0 + s - 2), style.predator, 2)
+        _put(img, lay, f"legend_{key}_text", text, style.text)
+
+
+def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
+    names, cols, text = SYSTEM_NAMES, style.system_colours, style.text
+    fear_frac = min(1.0, abs(f.fear) / 5.0)
+    sys_colour = cols[f.system] if f.system is not None else text
+    sys_name = names[f.system] if f.system is not None else "-"
+    if lay.label:
+        _put(img, lay, "label", lay.label, text)
+    _put(img, lay, "fear", f"fear {max(-99.0, min(99.0, f.fear)):+.0f}", text)
+    _bar(img, lay, "fear_bar", fear_frac, (40, 40, 230))
+    if lay.box("share_stack") is None:  # the side panel
+        _put(img, lay, "episode", f"episode {f.episode}   step {f.step}", text)
+        if f.status and f.status != "running":
+            _put(img, lay, "status", f.status.replace("_", " "), (80, 220, 255))
+        _put(img, lay, "control_title", "in control:", text)
+        if f.system is not None:
+            _put(img, lay, "system", sys_name, sys_colour, 1.5)
+        _put(img, lay, "shares_title", "share of steps so far", text)
+        for k in range(3):
+            _put(img, lay, f"share{k}_name", names[k], cols[k])
+            _bar(img, lay, f"share{k}_bar", f.shares[k], cols[k])
+            _put(img, lay, f"share{k}_pct", f"{f.shares[k]:4.0%}", text)
+        _put(img, lay, "filters_title", "surprise filters (Eq. 4)", text)
+        _put(img, lay, "d_pos", f"d_pos {_clip(f.d_pos):+7.2f}", text)
+        _bar(img, lay, "d_pos_bar", f.d_pos / 3.0, (80, 190, 60))
+        _put(img, lay, "d_neg", f"d_neg {_clip(f.d_neg):+7.2f}", text)
+        _bar(img, lay, "d_neg_bar", -f.d_neg / 10.0, (60, 60, 230))
+        if f.reliability is not None:  # the reliability-based arbitrator (Lee et al. 2014)
+            _put(img, lay, "reliability_title", "reliability (Lee et al.)", text)
+            for name, value, colour in zip(
+                ("P_MB", "chi_MB", "chi_MF"), f.reliability, (cols[2], cols[2], cols[1]), strict=True
+            ):
+                _put(img, lay, name, f"{name} {_clip(value):5.2f}", text)
+                _bar(img, lay, f"{name}_bar", value, colour)
+    else:  # the band on top
+        _put(img, lay, "episode", f"ep {f.episode}  step {f.step}", text)
+        _put(img, lay, "system", sys_name, sys_colour, 1.2)
+        signals = f"d+ {_clip(f.d_pos, 99.9):+.1f} d- {_clip(f.d_neg, 99.9):+.1f}"
+        if f.reliability is not None:
+            p_mb, c_mb, c_mf = f.reliability
+            signals = f"P_MB {p_mb:.2f} chiMB {c_mb:.2f} chiMF {c_mf:.2f}"
+        _put(img, lay, "signals", signals, text)
+        box = lay.box("share_stack")
+        assert box is not None
+        bx = box.x
+        for k in range(3):  # stacked share bar
+            seg = min(round(f.shares[k] * box.w), box.x + box.w - bx)
+            if seg > 0:
+                cv2.rectangle(img, (bx, box.y), (bx + seg - 1, box.y + box.h - 1), cols[k], -1)
+            bx += seg
+    if style.legend:
+        _legend(img, lay, style)
+
+
+def _clip(v: float, limit: float = 999.99) -> float:
+    return max(-limit, min(limit, v)) if math.isfinite(v) else 0.0
 
 
 def _card(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: RenderStyle) -> None:
@@ -484,6 +790,7 @@ def frame_of(world: Any, **hud: Any) -> Frame:
         if p is not None and world.last_action >= 0 and hud.get("prev_area") is not None:
             target = A.action_target(hud.pop("prev_area"), world.last_action, grid.side)
         hud.pop("prev_area", None)
+    hud.setdefault("hex_world", not hasattr(world, "robot_states"))
     return Frame(
         grid=grid,
         prey=r1,

@@ -1,0 +1,169 @@
+"""The HUD's layout: computed from the frame size and font scale, nothing overlaps or
+leaves the frame; robots legible, told apart by shape; legend; hatched obstacle areas."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from robotsim import HexWorld, WorldConfig
+from robotsim.physics import PhysicsConfig, PhysicsWorld
+from robotsim.render import (
+    Frame,
+    RenderStyle,
+    Robot,
+    frame_of,
+    layout,
+    render,
+    robot_radius,
+    static_layer,
+)
+
+SIZES = [(640, 360), (640, 480), (640, 640), (800, 600), (960, 540), (960, 1080), (1024, 768),
+         (1280, 720), (1920, 1080), (2560, 1440), (3840, 2160)]  # fmt: skip
+FONTS = [0.5, 0.75, 1.0, 1.5, 2.0]
+LABELS = ["", "physics world, map paper", "hex world, map /a/very/long/path/to/some/map_file.toml"]
+LEGEND = ["legend_prey", "legend_predator", "legend_target", "legend_area"]
+
+
+@pytest.mark.parametrize(("size", "font"), list(itertools.product(SIZES, FONTS)))
+def test_no_two_hud_elements_overlap_and_none_leaves_the_frame(
+    size: tuple[int, int], font: float
+) -> None:
+    for label, reliability in itertools.product(LABELS, (False, True)):
+        style = RenderStyle(width=size[0], height=size[1], font_scale=font)
+        lay = layout(style, label, reliability)
+        boxes = [*lay.boxes, lay.map_box]
+        names = {b.name for b in lay.boxes}
+        assert {"episode", "system", "fear", "fear_bar", *LEGEND} <= names, names
+        assert ("P_MB" in names or "signals" in names) if reliability else "P_MB" not in names
+        for b in boxes:
+            assert b.w > 0 and b.h > 0, b
+            assert b.inside(*size), (b, size)
+        for a, b in itertools.combinations(boxes, 2):
+            assert not a.overlaps(b), (a, b, size, font)
+        assert lay.font > 0.2 and lay.map_size >= 0.6 * min(size)  # still legible, map first
+
+
+@pytest.mark.parametrize(("size", "font"), [((640, 360), 2.0), ((640, 640), 0.9), ((1280, 720), 0.9),
+                                            ((960, 1080), 2.0), ((3840, 2160), 2.0)])  # fmt: skip
+def test_nothing_is_drawn_outside_the_boxes_the_layout_returns(
+    size: tuple[int, int], font: float
+) -> None:
+    world = HexWorld(WorldConfig(), np.random.default_rng(0))
+    world.reset()
+    style = RenderStyle(width=size[0], height=size[1], font_scale=font)
+    for rel in (None, (0.999, 0.999, 0.999)):
+        # the widest values the HUD shows
+        f = frame_of(world, label="physics world, map paper", episode=99999, system=2,
+                     shares=(1.0, 1.0, 1.0), d_pos=-999.99, d_neg=-999.99, reliability=rel)  # fmt: skip
+        f = Frame(**{**f.__dict__, "step": 99999, "fear": -99.0, "status": "escaped_distance"})
+        img = render(f, style)
+        lay = layout(style, f.label, rel is not None)
+        inside = np.zeros(img.shape[:2], bool)
+        for b in (*lay.boxes, lay.map_box):
+            inside[b.y : b.y + b.h, b.x : b.x + b.w] = True
+        stray = np.any(img != np.array(style.background, np.uint8), axis=2) & ~inside
+        assert not stray.any(), (size, font, np.argwhere(stray)[:5])
+        # and every text box holds ink (nothing was laid out and left blank)
+        for b in lay.boxes:
+            roi = img[b.y : b.y + b.h, b.x : b.x + b.w]
+            assert np.any(roi != np.array(style.background, np.uint8)), b
+
+
+def _physics_frame(style: RenderStyle) -> tuple[Frame, np.ndarray]:
+    world = PhysicsWorld(WorldConfig(), PhysicsConfig(), np.random.default_rng(0))
+    world.reset()
+    f = frame_of(world)
+    return f, render(f, style)
+
+
+def _roundness(img: np.ndarray, colour: tuple[int, int, int], box: object) -> float:
+    """Area of the pixels of ``colour`` in ``box`` over that of their smallest enclosing
+    circle: ~1 for a disc, ~0.41 for an equilateral triangle."""
+    import cv2
+
+    b = box
+    roi = img[b.y : b.y + b.h, b.x : b.x + b.w]  # type: ignore[attr-defined]
+    ys, xs = np.nonzero(np.abs(roi.astype(int) - np.array(colour)).sum(axis=2) < 30)
+    _, r = cv2.minEnclosingCircle(np.stack([xs, ys], axis=1).astype(np.float32))
+    return len(xs) / (np.pi * max(r, 0.5) ** 2)
+
+
+@pytest.mark.parametrize("size", [(640, 640), (1280, 720), (1920, 1080)])
+def test_robots_are_at_least_3_percent_of_the_arena_and_differ_in_shape(
+    size: tuple[int, int],
+) -> None:
+    style = RenderStyle(width=size[0], height=size[1], trail=0, show_target=False,
+                        show_areas=False)  # fmt: skip
+    f, _ = _physics_frame(style)
+    lay = layout(style, f.label, False)
+    away = Robot(-50.0, -50.0)  # off the map: not drawn
+    none = render(Frame(**{**f.__dict__, "prey": away, "predator": away}), style)
+    for who, other in (("prey", "predator"), ("predator", "prey")):
+        alone = render(Frame(**{**f.__dict__, other: away}), style)
+        ys, xs = np.nonzero(np.any(alone != none, axis=2))
+        # the robot as drawn (outline and heading line included) is 3% of the arena across
+        assert xs.size, who
+        w, h = xs.max() - xs.min() + 1, ys.max() - ys.min() + 1
+        assert min(w, h) >= 0.03 * lay.map_size, (who, w, h, lay.map_size)
+    # the prey is a disc (less its heading line), the predator a triangle
+    disc = _roundness(render(Frame(**{**f.__dict__, "predator": away}), style), style.prey,
+                      lay.map_box)  # fmt: skip
+    tri = _roundness(render(Frame(**{**f.__dict__, "prey": away}), style), style.predator,
+                     lay.map_box)  # fmt: skip
+    assert disc > 0.75 and tri < 0.6, (disc, tri)
+    # robot_scale changes the drawn size
+    big = RenderStyle(**{**style.__dict__, "robot_scale": 2.0})
+    assert robot_radius(lay, f.grid, f.prey, big) == pytest.approx(
+        2 * robot_radius(lay, f.grid, f.prey, style), abs=1
+    )
+
+
+def test_the_legend_is_drawn_and_can_be_turned_off() -> None:
+    style = RenderStyle(width=1280, height=720)
+    f, img = _physics_frame(style)
+    lay = layout(style, f.label, False)
+    off = RenderStyle(width=1280, height=720, legend=False)
+    assert all(layout(off, f.label, False).box(n) is None for n in LEGEND)
+    for name in LEGEND:
+        b = lay.box(name)
+        assert b is not None
+        roi = img[b.y : b.y + b.h, b.x : b.x + b.w].reshape(-1, 3)
+        # each symbol sits on a free tile's colour; the prey's symbol shows the prey's colour
+        assert (np.abs(roi.astype(int) - np.array(style.free)).sum(axis=1) < 30).mean() > 0.2
+    b = lay.box("legend_prey")
+    roi = img[b.y : b.y + b.h, b.x : b.x + b.w].reshape(-1, 3)  # type: ignore[union-attr]
+    assert (np.abs(roi.astype(int) - np.array(style.prey)).sum(axis=1) < 30).sum() > 10
+
+
+def test_obstacle_areas_are_hatched() -> None:
+    from robotsim import areas as A
+    from robotsim.hexworld import world_tables
+
+    world = HexWorld(WorldConfig(), np.random.default_rng(0))
+    grid = world.grid
+    size = 700
+    img = static_layer(grid, size, RenderStyle()).astype(int)
+    blocked = world_tables(grid, 0.5, False).area_is_obstacle
+    cell = size // A.AREAS_PER_SIDE
+    dark = img.sum(axis=2) < 250  # hatch lines are dark; tiles and their outlines are not
+
+    def share(a: int) -> float:
+        x0, y0 = (a % 7) * cell, size - (a // 7 + 1) * cell
+        return float(dark[y0 + 3 : y0 + cell - 3, x0 + 3 : x0 + cell - 3].mean())
+
+    hatched = [share(a) for a in np.flatnonzero(blocked)]
+    plain = [share(a) for a in np.flatnonzero(~blocked)]
+    assert hatched and min(hatched) > 0.05 and max(plain) < 0.01, (min(hatched), max(plain))
+
+
+def test_style_keys_out_of_range_are_named() -> None:
+    from robotsim.config import ConfigError
+
+    with pytest.raises(ConfigError, match="robot_scale"):
+        RenderStyle.load({"robot_scale": 9.0})
+    with pytest.raises(ConfigError, match="font_scale"):
+        RenderStyle.load({"font_scale": float("nan")})
