@@ -68,7 +68,7 @@ class RenderStyle:
     hud: bool = True
     """Draw the HUD (episode, step, fear, the system in control, the surprise filters)."""
     font_scale: float = 0.5
-    """OpenCV font scale of the HUD's text in a frame up to 720 px high (0.5: about 11 px
+    """OpenCV font scale of the HUD's text in a frame up to 540 px high (0.5: about 11 px
     high); taller frames scale it with their height. Where the HUD would not fit the
     frame at this scale its text is set smaller (see :func:`layout`)."""
     robot_scale: float = 1.0
@@ -412,14 +412,14 @@ def layout(style: RenderStyle, label: str = "", reliability: bool = False) -> La
 
     ``label`` is the HUD's free text and ``reliability`` whether the reliability-based
     arbitrator's rows are shown; both change what must fit. The font scale is the
-    style's, times the frame's height over 720 px for taller frames (so text keeps its
-    share of a 1080p or 4K frame); it is set smaller,
+    style's, times the frame's height over 540 px for taller frames (so text keeps its
+    share of a 720p, 1080p or 4K frame); it is set smaller,
     in steps of 8%, until the HUD fits; a frame too small for any legible HUD draws
     the map alone.
     """
     w, h = style.width, style.height
     if style.hud:
-        f = style.font_scale * max(1.0, h / 720)
+        f = style.font_scale * max(1.0, h / 540)
         while f >= 0.12:
             lay = _try_layout(style, f, label, reliability)
             if lay is not None:
@@ -755,6 +755,31 @@ def _card(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: RenderSty
         y += h
         cv2.putText(img, text, (cx - w // 2, y), font, sc, style.text, 2, cv2.LINE_AA)
         y += gap
+
+
+def title_card(style: RenderStyle, title: str, lines: tuple[str, ...] = ()) -> np.ndarray:
+    """A full frame with ``title`` large and centred and ``lines`` below it (each set
+    smaller where it would be wider than 90% of the frame); read-only."""
+    w, h = style.width, style.height
+    img = np.full((h, w, 3), style.background, dtype=np.uint8)
+    base = style.font_scale * max(1.0, h / 540)
+    texts = [(title, base * 3.0, 2, style.prey)] + [(t, base * 1.4, 1, style.text) for t in lines]
+    fitted = []
+    for text, scale, thick, colour in texts:
+        tw = cv2.getTextSize(text, FONT, scale, thick)[0][0]
+        if tw > 0.9 * w:
+            scale *= 0.9 * w / tw
+        (tw, th), base_px = cv2.getTextSize(text, FONT, scale, thick)
+        fitted.append((text, scale, thick, colour, tw, th, base_px))
+    gap = round(h * 0.04)
+    total = sum(th + b for *_, th, b in fitted) + gap * (len(fitted) - 1)
+    y = (h - total) // 2
+    for i, (text, scale, thick, colour, tw, th, base_px) in enumerate(fitted):
+        y += th
+        cv2.putText(img, text, ((w - tw) // 2, y), FONT, scale, colour, thick, cv2.LINE_AA)
+        y += base_px + gap + (gap if i == 0 else 0)
+    img.setflags(write=False)
+    return img
 
 
 # -- conveniences --------------------------------------------------------------------------------

@@ -280,30 +280,53 @@ def _cmd_video(args: argparse.Namespace) -> int:
 
     style = RenderStyle.load(args.style) if args.style else RenderStyle()
     if args.size:
-        try:
-            w, h = (int(v) for v in args.size.lower().split("x"))
-        except ValueError:
-            raise ValueError(f"--size must look like 640x640, got {args.size!r}") from None
+        w, h = _frame_size(args.size)
         style = dataclasses.replace(style, width=w, height=h)
+    elif args.compare and not args.style:  # a comparison grid is for a talk: 1080p
+        style = dataclasses.replace(style, width=1920, height=1080)
+    if args.best and args.episodes is not None:
+        raise ValueError("give --episodes N (the first N chosen) or --best N, not both")
     cfg = VideoConfig(
         world=args.world,
         map=args.map,
         systems=tuple(s.strip() for s in args.systems.split(",") if s.strip()),
         arbitrator=args.arbitrator,
         train_episodes=args.train_episodes,
-        episodes=args.episodes,
+        episodes=args.episodes if args.episodes is not None else 3,
         max_steps=args.max_steps,
         seed=args.seed,
         tables=args.tables or "",
         fps=args.fps,
+        select=args.select,
+        best=args.best,
+        pool=args.pool,
+        title=args.title or "",
+        compare=tuple(args.compare or ()),
+        reversal=args.reversal,
+        reversal_episodes=args.reversal_episodes,
         style=style,
     )
     res = make_video(cfg, args.out, gif=args.gif, frames_dir=args.frames)
     where = ", ".join(str(res[k]) for k in ("mp4", "gif") if k in res)
+    said = (
+        "; ".join(f"{k}: {v}" for k, v in res["panels"].items())
+        if "panels" in res
+        else f"outcomes {res['outcomes']}"
+    )
     print(
-        f"{res['frames']} frames at {res['fps']:g} fps; outcomes {res['outcomes']}; wrote {where or args.frames}"
+        f"{res['frames']} frames at {res['fps']:g} fps; candidates {res['candidates']}; {said}; "
+        f"wrote {where or args.frames}"
     )
     return 0
+
+
+def _frame_size(text: str) -> tuple[int, int]:
+    """``WxH`` as two integers, or a ValueError naming the flag."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"--size must look like 640x640, got {text!r}") from None
+    return w, h
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
@@ -523,6 +546,9 @@ EXAMPLES: dict[str, str] = {
     "robotsim assess-pavlovian --weights results/ga/best_genome.npz --out assess.json",
     "depth-study": "robotsim depth-study --population 100 --generations 300 --out results/depth",
     "video": "robotsim video --world physics --map paper --episodes 3 --seed 0 --out escape.mp4\n"
+    "robotsim video --select escapes --best 2 --title 'Escape by hiding' --out talk.mp4\n"
+    "robotsim video --compare mf pav,mf,mb --select escapes --out planner.mp4   # 1920x1080 grid\n"
+    "robotsim video --compare healthy ocd --reversal --out ocd.mp4   # Fig. 8's prey\n"
     "robotsim video --world hex --tables results/run/tables.npz --gif escape.gif --out escape.mp4\n"
     "robotsim video --arbitrator reliability --systems mf,mb --out lee.mp4   # P_MB in the HUD\n"
     "robotsim example-config style > style.toml   # every style key, its default and meaning\n"
@@ -699,15 +725,36 @@ def build_parser() -> argparse.ArgumentParser:
     p_vid.add_argument(
         "--tables", help="load learned tables (tables.npz from robotsim train) instead"
     )
-    p_vid.add_argument("--episodes", type=_int_in(1, 1000), default=3, help="episodes to record")
+    p_vid.add_argument("--episodes", type=_int_in(1, 1000), default=None,
+                       help="episodes to record (default 3)")  # fmt: skip
+    p_vid.add_argument("--select", choices=["all", "escapes", "timeouts"], default="all",
+                       help="record only escapes or only time-outs of a pool of candidate "
+                       "episodes (deterministic for a seed)")  # fmt: skip
+    p_vid.add_argument("--best", type=_int_in(0, 1000), default=0,
+                       help="record the N best candidates instead of the first N: escapes that "
+                       "began in the most danger first (quickest among equals), then the "
+                       "time-outs with the least fear")  # fmt: skip
+    p_vid.add_argument("--pool", type=_int_in(0, 100_000), default=0,
+                       help="candidate episodes to choose from (0: max(20, 5 x episodes))")  # fmt: skip
+    p_vid.add_argument("--title", help="a title card for the first 2.5 s")
+    p_vid.add_argument("--compare", nargs="+", metavar="BRAIN",
+                       help="2 to 4 brains side by side from the same starts, at 1920x1080: "
+                       "subsets such as mf or pav,mf,mb, or healthy / ocd (Fig. 8's prey)")  # fmt: skip
+    p_vid.add_argument("--reversal", action="store_true",
+                       help="Fig. 8's reward reversal: learn, reverse the reward's sign, learn "
+                       "--reversal-episodes more, record reversed episodes")  # fmt: skip
+    p_vid.add_argument("--reversal-episodes", type=_int_in(0, 10**6), default=200,
+                       help="learning after the reversal, before recording")  # fmt: skip
     p_vid.add_argument(
         "--max-steps", type=_int_in(1, 10**5), default=60, help="decisions per recorded episode"
     )
     p_vid.add_argument("--seed", type=_SEED, default=0, help="seed of training and of the episodes")
     p_vid.add_argument(
-        "--fps", type=_float_in(0.0, 240.0), default=0.0, help="0 = real time (physics) / 4 (hex)"
-    )
-    p_vid.add_argument("--size", help="frame size WxH, e.g. 1280x720 (default 640x640)")
+        "--fps", type=_float_in(0.0, 240.0), default=0.0,
+        help="0 = real time (physics) / 30 (hex, 4 decisions a second, interpolated)",
+    )  # fmt: skip
+    p_vid.add_argument("--size", help="frame size WxH, e.g. 1280x720 (default 640x640; "
+                       "1920x1080 with --compare)")  # fmt: skip
     p_vid.add_argument("--style", help="RenderStyle TOML file")
     p_vid.add_argument("--out", help="MP4 file to write")
     p_vid.add_argument("--gif", help="also write a GIF (half size, ~10 fps) for slides")

@@ -1,17 +1,25 @@
-"""Escape videos: train (or load) a prey, then record episodes as MP4, GIF or PNG frames.
+"""Escape videos: train (or load) a prey, choose episodes, record them as MP4, GIF or PNGs.
 
-In the physics world a frame is drawn after every control period (30 frames per
-simulated second); in the hex world one per decision. The HUD shows the episode,
-the step, the fear, the system in control (with the share of steps so far) and
-both surprise filters.
+Each recorded episode is a *candidate* of a pool: candidate ``k`` starts from the
+trained brain (it keeps learning within the episode) in a world seeded by
+``(seed, 77, k)``, so the same candidate replays bit for bit and every brain of a
+comparison meets the same starts. ``select`` and ``best`` choose candidates from a
+dry run of the pool (deterministic for a seed); a title card may open the video
+and every episode ends on an outcome card. In the physics world a frame is drawn
+after every control period (30 per simulated second); in the hex world each
+decision's moves are interpolated over several frames, so hex videos are smooth at
+30 fps too. ``compare`` renders two to four brains in one synchronised grid.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import math
 import os
 import shutil
 from collections import deque
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -34,9 +42,57 @@ from robotsim.files import atomic_path, temporary_sibling
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.percept import Termination
 from robotsim.physics import PhysicsConfig, PhysicsWorld
-from robotsim.render import Frame, RenderStyle, frame_of, render
+from robotsim.render import Frame, RenderStyle, Robot, frame_of, render, title_card
 from robotsim.video import VideoWriter, check_output_path
 from scenarios.engine import run_hex
+
+#: Named brains for ``compare``: the prey of Fig. 8, healthy and "OCD" (its raised
+#: kappa_modb_pos, scenarios/paper/fig8.toml).
+NAMED_BRAINS: dict[str, tuple[tuple[str, ...], float]] = {
+    "healthy": (("pav", "mf", "mb"), 1.0),
+    "ocd": (("pav", "mf", "mb"), 10.0),
+}
+SYSTEM_LABELS = {"pav": "Pav", "mf": "MF", "mb": "MB"}
+#: The most panels of a comparison.
+MAX_PANELS = 4
+#: Fig. 8's task: an escape is a distance over l/4, starts within l/4.
+REVERSAL_ESCAPE = 0.25
+#: How long the title card stays on screen (s).
+TITLE_SECONDS = 2.5
+#: Frames per second of hex-world videos; each decision is interpolated over
+#: ``round(HEX_FPS / HEX_DECISIONS_PER_S)`` frames.
+HEX_FPS = 30.0
+HEX_DECISIONS_PER_S = 4.0
+
+
+@dataclass(frozen=True)
+class Brain:
+    """One brain of a video: its label, its config and how it came to be."""
+
+    name: str
+    """What its panel says (``pav,mf,mb``, ``healthy``, ...)."""
+    config: BrainConfig
+
+
+def parse_brain(name: str, arbitrator: str = "paper") -> Brain:
+    """A brain from a comparison's name: ``healthy``, ``ocd`` or a comma-separated subset
+    of ``pav,mf,mb``; anything else is a :class:`ConfigError` naming it."""
+    key = name.strip().lower()
+    if key in NAMED_BRAINS:
+        named, kappa = NAMED_BRAINS[key]
+        arb = ArbitratorConfig(kind=arbitrator, kappa_modb_pos=kappa)  # type: ignore[arg-type]
+        label = f"{'OCD' if key == 'ocd' else key} (kappa_modb_pos {kappa:g})"
+        return Brain(label, BrainConfig(systems=named, arbitrator=arb))
+    systems = tuple(s.strip() for s in key.split(",") if s.strip())
+    bad = [s for s in systems if s not in SYSTEM_LABELS]
+    if not systems or bad or len(set(systems)) != len(systems):
+        raise ConfigError(
+            f"--compare: {name!r} is not a brain: name one of {', '.join(NAMED_BRAINS)} or a "
+            f"comma-separated subset of pav,mf,mb (such as 'mf' or 'pav,mf,mb')"
+        )
+    arb = ArbitratorConfig(kind=arbitrator)  # type: ignore[arg-type]
+    return Brain(" + ".join(SYSTEM_LABELS[s] for s in systems),
+                 BrainConfig(systems=systems, arbitrator=arb))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -59,7 +115,28 @@ class VideoConfig:
     tables: str = ""
     """Load learned tables (from ``robotsim train``) instead of training."""
     fps: float = 0.0
-    """Frames per second; 0 = real time in physics (30), 4 in the hex world."""
+    """Frames per second; 0 = real time in physics (30), 30 in the hex world (each
+    decision interpolated over 8 frames)."""
+    select: Literal["all", "escapes", "timeouts"] = "all"
+    """Which candidate episodes are recorded: all, only escapes, only time-outs."""
+    best: int = 0
+    """Record the ``best`` best of the selected candidates instead of the first
+    ``episodes`` (0: off): escapes that began in the most danger (strongest fear at the
+    start) first, the quickest among equals, then the time-outs with the least fear."""
+    pool: int = 0
+    """Candidate episodes to choose from (0: ``max(20, 5 x episodes)`` when ``select``
+    or ``best`` choose, else just the episodes recorded)."""
+    title: str = ""
+    """A title card held for 2.5 s before the first episode (empty: none)."""
+    compare: tuple[str, ...] = ()
+    """Two to four brains side by side in one synchronised grid (``healthy``, ``ocd``,
+    or subsets such as ``mf`` and ``pav,mf,mb``); ``select``/``best`` judge the first."""
+    reversal: bool = False
+    """Fig. 8's reward reversal: learn ``train_episodes`` on Fig. 8's task (escape at l/4),
+    then ``reversal_episodes`` with the reward's sign reversed, and record reversed
+    episodes (where there is nothing to avoid any more)."""
+    reversal_episodes: int = 200
+    """Episodes of learning after the reversal, before recording."""
     style: RenderStyle = field(default_factory=RenderStyle)
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
 
@@ -69,27 +146,74 @@ class VideoConfig:
         check_range(self, "episodes", 1, 10_000)
         check_range(self, "max_steps", 1, MAX_STEPS)
         check_range(self, "fps", 0.0, 240.0)
+        check_range(self, "best", 0, 10_000)
+        check_range(self, "pool", 0, 100_000)
+        check_range(self, "reversal_episodes", 0, MAX_EPISODES)
         if 0 < self.fps < 0.1:
             raise ConfigError(f"VideoConfig.fps must be 0 (automatic) or 0.1..240, got {self.fps!r}")
         if self.world not in ("hex", "physics"):
             raise ConfigError(f"VideoConfig.world must be 'hex' or 'physics', got {self.world!r}")
         check_choice(self, "arbitrator", ("paper", "reliability"))
+        check_choice(self, "select", ("all", "escapes", "timeouts"))
+        if self.compare:
+            if not 2 <= len(self.compare) <= MAX_PANELS:
+                raise ConfigError(
+                    f"--compare takes 2 to {MAX_PANELS} brains, got {len(self.compare)}: "
+                    f"{' '.join(self.compare)}"
+                )
+            for name in self.compare:
+                parse_brain(name, self.arbitrator)
+            if self.tables:
+                raise ConfigError("--tables loads one brain; --compare trains each of its brains")
+        if self.pool and self.pool < self.count:
+            raise ConfigError(
+                f"VideoConfig.pool ({self.pool}) must hold at least the {self.count} episodes recorded"
+            )
         if self.tables:
             from robotsim.files import check_input_file
 
             check_input_file(self.tables, "VideoConfig.tables: agent tables file", ConfigError)
 
+    @property
+    def count(self) -> int:
+        """How many episodes are recorded."""
+        return self.best or self.episodes
+
+    @property
+    def candidates(self) -> int:
+        """The size of the pool of candidate episodes."""
+        if self.pool:
+            return self.pool
+        return max(20, 5 * self.count) if self.select != "all" or self.best else self.count
+
+    @property
+    def brains(self) -> tuple[Brain, ...]:
+        """The brains recorded: the ``compare`` list, or one of ``systems``."""
+        if self.compare:
+            return tuple(parse_brain(n, self.arbitrator) for n in self.compare)
+        arb = ArbitratorConfig(kind=self.arbitrator)
+        label = " + ".join(SYSTEM_LABELS.get(s, s) for s in self.systems)
+        return (Brain(label, BrainConfig(systems=self.systems, arbitrator=arb)),)
+
+    def world_config(self) -> WorldConfig:
+        """The task of the recorded episodes."""
+        if self.reversal:
+            return WorldConfig(map=self.map, max_steps=self.max_steps, reward="reversed",
+                               escape_distance=REVERSAL_ESCAPE,
+                               start_max_distance=REVERSAL_ESCAPE)  # fmt: skip
+        return WorldConfig(map=self.map, max_steps=self.max_steps)
+
 
 class Recorder:
     """Turns world states into frames (with trails and HUD) and hands them to sinks."""
 
-    def __init__(self, cfg: VideoConfig, agent: Agent, sinks: list[Any]) -> None:
+    def __init__(self, cfg: VideoConfig, agent: Agent, sinks: list[Any], label: str = "") -> None:
         self.cfg, self.agent, self.sinks = cfg, agent, sinks
         self.episode = 0
         self.counts = np.zeros(3, dtype=np.int64)
         self.trail_prey: deque[tuple[float, float]] = deque(maxlen=max(1, cfg.style.trail))
         self.trail_pred: deque[tuple[float, float]] = deque(maxlen=max(1, cfg.style.trail))
-        self.label = f"{cfg.world} world, map {cfg.map}"
+        self.label = label or f"{cfg.world} world, map {cfg.map}"
         self.prev_area: int | None = None
         self.frames = 0
 
@@ -99,8 +223,9 @@ class Recorder:
         self.trail_prey.clear()
         self.trail_pred.clear()
 
-    def snap(self, world: Any) -> Frame:
-        """The frame of the world's present state with the HUD's numbers."""
+    def snap(self, world: Any, **override: Any) -> Frame:
+        """The frame of the world's present state with the HUD's numbers (``override``
+        replaces frame fields, e.g. interpolated robots)."""
         arb = self.agent.arbitrator
         total = max(1, int(self.counts.sum()))
         hud: dict[str, Any] = {
@@ -116,6 +241,8 @@ class Recorder:
         if isinstance(world, HexWorld):
             hud["prev_area"] = self.prev_area
         f = frame_of(world, **hud)
+        if override:
+            f = dataclasses.replace(f, **override)
         self.trail_prey.append((f.prey.x, f.prey.y))
         self.trail_pred.append((f.predator.x, f.predator.y))
         return dataclasses.replace(
@@ -132,27 +259,38 @@ class Recorder:
         self.frames += 1
 
 
-def prepare_agent(cfg: VideoConfig, progress: bool = True) -> Agent:
-    """An agent trained on the hex grid for ``train_episodes`` (or loaded from ``tables``)."""
-    world_cfg = WorldConfig(map=cfg.map)
+def train_brain(cfg: VideoConfig, brain: BrainConfig, progress: bool = True,
+                desc: str = "train") -> Agent:  # fmt: skip
+    """An agent trained on the hex grid for ``train_episodes`` (and, with ``reversal``,
+    ``reversal_episodes`` more with the reward reversed), or loaded from ``tables``."""
     agent_ss, world_ss = np.random.SeedSequence(cfg.seed).spawn(2)
-    brain = BrainConfig(systems=cfg.systems, arbitrator=ArbitratorConfig(kind=cfg.arbitrator))
     agent = Agent(brain, agent_rngs(agent_ss), record=False)
     if cfg.tables:
         load_tables(agent, cfg.tables)
-    elif cfg.train_episodes:
-        rng = np.random.default_rng(world_ss)
-        bar = tqdm(
-            total=cfg.train_episodes, desc="train", unit="ep", disable=not progress, leave=False
-        )
-        left = cfg.train_episodes
+        return agent
+    phases = [(WorldConfig(map=cfg.map), cfg.train_episodes)]
+    if cfg.reversal:
+        before = WorldConfig(map=cfg.map, escape_distance=REVERSAL_ESCAPE,
+                             start_max_distance=REVERSAL_ESCAPE)  # fmt: skip
+        after = dataclasses.replace(cfg.world_config(), max_steps=100)  # Fig. 8's cap
+        phases = [(before, cfg.train_episodes), (after, cfg.reversal_episodes)]
+    rng = np.random.default_rng(world_ss)
+    total = sum(n for _, n in phases)
+    bar = tqdm(total=total, desc=desc, unit="ep", disable=not progress or not total, leave=False)
+    for world_cfg, episodes in phases:
+        left = episodes
         while left:
             n = min(500, left)
             run_hex(agent, world_cfg, rng, n)
             bar.update(n)
             left -= n
-        bar.close()
+    bar.close()
     return agent
+
+
+def prepare_agent(cfg: VideoConfig, progress: bool = True) -> Agent:
+    """The (first) brain of ``cfg``, trained or loaded (see :func:`train_brain`)."""
+    return train_brain(cfg, cfg.brains[0].config, progress)
 
 
 #: How long each episode's outcome card stays on screen (s).
@@ -167,9 +305,17 @@ OUTCOME_TEXT = {
 
 
 def video_fps(cfg: VideoConfig) -> float:
-    """Frames per second: ``cfg.fps`` or one frame per control period (physics) or 4
-    decisions per second (hex)."""
-    return cfg.fps or (1.0 / cfg.physics.ctrl_dt if cfg.world == "physics" else 4.0)
+    """Frames per second: ``cfg.fps`` or one frame per control period (physics) or 30
+    (hex, each decision interpolated)."""
+    return cfg.fps or (1.0 / cfg.physics.ctrl_dt if cfg.world == "physics" else HEX_FPS)
+
+
+def frames_per_decision(cfg: VideoConfig) -> int:
+    """Frames drawn per decision: the control periods of one (physics) or the frames a
+    hex decision's moves are interpolated over."""
+    if cfg.world == "physics":
+        return cfg.physics.ticks
+    return max(1, round(video_fps(cfg) / HEX_DECISIONS_PER_S))
 
 
 def outcome_card(p: Any, cfg: VideoConfig) -> tuple[str, str]:
@@ -181,63 +327,242 @@ def outcome_card(p: Any, cfg: VideoConfig) -> tuple[str, str]:
     return OUTCOME_TEXT.get(p.reason, p.reason.label), when
 
 
-def record(
-    cfg: VideoConfig, agent: Agent, sinks: list[Any], progress: bool = True
-) -> dict[str, Any]:
-    """Play ``cfg.episodes`` episodes (the agent keeps learning) and send every frame to the sinks."""
-    world_cfg = WorldConfig(map=cfg.map, max_steps=cfg.max_steps)
-    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 77]))
-    world: HexWorld | PhysicsWorld
+@dataclass(frozen=True)
+class Outcome:
+    """How a candidate episode ended."""
+
+    candidate: int
+    reason: Termination
+    steps: int
+    mean_fear: float
+    start_fear: float = 0.0
+    """The fear at the start (-5: the predator next to the prey)."""
+
+    @property
+    def rank(self) -> tuple[int, float, float]:
+        """Sort key, best first: escapes that began in the most danger (the strongest fear
+        at the start), the quickest among equals; then time-outs with the least fear."""
+        if self.reason.escaped:
+            return (0, self.start_fear, float(self.steps))
+        return (1, -self.mean_fear, 0.0)
+
+
+def _world(cfg: VideoConfig, candidate: int) -> HexWorld | PhysicsWorld:
+    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 77, candidate]))
     if cfg.world == "physics":
-        world = PhysicsWorld(world_cfg, cfg.physics, rng)
-    else:
-        world = HexWorld(world_cfg, rng)
-    rec = Recorder(cfg, agent, sinks)
+        return PhysicsWorld(cfg.world_config(), cfg.physics, rng)
+    return HexWorld(cfg.world_config(), rng)
+
+
+def play(
+    cfg: VideoConfig, agent: Agent, candidate: int, rec: Recorder | None = None
+) -> tuple[Outcome, list[Frame]]:
+    """Play candidate episode ``candidate`` with a copy of ``agent`` (which learns within
+    the episode); with a recorder, also the frames of it, interpolated in the hex world."""
+    agent = copy.deepcopy(agent)
+    world = _world(cfg, candidate)
+    frames: list[Frame] = []
+    if rec is not None:
+        rec.agent = agent
+        rec.new_episode(candidate)
+        if isinstance(world, PhysicsWorld):
+            world.on_tick = lambda w: frames.append(rec.snap(w))
+    p = world.reset()
+    start_fear = p.reward
+    agent.episode_start()
+    if rec is not None:
+        frames.append(rec.snap(world))
+    fear = 0.0
+    headings = [math.pi / 2, math.pi / 2]
+    k = frames_per_decision(cfg)
+    while not p.done:
+        a = agent.act(p)
+        if rec is not None:
+            rec.prev_area = p.prey_area
+            rec.counts[agent.last_system] += 1
+        nxt = world.step(a)
+        agent.observe(Transition(p, a, nxt))
+        fear += nxt.reward
+        if rec is not None and isinstance(world, HexWorld):
+            frames += _interpolated(rec, world, p, a, nxt, k, headings)
+        p = nxt
     if isinstance(world, PhysicsWorld):
-        world.on_tick = rec.emit
-    outcomes = []
-    hold = max(1, round(OUTCOME_SECONDS * video_fps(cfg)))  # the outcome card's frames
-    per_decision = cfg.physics.ticks if cfg.world == "physics" else 1  # frames per decision
-    budget = 1 + cfg.max_steps * per_decision + hold  # the most frames an episode can take
+        world.on_tick = None
+        if rec is not None:  # the state after the last decision (its step and fear)
+            frames.append(rec.snap(world))
+    return Outcome(candidate, p.reason, p.step, fear / max(1, p.step), start_fear), frames
+
+
+def _interpolated(rec: Recorder, world: HexWorld, p: Any, action: int, nxt: Any, k: int,
+                  headings: list[float]) -> list[Frame]:  # fmt: skip
+    """``k`` frames of one hex decision: the prey along the tiles it crossed, the predator
+    from its tile to the next, heading where they move."""
+    c = world.grid.centres
+    moves = world._prey_moves
+    path = [p.prey_tile, *world.tables.prey_path(p.prey_tile, p.predator_tile, action, moves)]
+    if path[-1] != nxt.prey_tile:  # (never expected) fall back to the straight line
+        path = [p.prey_tile, nxt.prey_tile]
+    pred = [p.predator_tile, nxt.predator_tile]
+    out = []
+    for i in range(1, k + 1):
+        t = i / k
+        robots = []
+        for j, tiles in enumerate((path, pred)):
+            seg = min(int(t * (len(tiles) - 1)), len(tiles) - 2)
+            u = t * (len(tiles) - 1) - seg
+            (x0, y0), (x1, y1) = c[tiles[seg]], c[tiles[seg + 1]]
+            if (x1, y1) != (x0, y0):
+                headings[j] = math.atan2(y1 - y0, x1 - x0)
+            robots.append(Robot(float(x0 + (x1 - x0) * u), float(y0 + (y1 - y0) * u), headings[j]))
+        out.append(rec.snap(world, prey=robots[0], predator=robots[1]))
+    return out
+
+
+def choose(cfg: VideoConfig, agent: Agent, progress: bool = True) -> list[Outcome]:
+    """The candidates to record: the first ``count`` of the pool, or with ``select`` /
+    ``best`` the ones a dry run of the pool picks (no frames drawn). A selection that
+    finds none is a :class:`ValueError` naming it."""
+    if cfg.select == "all" and not cfg.best:
+        return [Outcome(k, Termination.NONE, 0, 0.0) for k in range(cfg.count)]
+    keep = {"all": lambda o: True, "escapes": lambda o: o.reason.escaped,
+            "timeouts": lambda o: not o.reason.escaped}[cfg.select]  # fmt: skip
+    found: list[Outcome] = []
+    bar = tqdm(total=cfg.candidates, desc="choose", unit="ep", disable=not progress, leave=False)
+    for k in range(cfg.candidates):
+        out, _ = play(cfg, agent, k)
+        bar.update(1)
+        if keep(out):
+            found.append(out)
+            if not cfg.best and len(found) == cfg.count:
+                break
+    bar.close()
+    if not found:
+        what = {"escapes": "no escape", "timeouts": "no time-out", "all": "no episode"}[cfg.select]
+        raise ValueError(
+            f"--select {cfg.select}: {what} among the {cfg.candidates} candidate episodes "
+            f"(seed {cfg.seed}); try a larger --pool, more --train-episodes or another --seed"
+        )
+    if cfg.best:
+        found = sorted(sorted(found, key=lambda o: o.rank)[: cfg.best], key=lambda o: o.candidate)
+    if len(found) < cfg.count:
+        print(f"note: --select {cfg.select} found {len(found)} of {cfg.count} episodes "
+              f"among {cfg.candidates} candidates; recording those")  # fmt: skip
+    return found
+
+
+def compose(panels: list[np.ndarray], width: int, height: int, background: tuple[int, int, int]) -> np.ndarray:
+    """Two to four panel images in one frame: side by side for two, 2 x 2 for three or four."""
+    cols, rows = (2, 1) if len(panels) <= 2 else (2, 2)
+    img = np.empty((height, width, 3), np.uint8)
+    img[:] = background
+    pw, ph = width // cols, height // rows
+    for i, p in enumerate(panels):
+        x, y = (i % cols) * pw, (i // cols) * ph
+        img[y : y + p.shape[0], x : x + p.shape[1]] = p
+    return img
+
+
+def panel_style(cfg: VideoConfig) -> RenderStyle:
+    """The style of one panel: the frame's, or its share of the grid with ``compare``."""
+    if not cfg.compare:
+        return cfg.style
+    cols, rows = (2, 1) if len(cfg.compare) <= 2 else (2, 2)
+    return dataclasses.replace(cfg.style, width=cfg.style.width // cols // 2 * 2,
+                               height=cfg.style.height // rows // 2 * 2)  # fmt: skip
+
+
+def record(
+    cfg: VideoConfig, agents: Agent | list[Agent], sinks: list[Any], progress: bool = True,
+    chosen: list[Outcome] | None = None,
+) -> dict[str, Any]:  # fmt: skip
+    """Play the chosen candidates with every brain and send each (composed) frame to the sinks."""
+    agents = [agents] if isinstance(agents, Agent) else agents
+    brains = cfg.brains
+    chosen = chosen if chosen is not None else choose(cfg, agents[0], progress)
+    style = panel_style(cfg)
+    world_label = f"{cfg.world} world, map {cfg.map}" + (", reward reversed" if cfg.reversal else "")
+    # a comparison's panels are labelled by brain (the world is on the title card)
+    recs = [Recorder(cfg, a, [], b.name if cfg.compare else world_label)
+            for a, b in zip(agents, brains, strict=True)]  # fmt: skip
+    fps = video_fps(cfg)
+    hold = max(1, round(OUTCOME_SECONDS * fps))  # the outcome card's frames
+    budget = 1 + cfg.max_steps * frames_per_decision(cfg) + hold  # most frames of an episode
+    title = max(1, round(TITLE_SECONDS * fps)) if cfg.title else 0
     # The bar counts frames (one long episode moves it too); an episode that ends early
     # jumps it to its budget's end, so it reaches 100% with the last frame.
-    bar = tqdm(total=cfg.episodes * budget, desc="record", unit="frame", disable=not progress,
-               leave=False)  # fmt: skip
-    for ep in range(cfg.episodes):
-        rec.new_episode(ep)
-        start = rec.frames
-        p = world.reset()
-        agent.episode_start()
-        rec.emit(world)
-        while not p.done:
-            rec.prev_area = p.prey_area
-            a = agent.act(p)
-            rec.counts[agent.last_system] += 1
-            nxt = world.step(a)
-            agent.observe(Transition(p, a, nxt))
-            if isinstance(world, HexWorld):
-                rec.emit(world)
-            p = nxt
-            bar.update(ep * budget + rec.frames - start - bar.n)
-        card = outcome_card(p, cfg)
-        for _ in range(hold):
-            rec.emit(world, card)
-        outcomes.append(p.reason.label)
-        bar.set_postfix_str(f"episode {ep + 1}/{cfg.episodes}: {p.reason.label}")
-        bar.update((ep + 1) * budget - bar.n)
+    bar = tqdm(total=title + len(chosen) * budget, desc="record", unit="frame",
+               disable=not progress, leave=False)  # fmt: skip
+    frames = 0
+
+    def emit(img: np.ndarray) -> None:
+        nonlocal frames
+        for sink in sinks:
+            sink(img)
+        frames += 1
+
+    if title:
+        card = title_card(cfg.style, cfg.title, _subtitle(cfg, brains))
+        for _ in range(title):
+            emit(card)
+        bar.update(title)
+    outcomes: list[list[str]] = [[] for _ in brains]
+    for n, cand in enumerate(chosen):
+        played = [play(cfg, a, cand.candidate, r) for a, r in zip(agents, recs, strict=True)]
+        length = max(len(fr) for _, fr in played)
+        cards = [outcome_card_of(out, cfg) for out, _ in played]
+        for t in range(length + hold):
+            imgs = []
+            for (_, fr), lines in zip(played, cards, strict=True):
+                # a panel whose episode has ended holds its last frame under its card
+                f = fr[t] if t < len(fr) else dataclasses.replace(fr[-1], card=lines)
+                imgs.append(render(f, style))
+            emit(imgs[0] if not cfg.compare else
+                 compose(imgs, cfg.style.width, cfg.style.height, cfg.style.background))  # fmt: skip
+            if t % 10 == 0:
+                bar.update(title + n * budget + min(t + 1, budget) - bar.n)
+        for i, (out, _) in enumerate(played):
+            outcomes[i].append(out.reason.label)
+        bar.set_postfix_str(f"episode {n + 1}/{len(chosen)}: {played[0][0].reason.label}")
+        bar.update(title + (n + 1) * budget - bar.n)
     bar.close()
-    return {
-        "frames": rec.frames,
-        "outcomes": outcomes,
-        "shares": (rec.counts / max(1, rec.counts.sum())).tolist(),
+    result: dict[str, Any] = {
+        "frames": frames,
+        "outcomes": outcomes[0],
+        "candidates": [c.candidate for c in chosen],
+        "shares": (recs[0].counts / max(1, recs[0].counts.sum())).tolist(),
     }
+    if cfg.compare:
+        result["panels"] = {b.name: o for b, o in zip(brains, outcomes, strict=True)}
+    return result
+
+
+def outcome_card_of(out: Outcome, cfg: VideoConfig) -> tuple[str, str]:
+    """The card of a played candidate (see :func:`outcome_card`)."""
+    return outcome_card(_Ended(out.reason, out.steps), cfg)
+
+
+@dataclass(frozen=True)
+class _Ended:
+    reason: Termination
+    step: int
+
+
+def _subtitle(cfg: VideoConfig, brains: tuple[Brain, ...]) -> tuple[str, ...]:
+    who = " | ".join(b.name for b in brains)
+    lines = [f"prey brain: {who}" if len(brains) == 1 else f"brains: {who}",
+             f"{cfg.world} world, map {cfg.map}, seed {cfg.seed}"]  # fmt: skip
+    if cfg.reversal:
+        lines.append(f"after the reward reversal ({cfg.reversal_episodes} episodes of learning)")
+    return tuple(lines)
 
 
 def make_video(
     cfg: VideoConfig, out: str | Path | None, gif: str | Path | None = None, frames_dir: str | Path | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:  # fmt: skip
-    """Train or load, then record to an MP4 (``out``), a GIF and/or PNG frames. Checks paths first."""
+    """Train or load, choose the episodes, then record to an MP4 (``out``), a GIF and/or
+    PNG frames. Paths and names are checked first; nothing is written until the episodes
+    are chosen, and a failure leaves no partial file."""
     if out is None and gif is None and frames_dir is None:
         raise ValueError("nothing to write: give an MP4 path, --gif or --frames")
     mp4 = check_output_path(out) if out is not None else None
@@ -249,8 +574,17 @@ def make_video(
             raise ValueError(f"--frames {frames_path} must be a new or empty folder")
         check_output_path(frames_path / "frame_00000.png", (".png",))
         frames_tmp = temporary_sibling(frames_path)
-    WorldConfig(map=cfg.map)  # an unknown map fails here, before any work
-    agent = prepare_agent(cfg, progress)
+    if mp4 is not None and (cfg.style.width % 2 or cfg.style.height % 2):
+        raise ValueError(
+            f"an MP4 needs an even frame size, got {cfg.style.width}x{cfg.style.height}"
+        )
+    cfg.world_config()  # an unknown map fails here, before any work
+    brains = cfg.brains
+    agents = [
+        train_brain(cfg, b.config, progress, desc=f"train {b.name}" if cfg.compare else "train")
+        for b in brains
+    ]
+    chosen = choose(cfg, agents[0], progress)
     fps = video_fps(cfg)
     sinks: list[Any] = []
     writer = VideoWriter(mp4, cfg.style.width, cfg.style.height, fps) if mp4 is not None else None
@@ -265,33 +599,11 @@ def make_video(
         if writer is not None:
             sinks.append(writer.write)
         if gif_path is not None:
-            import cv2
-
-            step = max(1, round(fps / 10))  # ~10 frames per second in slides
-            counter = {"n": 0}
-
-            def to_gif(img: np.ndarray) -> None:
-                if counter["n"] % step == 0:
-                    small = cv2.resize(
-                        img, (img.shape[1] // 2, img.shape[0] // 2), interpolation=cv2.INTER_AREA
-                    )
-                    gif_frames.append(cv2.cvtColor(small, cv2.COLOR_BGR2RGB))
-                counter["n"] += 1
-
-            sinks.append(to_gif)
+            sinks.append(_gif_sink(gif_frames, max(1, round(fps / 10))))  # ~10 fps in slides
         if frames_path is not None:
-            import cv2
-
-            idx = {"n": 0}
-
-            def to_png(img: np.ndarray) -> None:
-                assert frames_tmp is not None
-                if not cv2.imwrite(str(frames_tmp / f"frame_{idx['n']:05d}.png"), img):
-                    raise OSError(f"cannot write frame {idx['n']} into {frames_path}")
-                idx["n"] += 1
-
-            sinks.append(to_png)
-        result = record(cfg, agent, sinks, progress)
+            assert frames_tmp is not None
+            sinks.append(_png_sink(frames_tmp, frames_path))
+        result = record(cfg, agents, sinks, progress, chosen)
     except BaseException:
         if writer is not None:
             writer.abort()
@@ -312,3 +624,32 @@ def make_video(
         result["gif"] = str(gif_path)
     result["fps"] = fps
     return result
+
+
+def _gif_sink(gif_frames: list[np.ndarray], step: int) -> Callable[[np.ndarray], None]:
+    """Every ``step``-th frame at half size, as RGB, into ``gif_frames``."""
+    import cv2
+
+    counter = iter(range(10**12))
+
+    def to_gif(img: np.ndarray) -> None:
+        if next(counter) % step == 0:
+            small = cv2.resize(img, (img.shape[1] // 2, img.shape[0] // 2),
+                               interpolation=cv2.INTER_AREA)  # fmt: skip
+            gif_frames.append(cv2.cvtColor(small, cv2.COLOR_BGR2RGB))
+
+    return to_gif
+
+
+def _png_sink(folder: Path, final: Path) -> Callable[[np.ndarray], None]:
+    """Every frame as ``frame_NNNNN.png`` into ``folder`` (renamed to ``final`` when done)."""
+    import cv2
+
+    counter: Iterator[int] = iter(range(10**12))
+
+    def to_png(img: np.ndarray) -> None:
+        n = next(counter)
+        if not cv2.imwrite(str(folder / f"frame_{n:05d}.png"), img):
+            raise OSError(f"cannot write frame {n} into {final}")
+
+    return to_png

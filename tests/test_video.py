@@ -425,18 +425,18 @@ def test_each_episode_ends_on_its_outcome_card_for_about_1_5_s(
     from scenarios.video import OUTCOME_TEXT, video_fps
 
     cards: list[tuple[str, ...]] = []
-    emit = video_module.Recorder.emit
+    draw = video_module.render
 
-    def spy(self: object, world: object, card: tuple[str, ...] = ()) -> None:
-        cards.append(card)
-        emit(self, world, card)  # type: ignore[arg-type]
+    def spy(frame: Frame, style: RenderStyle) -> np.ndarray:
+        cards.append(frame.card)
+        return draw(frame, style)
 
-    monkeypatch.setattr(video_module.Recorder, "emit", spy)
+    monkeypatch.setattr(video_module, "render", spy)
     cfg = VideoConfig(world="hex", train_episodes=50, episodes=2, max_steps=12,
                       style=RenderStyle(width=160, height=160))  # fmt: skip
     res = make_video(cfg, tmp_path / "v.mp4", progress=False)
     hold = round(1.5 * video_fps(cfg))
-    assert len(cards) == res["frames"] and hold == 6
+    assert len(cards) == res["frames"] and hold == 45
     ends = [i for i in range(len(cards)) if cards[i] and (i + 1 == len(cards) or not cards[i + 1])]
     assert len(ends) == cfg.episodes
     for end, outcome in zip(ends, res["outcomes"], strict=True):

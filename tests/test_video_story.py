@@ -1,0 +1,208 @@
+"""Escape videos for a talk: episodes chosen from a pool, a title card, smooth hex
+motion, comparisons in one synchronised grid, and clear errors before any work."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from robotsim.config import ConfigError
+from robotsim.render import RenderStyle
+from scenarios.video import (
+    TITLE_SECONDS,
+    VideoConfig,
+    choose,
+    frames_per_decision,
+    make_video,
+    play,
+    record,
+    train_brain,
+    video_fps,
+)
+from tests.browser import console_errors, run_page, video_page
+
+SMALL = RenderStyle(width=192, height=160, trail=5)
+
+
+def _cfg(**kw: object) -> VideoConfig:
+    base = {"train_episodes": 300, "max_steps": 12, "style": SMALL, "world": "hex"}
+    return VideoConfig(**{**base, **kw})  # type: ignore[arg-type]
+
+
+def _frames(cfg: VideoConfig) -> tuple[dict, list[np.ndarray]]:  # type: ignore[type-arg]
+    agents = [train_brain(cfg, b.config, progress=False) for b in cfg.brains]
+    images: list[np.ndarray] = []
+    res = record(cfg, agents, [images.append], progress=False)
+    return res, images
+
+
+@pytest.mark.parametrize("world", ["hex", "physics"])
+def test_select_escapes_records_the_first_escapes_of_the_pool_and_replays_them(world: str) -> None:
+    cfg = _cfg(world=world, select="escapes", episodes=2, pool=12)
+    agent = train_brain(cfg, cfg.brains[0].config, progress=False)
+    pool = [play(cfg, agent, k)[0] for k in range(cfg.pool)]
+    escapes = [o.candidate for o in pool if o.reason.escaped][:2]
+    assert escapes, "the test needs a pool with escapes"
+    chosen = choose(cfg, agent, progress=False)
+    assert [o.candidate for o in chosen] == escapes
+    res = record(cfg, agent, [], progress=False, chosen=chosen)
+    # each candidate replays exactly as in the dry run (same brain, same start)
+    assert res["outcomes"] == [pool[k].reason.label for k in escapes]
+    assert all(o.startswith("escaped") for o in res["outcomes"])
+    # and the choice is deterministic for the seed
+    assert [o.candidate for o in choose(cfg, agent, progress=False)] == escapes
+
+
+def test_best_n_takes_the_best_ranked_and_timeouts_select_timeouts() -> None:
+    cfg = _cfg(best=2, pool=15)
+    agent = train_brain(cfg, cfg.brains[0].config, progress=False)
+    pool = [play(cfg, agent, k)[0] for k in range(cfg.pool)]
+    best = sorted(sorted(pool, key=lambda o: o.rank)[:2], key=lambda o: o.candidate)
+    assert [o.candidate for o in choose(cfg, agent, progress=False)] == [o.candidate for o in best]
+    # escapes rank first, the one that began in the most danger before the others
+    ranked = sorted(pool, key=lambda o: o.rank)
+    esc = [o for o in ranked if o.reason.escaped]
+    assert ranked[: len(esc)] == esc
+    assert all(a.start_fear <= b.start_fear for a, b in itertools.pairwise(esc))
+    t = dataclasses.replace(cfg, best=0, select="timeouts", episodes=1)
+    chosen = choose(t, agent, progress=False)
+    if any(not o.reason.escaped for o in pool):
+        assert not chosen[0].reason.escaped
+
+
+def test_a_selection_that_finds_nothing_is_an_error_and_writes_no_file(tmp_path: Path) -> None:
+    cfg = _cfg(pool=1, episodes=1, select="escapes")
+    agent = train_brain(cfg, cfg.brains[0].config, progress=False)
+    first = play(cfg, agent, 0)[0]
+    missing = "timeouts" if first.reason.escaped else "escapes"  # the one candidate is not that
+    bad = dataclasses.replace(cfg, select=missing)
+    out = tmp_path / "v.mp4"
+    word = "no time-out" if missing == "timeouts" else "no escape"
+    with pytest.raises(ValueError, match=f"--select {missing}: {word} among the 1 candidate"):
+        make_video(bad, out, gif=tmp_path / "v.gif", frames_dir=tmp_path / "frames", progress=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # no partial file or folder
+
+
+def test_the_title_card_opens_the_video() -> None:
+    cfg = _cfg(title="Escape by hiding", episodes=1)
+    res, images = _frames(cfg)
+    n = round(TITLE_SECONDS * video_fps(cfg))
+    assert res["frames"] == len(images) > n
+    assert all(np.array_equal(images[0], images[i]) for i in range(n))
+    assert not np.array_equal(images[0], images[n])
+    prey = np.abs(images[0].astype(int) - np.array(SMALL.prey)).sum(axis=2) < 40
+    assert prey.sum() > 30  # the title, in the prey's colour
+    no_title, _ = _frames(dataclasses.replace(cfg, title=""))
+    assert no_title["frames"] == res["frames"] - n
+
+
+def test_hex_motion_is_interpolated_between_tiles() -> None:
+    from robotsim import HexWorld, WorldConfig
+
+    cfg = _cfg(episodes=1, max_steps=10, select="all")
+    assert video_fps(cfg) == 30 and frames_per_decision(cfg) == 8
+    agent = train_brain(cfg, cfg.brains[0].config, progress=False)
+    from scenarios.video import Recorder
+
+    rec = Recorder(cfg, agent, [])
+    out, frames = play(cfg, agent, 0, rec)
+    assert len(frames) == 1 + out.steps * 8
+    grid = HexWorld(WorldConfig(), np.random.default_rng(0)).grid
+    spacing = float(np.sqrt(3.0) * grid.size)  # between neighbouring tile centres
+    xy = np.array([(f.prey.x, f.prey.y) for f in frames])
+    jumps = np.hypot(*np.diff(xy, axis=0).T)
+    assert jumps.max() <= 2 * spacing / 8 * 1.01 + 1e-9  # two tiles a decision, in 8 steps
+    off_centre = np.min(np.hypot(*(xy[:, None, :] - grid.centres[None]).transpose(2, 0, 1)), axis=1)
+    if out.steps and jumps.max() > 0:
+        assert (off_centre > 1e-6).sum() > 0  # frames between tiles
+    # the frame after the last decision sits on the tile the world ended on
+    assert np.allclose(xy[-1], grid.centres[frames[-1].prey_tile])
+
+
+def test_compare_is_a_synchronised_grid_from_the_same_starts() -> None:
+    style = RenderStyle(width=384, height=160, trail=5)
+    # two identical brains: both panels equal in every frame (same starts, same clock)
+    same = _cfg(compare=("mf", "mf"), episodes=2, style=style)
+    res, images = _frames(same)
+    assert images[0].shape == (160, 384, 3)
+    assert all(np.array_equal(im[:, :192], im[:, 192:]) for im in images)
+    # two different brains: each panel plays what that brain plays alone on those starts
+    cmp = _cfg(compare=("mf", "pav,mf,mb"), episodes=2, style=style)
+    res, images = _frames(cmp)
+    assert list(res["panels"]) == ["MF", "Pav + MF + MB"]
+    for name, systems in (("MF", ("mf",)), ("Pav + MF + MB", ("pav", "mf", "mb"))):
+        alone, _ = _frames(_cfg(systems=systems, episodes=2))
+        assert res["panels"][name] == alone["outcomes"], name
+    # four panels: a 2 x 2 grid
+    four = _cfg(compare=("mf", "mb", "pav,mf", "healthy"), episodes=1,
+                style=RenderStyle(width=384, height=320))  # fmt: skip
+    res4, images4 = _frames(four)
+    assert images4[0].shape == (320, 384, 3) and len(res4["panels"]) == 4
+
+
+def test_healthy_and_ocd_after_the_reversal() -> None:
+    cfg = _cfg(compare=("healthy", "ocd"), reversal=True, reversal_episodes=50, episodes=1,
+               style=RenderStyle(width=384, height=160))  # fmt: skip
+    assert cfg.world_config().reward == "reversed"
+    brains = cfg.brains
+    assert [b.config.arbitrator.kappa_modb_pos for b in brains] == [1.0, 10.0]
+    res, _ = _frames(cfg)
+    assert len(res["panels"]) == 2
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        ({"compare": ("mf", "pav,xx")}, "'pav,xx' is not a brain"),
+        ({"compare": ("mf", "happy")}, "'happy' is not a brain"),
+        ({"compare": ("mf",)}, "takes 2 to 4 brains, got 1"),
+        ({"compare": ("mf", "mb", "pav", "healthy", "ocd")}, "takes 2 to 4 brains, got 5"),
+        ({"select": "some"}, "select"),
+        ({"pool": 2, "episodes": 3}, "pool"),
+    ],
+)
+def test_bad_video_input_is_an_error_before_any_work(kw: dict, message: str) -> None:  # type: ignore[type-arg]
+    with pytest.raises(ConfigError, match=message):
+        _cfg(**kw)
+
+
+def test_cli_errors_name_the_flag_and_write_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from scenarios.cli import main
+
+    out = tmp_path / "v.mp4"
+    for argv, message in (
+        (["--compare", "mf", "nope"], "'nope' is not a brain"),
+        (["--compare", "mf", "mb", "pav", "ocd", "healthy"], "2 to 4 brains, got 5"),
+        (["--best", "2", "--episodes", "3"], "not both"),
+        (["--style", str(tmp_path / "s.toml")], "robot_scale"),
+    ):
+        (tmp_path / "s.toml").write_text("robot_scale = 40.0\n")
+        assert main(["video", *argv, "--out", str(out)]) == 2
+        assert message in capsys.readouterr().err
+        assert not out.exists()
+
+
+@pytest.fixture(scope="module")
+def comparison_clip(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:  # type: ignore[type-arg]
+    folder = tmp_path_factory.mktemp("compare")
+    cfg = VideoConfig(compare=("mf", "pav,mf,mb"), train_episodes=300, episodes=1, max_steps=8,
+                      title="What the planner adds", style=RenderStyle(width=640, height=360))  # fmt: skip
+    return folder / "compare.mp4", make_video(cfg, folder / "compare.mp4", progress=False)
+
+
+def test_the_comparison_clip_plays_in_headless_chromium(
+    comparison_clip: tuple[Path, dict],  # type: ignore[type-arg]
+) -> None:
+    path, res = comparison_clip
+    report, log = run_page(video_page(path.parent, path.name))
+    assert "error" not in report, report
+    assert report["width"] == 640 and report["height"] == 360
+    assert report["duration"] == pytest.approx(res["frames"] / res["fps"], abs=0.1)
+    assert report["ready"] >= 2 and report["brightness"] > 20
+    assert report["errors"] == [] and console_errors(log) == []
