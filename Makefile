@@ -36,10 +36,13 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy
 
-# The video and report tests open pages in headless Chromium (Debian's package).
+# The video and report tests open pages in headless Chromium, the live viewer's test
+# runs it under Xvfb (Debian's packages).
 browser:
 	@command -v chromium >/dev/null 2>&1 || { echo "installing chromium (for the browser tests)"; \
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; }
+	@command -v Xvfb >/dev/null 2>&1 || { echo "installing xvfb (for the live viewer's test)"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq xvfb >/dev/null; }
 
 test: lint browser
 	$(BIN)/python -m pytest

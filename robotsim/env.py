@@ -123,10 +123,12 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
     * ``observation``: ``"discrete"`` (default), ``"pose"`` or ``"vector"`` (physics only).
     * ``map``: built-in map name or TOML path (shortcut for ``world.map``).
     * ``world``: a :class:`~robotsim.hexworld.WorldConfig`.
-    * ``render_mode``: ``None`` or ``"rgb_array"``.
+    * ``render_mode``: ``None``, ``"rgb_array"`` (``render()`` returns the frame) or
+      ``"human"`` (every ``reset`` and ``step`` draws it, with the HUD, in a window:
+      :class:`robotsim.viewer.Viewer`, which needs pygame and a display).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 8}  # noqa: RUF012
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 8}  # noqa: RUF012
 
     def __init__(
         self,
@@ -159,7 +161,9 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         if hold_time is not None and action != "wheels":
             raise ConfigError("hold_time applies to action='wheels' only")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"unknown render_mode {render_mode!r}; use None or 'rgb_array'")
+            raise ValueError(
+                f"unknown render_mode {render_mode!r}; use None, 'rgb_array' or 'human'"
+            )
         if world is not None and not isinstance(world, WorldConfig):
             if not isinstance(world, Mapping):
                 raise ValueError(
@@ -245,6 +249,8 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
                 self._world = build_world(self.world_config, self.np_random)
         self._world.rng = self.np_random
         percept = self._world.reset(start)
+        if self.render_mode == "human":
+            self.render()
         return self._obs(percept), self._info(percept)
 
     def step(self, action: Any) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
@@ -265,6 +271,8 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
             percept = self._world.step_wheels(float(a[0]), float(a[1]), self.hold_ticks)
         else:
             percept = self._world.step(action)
+        if self.render_mode == "human":
+            self.render()
         return (
             self._obs(percept),
             float(percept.reward),
@@ -274,13 +282,41 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         )
 
     def render(self) -> np.ndarray | None:
-        """The current frame as an RGB ``uint8`` array with ``render_mode="rgb_array"``
-        (``None`` otherwise or before ``reset``)."""
+        """The current frame as an RGB ``uint8`` array with ``render_mode="rgb_array"``;
+        with ``"human"`` it is drawn in the window instead (``None``; also before ``reset``)."""
         if self.render_mode is None or self._world is None:
+            return None
+        if self.render_mode == "human":
+            from robotsim.render import frame_of, render
+
+            if self._renderer is None:
+                from robotsim.render import RenderStyle
+                from robotsim.viewer import Viewer
+
+                style = RenderStyle(width=640, height=640, trail=0)
+                viewer = Viewer(style.width, style.height, self.metadata["render_fps"],
+                                title=f"robotsim: {self.backend} world, map {self.world_config.map}")  # fmt: skip
+                self._renderer = (viewer, style)
+            viewer, style = self._renderer
+            label = f"{self.backend} world, map {self.world_config.map}"
+            if not viewer.show(render(frame_of(self._world, label=label), style)):
+                self.close()  # the window was closed: stop drawing, keep stepping
+                self.render_mode = None
             return None
         from robotsim.render import render_rgb
 
         return render_rgb(self._world)
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None  # a window does not travel; a copy opens its own
+        return state
+
+    def close(self) -> None:
+        """Close the window of ``render_mode="human"`` (if open)."""
+        if self._renderer is not None:
+            self._renderer[0].close()
+            self._renderer = None
 
     # -- helpers -----------------------------------------------------------------------------
     @property

@@ -272,11 +272,12 @@ def _cmd_depth(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_video(args: argparse.Namespace) -> int:
+def _video_config(args: argparse.Namespace) -> Any:
+    """The VideoConfig of ``robotsim video`` or ``view``'s flags."""
     import dataclasses
 
     from robotsim.render import RenderStyle
-    from scenarios.video import VideoConfig, make_video
+    from scenarios.video import VideoConfig
 
     style = RenderStyle.load(args.style) if args.style else RenderStyle()
     if args.size:
@@ -306,6 +307,21 @@ def _cmd_video(args: argparse.Namespace) -> int:
         reversal_episodes=args.reversal_episodes,
         style=style,
     )
+    return cfg
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from scenarios.video import view
+
+    res = view(_video_config(args), speed=args.speed)
+    print(f"{res['frames']} frames shown" + (" (quit)" if res.get("quit") else ""))
+    return 0
+
+
+def _cmd_video(args: argparse.Namespace) -> int:
+    from scenarios.video import make_video
+
+    cfg = _video_config(args)
     res = make_video(cfg, args.out, gif=args.gif, frames_dir=args.frames)
     where = ", ".join(str(res[k]) for k in ("mp4", "gif") if k in res)
     said = (
@@ -553,6 +569,9 @@ EXAMPLES: dict[str, str] = {
     "robotsim video --arbitrator reliability --systems mf,mb --out lee.mp4   # P_MB in the HUD\n"
     "robotsim example-config style > style.toml   # every style key, its default and meaning\n"
     "robotsim video --style style.toml --size 1920x1080 --out talk.mp4",
+    "view": "robotsim view --world physics --select escapes   # space pauses, right steps, +/- speed\n"
+    "robotsim view --compare healthy ocd --reversal --size 1280x720 --speed 2\n"
+    "xvfb-run robotsim view --episodes 1   # on a server without a display",
     "paper": "robotsim paper --out results/paper          # the whole reproduction (make paper)\n"
     "robotsim paper --quick --out results/quick    # a smoke run, not the paper's scale\n"
     "robotsim paper --only fig4,table1 --out results/paper",
@@ -592,6 +611,57 @@ def _subparsers(
                 nested = _subparsers(sub, f"{full} ")
                 found.update(nested or {full: sub})
     return found
+
+
+def _video_flags(p_vid: argparse.ArgumentParser) -> None:
+    """The flags ``robotsim video`` and ``robotsim view`` share."""
+    p_vid.add_argument("--world", choices=["hex", "physics"], default="physics",
+                       help="the hex grid of the paper or the pymunk robots")  # fmt: skip
+    p_vid.add_argument("--systems", default="pav,mf,mb", help="comma-separated subset of pav,mf,mb")
+    p_vid.add_argument("--arbitrator", choices=["paper", "reliability"], default="paper",
+                       help="the paper's arbitrator (Eq. 5) or the reliability-based one "
+                       "(Lee et al. 2014; the HUD shows P_MB, chi_MB, chi_MF)")  # fmt: skip
+    p_vid.add_argument("--map", default="paper", help="built-in map name or map TOML path")
+    p_vid.add_argument(
+        "--train-episodes",
+        type=_int_in(0, 10**7),
+        default=3000,
+        help="hex-grid learning before recording",
+    )
+    p_vid.add_argument(
+        "--tables", help="load learned tables (tables.npz from robotsim train) instead"
+    )
+    p_vid.add_argument("--episodes", type=_int_in(1, 1000), default=None,
+                       help="episodes to record (default 3)")  # fmt: skip
+    p_vid.add_argument("--select", choices=["all", "escapes", "timeouts"], default="all",
+                       help="record only escapes or only time-outs of a pool of candidate "
+                       "episodes (deterministic for a seed)")  # fmt: skip
+    p_vid.add_argument("--best", type=_int_in(0, 1000), default=0,
+                       help="record the N best candidates instead of the first N: escapes that "
+                       "began in the most danger first (quickest among equals), then the "
+                       "time-outs with the least fear")  # fmt: skip
+    p_vid.add_argument("--pool", type=_int_in(0, 100_000), default=0,
+                       help="candidate episodes to choose from (0: max(20, 5 x episodes))")  # fmt: skip
+    p_vid.add_argument("--title", help="a title card for the first 2.5 s")
+    p_vid.add_argument("--compare", nargs="+", metavar="BRAIN",
+                       help="2 to 4 brains side by side from the same starts, at 1920x1080: "
+                       "subsets such as mf or pav,mf,mb, or healthy / ocd (Fig. 8's prey)")  # fmt: skip
+    p_vid.add_argument("--reversal", action="store_true",
+                       help="Fig. 8's reward reversal: learn, reverse the reward's sign, learn "
+                       "--reversal-episodes more, record reversed episodes")  # fmt: skip
+    p_vid.add_argument("--reversal-episodes", type=_int_in(0, 10**6), default=200,
+                       help="learning after the reversal, before recording")  # fmt: skip
+    p_vid.add_argument(
+        "--max-steps", type=_int_in(1, 10**5), default=60, help="decisions per recorded episode"
+    )
+    p_vid.add_argument("--seed", type=_SEED, default=0, help="seed of training and of the episodes")
+    p_vid.add_argument(
+        "--fps", type=_float_in(0.0, 240.0), default=0.0,
+        help="0 = real time (physics) / 30 (hex, 4 decisions a second, interpolated)",
+    )  # fmt: skip
+    p_vid.add_argument("--size", help="frame size WxH, e.g. 1280x720 (default 640x640; "
+                       "1920x1080 with --compare)")  # fmt: skip
+    p_vid.add_argument("--style", help="RenderStyle TOML file")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -709,57 +779,23 @@ def build_parser() -> argparse.ArgumentParser:
     p_depth.set_defaults(func=_cmd_depth)
 
     p_vid = sub.add_parser("video", help="record an escape video (MP4, GIF or PNG frames)")
-    p_vid.add_argument("--world", choices=["hex", "physics"], default="physics",
-                       help="the hex grid of the paper or the pymunk robots")  # fmt: skip
-    p_vid.add_argument("--systems", default="pav,mf,mb", help="comma-separated subset of pav,mf,mb")
-    p_vid.add_argument("--arbitrator", choices=["paper", "reliability"], default="paper",
-                       help="the paper's arbitrator (Eq. 5) or the reliability-based one "
-                       "(Lee et al. 2014; the HUD shows P_MB, chi_MB, chi_MF)")  # fmt: skip
-    p_vid.add_argument("--map", default="paper", help="built-in map name or map TOML path")
-    p_vid.add_argument(
-        "--train-episodes",
-        type=_int_in(0, 10**7),
-        default=3000,
-        help="hex-grid learning before recording",
-    )
-    p_vid.add_argument(
-        "--tables", help="load learned tables (tables.npz from robotsim train) instead"
-    )
-    p_vid.add_argument("--episodes", type=_int_in(1, 1000), default=None,
-                       help="episodes to record (default 3)")  # fmt: skip
-    p_vid.add_argument("--select", choices=["all", "escapes", "timeouts"], default="all",
-                       help="record only escapes or only time-outs of a pool of candidate "
-                       "episodes (deterministic for a seed)")  # fmt: skip
-    p_vid.add_argument("--best", type=_int_in(0, 1000), default=0,
-                       help="record the N best candidates instead of the first N: escapes that "
-                       "began in the most danger first (quickest among equals), then the "
-                       "time-outs with the least fear")  # fmt: skip
-    p_vid.add_argument("--pool", type=_int_in(0, 100_000), default=0,
-                       help="candidate episodes to choose from (0: max(20, 5 x episodes))")  # fmt: skip
-    p_vid.add_argument("--title", help="a title card for the first 2.5 s")
-    p_vid.add_argument("--compare", nargs="+", metavar="BRAIN",
-                       help="2 to 4 brains side by side from the same starts, at 1920x1080: "
-                       "subsets such as mf or pav,mf,mb, or healthy / ocd (Fig. 8's prey)")  # fmt: skip
-    p_vid.add_argument("--reversal", action="store_true",
-                       help="Fig. 8's reward reversal: learn, reverse the reward's sign, learn "
-                       "--reversal-episodes more, record reversed episodes")  # fmt: skip
-    p_vid.add_argument("--reversal-episodes", type=_int_in(0, 10**6), default=200,
-                       help="learning after the reversal, before recording")  # fmt: skip
-    p_vid.add_argument(
-        "--max-steps", type=_int_in(1, 10**5), default=60, help="decisions per recorded episode"
-    )
-    p_vid.add_argument("--seed", type=_SEED, default=0, help="seed of training and of the episodes")
-    p_vid.add_argument(
-        "--fps", type=_float_in(0.0, 240.0), default=0.0,
-        help="0 = real time (physics) / 30 (hex, 4 decisions a second, interpolated)",
-    )  # fmt: skip
-    p_vid.add_argument("--size", help="frame size WxH, e.g. 1280x720 (default 640x640; "
-                       "1920x1080 with --compare)")  # fmt: skip
-    p_vid.add_argument("--style", help="RenderStyle TOML file")
+    _video_flags(p_vid)
     p_vid.add_argument("--out", help="MP4 file to write")
     p_vid.add_argument("--gif", help="also write a GIF (half size, ~10 fps) for slides")
     p_vid.add_argument("--frames", help="also write every frame as PNG into this folder")
     p_vid.set_defaults(func=_cmd_video)
+
+    p_view = sub.add_parser(
+        "view",
+        help="play the escape video's frames live in a window (pygame; space pauses)",
+        description="The frames of robotsim video, live in a window: space pauses and "
+        "resumes, right arrow (or .) steps a frame, + and - double or halve the speed, q "
+        "or Esc quits. Needs pygame (pip install 'robotsim[view]') and a display.",
+    )
+    _video_flags(p_view)
+    p_view.add_argument("--speed", type=_float_in(1 / 16, 64.0), default=1.0,
+                        help="playback speed to start at (1 = real time; + and - change it)")  # fmt: skip
+    p_view.set_defaults(func=_cmd_view)
 
     p_paper = sub.add_parser(
         "paper",

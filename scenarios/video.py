@@ -76,7 +76,7 @@ class Brain:
 
 def parse_brain(name: str, arbitrator: str = "paper") -> Brain:
     """A brain from a comparison's name: ``healthy``, ``ocd`` or a comma-separated subset
-    of ``pav,mf,mb``; anything else is a :class:`ConfigError` naming it."""
+    of ``pav,mf,mb``; anything else is a :class:`~robotsim.config.ConfigError` naming it."""
     key = name.strip().lower()
     if key in NAMED_BRAINS:
         named, kappa = NAMED_BRAINS[key]
@@ -653,3 +653,34 @@ def _png_sink(folder: Path, final: Path) -> Callable[[np.ndarray], None]:
             raise OSError(f"cannot write frame {n} into {final}")
 
     return to_png
+
+
+class _Quit(Exception):
+    """The viewer's window was closed."""
+
+
+def view(cfg: VideoConfig, speed: float = 1.0, progress: bool = True) -> dict[str, Any]:
+    """Train or load, choose the episodes and play them in a window (the frames of
+    :func:`make_video`), with pause, step and speed keys (:class:`robotsim.viewer.Viewer`)."""
+    from robotsim.viewer import Viewer
+
+    cfg.world_config()  # an unknown map fails here, before any work
+    viewer = Viewer(cfg.style.width, cfg.style.height, video_fps(cfg), speed=speed,
+                    title=cfg.title or "robotsim view")  # fmt: skip
+    try:
+        viewer.show(title_card(cfg.style, "training the prey ...", _subtitle(cfg, cfg.brains)))
+        agents = [train_brain(cfg, b.config, progress) for b in cfg.brains]
+        chosen = choose(cfg, agents[0], progress)
+
+        def show(img: np.ndarray) -> None:
+            if not viewer.show(img):
+                raise _Quit
+
+        try:
+            result = record(cfg, agents, [show], progress, chosen)
+        except _Quit:
+            return {"frames": viewer.frames, "quit": True, "fps": video_fps(cfg)}
+    finally:
+        viewer.close()
+    result["fps"] = video_fps(cfg)
+    return result

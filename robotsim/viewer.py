@@ -1,0 +1,150 @@
+"""A live window for the frames the videos are made of (pygame, an optional extra).
+
+:class:`Viewer` shows BGR frames at a frame rate, with keys to control playback:
+
+===============  ===========================================================
+``space``        pause / resume
+``right`` ``.``  one frame forward (while paused)
+``+`` ``up``     twice as fast (up to 64x)
+``-`` ``down``   half as fast (down to 1/16x)
+``q`` ``esc``    quit (so does closing the window)
+===============  ===========================================================
+
+It needs ``pygame`` (``pip install 'robotsim[view]'``) and a display (``DISPLAY``
+on X11; a test runs it under Xvfb). The Gymnasium env's ``render_mode="human"``
+and ``robotsim view`` draw through it.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from typing import Any
+
+import numpy as np
+
+#: Slowest and fastest playback, as multiples of the frame rate.
+MIN_SPEED, MAX_SPEED = 1.0 / 16.0, 64.0
+
+
+class ViewerError(RuntimeError):
+    """The live viewer cannot open: pygame is missing or there is no display."""
+
+
+def _pygame() -> Any:
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+    try:
+        import pygame
+    except ImportError:
+        raise ViewerError(
+            "the live viewer needs pygame: pip install 'robotsim[view]' (or pip install pygame)"
+        ) from None
+    return pygame
+
+
+class Viewer:
+    """A window showing BGR frames at ``fps`` x ``speed``, with pause, step and speed keys.
+
+    :meth:`show` draws a frame and waits until it is due (or, while paused, until a
+    key steps or resumes); it returns ``False`` once the user quits.
+    """
+
+    def __init__(self, width: int, height: int, fps: float = 30.0, title: str = "robotsim",
+                 speed: float = 1.0) -> None:  # fmt: skip
+        if not (np.isfinite(fps) and fps > 0):
+            raise ValueError(f"fps must be a positive number, got {fps!r}")
+        if not (np.isfinite(speed) and MIN_SPEED <= speed <= MAX_SPEED):
+            raise ValueError(f"speed must be within {MIN_SPEED:g}..{MAX_SPEED:g}, got {speed!r}")
+        pg = self._pg = _pygame()
+        if os.environ.get("SDL_VIDEODRIVER") not in ("dummy", "offscreen") and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+        ):
+            raise ViewerError(
+                "the live viewer needs a display: DISPLAY is not set (on a server, run it "
+                "under Xvfb: xvfb-run robotsim view ...; or record a video instead)"
+            )
+        try:
+            pg.display.init()
+            self.screen = pg.display.set_mode((width, height))
+        except pg.error as exc:
+            raise ViewerError(f"the live viewer cannot open a window: {exc}") from None
+        pg.display.set_caption(title)
+        self.width, self.height, self.fps, self.speed = width, height, fps, speed
+        self.title = title
+        self.paused = False
+        self.quit = False
+        self.frames = 0
+        self._due = time.perf_counter()
+
+    # -- keys ------------------------------------------------------------------------------
+    def _handle(self, event: Any) -> bool:
+        """Apply one event; whether it asks for the next frame (a step while paused)."""
+        pg = self._pg
+        if event.type == pg.QUIT:
+            self.quit = True
+        elif event.type == pg.KEYDOWN:
+            key = event.key
+            if key in (pg.K_q, pg.K_ESCAPE):
+                self.quit = True
+            elif key == pg.K_SPACE:
+                self.paused = not self.paused
+                self._due = time.perf_counter()
+            elif key in (pg.K_RIGHT, pg.K_PERIOD):
+                return True
+            elif key in (pg.K_PLUS, pg.K_EQUALS, pg.K_KP_PLUS, pg.K_UP):
+                self.speed = min(MAX_SPEED, self.speed * 2)
+            elif key in (pg.K_MINUS, pg.K_KP_MINUS, pg.K_DOWN):
+                self.speed = max(MIN_SPEED, self.speed / 2)
+        return False
+
+    def _caption(self) -> None:
+        state = "paused (space: resume, right: step)" if self.paused else f"{self.speed:g}x"
+        self._pg.display.set_caption(f"{self.title}  [{state}]  frame {self.frames}")
+
+    def show(self, bgr: np.ndarray) -> bool:
+        """Draw one BGR ``uint8`` frame of the window's size and wait until the next is
+        due; ``False`` when the user has quit (the frame is then not drawn)."""
+        if bgr.shape != (self.height, self.width, 3) or bgr.dtype != np.uint8:
+            raise ValueError(
+                f"frame must be uint8 of shape ({self.height}, {self.width}, 3), got "
+                f"{bgr.dtype} {bgr.shape}"
+            )
+        pg = self._pg
+        stepped = False
+        for event in pg.event.get():
+            stepped |= self._handle(event)
+        while self.paused and not stepped and not self.quit:  # wait for a key
+            self._caption()
+            stepped = self._handle(pg.event.wait(100))
+        if self.quit:
+            return False
+        # pygame surfaces are indexed (x, y); the frame is (y, x) and BGR
+        surface = pg.surfarray.make_surface(np.ascontiguousarray(bgr[:, :, ::-1].swapaxes(0, 1)))
+        self.screen.blit(surface, (0, 0))
+        pg.display.flip()
+        self.frames += 1
+        if self.frames % 15 == 1:
+            self._caption()
+        if not self.paused:
+            self._due += 1.0 / (self.fps * self.speed)
+            now = time.perf_counter()
+            if self._due > now:
+                time.sleep(self._due - now)
+            else:
+                self._due = now  # behind: do not rush to catch up
+        return True
+
+    def read_back(self) -> np.ndarray:
+        """What the window shows now, as a BGR ``uint8`` array (for tests)."""
+        rgb = self._pg.surfarray.array3d(self._pg.display.get_surface())
+        return np.ascontiguousarray(rgb.swapaxes(0, 1)[:, :, ::-1])
+
+    def close(self) -> None:
+        """Close the window."""
+        self._pg.display.quit()
+
+    def __enter__(self) -> Viewer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
