@@ -10,7 +10,15 @@ from gymnasium.utils.env_checker import check_env
 import robotsim
 
 
-def test_registered_and_checked() -> None:
+@pytest.fixture
+def no_window(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Gymnasium's checker also makes the env with every declared render mode, "human"
+    included, whose window needs a display: SDL's dummy driver stands in for one (the
+    window itself is tested under Xvfb in test_viewer.py)."""
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+
+
+def test_registered_and_checked(no_window: None) -> None:
     env = gym.make(robotsim.ENV_ID)
     check_env(env.unwrapped)
     assert env.action_space == gym.spaces.Discrete(9)
@@ -18,7 +26,7 @@ def test_registered_and_checked() -> None:
     assert env.spec is not None and env.spec.max_episode_steps == 200
 
 
-def test_checked_with_rendering() -> None:
+def test_checked_with_rendering(no_window: None) -> None:
     env = gym.make(robotsim.ENV_ID, render_mode="rgb_array", map="forest")
     check_env(env.unwrapped)
     env.reset(seed=0)
