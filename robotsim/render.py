@@ -617,7 +617,9 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
     _robot(img, lay, grid, frame.predator, style, predator=True)
     _robot(img, lay, grid, frame.prey, style, predator=False)
     if frame.card:
-        _card(img, lay, frame.card, style)
+        robots = tuple((*_px(lay, grid, r.x, r.y), 2 * robot_radius(lay, grid, r, style))
+                       for r in (frame.prey, frame.predator))  # fmt: skip
+        _card(img, lay, frame.card, style, robots)
     if style.hud and lay.boxes:
         _hud(img, lay, frame, style)
     return img
@@ -731,22 +733,34 @@ def _clip(v: float, limit: float = 999.99) -> float:
     return max(-limit, min(limit, v)) if math.isfinite(v) else 0.0
 
 
-def _card(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: RenderStyle) -> None:
-    """An outcome card: the lines centred on a dark box over the map's centre, the first
-    larger; the box is sized to the text and kept inside the map."""
+def _card(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: RenderStyle,
+          avoid: tuple[tuple[int, int, int], ...] = ()) -> None:  # fmt: skip
+    """An outcome card: the lines centred on a dark box over the map, the first larger;
+    the box is sized to the text, kept inside the map and placed where it covers none of
+    the ``avoid`` circles (the robots: x, y, radius in px) if it can: the map's centre,
+    else higher or lower."""
     font = cv2.FONT_HERSHEY_SIMPLEX
-    scales = [style.font_scale * 2.0] + [style.font_scale * 1.3] * (len(lines) - 1)
+    base = style.font_scale * max(1.0, style.height / 540)
+    scales = [base * 2.0] + [base * 1.3] * (len(lines) - 1)
     sizes = [cv2.getTextSize(t, font, sc, 2)[0] for t, sc in zip(lines, scales, strict=True)]
     fit = min(1.0, 0.9 * lay.map_size / (max(w for w, _ in sizes) + 40))  # long lines shrink
     scales = [sc * fit for sc in scales]
     sizes = [(round(w * fit), round(h * fit)) for w, h in sizes]
-    gap = round(14 * fit * style.font_scale / 0.5)
-    width = max(w for w, _ in sizes) + 2 * gap
-    height = sum(h for _, h in sizes) + gap * (len(lines) + 1)
-    cx, cy = lay.map_x + lay.map_size // 2, lay.map_y + lay.map_size // 2
-    x0, y0 = max(lay.map_x, cx - width // 2), max(lay.map_y, cy - height // 2)
+    gap = round(14 * fit * base / 0.5)
+    width = min(lay.map_size, max(w for w, _ in sizes) + 2 * gap)
+    height = min(lay.map_size, sum(h for _, h in sizes) + gap * (len(lines) + 1))
+    cx = lay.map_x + lay.map_size // 2
+    x0 = max(lay.map_x, cx - width // 2)
     x1 = min(lay.map_x + lay.map_size, x0 + width)
-    y1 = min(lay.map_y + lay.map_size, y0 + height)
+
+    def covered(y0: int) -> int:  # how many robots the box at y0 would cover
+        return sum(x0 - r <= x <= x1 + r and y0 - r <= y <= y0 + height + r for x, y, r in avoid)
+
+    top, bottom = lay.map_y, lay.map_y + lay.map_size - height
+    places = [lay.map_y + (lay.map_size - height) // 2]  # the centre, then up or down
+    places += [round(top + (bottom - top) * f) for f in (0.25, 0.75, 0.08, 0.92)]
+    y0 = min(places, key=covered)  # the first place with the fewest robots under it
+    y1 = y0 + height
     roi = img[y0:y1, x0:x1]
     roi[:] = (roi * 0.25 + np.array(style.background) * 0.75).astype(np.uint8)
     cv2.rectangle(img, (x0, y0), (x1 - 1, y1 - 1), style.prey, 2)

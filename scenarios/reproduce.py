@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import platform
@@ -265,7 +266,7 @@ def analyse_all(
 
 def _sample_video(out: Path, quick: bool, progress: bool) -> str | None:
     from robotsim.video import is_valid_video
-    from scenarios.video import VideoConfig, make_video
+    from scenarios.video import NoEpisodeFound, VideoConfig, make_video
 
     target = out / "escape.mp4"
     if target.exists():
@@ -276,8 +277,12 @@ def _sample_video(out: Path, quick: bool, progress: bool) -> str | None:
         train_episodes=500 if quick else 3000,
         episodes=1 if quick else 2,
         max_steps=40 if quick else 60,
+        select="escapes",
     )
-    make_video(cfg, target, progress=progress)
+    try:
+        make_video(cfg, target, progress=progress)
+    except NoEpisodeFound:  # (a quick run's prey may not escape yet) show what it does
+        make_video(dataclasses.replace(cfg, select="all"), target, progress=progress)
     return target.name
 
 

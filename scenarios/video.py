@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import math
 import os
 import shutil
@@ -202,6 +203,10 @@ class VideoConfig:
                                escape_distance=REVERSAL_ESCAPE,
                                start_max_distance=REVERSAL_ESCAPE)  # fmt: skip
         return WorldConfig(map=self.map, max_steps=self.max_steps)
+
+
+class NoEpisodeFound(ValueError):
+    """``select`` found no episode of its kind among the candidates."""
 
 
 class Recorder:
@@ -438,7 +443,7 @@ def choose(cfg: VideoConfig, agent: Agent, progress: bool = True) -> list[Outcom
     bar.close()
     if not found:
         what = {"escapes": "no escape", "timeouts": "no time-out", "all": "no episode"}[cfg.select]
-        raise ValueError(
+        raise NoEpisodeFound(
             f"--select {cfg.select}: {what} among the {cfg.candidates} candidate episodes "
             f"(seed {cfg.seed}); try a larger --pool, more --train-episodes or another --seed"
         )
@@ -453,12 +458,19 @@ def choose(cfg: VideoConfig, agent: Agent, progress: bool = True) -> list[Outcom
 def compose(panels: list[np.ndarray], width: int, height: int, background: tuple[int, int, int]) -> np.ndarray:
     """Two to four panel images in one frame: side by side for two, 2 x 2 for three or four."""
     cols, rows = (2, 1) if len(panels) <= 2 else (2, 2)
-    img = np.empty((height, width, 3), np.uint8)
-    img[:] = background
+    img = _blank(width, height, background).copy()  # a copy: filling 6 MB is ~15x slower
     pw, ph = width // cols, height // rows
     for i, p in enumerate(panels):
         x, y = (i % cols) * pw, (i // cols) * ph
         img[y : y + p.shape[0], x : x + p.shape[1]] = p
+    return img
+
+
+@functools.lru_cache(maxsize=4)
+def _blank(width: int, height: int, background: tuple[int, int, int]) -> np.ndarray:
+    img = np.empty((height, width, 3), np.uint8)
+    img[:] = background
+    img.setflags(write=False)
     return img
 
 

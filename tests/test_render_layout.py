@@ -167,3 +167,24 @@ def test_style_keys_out_of_range_are_named() -> None:
         RenderStyle.load({"robot_scale": 9.0})
     with pytest.raises(ConfigError, match="font_scale"):
         RenderStyle.load({"font_scale": float("nan")})
+
+
+def test_the_outcome_card_leaves_the_robots_visible() -> None:
+    from robotsim.render import _px
+
+    world = HexWorld(WorldConfig(), np.random.default_rng(0))
+    world.reset()
+    style = RenderStyle(width=640, height=640)
+    side = world.grid.side
+    card = ("time-out: still within reach", "after 15.0 s (30 decisions)")
+    for y in (0.5, 0.3, 0.7):  # robots at the map's centre, above it, below it
+        f = frame_of(world, label="x")
+        f = Frame(**{**f.__dict__, "prey": Robot(side * 0.45, side * y),
+                     "predator": Robot(side * 0.55, side * y)})  # fmt: skip
+        plain = render(f, style)
+        shown = render(Frame(**{**f.__dict__, "card": card}), style)
+        lay = layout(style, "x", False)
+        assert np.any(plain != shown)  # the card is drawn
+        for r in (f.prey, f.predator):
+            x, yy = _px(lay, f.grid, r.x, r.y)
+            assert np.array_equal(plain[yy, x], shown[yy, x]), (y, r)  # not under the card
