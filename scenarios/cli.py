@@ -283,8 +283,12 @@ def _video_config(args: argparse.Namespace) -> Any:
     if args.size:
         w, h = _frame_size(args.size)
         style = dataclasses.replace(style, width=w, height=h)
-    elif args.compare and not args.style:  # a comparison grid is for a talk: 1080p
-        style = dataclasses.replace(style, width=1920, height=1080)
+    elif args.compare:  # a comparison grid is for a talk: 1080p, unless the style sizes it
+        from robotsim.config import load_toml
+
+        given = load_toml(args.style, "style file") if args.style else {}
+        if "width" not in given and "height" not in given:
+            style = dataclasses.replace(style, width=1920, height=1080)
     if args.best and args.episodes is not None:
         raise ValueError("give --episodes N (the first N chosen) or --best N, not both")
     cfg = VideoConfig(

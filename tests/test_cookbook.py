@@ -16,7 +16,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: Appended to the commands that start with these words, to keep the test small.
 SMALL = {
-    "robotsim video": "--train-episodes 30 --episodes 1 --max-steps 6 --size 320x180",
+    # (--select all: a prey of 30 episodes may find no escape in a 6-decision episode)
+    "robotsim video": "--train-episodes 30 --episodes 1 --max-steps 6 --size 320x180 --select all",
     "robotsim train": "--episodes 30",
     "robotsim robustness": "--config {tmp}/tiny_robustness.toml",
     "python examples/ppo_physics.py": "--steps 256 --eval-episodes 2 --episode-seconds 6 "
@@ -76,6 +77,7 @@ def test_video_recipe(tmp_path: Path) -> None:
     assert "wrote results/talk/escape.mp4" in printed
     assert (tmp_path / "results/talk/escape.mp4").stat().st_size > 1000
     assert (tmp_path / "results/talk/escape.gif").stat().st_size > 1000
+    assert "wrote results/talk/planner.mp4" in printed and "MF:" in printed
 
 
 def test_robustness_recipe(tmp_path: Path) -> None:

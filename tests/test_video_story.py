@@ -206,3 +206,22 @@ def test_the_comparison_clip_plays_in_headless_chromium(
     assert report["duration"] == pytest.approx(res["frames"] / res["fps"], abs=0.1)
     assert report["ready"] >= 2 and report["brightness"] > 20
     assert report["errors"] == [] and console_errors(log) == []
+
+
+def test_a_comparison_is_1920x1080_unless_sized(tmp_path: Path) -> None:
+    from scenarios.cli import _video_config, build_parser
+
+    def cfg(*argv: str) -> VideoConfig:
+        return _video_config(build_parser().parse_args(["video", *argv, "--out", "x.mp4"]))
+
+    assert (
+        cfg("--compare", "mf", "mb").style.width,
+        cfg("--compare", "mf", "mb").style.height,
+    ) == (1920, 1080)
+    assert cfg().style.width == 640  # one brain: the style's default
+    assert cfg("--compare", "mf", "mb", "--size", "1280x720").style.height == 720
+    (tmp_path / "s.toml").write_text("width = 800\nheight = 600\nfont_scale = 0.7\n")
+    sized = cfg("--compare", "mf", "mb", "--style", str(tmp_path / "s.toml")).style
+    assert (sized.width, sized.height, sized.font_scale) == (800, 600, 0.7)
+    (tmp_path / "t.toml").write_text("font_scale = 0.7\n")
+    assert cfg("--compare", "mf", "mb", "--style", str(tmp_path / "t.toml")).style.width == 1920
