@@ -662,8 +662,9 @@ def _legend(img: np.ndarray, lay: Layout, style: RenderStyle) -> None:
             continue
         x0, y0, s = box.x, box.y, box.w
         cv2.rectangle(img, (x0, y0), (x0 + s - 1, y0 + s - 1), style.free, -1)
-        # the shapes reach 1.7 radii from their centre (the predator's tip)
-        c, r = (x0 + s // 2, y0 + s // 2), max(1, int((s // 2 - 1) / 1.7))
+        # the shapes reach 1.7 radii from their centre (the predator's tip), and half their
+        # outline (r / 8 wide) beyond
+        c, r = (x0 + s // 2, y0 + s // 2), max(1, int((s // 2 - 1) / 1.85))
         if key == "prey":
             _prey_shape(img, c, r, math.pi / 2, style.prey, (0, 0, 0))
         elif key == "predator":
