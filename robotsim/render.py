@@ -25,6 +25,9 @@ import numpy as np
 from robotsim import areas as A
 from robotsim.config import ConfigError, check_range, from_mapping, load_toml
 from robotsim.hexgrid import HexGrid
+from robotsim.percept import Termination
+
+_HIDDEN = Termination.ESCAPED_HIDDEN
 
 BGR = tuple[int, int, int]
 SYSTEM_NAMES = ("Pavlovian", "model-free", "model-based")
@@ -69,8 +72,8 @@ class RenderStyle:
     """Draw the HUD (episode, step, fear, the system in control, the surprise filters)."""
     font_scale: float = 0.5
     """OpenCV font scale of the HUD's text in a frame up to 540 px high (0.5: about 11 px
-    high); taller frames scale it with their height. Where the HUD would not fit the
-    frame at this scale its text is set smaller (see :func:`layout`)."""
+    high; 0.1..10); taller frames scale it with their height. Where the HUD would not fit
+    the frame at this scale its text is set smaller, with a note."""
     robot_scale: float = 1.0
     """Drawn size of the robots: 1 draws each at its true size but at least 3% of the
     map's width across; 2 twice that (0.25..5)."""
@@ -104,7 +107,7 @@ class RenderStyle:
     def load(cls, source: str | Mapping[str, Any]) -> RenderStyle:
         """A style from a TOML file or a mapping; unknown keys are an error naming them."""
         data = load_toml(source, "style file") if isinstance(source, str) else dict(source)
-        return from_mapping(cls, data, where="style")
+        return from_mapping(cls, data, where=str(source) if isinstance(source, str) else "style")
 
 
 @dataclass(frozen=True)
@@ -150,6 +153,9 @@ class Frame:
     """Lines of an outcome card drawn over the map's centre (empty: none)."""
     hex_world: bool = False
     """A hex-world frame: the agents' tiles are outlined (their discrete state)."""
+    blocked_at: tuple[float, float] | None = None
+    """Where an obstacle cuts the line of sight from the predator to the prey (m), drawn
+    on a hidden escape's frames; ``None``: not drawn."""
     extra: dict[str, float] = field(default_factory=dict)
 
 
@@ -160,7 +166,7 @@ FONT = cv2.FONT_HERSHEY_SIMPLEX
 _TEMPLATES = {
     "episode": "episode 99999   step 99999",
     "status": "escaped distance",
-    "fear": "fear -99",
+    "fear": "reward -99",
     "system": "model-based",
     "pct": "100%",
     "signal": "chi_MB +999.99",
@@ -218,11 +224,14 @@ class Layout:
     """Every HUD element's rectangle."""
     label: str = ""
     """The label as it fits (shortened with "..." where it is too long)."""
+    margin: int = 0
+    """Background around the map, wide enough for a robot drawn at the rim."""
 
     @property
     def map_box(self) -> Box:
-        """The map's square."""
-        return Box("map", self.map_x, self.map_y, self.map_size, self.map_size)
+        """The map's square with its margin (where robots at the rim are drawn)."""
+        m = self.margin
+        return Box("map", self.map_x - m, self.map_y - m, self.map_size + 2 * m, self.map_size + 2 * m)
 
     def box(self, name: str) -> Box | None:
         """The rectangle of the element ``name`` (``None``: not drawn in this layout)."""
@@ -370,7 +379,8 @@ def _try_layout(style: RenderStyle, f: float, label: str, reliability: bool) -> 
             y += flow[1]
         if y + pad > h:
             return None
-        return Layout(0, 0, h, px, 0, pw, h, f, tuple(boxes), label)
+        m = _margin(style, h)
+        return Layout(m, m, h - 2 * m, px, 0, pw, h, f, tuple(boxes), label, m)
     # a band on top of the map
     T = _TEMPLATES
     inner = w - 2 * pad
@@ -403,7 +413,9 @@ def _try_layout(style: RenderStyle, f: float, label: str, reliability: bool) -> 
     if band > 0.3 * h:
         return None
     side = min(w, h - band)
-    return Layout((w - side) // 2, band, side, 0, 0, w, band, f, tuple(boxes), label)
+    m = _margin(style, side)
+    return Layout((w - side) // 2 + m, band + m, side - 2 * m, 0, 0, w, band, f, tuple(boxes),
+                  label, m)  # fmt: skip
 
 
 @functools.lru_cache(maxsize=64)
@@ -426,7 +438,16 @@ def layout(style: RenderStyle, label: str = "", reliability: bool = False) -> La
                 return lay
             f *= 0.92
     side = min(w, h)
-    return Layout((w - side) // 2, (h - side) // 2, side)
+    m = _margin(style, side)
+    return Layout((w - side) // 2 + m, (h - side) // 2 + m, side - 2 * m, margin=m)
+
+
+def _margin(style: RenderStyle, side: int) -> int:
+    """The margin around a map in a ``side`` px square: a robot at the rim, drawn at
+    least 1.5% of the map's width in radius times ``robot_scale``, reaches 1.7 radii
+    (the predator's tip) plus its outline beyond its centre."""
+    r = 0.015 * style.robot_scale
+    return math.ceil(side * 1.9 * r / (1 + 2 * 1.9 * r)) + 1
 
 
 @functools.lru_cache(maxsize=16)
@@ -444,6 +465,8 @@ def _hex_corners(grid: HexGrid, size: int) -> np.ndarray:
 
 #: The colour of the hatching over obstacle areas.
 HATCH: BGR = (40, 40, 40)
+#: The colour of the obstacle polygons' outlines.
+OUTLINE: BGR = (50, 50, 50)
 
 
 @functools.lru_cache(maxsize=16)
@@ -483,6 +506,12 @@ def static_layer(grid: HexGrid, size: int, style: RenderStyle | None = None) -> 
             p = round(i * cell)
             cv2.line(img, (p, 0), (p, size), (255, 255, 255), 1, cv2.LINE_AA)
             cv2.line(img, (0, p), (size, p), (255, 255, 255), 1, cv2.LINE_AA)
+    # the map's obstacle polygons, which the robots collide with and sight is tested
+    # against (the grey tiles are their discretisation)
+    polys = [np.round(np.array([(x * scale, size - y * scale) for x, y in poly]) * 16).astype(np.int32)
+             for poly in grid.map.obstacles]  # fmt: skip
+    if polys:
+        cv2.polylines(img, polys, True, OUTLINE, max(1, round(size / 400)), cv2.LINE_AA, shift=4)
     img.setflags(write=False)
     return img
 
@@ -575,6 +604,16 @@ def _robot(
                             tipLength=0.35)  # fmt: skip
 
 
+def _dashed(img: np.ndarray, a: tuple[int, int], b: tuple[int, int], colour: BGR, thick: int,
+            dash: int) -> None:  # fmt: skip
+    """A dashed line from ``a`` to ``b``."""
+    n = max(1, round(math.hypot(b[0] - a[0], b[1] - a[1]) / dash))
+    for i in range(0, n, 2):
+        p = (round(a[0] + (b[0] - a[0]) * i / n), round(a[1] + (b[1] - a[1]) * i / n))
+        q = (round(a[0] + (b[0] - a[0]) * (i + 1) / n), round(a[1] + (b[1] - a[1]) * (i + 1) / n))
+        cv2.line(img, p, q, colour, thick, cv2.LINE_AA)
+
+
 def _tile_outline(img: np.ndarray, lay: Layout, grid: HexGrid, tile: int, colour: BGR) -> None:
     """The outline of an agent's tile (the hex world's discrete state)."""
     corners = _hex_corners(grid, lay.map_size).copy()[tile]
@@ -611,6 +650,14 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
     if style.trail:
         _trail(img, lay, grid, frame.trail_predator[-style.trail :], (20, 20, 20))
         _trail(img, lay, grid, frame.trail_prey[-style.trail :], style.prey)
+    if frame.blocked_at is not None:  # a hidden escape: the predator's sight, cut
+        q = _px(lay, grid, frame.predator.x, frame.predator.y)
+        hit = _px(lay, grid, *frame.blocked_at)
+        prey = _px(lay, grid, frame.prey.x, frame.prey.y)
+        t = max(1, round(lay.map_size / 300))
+        cv2.line(img, q, hit, (255, 255, 255), t, cv2.LINE_AA)
+        _dashed(img, hit, prey, (200, 200, 200), t, max(4, 4 * t))
+        cv2.drawMarker(img, hit, (40, 40, 230), cv2.MARKER_TILTED_CROSS, max(8, 6 * t), 2 * t)
     if frame.hex_world:  # the tiles the agents are on: the discrete state
         _tile_outline(img, lay, grid, frame.predator_tile, style.predator)
         _tile_outline(img, lay, grid, frame.prey_tile, style.prey)
@@ -684,8 +731,11 @@ def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
     sys_name = names[f.system] if f.system is not None else "-"
     if lay.label:
         _put(img, lay, "label", lay.label, text)
-    _put(img, lay, "fear", f"fear {max(-99.0, min(99.0, f.fear)):+.0f}", text)
-    _bar(img, lay, "fear_bar", fear_frac, (40, 40, 230))
+    # the reward of the last decision: fear (-5 with the predator adjacent .. 0) or, with
+    # the reward reversed, a positive reward (a green bar)
+    word = "reward" if f.fear > 0 else "fear"
+    _put(img, lay, "fear", f"{word} {_clip(f.fear, 99.0, 0):+.0f}", text)
+    _bar(img, lay, "fear_bar", fear_frac, (80, 190, 60) if f.fear > 0 else (40, 40, 230))
     if lay.box("share_stack") is None:  # the side panel
         _put(img, lay, "episode", f"episode {f.episode}   step {f.step}", text)
         if f.status and f.status != "running":
@@ -713,7 +763,7 @@ def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
     else:  # the band on top
         _put(img, lay, "episode", f"ep {f.episode}  step {f.step}", text)
         _put(img, lay, "system", sys_name, sys_colour, 1.2)
-        signals = f"d+ {_clip(f.d_pos, 99.9):+.1f} d- {_clip(f.d_neg, 99.9):+.1f}"
+        signals = f"d+ {_clip(f.d_pos, 99.9, 1):+.1f} d- {_clip(f.d_neg, 99.9, 1):+.1f}"
         if f.reliability is not None:
             p_mb, c_mb, c_mf = f.reliability
             signals = f"P_MB {p_mb:.2f} chiMB {c_mb:.2f} chiMF {c_mf:.2f}"
@@ -730,8 +780,10 @@ def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
         _legend(img, lay, style)
 
 
-def _clip(v: float, limit: float = 999.99) -> float:
-    return max(-limit, min(limit, v)) if math.isfinite(v) else 0.0
+def _clip(v: float, limit: float = 999.99, digits: int = 2) -> float:
+    """``v`` within +-``limit``, rounded to the digits shown (+0.0 for a tiny negative, so
+    the HUD never shows "-0.0"); 0 for NaN."""
+    return round(max(-limit, min(limit, v)), digits) + 0.0 if math.isfinite(v) else 0.0
 
 
 def _card(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: RenderStyle,
@@ -831,6 +883,11 @@ def frame_of(world: Any, **hud: Any) -> Frame:
             target = A.action_target(hud.pop("prev_area"), world.last_action, grid.side)
         hud.pop("prev_area", None)
     hud.setdefault("hex_world", not hasattr(world, "robot_states"))
+    if p is not None and p.reason == _HIDDEN and "blocked_at" not in hud:
+        if hasattr(world, "sight_blocked_at"):
+            hud["blocked_at"] = world.sight_blocked_at()
+        else:  # the hex grid: the first obstacle tile on the line, sampled
+            hud["blocked_at"] = _first_obstacle(grid, (r2.x, r2.y), (r1.x, r1.y))
     return Frame(
         grid=grid,
         prey=r1,
@@ -843,6 +900,20 @@ def frame_of(world: Any, **hud: Any) -> Frame:
         target=hud.pop("target", target),
         **hud,
     )
+
+
+def _first_obstacle(
+    grid: HexGrid, a: tuple[float, float], b: tuple[float, float]
+) -> tuple[float, float] | None:
+    """The first point from ``a`` to ``b`` on an obstacle tile (sampled every third of a
+    tile), or ``None``."""
+    n = max(2, math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / (grid.size / 3)))
+    for i in range(1, n):
+        x, y = a[0] + (b[0] - a[0]) * i / n, a[1] + (b[1] - a[1]) * i / n
+        t = grid.pose_to_tile(x, y)
+        if t >= 0 and grid.obstacle[t]:
+            return (x, y)
+    return None
 
 
 def render_rgb(world: Any, size: int = 480) -> np.ndarray:

@@ -27,8 +27,9 @@ import numpy as np
 MIN_SPEED, MAX_SPEED = 1.0 / 16.0, 64.0
 
 
-class ViewerError(RuntimeError):
-    """The live viewer cannot open: pygame is missing or there is no display."""
+class ViewerError(OSError):
+    """The live viewer cannot open: pygame is missing or there is no display (an
+    :class:`OSError`, so the command line reports it in one line, exit status 2)."""
 
 
 def _pygame() -> Any:

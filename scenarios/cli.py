@@ -355,6 +355,18 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     out = Path(args.out)
     _check_writable(out / "report.html")
     _check_address(args)
+    if args.world == "physics":
+        if args.only or args.evolve:
+            raise ValueError("--world physics runs every experiment with the shipped net; "
+                             "leave out --only and --evolve")  # fmt: skip
+        from scenarios.physics_paper import markdown, run_physics_paper
+
+        matrix = run_physics_paper(out, quick=args.quick, backend=args.backend,
+                                   address=args.address, workers=args.workers)  # fmt: skip
+        print(matrix["meta"]["scale"])
+        print(markdown(matrix))
+        print(f"report: {out / 'physics_report.html'}")
+        return 0
     outcomes = reproduce(
         out, quick=args.quick, only=args.only, backend=args.backend, address=args.address,
         workers=args.workers, evolve=args.evolve,
@@ -578,7 +590,8 @@ EXAMPLES: dict[str, str] = {
     "xvfb-run robotsim view --episodes 1   # on a server without a display",
     "paper": "robotsim paper --out results/paper          # the whole reproduction (make paper)\n"
     "robotsim paper --quick --out results/quick    # a smoke run, not the paper's scale\n"
-    "robotsim paper --only fig4,table1 --out results/paper",
+    "robotsim paper --only fig4,table1 --out results/paper\n"
+    "robotsim paper --world physics --out results/physics   # the claims on the robots",
     "readings": "robotsim readings --out results/paper     # beside make paper's runs\n"
     "robotsim readings --quick --only 'cap 200' --out results/readings-quick",
     "check": "robotsim check                               # the packaged CI suite\n"
@@ -636,7 +649,7 @@ def _video_flags(p_vid: argparse.ArgumentParser) -> None:
         "--tables", help="load learned tables (tables.npz from robotsim train) instead"
     )
     p_vid.add_argument("--episodes", type=_int_in(1, 1000), default=None,
-                       help="episodes to record (default 3)")  # fmt: skip
+                       help="episodes to record or show (default 3)")  # fmt: skip
     p_vid.add_argument("--select", choices=["all", "escapes", "timeouts"], default="all",
                        help="record only escapes or only time-outs of a pool of candidate "
                        "episodes (deterministic for a seed)")  # fmt: skip
@@ -817,6 +830,12 @@ def build_parser() -> argparse.ArgumentParser:
     p_paper.add_argument(
         "--only", help="comma-separated experiments: fig3,fig4,fig5,fig6,table1,fig7,fig8"
     )
+    p_paper.add_argument(
+        "--world", choices=["hex", "physics"], default="hex",
+        help="physics: the experiments on the pymunk robots beside the hex grid (no noise, "
+        "default noise, a hex-trained brain; 10 runs per arm, 3000 episodes; about 45 min), "
+        "written to physics_report.html",
+    )  # fmt: skip
     p_paper.add_argument(
         "--backend", choices=["local", "ray"], default="local", help="where runs execute"
     )

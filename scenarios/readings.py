@@ -412,7 +412,10 @@ KEY_MEANING = {
 }
 
 
-def plot_matrix(matrix: dict[str, Any], path: Path) -> None:
+def plot_matrix(
+    matrix: dict[str, Any], path: Path,
+    title: str = "Which claims hold under which reading (green: holds; number: the first key figure)",
+) -> None:  # fmt: skip
     """Claims x readings, green where the claim holds, each cell's first key number in it."""
     plt = _plt()
     readings = matrix["readings"]
@@ -439,10 +442,7 @@ def plot_matrix(matrix: dict[str, Any], path: Path) -> None:
     ax.set_yticklabels([TITLES.get(c, c) for c in claims], fontsize=7)
     ax.tick_params(length=0)
     ax.grid(False)
-    ax.set_title(
-        "Which claims hold under which reading (green: holds; number: the first key figure)",
-        fontsize=8, color=DARK,
-    )  # fmt: skip
+    ax.set_title(title, fontsize=8, color=DARK)
     fig.tight_layout()
     from scenarios.paper import _save
 

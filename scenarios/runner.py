@@ -48,7 +48,11 @@ class RunSpec:
     label: str = ""
     """For progress messages only (not part of the key)."""
     physics: PhysicsConfig | None = None
-    """Run in the physics world (the objects, learning from scratch) instead of the hex grid."""
+    """Run in the physics world (the objects) instead of the hex grid."""
+    pretrain_episodes: int = 0
+    """Physics runs: episodes of learning on the hex grid (fused engine, ``world``'s task)
+    before the physics episodes (0: the brain learns from scratch on the robots). Only
+    the physics episodes are stored."""
 
     @property
     def config_hash(self) -> str:
@@ -63,6 +67,7 @@ class RunSpec:
                 brain["arbitrator"].pop(key, None)
         d = {
             "physics": to_mapping(self.physics) if self.physics is not None else None,
+            **({"pretrain_episodes": self.pretrain_episodes} if self.pretrain_episodes else {}),
             "brain": brain,
             "world": to_mapping(self.world),
             "episodes": self.episodes,
@@ -83,7 +88,7 @@ class RunSpec:
         """A rough relative cost, to start the longest runs first."""
         planner = "mb" in self.brain.systems
         if self.physics is not None:
-            return self.episodes * 400.0
+            return (self.episodes + self.reversal_episodes) * (600.0 if planner else 400.0)
         return (self.episodes + 4 * self.reversal_episodes) * (30.0 if planner else 1.0)
 
 
@@ -128,22 +133,51 @@ def execute(spec: RunSpec) -> dict[str, np.ndarray]:
 
 
 def _execute_physics(spec: RunSpec) -> dict[str, np.ndarray]:
-    """A physics run with the objects: per-episode results plus obstacle contacts."""
+    """A physics run with the objects (after ``pretrain_episodes`` on the hex grid): the
+    per-episode results, the mechanism summaries, obstacle contacts and predator
+    touches, as for a hex run."""
     from robotsim.physics import PhysicsWorld
+    from scenarios.engine import StepTable, run_hex
+    from scenarios.mechanism import summarise
     from scenarios.train import _python_world
 
     assert spec.physics is not None
     world_ss, agent_ss = np.random.SeedSequence(spec.seed).spawn(2)
     agent = Agent(spec.brain, agent_rngs(agent_ss), record=False)
-    world = PhysicsWorld(spec.world, spec.physics, np.random.default_rng(world_ss))
+    rng = np.random.default_rng(world_ss)
     t0 = time.perf_counter()
-    ep, log = _python_world(agent, world, spec.episodes, log_steps=True)
-    assert log is not None
-    return {
-        "steps": ep.steps, "reward_sum": ep.reward_sum, "reason": ep.reason.astype(np.int8),
-        "system_steps": ep.system_steps.astype(np.int32), "step_system": log.system.astype(np.int8),
-        "contacts": ep.contacts.astype(np.int32), "seconds": np.array(time.perf_counter() - t0),
-    }  # fmt: skip
+    if spec.pretrain_episodes:  # a hex-trained brain: the fused engine, its own stream
+        hex_rng = np.random.default_rng(np.random.SeedSequence([spec.seed, 99]))
+        left = spec.pretrain_episodes
+        while left:
+            k = min(left, 2000)
+            run_hex(agent, spec.world, hex_rng, k)
+            left -= k
+    phases = [(spec.world, spec.episodes)]
+    if spec.reversal_episodes:
+        assert spec.reversal is not None
+        phases.append((spec.reversal, spec.reversal_episodes))
+    parts = []
+    for world_cfg, n in phases:
+        world = PhysicsWorld(world_cfg, spec.physics, rng)
+        ep, log = _python_world(agent, world, n, log_steps=True)
+        assert log is not None
+        parts.append((ep, log))
+    log_arrays = {
+        f.name: np.concatenate([getattr(p[1], f.name) for p in parts])
+        for f in dataclasses.fields(StepTable)
+    }
+    out = {
+        "steps": np.concatenate([p[0].steps for p in parts]),
+        "reward_sum": np.concatenate([p[0].reward_sum for p in parts]),
+        "reason": np.concatenate([p[0].reason for p in parts]).astype(np.int8),
+        "system_steps": np.concatenate([p[0].system_steps for p in parts]).astype(np.int32),
+        "step_system": log_arrays["system"].astype(np.int8),
+        "contacts": np.concatenate([p[0].contacts for p in parts]).astype(np.int32),
+        "seconds": np.array(time.perf_counter() - t0),
+    }
+    out.update(summarise(out["steps"], **log_arrays, arbitrator=spec.brain.arbitrator))
+    return out
 
 
 class RunStore:

@@ -82,7 +82,7 @@ def parse_brain(name: str, arbitrator: str = "paper") -> Brain:
     if key in NAMED_BRAINS:
         named, kappa = NAMED_BRAINS[key]
         arb = ArbitratorConfig(kind=arbitrator, kappa_modb_pos=kappa)  # type: ignore[arg-type]
-        label = f"{'OCD' if key == 'ocd' else key} (kappa_modb_pos {kappa:g})"
+        label = f"{'OCD' if key == 'ocd' else key} (kappa {kappa:g})"  # kappa_modb_pos
         return Brain(label, BrainConfig(systems=named, arbitrator=arb))
     systems = tuple(s.strip() for s in key.split(",") if s.strip())
     bad = [s for s in systems if s not in SYSTEM_LABELS]
@@ -168,7 +168,8 @@ class VideoConfig:
                 raise ConfigError("--tables loads one brain; --compare trains each of its brains")
         if self.pool and self.pool < self.count:
             raise ConfigError(
-                f"VideoConfig.pool ({self.pool}) must hold at least the {self.count} episodes recorded"
+                f"--pool {self.pool} must hold at least the {self.count} episodes recorded "
+                "(--episodes or --best)"
             )
         if self.tables:
             from robotsim.files import check_input_file
@@ -289,6 +290,7 @@ def train_brain(cfg: VideoConfig, brain: BrainConfig, progress: bool = True,
             run_hex(agent, world_cfg, rng, n)
             bar.update(n)
             left -= n
+    bar.refresh()
     bar.close()
     return agent
 
@@ -306,6 +308,12 @@ OUTCOME_TEXT = {
     Termination.ESCAPED_HIDDEN: "escaped: hid behind an obstacle",
     Termination.ESCAPED_DISTANCE: "escaped: out of reach",
     Termination.TIMEOUT: "time-out: still within reach",
+}
+#: ... with the reward reversed (Fig. 8), where there is nothing left to escape from.
+OUTCOME_TEXT_REVERSED = {
+    Termination.ESCAPED_HIDDEN: "left: hid behind an obstacle",
+    Termination.ESCAPED_DISTANCE: "left: went out of reach",
+    Termination.TIMEOUT: "time-out: stayed within reach",
 }
 
 
@@ -329,7 +337,8 @@ def outcome_card(p: Any, cfg: VideoConfig) -> tuple[str, str]:
         when = f"after {p.step * cfg.physics.decision_dt:.1f} s ({p.step} decisions)"
     else:
         when = f"after {p.step} decisions"
-    return OUTCOME_TEXT.get(p.reason, p.reason.label), when
+    text = OUTCOME_TEXT_REVERSED if cfg.reversal else OUTCOME_TEXT
+    return text.get(p.reason, p.reason.label), when
 
 
 @dataclass(frozen=True)
@@ -419,7 +428,8 @@ def _interpolated(rec: Recorder, world: HexWorld, p: Any, action: int, nxt: Any,
             if (x1, y1) != (x0, y0):
                 headings[j] = math.atan2(y1 - y0, x1 - x0)
             robots.append(Robot(float(x0 + (x1 - x0) * u), float(y0 + (y1 - y0) * u), headings[j]))
-        out.append(rec.snap(world, prey=robots[0], predator=robots[1]))
+        extra = {} if i == k else {"blocked_at": None}  # sight is tested where the moves end
+        out.append(rec.snap(world, prey=robots[0], predator=robots[1], **extra))
     return out
 
 
@@ -438,14 +448,20 @@ def choose(cfg: VideoConfig, agent: Agent, progress: bool = True) -> list[Outcom
         bar.update(1)
         if keep(out):
             found.append(out)
+            bar.set_postfix_str(f"{len(found)} found")
             if not cfg.best and len(found) == cfg.count:
+                bar.total = bar.n  # enough found: the bar ends here, at 100%
                 break
+    bar.refresh()
     bar.close()
     if not found:
         what = {"escapes": "no escape", "timeouts": "no time-out", "all": "no episode"}[cfg.select]
+        hint = {"escapes": "a larger --max-steps (now {m}), more --train-episodes",
+                "timeouts": "a smaller --max-steps (now {m}), fewer --train-episodes",
+                "all": "a larger --pool"}[cfg.select].format(m=cfg.max_steps)  # fmt: skip
         raise NoEpisodeFound(
             f"--select {cfg.select}: {what} among the {cfg.candidates} candidate episodes "
-            f"(seed {cfg.seed}); try a larger --pool, more --train-episodes or another --seed"
+            f"(seed {cfg.seed}); try {hint}, a larger --pool or another --seed"
         )
     if cfg.best:
         found = sorted(sorted(found, key=lambda o: o.rank)[: cfg.best], key=lambda o: o.candidate)
@@ -496,6 +512,7 @@ def record(
     # a comparison's panels are labelled by brain (the world is on the title card)
     recs = [Recorder(cfg, a, [], b.name if cfg.compare else world_label)
             for a, b in zip(agents, brains, strict=True)]  # fmt: skip
+    _note_fit(style, recs[0].label, cfg.arbitrator == "reliability")
     fps = video_fps(cfg)
     hold = max(1, round(OUTCOME_SECONDS * fps))  # the outcome card's frames
     budget = 1 + cfg.max_steps * frames_per_decision(cfg) + hold  # most frames of an episode
@@ -536,6 +553,7 @@ def record(
             outcomes[i].append(out.reason.label)
         bar.set_postfix_str(f"episode {n + 1}/{len(chosen)}: {played[0][0].reason.label}")
         bar.update(title + (n + 1) * budget - bar.n)
+    bar.refresh()
     bar.close()
     result: dict[str, Any] = {
         "frames": frames,
@@ -546,6 +564,22 @@ def record(
     if cfg.compare:
         result["panels"] = {b.name: o for b, o in zip(brains, outcomes, strict=True)}
     return result
+
+
+def _note_fit(style: RenderStyle, label: str, reliability: bool) -> None:
+    """Say so when the HUD cannot be drawn as the style asks (text set smaller, or no HUD)."""
+    from robotsim.render import layout
+
+    if not style.hud:
+        return
+    lay = layout(style, label, reliability)
+    asked = style.font_scale * max(1.0, style.height / 540)
+    size = f"{style.width}x{style.height}"
+    if not lay.boxes:
+        print(f"note: a {size} frame (or panel) has no room for the HUD; it is left out")
+    elif lay.font < 0.8 * asked:
+        print(f"note: the HUD's text is set at font scale {lay.font:.2f}, not {asked:.2f}, to "
+              f"fit a {size} frame (or panel); a larger --size makes room")  # fmt: skip
 
 
 def outcome_card_of(out: Outcome, cfg: VideoConfig) -> tuple[str, str]:

@@ -169,13 +169,17 @@ def test_killed_reproduction_resumes_with_finished_runs(tmp_path: Path) -> None:
     )
     proc = subprocess.Popen([sys.executable, "-c", code])
     runs = out / "runs"
+
+    def results() -> list[Path]:  # final names only: the killed writer's hidden .partial stays
+        return [p for p in runs.glob("*.npz") if not p.name.startswith(".")]
+
     deadline = time.time() + 120
-    while time.time() < deadline and len(list(runs.glob("*.npz")) if runs.exists() else []) < 2:
+    # (wait for two finished runs: pathlib's glob also matches a hidden partial file, so
+    # counting its matches could stop the run after one under load)
+    while time.time() < deadline and len(results() if runs.exists() else []) < 2:
         time.sleep(0.1)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    def results() -> list[Path]:  # final names only: the killed writer's hidden .partial stays
-        return [p for p in runs.glob("*.npz") if not p.name.startswith(".")]
 
     finished = sorted(p.name for p in results())
     assert len(finished) >= 2

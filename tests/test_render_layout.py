@@ -157,7 +157,8 @@ def test_obstacle_areas_are_hatched() -> None:
 
     hatched = [share(a) for a in np.flatnonzero(blocked)]
     plain = [share(a) for a in np.flatnonzero(~blocked)]
-    assert hatched and min(hatched) > 0.05 and max(plain) < 0.01, (min(hatched), max(plain))
+    # (the obstacle polygons' dark outlines cross some plain areas too)
+    assert hatched and min(hatched) > 0.2 and max(plain) < 0.05, (min(hatched), max(plain))
 
 
 def test_style_keys_out_of_range_are_named() -> None:
@@ -188,3 +189,41 @@ def test_the_outcome_card_leaves_the_robots_visible() -> None:
         for r in (f.prey, f.predator):
             x, yy = _px(lay, f.grid, r.x, r.y)
             assert np.array_equal(plain[yy, x], shown[yy, x]), (y, r)  # not under the card
+
+
+@pytest.mark.parametrize("size", [(1280, 720), (640, 640), (640, 360)])
+def test_robots_at_the_rim_stay_in_the_map_margin(size: tuple[int, int]) -> None:
+    world = HexWorld(WorldConfig(), np.random.default_rng(0))
+    world.reset()
+    side = world.grid.side
+    for scale in (1.0, 2.0):
+        style = RenderStyle(width=size[0], height=size[1], robot_scale=scale)
+        f = frame_of(world, label="x")
+        for corner in ((0.0, 0.0), (side, side), (side, 0.0)):
+            g = Frame(**{**f.__dict__, "prey": Robot(*corner, heading=0.0),
+                         "predator": Robot(*corner, heading=0.8)})  # fmt: skip
+            img = render(g, style)
+            lay = layout(style, "x", False)
+            inside = np.zeros(img.shape[:2], bool)
+            for b in (*lay.boxes, lay.map_box):
+                inside[b.y : b.y + b.h, b.x : b.x + b.w] = True
+            stray = np.any(img != np.array(style.background, np.uint8), axis=2) & ~inside
+            assert not stray.any(), (size, scale, corner)
+            assert lay.margin > 0 and lay.map_box.inside(*size)
+
+
+def test_a_hidden_escape_shows_where_the_line_of_sight_is_cut() -> None:
+    from robotsim.render import _clip
+
+    world = HexWorld(WorldConfig(), np.random.default_rng(0))
+    world.reset()
+    f = frame_of(world)
+    style = RenderStyle(width=640, height=640)
+    cut = Frame(**{**f.__dict__, "blocked_at": ((f.prey.x + f.predator.x) / 2,
+                                                (f.prey.y + f.predator.y) / 2)})  # fmt: skip
+    a, b = render(f, style), render(cut, style)
+    changed = np.any(a != b, axis=2)
+    assert changed.sum() > 50
+    red = np.abs(b.astype(int) - np.array((40, 40, 230))).sum(axis=2) < 60
+    assert (red & changed).sum() > 5  # the cross where sight is cut
+    assert f"{_clip(-0.04, digits=1):+.1f}" == "+0.0" and f"{_clip(-0.004):+.2f}" == "+0.00"

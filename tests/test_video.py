@@ -54,8 +54,9 @@ def test_frame_colours_on_tiny_map() -> None:
     assert tuple(img[row, col]) == style.predator  # black predator
     obstacle = int(np.flatnonzero(grid.obstacle)[0])
     col, row = px_of(style, grid, *grid.centres[obstacle])
-    b, g, r = (int(v) for v in img[row, col])
-    assert abs(b - g) < 12 and abs(g - r) < 12 and 100 < g < 160  # grey
+    patch = img[row - 3 : row + 4, col - 3 : col + 4].reshape(-1, 3).astype(int)
+    b, g, r = patch.T  # grey (between the hatch lines and the polygon's outline)
+    assert ((abs(b - g) < 12) & (abs(g - r) < 12) & (100 < g) & (g < 160)).any()
     free = int(grid.free_tiles[len(grid.free_tiles) // 2])
     col, row = px_of(style, grid, *grid.centres[free])
     assert img[row, col, 0] > img[row, col, 2] + 60  # blue
@@ -366,6 +367,9 @@ def test_the_recording_bar_counts_frames(
 
         def set_postfix_str(self, text: str) -> None:
             self.postfix = text
+
+        def refresh(self) -> None:
+            pass
 
         def close(self) -> None:
             pass

@@ -55,6 +55,15 @@ def test_select_escapes_records_the_first_escapes_of_the_pool_and_replays_them(w
     assert all(o.startswith("escaped") for o in res["outcomes"])
     # and the choice is deterministic for the seed
     assert [o.candidate for o in choose(cfg, agent, progress=False)] == escapes
+    # a hidden escape's last frame marks where an obstacle cuts the predator's sight
+    from robotsim.percept import Termination
+    from scenarios.video import Recorder
+
+    for k in escapes:
+        out, frames = play(cfg, agent, k, Recorder(cfg, agent, []))
+        hidden = out.reason == Termination.ESCAPED_HIDDEN
+        assert (frames[-1].blocked_at is not None) == hidden
+        assert all(f.blocked_at is None for f in frames[:-1])
 
 
 def test_best_n_takes_the_best_ranked_and_timeouts_select_timeouts() -> None:
@@ -204,7 +213,7 @@ def test_the_comparison_clip_plays_in_headless_chromium(
     assert "error" not in report, report
     assert report["width"] == 640 and report["height"] == 360
     assert report["duration"] == pytest.approx(res["frames"] / res["fps"], abs=0.1)
-    assert report["ready"] >= 2 and report["brightness"] > 20
+    assert report["ready"] >= 2 and report["brightness"] > 20, report
     assert report["errors"] == [] and console_errors(log) == []
 
 

@@ -23,8 +23,11 @@ def display() -> Iterator[str]:
     for n in range(90, 130):
         if not Path(f"/tmp/.X11-unix/X{n}").exists() and not Path(f"/tmp/.X{n}-lock").exists():
             break
-    proc = subprocess.Popen([exe, f":{n}", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    proc = subprocess.Popen(
+        [exe, f":{n}", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.monotonic() + 10
     while not Path(f"/tmp/.X11-unix/X{n}").exists():
         if proc.poll() is not None or time.monotonic() > deadline:
@@ -107,9 +110,26 @@ def test_env_render_mode_human_draws_each_step_in_a_window(display: str) -> None
 
 
 def test_robotsim_view_plays_and_ends(display: str, tmp_path: Path) -> None:
-    cmd = [sys.executable, "-m", "scenarios.cli", "view", "--world", "hex", "--train-episodes",
-           "50", "--episodes", "1", "--max-steps", "4", "--size", "320x240", "--speed", "64",
-           "--title", "live"]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "scenarios.cli",
+        "view",
+        "--world",
+        "hex",
+        "--train-episodes",
+        "50",
+        "--episodes",
+        "1",
+        "--max-steps",
+        "4",
+        "--size",
+        "320x240",
+        "--speed",
+        "64",
+        "--title",
+        "live",
+    ]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=os.environ.copy())
     assert out.returncode == 0, out.stderr
     assert "frames shown" in out.stdout
@@ -123,3 +143,16 @@ def test_the_viewer_without_a_display_is_a_clear_error(monkeypatch: pytest.Monke
     monkeypatch.delenv("SDL_VIDEODRIVER", raising=False)
     with pytest.raises(ViewerError, match="DISPLAY is not set"):
         Viewer(64, 64)
+
+
+def test_robotsim_view_without_a_display_exits_2_with_one_line(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from scenarios.cli import main
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.delenv("SDL_VIDEODRIVER", raising=False)
+    assert main(["view", "--world", "hex", "--episodes", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "DISPLAY is not set" in err and "internal error" not in err

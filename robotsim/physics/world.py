@@ -342,6 +342,15 @@ class PhysicsWorld:
         self.percept = self._observe(check_end=True)
         return self.percept
 
+    def sight_blocked_at(self) -> tuple[float, float] | None:
+        """Where an obstacle first cuts the line from the predator's centre to the prey's
+        (the point the "hidden" test hits), or ``None`` when the predator sees the prey."""
+        assert self.prey is not None and self.predator is not None
+        x, y, _ = self.prey.pose()
+        qx, qy, _ = self.predator.pose()
+        hit = self._queries.segment_query_first((qx, qy), (x, y), 0.0, OBSTACLE_FILTER)
+        return None if hit is None else (float(hit.point.x), float(hit.point.y))
+
     def _in_sight(self, a: Any, b: Any) -> bool:
         hit = self._queries.segment_query_first(
             (float(a[0]), float(a[1])), (float(b[0]), float(b[1])), 0.0, OBSTACLE_FILTER

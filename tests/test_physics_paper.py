@@ -1,0 +1,94 @@
+"""The paper's experiments on the robots: physics runs (reversal, a hex-trained brain),
+the conditions x claims matrix from the verdict code, tidy per-episode rows."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import scenarios.physics_paper as pp
+from controllers.agent import BrainConfig
+from robotsim.hexworld import WorldConfig
+from robotsim.physics import PhysicsConfig
+from scenarios.runner import RunSpec, execute
+
+TINY = pp.Scale(episodes=6, fig8_episodes=4, fig8_reversal=3, pretrain_episodes=50, seeds=2)
+
+
+def _spec(**kw: object) -> RunSpec:
+    base = {
+        "brain": BrainConfig(systems=("mf",)),
+        "world": WorldConfig(max_steps=40),
+        "episodes": 5,
+        "seed": 3,
+        "physics": PhysicsConfig(),
+    }
+    return RunSpec(**{**base, **kw})  # type: ignore[arg-type]
+
+
+def test_a_physics_run_has_its_reversal_phase_and_the_mechanism_summaries() -> None:
+    rev = WorldConfig(max_steps=15, reward="reversed")
+    r = execute(_spec(reversal_episodes=4, reversal=rev))
+    assert len(r["steps"]) == 9 and r["steps"][5:].max() <= 15
+    assert r["system_steps"].sum() == r["steps"].sum() == len(r["step_system"])
+    assert any(k.startswith("mech_") for k in r) and len(r["contacts"]) == 9
+    # reversed rewards: fear turns into reward after the reversal
+    assert (r["reward_sum"][5:] >= 0).all() and (r["reward_sum"][:5] <= 0).all()
+
+
+def test_a_hex_trained_brain_is_another_run_and_learns_first() -> None:
+    scratch, trained = _spec(), _spec(pretrain_episodes=300)
+    assert scratch.key != trained.key
+    assert _spec().key == scratch.key  # the field left at 0 keeps old runs' keys
+    a, b = execute(scratch), execute(trained)
+    assert len(a["steps"]) == len(b["steps"]) == 5  # only the robot episodes are stored
+    assert not np.array_equal(a["steps"], b["steps"])
+    assert np.array_equal(execute(trained)["steps"], b["steps"])  # seeded: bit for bit
+
+
+def test_the_study_writes_the_matrix_the_report_and_tidy_episodes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(pp, "QUICK", TINY)
+    matrix = pp.run_physics_paper(tmp_path, quick=True, progress=False)
+    names = [r["name"] for r in matrix["rows"]]
+    assert names == ["hex grid", "robots, no noise", "robots, default noise", "robots, hex-trained"]
+    for name in names:
+        cells = matrix["cells"][name]
+        assert {"fig3", "fig5", "fig6", "fig7", "fig8"} <= set(cells), (name, sorted(cells))
+        assert all(isinstance(c["holds"], bool) for c in cells.values())
+    for f in ("physics.json", "physics.md", "physics.csv", "physics.png", "physics_report.html"):
+        assert (tmp_path / f).stat().st_size > 100, f
+    html = (tmp_path / "physics_report.html").read_text()
+    assert "Quick smoke run" in html and "robots, hex-trained" in html
+
+    import pandas as pd
+
+    df = pd.read_csv(tmp_path / "physics_episodes.csv.gz")  # no options
+    assert list(df.columns) == list(pp.EPISODE_FIELDS)
+    assert set(df["world"]) == set(names)
+    robots = df[df["world"] != "hex grid"]
+    escaped = robots[robots["escaped"]]
+    # time to escape in simulated seconds: decisions x the decision period (0.5 s)
+    assert np.allclose(escaped["time_to_escape_s"], escaped["decisions"] * 0.5)
+    assert robots.loc[~robots["escaped"], "time_to_escape_s"].isna().all()
+    shares = df[["share_pavlovian", "share_model_free", "share_model_based"]].sum(axis=1)
+    assert np.allclose(shares, 1.0, atol=2e-3)
+    assert set(df["phase"]) == {"learning", "reversed"}
+    # a second invocation reuses every run and gives the same matrix
+    again = pp.run_physics_paper(tmp_path, quick=True, progress=False)
+    import json
+
+    assert json.dumps(again["cells"]) == json.dumps(matrix["cells"])  # (NaN != NaN in ==)
+    assert again["meta"]["runs computed / reused / failed"].startswith("0 / ")
+
+
+def test_the_full_scale_is_what_the_readme_says() -> None:
+    cfgs = pp.FULL.configs()
+    assert {c.episodes for s, c in cfgs.items() if s != "fig8"} == {pp.FULL.episodes}
+    assert cfgs["fig8"].reversal_episodes == pp.FULL.fig8_reversal
+    assert all(c.seeds == 10 and c.sweep == () for c in cfgs.values())
+    assert dataclasses.asdict(pp.DEFAULT_NOISE)["latency"] == 1
