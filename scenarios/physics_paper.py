@@ -90,7 +90,7 @@ class Scale:
 
 
 #: The study's scale (measured budget: README, "The paper on the robots").
-FULL = Scale(episodes=3000, fig8_episodes=1500, fig8_reversal=500, pretrain_episodes=5000)
+FULL = Scale(episodes=2500, fig8_episodes=1500, fig8_reversal=500, pretrain_episodes=5000)
 #: A smoke scale that runs the same code in about a minute (verdicts not expected to hold).
 QUICK = Scale(episodes=40, fig8_episodes=30, fig8_reversal=20, pretrain_episodes=200, seeds=2)
 
