@@ -833,7 +833,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_paper.add_argument(
         "--world", choices=["hex", "physics"], default="hex",
         help="physics: the experiments on the pymunk robots beside the hex grid (no noise, "
-        "default noise, a hex-trained brain; 10 runs per arm, 2500 episodes; under 45 min), "
+        "default noise, a hex-trained brain; 10 runs per arm, 2500 episodes; about 40 min), "
         "written to physics_report.html",
     )  # fmt: skip
     p_paper.add_argument(
