@@ -94,8 +94,7 @@ class RunSpec:
 
 def execute(spec: RunSpec) -> dict[str, np.ndarray]:
     """Run ``spec`` (in any process) and return its per-episode and per-step arrays."""
-    from scenarios.engine import StepTable, run_hex
-    from scenarios.mechanism import summarise
+    from scenarios.engine import run_hex
 
     if spec.physics is not None:
         return _execute_physics(spec)
@@ -116,6 +115,15 @@ def execute(spec: RunSpec) -> dict[str, np.ndarray]:
             assert steps is not None
             parts.append((ep, steps))
             left -= k
+    return _result(parts, spec, t0)
+
+
+def _result(parts: list[tuple[Any, Any]], spec: RunSpec, t0: float) -> dict[str, np.ndarray]:
+    """A run's stored arrays from its phases' (episode table, step table) parts: the
+    per-episode results, the mechanism summaries and, for physics runs, the contacts."""
+    from scenarios.engine import StepTable
+    from scenarios.mechanism import summarise
+
     log = {
         f.name: np.concatenate([getattr(p[1], f.name) for p in parts])
         for f in dataclasses.fields(StepTable)
@@ -128,17 +136,18 @@ def execute(spec: RunSpec) -> dict[str, np.ndarray]:
         "step_system": log["system"].astype(np.int8),
         "seconds": np.array(time.perf_counter() - t0),
     }
+    if spec.physics is not None:
+        out["contacts"] = np.concatenate([p[0].contacts for p in parts]).astype(np.int32)
     out.update(summarise(out["steps"], **log, arbitrator=spec.brain.arbitrator))
     return out
 
 
 def _execute_physics(spec: RunSpec) -> dict[str, np.ndarray]:
     """A physics run with the objects (after ``pretrain_episodes`` on the hex grid): the
-    per-episode results, the mechanism summaries, obstacle contacts and predator
-    touches, as for a hex run."""
+    per-episode results and the mechanism summaries, as for a hex run, plus obstacle
+    contacts."""
     from robotsim.physics import PhysicsWorld
-    from scenarios.engine import StepTable, run_hex
-    from scenarios.mechanism import summarise
+    from scenarios.engine import run_hex
     from scenarios.train import _python_world
 
     assert spec.physics is not None
@@ -163,21 +172,7 @@ def _execute_physics(spec: RunSpec) -> dict[str, np.ndarray]:
         ep, log = _python_world(agent, world, n, log_steps=True)
         assert log is not None
         parts.append((ep, log))
-    log_arrays = {
-        f.name: np.concatenate([getattr(p[1], f.name) for p in parts])
-        for f in dataclasses.fields(StepTable)
-    }
-    out = {
-        "steps": np.concatenate([p[0].steps for p in parts]),
-        "reward_sum": np.concatenate([p[0].reward_sum for p in parts]),
-        "reason": np.concatenate([p[0].reason for p in parts]).astype(np.int8),
-        "system_steps": np.concatenate([p[0].system_steps for p in parts]).astype(np.int32),
-        "step_system": log_arrays["system"].astype(np.int8),
-        "contacts": np.concatenate([p[0].contacts for p in parts]).astype(np.int32),
-        "seconds": np.array(time.perf_counter() - t0),
-    }
-    out.update(summarise(out["steps"], **log_arrays, arbitrator=spec.brain.arbitrator))
-    return out
+    return _result(parts, spec, t0)
 
 
 class RunStore:

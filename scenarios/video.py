@@ -295,11 +295,6 @@ def train_brain(cfg: VideoConfig, brain: BrainConfig, progress: bool = True,
     return agent
 
 
-def prepare_agent(cfg: VideoConfig, progress: bool = True) -> Agent:
-    """The (first) brain of ``cfg``, trained or loaded (see :func:`train_brain`)."""
-    return train_brain(cfg, cfg.brains[0].config, progress)
-
-
 #: How long each episode's outcome card stays on screen (s).
 OUTCOME_SECONDS = 1.5
 
@@ -331,14 +326,14 @@ def frames_per_decision(cfg: VideoConfig) -> int:
     return max(1, round(video_fps(cfg) / HEX_DECISIONS_PER_S))
 
 
-def outcome_card(p: Any, cfg: VideoConfig) -> tuple[str, str]:
+def outcome_card(reason: Termination, steps: int, cfg: VideoConfig) -> tuple[str, str]:
     """The two lines of an ended episode's card: how it ended, and when."""
     if cfg.world == "physics":
-        when = f"after {p.step * cfg.physics.decision_dt:.1f} s ({p.step} decisions)"
+        when = f"after {steps * cfg.physics.decision_dt:.1f} s ({steps} decisions)"
     else:
-        when = f"after {p.step} decisions"
+        when = f"after {steps} decisions"
     text = OUTCOME_TEXT_REVERSED if cfg.reversal else OUTCOME_TEXT
-    return text.get(p.reason, p.reason.label), when
+    return text.get(reason, reason.label), when
 
 
 @dataclass(frozen=True)
@@ -538,7 +533,7 @@ def record(
     for n, cand in enumerate(chosen):
         played = [play(cfg, a, cand.candidate, r) for a, r in zip(agents, recs, strict=True)]
         length = max(len(fr) for _, fr in played)
-        cards = [outcome_card_of(out, cfg) for out, _ in played]
+        cards = [outcome_card(out.reason, out.steps, cfg) for out, _ in played]
         for t in range(length + hold):
             imgs = []
             for (_, fr), lines in zip(played, cards, strict=True):
@@ -580,17 +575,6 @@ def _note_fit(style: RenderStyle, label: str, reliability: bool) -> None:
     elif lay.font < 0.8 * asked:
         print(f"note: the HUD's text is set at font scale {lay.font:.2f}, not {asked:.2f}, to "
               f"fit a {size} frame (or panel); a larger --size makes room")  # fmt: skip
-
-
-def outcome_card_of(out: Outcome, cfg: VideoConfig) -> tuple[str, str]:
-    """The card of a played candidate (see :func:`outcome_card`)."""
-    return outcome_card(_Ended(out.reason, out.steps), cfg)
-
-
-@dataclass(frozen=True)
-class _Ended:
-    reason: Termination
-    step: int
 
 
 def _subtitle(cfg: VideoConfig, brains: tuple[Brain, ...]) -> tuple[str, ...]:
