@@ -238,44 +238,15 @@ def scale_text(scale: Scale, quick: bool) -> str:
 
 def markdown(matrix: dict[str, Any]) -> str:
     """Conditions x claims as a Markdown table (verdict and first key number per cell)."""
-    from scenarios.readings import KEY_MEANING, TITLES, cell_text
+    from scenarios.readings import markdown as table
 
-    claims = matrix["claims"]
-    lines = [
-        "| world | " + " | ".join(TITLES.get(c, c) for c in claims) + " |",
-        "|---|" + "---|" * len(claims),
-    ]
-    for r in matrix["rows"]:
-        cells = [cell_text(matrix["cells"][r["name"]].get(c)) for c in claims]
-        lines.append(f"| {r['name']} | " + " | ".join(cells) + " |")
-    lines += [
-        "",
-        "Key numbers: " + "; ".join(f"{TITLES.get(c, c)}: {KEY_MEANING[c]}" for c in claims),
-    ]
-    return "\n".join(lines) + "\n"
+    return table(matrix, rows="rows", header="world")
 
 
 def _write_matrix_csv(path: Path, matrix: dict[str, Any]) -> None:
-    with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["world", "claim", "holds", "key", "mean", "ci_low", "ci_high"])
-        for r in matrix["rows"]:
-            for claim in matrix["claims"]:
-                cell = matrix["cells"][r["name"]].get(claim)
-                if cell is None:
-                    continue
-                for k in cell["keys"]:
-                    w.writerow(
-                        [
-                            r["name"],
-                            claim,
-                            cell["holds"],
-                            k["label"],
-                            k["mean"],
-                            k["low"],
-                            k["high"],
-                        ]
-                    )
+    from scenarios.readings import _write_csv
+
+    _write_csv(path, matrix, rows="rows", header="world")
 
 
 def plot(matrix: dict[str, Any], path: Path) -> None:

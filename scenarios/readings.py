@@ -336,11 +336,13 @@ def _fmt_key(k: dict[str, Any], label: bool = True) -> str:
     return f"{name}{m:+.{digits}f} [{lo:+.{digits}f}, {hi:+.{digits}f}]"
 
 
-def _write_csv(path: Path, matrix: dict[str, Any]) -> None:
+def _write_csv(
+    path: Path, matrix: dict[str, Any], rows: str = "readings", header: str = "reading"
+) -> None:
     with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["reading", "claim", "holds", "key", "mean", "ci_low", "ci_high"])
-        for r in matrix["readings"]:
+        w.writerow([header, "claim", "holds", "key", "mean", "ci_low", "ci_high"])
+        for r in matrix[rows]:
             for claim in matrix["claims"]:
                 cell = matrix["cells"][r["name"]].get(claim)
                 if cell is None:
@@ -385,16 +387,18 @@ def cell_text(c: dict[str, Any] | None) -> str:
     return f"{word} {_fmt_key(c['keys'][0], label=False)}" if c["keys"] else word
 
 
-def markdown(matrix: dict[str, Any]) -> str:
-    """The matrix as a Markdown table: a row per reading, a column per claim."""
+def markdown(matrix: dict[str, Any], rows: str = "readings", header: str = "reading") -> str:
+    """The matrix as a Markdown table: a row per entry of ``matrix[rows]`` (readings, or
+    the worlds of the physics study), a column per claim."""
     claims = matrix["claims"]
     lines = [
-        "| reading | " + " | ".join(TITLES.get(c, c) for c in claims) + " |",
+        f"| {header} | " + " | ".join(TITLES.get(c, c) for c in claims) + " |",
         "|---|" + "---|" * len(claims),
     ]
-    for r in matrix["readings"]:
+    for r in matrix[rows]:
         cells = [cell_text(matrix["cells"][r["name"]].get(c)) for c in claims]
-        lines.append(f"| {reading_title(r)} | " + " | ".join(cells) + " |")
+        name = reading_title(r) if "paper" in r else r["name"]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
     lines.append("")
     lines.append("Key numbers: " + "; ".join(
         f"{TITLES.get(c, c)}: {KEY_MEANING[c]}" for c in claims))  # fmt: skip
