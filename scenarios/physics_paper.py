@@ -136,15 +136,21 @@ CONDITIONS = (
 )
 
 
-def all_specs(scale: Scale) -> list[RunSpec]:
-    """Every run of the study, each once (runs several experiments share are one run)."""
-    specs: dict[str, RunSpec] = {}
+def condition_specs(scale: Scale) -> list[tuple[Condition, RunSpec]]:
+    """Every run of the study with its condition, each once (a run several experiments
+    share is one run)."""
+    found: dict[str, tuple[Condition, RunSpec]] = {}
     for cond in CONDITIONS:
         for cfg in scale.configs().values():
             for spec in experiment_specs(cfg):
                 s = cond.apply(spec, scale)
-                specs.setdefault(s.key, s)
-    return list(specs.values())
+                found.setdefault(s.key, (cond, s))
+    return list(found.values())
+
+
+def all_specs(scale: Scale) -> list[RunSpec]:
+    """Every run of the study, each once."""
+    return [s for _, s in condition_specs(scale)]
 
 
 def run_physics_paper(
@@ -199,14 +205,9 @@ def run_physics_paper(
             )
             matrix["cells"][cond.name] = {o.name: _cell(o) for o in outcomes}
         seconds = {c.name: 0.0 for c in CONDITIONS}
-        for cond in CONDITIONS:
-            for s in {
-                cond.apply(x, scale).key: cond.apply(x, scale)
-                for cfg in configs.values()
-                for x in experiment_specs(cfg)
-            }.values():
-                if store.has(s):
-                    seconds[cond.name] += float(store.load(s)["seconds"])
+        for cond, s in condition_specs(scale):
+            if store.has(s):
+                seconds[cond.name] += float(store.load(s)["seconds"])
         matrix["meta"] = {
             "scale": scale_text(scale, quick),
             "default noise": dataclasses.asdict(DEFAULT_NOISE),
@@ -293,15 +294,9 @@ def write_episodes(path: Path, store: RunStore, scale: Scale) -> int:
     with atomic_path(path) as tmp, gzip.open(tmp, "wt", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(EPISODE_FIELDS)
-        seen: set[str] = set()
-        for cond in CONDITIONS:
-            for cfg in scale.configs().values():
-                for spec in experiment_specs(cfg):
-                    s = cond.apply(spec, scale)
-                    if s.key in seen or not store.has(s):
-                        continue
-                    seen.add(s.key)
-                    rows += _episode_rows(w, cond, s, store.load(s))
+        for cond, s in condition_specs(scale):
+            if store.has(s):
+                rows += _episode_rows(w, cond, s, store.load(s))
     return rows
 
 
