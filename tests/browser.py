@@ -92,7 +92,13 @@ def console_errors(log: str) -> list[str]:
 
 
 def video_page(folder: Path, video_name: str) -> Path:
-    """A page that loads a video, draws its first decoded frame to a canvas and reports."""
+    """A page that loads a video, draws a decoded frame to a canvas and reports.
+
+    ``loadeddata`` can fire before the decoder has presented a frame to the compositor
+    (headless Chromium then draws a black canvas), so the page reads pixels up to 40
+    times, 50 ms apart, and reports the first non-black frame (or the last one read,
+    with the number of tries).
+    """
     page = folder / "video.html"
     page.write_text(
         "<!doctype html><html><head><meta charset='utf-8'><title>video</title>"
@@ -100,13 +106,19 @@ def video_page(folder: Path, video_name: str) -> Path:
         + "</head><body>"
         f"<video id='v' src='{video_name}' muted playsinline preload='auto'></video>"
         "<script>const v = document.getElementById('v');"
-        "v.addEventListener('loadeddata', () => {"
+        "function brightness() {"
         " const c = document.createElement('canvas'); c.width = v.videoWidth; c.height = v.videoHeight;"
         " const g = c.getContext('2d'); g.drawImage(v, 0, 0);"
         " const d = g.getImageData(0, 0, c.width, c.height).data; let s = 0;"
         " for (let i = 0; i < d.length; i += 4) s += d[i] + d[i + 1] + d[i + 2];"
-        " __report({duration: v.duration, width: v.videoWidth, height: v.videoHeight,"
-        " ready: v.readyState, brightness: s / (d.length / 4) / 3}); });"
+        " return s / (d.length / 4) / 3; }"
+        "function read(tries) {"
+        " const b = brightness();"
+        " if (b > 0 || tries >= 40) {"
+        "  __report({duration: v.duration, width: v.videoWidth, height: v.videoHeight,"
+        "  ready: v.readyState, brightness: b, tries: tries}); return; }"
+        " setTimeout(() => read(tries + 1), 50); }"
+        "v.addEventListener('loadeddata', () => read(1), {once: true});"
         "v.addEventListener('error', () => __report({error: v.error ? v.error.code : -1}));"
         "</script></body></html>"
     )

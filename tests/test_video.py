@@ -207,7 +207,7 @@ def test_video_plays_in_headless_chromium(sample_video: tuple[Path, dict]) -> No
     report, log = run_page(video_page(path.parent, path.name))
     assert "error" not in report, report
     assert report["duration"] > 0 and report["width"] == 640 and report["height"] == 360
-    assert report["ready"] >= 2 and report["brightness"] > 20  # a real picture was decoded
+    assert report["ready"] >= 2 and report["brightness"] > 20, report  # a real picture
     assert report["errors"] == [] and console_errors(log) == []
 
 
