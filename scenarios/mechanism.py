@@ -131,9 +131,16 @@ def _band_bins(ax: Any, runs: list[dict[str, np.ndarray]], name: str, colour: st
         ax.fill_between(x, m - half, m + half, color=colour, alpha=0.2, lw=0)
 
 
+def _nanmean(v: Any) -> float:
+    """Mean of the finite values; NaN (quietly) when there are none, as with too few episodes."""
+    a = np.asarray(v, float)
+    a = a[np.isfinite(a)]
+    return float(a.mean()) if a.size else math.nan
+
+
 def _mean_over(runs: list[dict[str, np.ndarray]], name: str, lo: int, hi: int | None) -> float:
     """Mean over runs of a signal's mean over episode bins [lo, hi) (bins of EPISODE_BIN)."""
-    return float(np.nanmean([np.nanmean(r[f"mech_{name}"][lo:hi]) for r in runs]))
+    return _nanmean([_nanmean(r[f"mech_{name}"][lo:hi]) for r in runs])
 
 
 def fig4_mechanism(
@@ -249,8 +256,8 @@ def fig7_mechanism(
         f"Mechanism, all three ({len(three)} runs, last quarter): d_pos > {c.kappa_modb_pos:g} after "
         f"{_mean_over(three, 'dpos_above_mb', *late):.1%} of steps and d_neg < {c.kappa_modb_neg:g} after "
         f"{_mean_over(three, 'dneg_below_mb', *late):.1%}. Model-free share by step position: "
-        f"first tenth of the run {np.nanmean(shares[0, :3]):.0f}% at positions 1-3 and "
-        f"{np.nanmean(shares[0, 9:]):.0f}% at 10-{POSITIONS}; last tenth {np.nanmean(shares[-1, :3]):.0f}% and "
-        f"{np.nanmean(shares[-1, 9:]):.0f}%."
+        f"first tenth of the run {_nanmean(shares[0, :3]):.0f}% at positions 1-3 and "
+        f"{_nanmean(shares[0, 9:]):.0f}% at 10-{POSITIONS}; last tenth {_nanmean(shares[-1, :3]):.0f}% and "
+        f"{_nanmean(shares[-1, 9:]):.0f}%."
     )
     return name, notes

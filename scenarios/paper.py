@@ -460,12 +460,14 @@ def analyse_convergence(
         ax.set_xlabel("episode")
         ax.set_ylabel(f"mean fear per step (moving average {cfg.window})")
         n = fear.shape[1]
-        first = mean_ci(fear[:, : n // 10].mean(axis=1))
-        last = mean_ci(fear[:, -n // 10 :].mean(axis=1))
-        mid = fear[:, int(0.7 * n) : int(0.8 * n)].mean(axis=1)
-        late = mean_ci(fear[:, -n // 10 :].mean(axis=1) - mid)
+        k = max(1, n // 10)  # a tenth of the episodes, at least one (tiny test scales)
+        lo = int(0.7 * n)
+        first = mean_ci(fear[:, :k].mean(axis=1))
+        last = mean_ci(fear[:, -k:].mean(axis=1))
+        mid = fear[:, lo : max(int(0.8 * n), lo + 1)].mean(axis=1)
+        late = mean_ci(fear[:, -k:].mean(axis=1) - mid)
         gain = last[0] - first[0]
-        o.key(f"{arm.name}: gain", mean_ci(fear[:, -n // 10 :].mean(axis=1) - fear[:, : n // 10].mean(axis=1)))
+        o.key(f"{arm.name}: gain", mean_ci(fear[:, -k:].mean(axis=1) - fear[:, :k].mean(axis=1)))
         o.checks.append(Check(
             f"{arm.name}: learning improves (last 10% of episodes better than the first 10%) and converges "
             "(the change from 70-80% to the last 10% is under a fifth of the gain)",
