@@ -198,6 +198,10 @@ class Agent:
         self.log = StepLog() if record else None
         self.last_system = System.MODEL_FREE
         self.last_delta = 0.0
+        self.learning = True
+        """``False``: a frozen brain (evaluation). The critic, the actor and the planner's
+        memory stay as they are; the TD error is still computed and the arbitrator's
+        filters still follow it, so control passes between the systems as it would."""
 
     def episode_start(self) -> None:
         """Call at each reset (the filters may be reset)."""
@@ -226,16 +230,17 @@ class Agent:
         ac = self.actor_critic
         delta = ac.td_error(transition)
         c = ac.config
-        ac_update(
-            ac.v,
-            ac.pref,
-            transition.percept.state,
-            transition.action,
-            delta,
-            c.alpha,
-            c.beta,
-            self._has_mf,
-        )
+        if self.learning:
+            ac_update(
+                ac.v,
+                ac.pref,
+                transition.percept.state,
+                transition.action,
+                delta,
+                c.alpha,
+                c.beta,
+                self._has_mf,
+            )
         if self.planner is not None:
             if isinstance(self.arbitrator, ReliabilityArbitrator):  # before it is stored
                 nxt = transition.next_percept
@@ -244,7 +249,8 @@ class Agent:
                 self.arbitrator.observe_spe(
                     spe_of(p.mem_next, p.mem_n, transition.percept.state, transition.action, s2)
                 )
-            self.planner.observe(transition)
+            if self.learning:
+                self.planner.observe(transition)
         self.arbitrator.update(delta)
         self.last_delta = delta
         if self.log is not None:
@@ -277,44 +283,58 @@ def agent_rngs(seed_sequence: np.random.SeedSequence) -> dict[str, np.random.Gen
 TABLES_FORMAT = "robotsim-agent-tables/1"
 
 
-def save_tables(agent: Agent, path: str | Path) -> None:
-    """Write the agent's learned tables (critic, actor, planner memory, filters) as ``.npz``."""
+def table_arrays(agent: Agent) -> dict[str, np.ndarray]:
+    """The agent's learned tables (critic, actor, planner memory, filters, Pavlovian
+    net) as named arrays: what :func:`save_tables` writes and :func:`apply_tables` reads."""
     import json
 
     arrays: dict[str, np.ndarray] = {
         "format": np.array(TABLES_FORMAT),
         "systems": np.array(json.dumps(sorted(s.short for s in agent.systems))),
-        "v": agent.actor_critic.v,
-        "pref": agent.actor_critic.pref,
+        "v": agent.actor_critic.v.copy(),
+        "pref": agent.actor_critic.pref.copy(),
         "filters": np.array([agent.arbitrator.d_pos, agent.arbitrator.d_neg]),
     }
     if agent.planner is not None:
         p = agent.planner
         arrays.update(
-            mem_next=p.mem_next,
-            mem_r=p.mem_r,
-            mem_n=p.mem_n,
-            mem_head=p.mem_head,
-            mem_mean=p.mem_mean,
+            mem_next=p.mem_next.copy(),
+            mem_r=p.mem_r.copy(),
+            mem_n=p.mem_n.copy(),
+            mem_head=p.mem_head.copy(),
+            mem_mean=p.mem_mean.copy(),
         )
     if isinstance(agent.arbitrator, ReliabilityArbitrator):
-        arrays["reliability"] = agent.arbitrator.state
+        arrays["reliability"] = agent.arbitrator.state.copy()
     if agent.pavlovian is not None:
         arrays["pav_genome"] = agent.pavlovian.genome()
         arrays["pav_hidden"] = np.asarray(agent.pavlovian.hidden, dtype=np.int64)
+    return arrays
+
+
+def save_tables(agent: Agent, path: str | Path) -> None:
+    """Write the agent's learned tables (critic, actor, planner memory, filters) as ``.npz``."""
     target = Path(path)
     with atomic_path(target) as tmp, tmp.open("wb") as fh:
-        np.savez(fh, **arrays)  # type: ignore[arg-type]
+        np.savez(fh, **table_arrays(agent))  # type: ignore[arg-type]
 
 
 def load_tables(agent: Agent, path: str | Path) -> None:
     """Load tables written by :func:`save_tables` into ``agent`` (same systems); never unpickles."""
+    from controllers.pavlovian import WeightsError
+
+    p = Path(path)
+    apply_tables(agent, load_npz(p, "agent tables file", WeightsError), p)
+
+
+def apply_tables(agent: Agent, data: dict[str, np.ndarray], p: str | Path = "tables") -> None:
+    """Put tables (as :func:`table_arrays` gives them) into ``agent``, after checking every
+    array (shape, kind, finite, in range) against it; ``p`` names the source in errors.
+    Nothing is changed when a check fails."""
     import json
 
     from controllers.pavlovian import WeightsError
 
-    p = Path(path)
-    data = load_npz(p, "agent tables file", WeightsError)
     if str(data.get("format", "")) != TABLES_FORMAT:
         raise WeightsError(f"{p}: not an agent tables file (format {data.get('format')!r})")
     try:
@@ -388,7 +408,7 @@ def load_tables(agent: Agent, path: str | Path) -> None:
         agent.pavlovian = pavlovian
 
 
-def _stored_pavlovian(p: Path, data: dict[str, np.ndarray]) -> PavlovianNet | None:
+def _stored_pavlovian(p: str | Path, data: dict[str, np.ndarray]) -> PavlovianNet | None:
     """The Pavlovian net saved with the tables (older files without one keep the agent's)."""
     from controllers.pavlovian import WeightsError, checked_genome
     from controllers.pavlovian_net import PavlovianNet

@@ -435,7 +435,8 @@ def _cmd_readings(args: argparse.Namespace) -> int:
 def _cmd_example_config(args: argparse.Namespace) -> int:
     from scenarios.config_examples import FOLDER
 
-    sys.stdout.write((FOLDER / f"{args.kind}.toml").read_text(encoding="utf-8"))
+    kind = "study" if args.kind == "robustness" else args.kind  # the old name still works
+    sys.stdout.write((FOLDER / f"{kind}.toml").read_text(encoding="utf-8"))
     return 0
 
 
@@ -506,20 +507,27 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 def _cmd_robustness(args: argparse.Namespace) -> int:
     from scenarios.robustness import run_robustness
+    from scenarios.study import DEFAULT_STUDY, load_study
 
     out = Path(args.out)
-    _check_writable(out / "verdicts.json")
+    _check_writable(out / "study.json")
     _check_address(args)
+    study = load_study(args.config or DEFAULT_STUDY)  # a bad file fails here, before any work
+    small = study.scaled(args.quick)
+    print(f"study {study.name!r}: {small.n_runs} runs ({len(small.conditions)} noise conditions x "
+          f"{len(small.arms)} arms x {len(small.maps)} maps x {small.seeds} seeds) into {out}")  # fmt: skip
     outcomes = run_robustness(out, quick=args.quick, backend=args.backend, address=args.address, workers=args.workers,
                               config=Path(args.config) if args.config else None)  # fmt: skip
     if args.quick:
-        print("QUICK SMOKE RUN: one level per noise source, 2 seeds, 60 episodes; its verdicts "
-              "are not expected to match the full study (drop --quick).")  # fmt: skip
+        print("QUICK SMOKE RUN: 2 seeds, short runs, each source at its highest level only; its "
+              "verdicts are not expected to match the full study (drop --quick).")  # fmt: skip
     for o in outcomes:
         print(f"{o.title}: {'holds' if o.holds else 'does not hold'}")
         for c in o.checks:
             print(f"   {'+' if c.holds else '-'} {c.claim}\n       {c.numbers}")
-    print(f"wrote {out / 'robustness.png'}, {out / 'verdicts.json'}, {out / 'robustness_episodes.csv'}")
+    print(" ".join(outcomes[0].mechanism_notes))
+    figures = [f for f in ("degradation.png", "grid.png") if (out / f).exists()]
+    print(f"wrote {', '.join(str(out / f) for f in [*figures, 'study.md', 'study.json', 'study_runs.csv', 'study_episodes.csv.gz'])}")
     parent = out.parent
     if (parent / "outcomes.json").exists():  # a paper reproduction beside it: refresh its report
         from scenarios.reproduce import refresh_report
@@ -598,9 +606,13 @@ EXAMPLES: dict[str, str] = {
     "robotsim check my_suite.toml --junit results/ci.xml\n"
     "robotsim example-config suite > suite.toml   # every key of a scenario, every metric\n"
     "SUITE: a suite TOML; a scenario's brain, task and physics tables are those of train --config.",
-    "robustness": "robotsim robustness --quick --out results/paper/robustness\n"
-    "robotsim example-config robustness > rob.toml   # every key, its default and meaning\n"
-    "robotsim robustness --config rob.toml --out results/rob",
+    "robustness": "robotsim robustness --quick --out results/paper/robustness   # the default study\n"
+    "robotsim robustness --config degradation --out results/paper/degradation   # a shipped study\n"
+    "robotsim example-config study > study.toml   # every key of a study, annotated\n"
+    "robotsim robustness --config study.toml --out results/study\n"
+    "robotsim robustness --config degradation --backend ray --address auto --out results/deg\n"
+    "STUDY: a study TOML (README: 'Robustness studies as data') or a shipped study's name:\n"
+    "early_advantage (the default), degradation.",
     "agreement": "robotsim agreement --quick --out results/agreement\n"
     "robotsim agreement --map forest --seed 1 --out results/agreement-forest",
     "demo": "robotsim demo --episodes 200 --out results/demo",
@@ -883,13 +895,14 @@ def build_parser() -> argparse.ArgumentParser:
     p_check.add_argument("--junit", help="write JUnit XML here")
     p_check.set_defaults(func=_cmd_check)
 
-    p_rob = sub.add_parser("robustness", help="noise sweeps and transfer in the physics world")
+    p_rob = sub.add_parser("robustness", help="a robustness study (a TOML file) on the robots")
     p_rob.add_argument("--quick", action="store_true", help="a small version")
     p_rob.add_argument("--backend", choices=["local", "ray"], default="local",
                        help="where runs execute")  # fmt: skip
     p_rob.add_argument("--address", help="Ray cluster address")
     p_rob.add_argument("--workers", type=_WORKERS, help="worker processes (default: all cores)")
-    p_rob.add_argument("--config", help="RobustnessConfig TOML")
+    p_rob.add_argument("--config", metavar="STUDY",
+                       help="a study TOML or a shipped study's name (early_advantage, degradation)")  # fmt: skip
     p_rob.add_argument(
         "--out", default="results/paper/robustness", help="output folder (resumable)"
     )
@@ -966,8 +979,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_ex.add_argument(
         "kind",
-        choices=("train", "style", "suite", "robustness"),
-        help="train: train --config; style: video --style; suite: check; robustness: robustness --config",
+        choices=("train", "style", "suite", "study", "robustness"),
+        help="train: train --config; style: video --style; suite: check; study (or robustness): "
+        "robustness --config",
     )
     p_ex.set_defaults(func=_cmd_example_config)
     for name, sub_parser in _subparsers(parser).items():

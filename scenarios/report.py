@@ -109,39 +109,15 @@ def write_report(
             parts.append(f"<p>{html.escape(note)}</p>")
         if o.csv:
             parts.append(f"<p>Data: <a href='{_attr(o.csv)}'>{html.escape(o.csv)}</a></p>")
-    beyond = out / "robustness" / "verdicts.json"
-    if beyond.exists():
-        import json
-
-        data = json.loads(beyond.read_text())
+    studies = sorted(out.glob("*/study.json"))
+    if studies:
         parts.append(
-            "<h2 id='beyond'>Beyond the paper: continuous dynamics, noise and transfer</h2>"
+            "<h2 id='beyond'>Beyond the paper: robustness studies on the robots</h2>"
+            "<p>Each study is a TOML file run by <code>robotsim robustness --config</code> into a "
+            "folder beside this report; everything below is regenerated from its stored runs.</p>"
         )
-        for name, v in data.items():
-            word = "holds" if v["holds"] else "does not hold"
-            parts.append(
-                f"<h3>{html.escape(name)} &mdash; <span class='{'holds' if v['holds'] else 'fails'}'>{word}</span></h3>"
-            )
-            if v.get("figure"):
-                parts.append(
-                    f"<p><img src='robustness/{_attr(v['figure'])}' alt='{_attr(name)}'></p>"
-                )
-            if name == "transfer" and v.get("table"):
-                rows = "".join(
-                    f"<tr><td>{html.escape(r['net'])}</td><td>{r['hex_world']:.3f}</td><td>{r['physics_world']:.3f}</td></tr>"
-                    for r in v["table"]
-                )
-                parts.append(
-                    "<table><tr><th>prey</th><th>hex world</th><th>physics world</th></tr>"
-                    + rows
-                    + "</table>"
-                )
-            items = "".join(
-                f"<li><span class='{'holds' if c['holds'] else 'fails'}'>{'&#10003;' if c['holds'] else '&#10007;'}</span> "
-                f"{html.escape(c['claim'])}<br><code>{html.escape(c['numbers'])}</code></li>"
-                for c in v["checks"]
-            )
-            parts.append(f"<ul>{items}</ul>")
+        for path in studies:
+            parts.append(_study_section(path))
     readings = out / "readings.json"
     if readings.exists():
         parts.append(_readings_section(readings))
@@ -245,3 +221,44 @@ def _readings_section(path: Path) -> str:
 def _attr(text: object) -> str:
     """Text for an HTML attribute in single quotes (quotes escaped too)."""
     return html.escape(str(text), quote=True)
+
+
+def _study_section(path: Path) -> str:
+    """One robustness study (its ``study.json``): question, what the data say, figures,
+    the comparisons' verdicts, the transfer table."""
+    import json
+
+    data = json.loads(path.read_text())
+    folder = path.parent.name
+    mark = {True: "<span class='holds'>&#10003;</span>", False: "<span class='fails'>&#10007;</span>"}
+    parts = [
+        f"<h3>{html.escape(data['name'])} <small>({data['runs']} runs, {len(data['conditions'])} "
+        f"conditions; <code>{html.escape(folder)}/</code>)</small></h3>",
+        f"<p><i>{html.escape(data['question'])}</i></p>" if data.get("question") else "",
+        "<p><b>What the data say:</b> " + html.escape(" ".join(data.get("summary", []))) + "</p>",
+    ]
+    for name, v in data["outcomes"].items():
+        for fig in v.get("figures", []):
+            parts.append(f"<p><img src='{_attr(folder)}/{_attr(fig)}' alt='{_attr(name)}'></p>")
+        if name == "transfer" and v.get("table"):
+            rows = "".join(
+                f"<tr><td>{html.escape(r['net'])}</td><td>{r['hex_world']:.3f}</td><td>{r['physics_world']:.3f}</td></tr>"
+                for r in v["table"]
+            )
+            parts.append(
+                "<p><b>Transfer of the Pavlovian net</b> (mean fear per step)</p>"
+                "<table><tr><th>prey</th><th>hex world</th><th>physics world</th></tr>" + rows + "</table>"
+            )
+        if v["checks"]:
+            rows = "".join(
+                f"<tr><td>{mark[c['holds']]}</td><td>{html.escape(c['claim'])}</td>"
+                f"<td><code>{html.escape(c['numbers'])}</code></td></tr>"
+                for c in v["checks"]
+            )
+            parts.append("<table><tr><th></th><th>claim</th><th>numbers (95% intervals)</th></tr>" + rows + "</table>")
+    parts.append(
+        f"<p>Data: <a href='{_attr(folder)}/study_runs.csv'>study_runs.csv</a> (one row per run), "
+        f"<a href='{_attr(folder)}/study_episodes.csv.gz'>study_episodes.csv.gz</a> (one row per episode), "
+        f"<a href='{_attr(folder)}/study.md'>study.md</a>.</p>"
+    )
+    return "\n".join(p for p in parts if p)

@@ -1,16 +1,11 @@
-"""Beyond the paper: does the brain's early-learning advantage survive continuous dynamics and noise?
+"""Beyond the paper: robustness studies on the robots, and the Pavlovian net's transfer.
 
-* Sweeps in the physics world: for each noise source a series of levels, crossed
-  with {model-free, Pavlovian + model-free, all three}, several seeds; each run
-  learns from scratch for ``episodes`` episodes (early learning, as in Table I).
-  Per episode: mean fear per step, how it ended, time to escape, obstacle contacts.
-  The verdict per source: up to which level the advantage of Pavlovian + model-free
-  and of all three systems over model-free alone (paired by seed) stays above 0.
-* Transfer: the shipped hex-evolved Pavlovian net and a net evolved in the physics
-  world (at a reduced scale) are each played in both worlds on the same held-out
-  starts.
-
-``robotsim robustness [--quick] --out DIR``: resumable like the paper runs.
+``robotsim robustness [--config STUDY] [--quick] --out DIR`` runs a study file
+(:mod:`scenarios.study`; the default is the shipped ``early_advantage`` study: does the
+early-learning advantage of Table I survive continuous dynamics and noise?). A study
+with a ``[transfer]`` table also plays the shipped hex-evolved Pavlovian net and a net
+evolved in the physics world (at a reduced scale) in both worlds on the same held-out
+starts. Resumable like the paper runs.
 """
 
 from __future__ import annotations
@@ -19,158 +14,20 @@ import dataclasses
 import json
 import math
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from controllers.agent import BrainConfig
 from controllers.base import Controller
 from controllers.evolution import EvolutionConfig, next_generation
 from controllers.pavlovian import genome_length, load_genome, shipped_weights_path
-from robotsim.config import (
-    MAX_EPISODES,
-    MAX_SEEDS,
-    MAX_STEPS,
-    ConfigError,
-    check_range,
-    from_mapping,
-    load_toml,
-    to_mapping,
-)
-from robotsim.files import atomic_path, folder_lock, write_text_atomic
+from robotsim.config import to_mapping
+from robotsim.files import write_text_atomic
 from robotsim.hexworld import HexWorld, WorldConfig
-from robotsim.percept import Termination
 from robotsim.physics import NoiseConfig, PhysicsConfig, PhysicsWorld
-from scenarios.paper import DARK, LIGHT, Check, Outcome, _plt, _save, fmt_ci, mean_ci
-from scenarios.runner import RunSpec, RunStore, run_all
-
-ARMS = (
-    ("model-free", ("mf",)),
-    ("Pavlovian + model-free", ("pav", "mf")),
-    ("all three", ("pav", "mf", "mb")),
-)
-COLOURS = ("#636363", LIGHT, DARK)
-
-
-@dataclass(frozen=True)
-class RobustnessConfig:
-    """The sweeps and the transfer study."""
-
-    episodes: int = 200
-    """Episodes per run, learning from scratch in the physics world."""
-    seeds: int = 5
-    max_steps: int = 60
-    pose_position: tuple[float, ...] = (0.1, 0.25, 0.5)
-    """Levels (m) of pose-sensing noise; level 0 (no noise) is shared by all sources."""
-    wheel_speed: tuple[float, ...] = (0.1, 0.3, 0.6)
-    slip: tuple[float, ...] = (0.2, 0.4, 0.6)
-    """Levels of slip: longitudinal U[0, s] and lateral N(0, s/2)."""
-    latency: tuple[int, ...] = (2, 4, 8)
-    """Control periods (1/10 s) of actuation latency."""
-    predator_speed: tuple[float, ...] = (0.2, 0.4, 0.6)
-    sim_dt: float = 1.0 / 60.0
-    ctrl_dt: float = 0.1
-    transfer_starts: int = 100
-    transfer_population: int = 20
-    transfer_generations: int = 12
-    transfer_episodes: int = 6
-    transfer_steps: int = 40
-
-    def __post_init__(self) -> None:
-        check_range(self, "episodes", 1, MAX_EPISODES)
-        check_range(self, "sim_dt", 0.0, 1.0, low_open=True)
-        check_range(self, "ctrl_dt", 0.0, 10.0, low_open=True)
-        check_range(self, "seeds", 1, MAX_SEEDS)
-        check_range(self, "max_steps", 1, MAX_STEPS)
-        for name in ("transfer_starts", "transfer_population", "transfer_episodes"):
-            check_range(self, name, 1, 100_000)
-        check_range(self, "transfer_population", 3, 100_000)  # more than its GA's 2 elites
-        check_range(self, "transfer_generations", 1, 100_000)
-        check_range(self, "transfer_steps", 1, 100_000)
-        if not self.sources:
-            raise ConfigError(
-                "RobustnessConfig: every noise source has an empty list of levels; give at least "
-                "one level to one of pose_position, wheel_speed, slip, latency, predator_speed"
-            )
-        # every noise level and the time steps are checked now, not when their runs start
-        for source, levels in self.sources.items():
-            if len(set(levels)) != len(levels):
-                raise ConfigError(f"RobustnessConfig.{source} lists a level twice: {list(levels)}")
-            if 0 in levels:
-                raise ConfigError(
-                    f"RobustnessConfig.{source}: level 0 (no noise) is always run; list only "
-                    f"the other levels, got {list(levels)}"
-                )
-            for level in levels:
-                try:
-                    physics_config(self, noise_of(source, level))
-                except ConfigError as exc:
-                    raise ConfigError(f"RobustnessConfig.{source} level {level!r}: {exc}") from None
-
-    @property
-    def sources(self) -> dict[str, tuple[float, ...]]:
-        """The varied noise sources and their levels (a source with no levels is not varied)."""
-        every = {
-            "pose_position": self.pose_position,
-            "wheel_speed": self.wheel_speed,
-            "slip": self.slip,
-            "latency": tuple(float(v) for v in self.latency),
-            "predator_speed": self.predator_speed,
-        }
-        return {name: levels for name, levels in every.items() if levels}
-
-    def scaled(self, quick: bool) -> RobustnessConfig:
-        """This study at the quick smoke scale (``quick``), or unchanged."""
-        if not quick:
-            return self
-        return dataclasses.replace(
-            self, episodes=min(self.episodes, 60), seeds=min(self.seeds, 2), pose_position=self.pose_position[-1:],
-            wheel_speed=self.wheel_speed[-1:], slip=self.slip[-1:], latency=self.latency[-1:],
-            predator_speed=self.predator_speed[-1:], transfer_starts=min(self.transfer_starts, 30),
-            transfer_population=min(self.transfer_population, 8), transfer_generations=min(self.transfer_generations, 3),
-            transfer_episodes=min(self.transfer_episodes, 3), transfer_steps=min(self.transfer_steps, 30),
-        )  # fmt: skip
-
-
-def noise_of(source: str, level: float) -> NoiseConfig:
-    """The noise config of one source at one level (0: none)."""
-    if level == 0:
-        return NoiseConfig()
-    if source == "slip":
-        return NoiseConfig(slip_longitudinal=level, slip_lateral=level / 2)
-    if source == "latency":
-        return NoiseConfig(latency=round(level))
-    kwargs: dict[str, Any] = {source: level}
-    return NoiseConfig(**kwargs)
-
-
-def physics_config(cfg: RobustnessConfig, noise: NoiseConfig) -> PhysicsConfig:
-    """The study's physics world (its time steps) with ``noise``."""
-    return PhysicsConfig(sim_dt=cfg.sim_dt, ctrl_dt=cfg.ctrl_dt, noise=noise)
-
-
-def specs(cfg: RobustnessConfig) -> dict[tuple[str, float, str], list[RunSpec]]:
-    """Every run of the sweeps, by (source, level, arm)."""
-    world = WorldConfig(max_steps=cfg.max_steps)
-    out: dict[tuple[str, float, str], list[RunSpec]] = {}
-    for source, levels in cfg.sources.items():
-        for level in (0.0, *levels):
-            ph = physics_config(cfg, noise_of(source, level))
-            for arm, systems in ARMS:
-                out[(source, level, arm)] = [
-                    RunSpec(
-                        BrainConfig(systems=systems),
-                        world,
-                        cfg.episodes,
-                        seed,
-                        physics=ph,
-                        label=f"robustness/{source}={level:g}/{arm}/{seed}",
-                    )
-                    for seed in range(cfg.seeds)
-                ]
-    return out
+from scenarios.paper import Check, Outcome
+from scenarios.study import DEFAULT_STUDY, TransferConfig, load_study, run_study
 
 
 # -- transfer ---------------------------------------------------------------------------------------
@@ -188,35 +45,38 @@ def play(controller: Controller, world: HexWorld | PhysicsWorld, starts: np.ndar
     return float(np.mean(fears))
 
 
-def transfer(cfg: RobustnessConfig, out: Path, progress: bool = True) -> dict[str, Any]:
+def transfer(
+    cfg: TransferConfig, robot: PhysicsConfig, out: Path, progress: bool = True
+) -> dict[str, Any]:
     """Hex-evolved vs physics-evolved Pavlovian nets, each in both worlds, same held-out starts."""
     from tqdm import tqdm
 
     from controllers.pavlovian_net import PavlovianNet
 
     cache = out / "transfer.json"
+    key = {"transfer": to_mapping(cfg), "robot": to_mapping(robot)}
     if cache.exists():
         data: dict[str, Any] = json.loads(cache.read_text())
-        if data.get("config") == to_mapping(cfg):
+        if data.get("config") == key:
             return data
-    world = WorldConfig(max_steps=cfg.transfer_steps)
-    ph = physics_config(cfg, NoiseConfig())
+    world = WorldConfig(max_steps=cfg.steps)
+    ph = dataclasses.replace(robot, noise=NoiseConfig())
     phys_world = PhysicsWorld(world, ph, np.random.default_rng(np.random.SeedSequence([0, 4242])))
     clear = phys_world.clear
     # held-out starts valid in both worlds (room for the robots), disjoint from the GA's streams
     pool = HexWorld(world, np.random.default_rng(np.random.SeedSequence([0, 1001]))).draw_starts(
-        cfg.transfer_starts * 4
+        cfg.starts * 4
     )
-    starts = np.array([s for s in pool if clear[s[0]] and clear[s[1]]][: cfg.transfer_starts])
+    starts = np.array([s for s in pool if clear[s[0]] and clear[s[1]]][: cfg.starts])
     train_pool = HexWorld(
         world, np.random.default_rng(np.random.SeedSequence([0, 2002]))
-    ).draw_starts(cfg.transfer_episodes * 4)
+    ).draw_starts(cfg.episodes * 4)
     train_starts = np.array(
-        [s for s in train_pool if clear[s[0]] and clear[s[1]]][: cfg.transfer_episodes]
+        [s for s in train_pool if clear[s[0]] and clear[s[1]]][: cfg.episodes]
     )
     # the GA of the paper, at a reduced scale, with the fitness played in the physics world
     ga = EvolutionConfig(
-        population=cfg.transfer_population, generations=cfg.transfer_generations, elites=2
+        population=cfg.population, generations=cfg.generations, elites=2
     )
     rng = np.random.default_rng(np.random.SeedSequence([0, 3003]))
     pop = rng.uniform(-ga.init_range, ga.init_range, (ga.population, genome_length((10,))))
@@ -262,15 +122,15 @@ def transfer(cfg: RobustnessConfig, out: Path, progress: bool = True) -> dict[st
         }
     )
     data = {
-        "config": to_mapping(cfg),
+        "config": key,
         "rows": rows,
         "starts": len(starts),
-        "episode_steps": cfg.transfer_steps,
+        "episode_steps": cfg.steps,
         "physics_ga": {
             "population": ga.population,
             "generations": ga.generations,
             "episodes": len(train_starts),
-            "steps": cfg.transfer_steps,
+            "steps": cfg.steps,
             "seconds": round(ga_seconds, 1),
             "history": history,
         },
@@ -288,99 +148,6 @@ class _RandomPolicy:
 
     def observe(self, transition: Any) -> None:
         return None
-
-
-# -- analysis ---------------------------------------------------------------------------------------
-def analyse(
-    cfg: RobustnessConfig,
-    store: RunStore,
-    all_specs: dict[tuple[str, float, str], list[RunSpec]],
-    out: Path,
-) -> Outcome:
-    """The sweeps' figure and verdict: does the planner's early gain survive each source?"""
-    plt = _plt()
-    o = Outcome("robustness", "Robustness of the early-learning advantage under noise (physics world)",
-                "Not in the paper. Question: does the early advantage of the Pavlovian and model-based systems "
-                "(Table I) survive continuous dynamics and noise, and where does it break?")  # fmt: skip
-    sources = list(cfg.sources)
-    fig, axes = plt.subplots(1, len(sources), figsize=(3.0 * len(sources), 3.0), sharey=True)
-    rows = []
-    episode_rows: list[list[Any]] = []
-    for ax, source in zip(np.atleast_1d(axes), sources, strict=True):
-        levels = (0.0, *cfg.sources[source])
-        per_arm = {}
-        for arm, _ in ARMS:
-            vals = []
-            for level in levels:
-                res = [store.load(s) for s in all_specs[(source, level, arm)]]
-                fear = np.array([np.mean(r["reward_sum"] / np.maximum(r["steps"], 1)) for r in res])
-                vals.append(fear)
-                for seed, r in enumerate(res):
-                    for e in range(len(r["steps"])):
-                        episode_rows.append([source, level, arm, seed, e, int(r["steps"][e]),
-                                             repr(float(r["reward_sum"][e] / max(int(r["steps"][e]), 1))),
-                                             Termination(int(r["reason"][e])).label, int(r["contacts"][e])])  # fmt: skip
-                    esc = np.isin(
-                        r["reason"], (Termination.ESCAPED_DISTANCE, Termination.ESCAPED_HIDDEN)
-                    )
-                    rows.append({
-                        "source": source, "level": level, "arm": arm, "seed": seed,
-                        "mean_fear": float(np.mean(r["reward_sum"] / np.maximum(r["steps"], 1))),
-                        "escaped_distance": float(np.mean(r["reason"] == Termination.ESCAPED_DISTANCE)),
-                        "escaped_hidden": float(np.mean(r["reason"] == Termination.ESCAPED_HIDDEN)),
-                        "timeout": float(np.mean(r["reason"] == Termination.TIMEOUT)),
-                        "time_to_escape": float(r["steps"][esc].mean()) if esc.any() else math.nan,
-                        "obstacle_contacts": float(np.mean(r["contacts"])),
-                    })  # fmt: skip
-            per_arm[arm] = np.stack(vals, axis=1)  # (seeds, levels)
-        for (arm, _), colour in zip(ARMS, COLOURS, strict=True):
-            m = per_arm[arm].mean(axis=0)
-            ax.plot(levels, m, "o-", color=colour, label=arm, lw=1.2, ms=3)
-            if cfg.seeds > 1:
-                half = 1.96 * per_arm[arm].std(axis=0, ddof=1) / math.sqrt(cfg.seeds)
-                ax.fill_between(levels, m - half, m + half, color=colour, alpha=0.15, lw=0)
-        ax.set_title(source.replace("_", " "))
-        ax.set_xlabel("level")
-        base = per_arm["model-free"]
-        for arm in ("Pavlovian + model-free", "all three"):
-            diffs = [mean_ci(per_arm[arm][:, j] - base[:, j]) for j in range(len(levels))]
-            holds_at = [lv for lv, d in zip(levels, diffs, strict=True) if d[1] > 0]
-            broken = [lv for lv, d in zip(levels, diffs, strict=True) if not d[1] > 0]
-            o.checks.append(Check(
-                f"{source}: {arm} keeps an early advantage over model-free alone at every level",
-                not broken,
-                "; ".join(f"level {lv:g}: {fmt_ci(*d)}" for lv, d in zip(levels, diffs, strict=True))
-                + " -> significant (CI above 0) at "
-                + (", ".join(f"{lv:g}" for lv in holds_at) if holds_at else "no level")
-                + (f"; not at {', '.join(f'{lv:g}' for lv in broken)}" if broken else ""),
-            ))  # fmt: skip
-    np.atleast_1d(axes)[0].set_ylabel(f"mean fear per step, first {cfg.episodes} episodes")
-    np.atleast_1d(axes)[0].legend(fontsize=7, loc="lower left")
-    fig.tight_layout()
-    o.figure = _save(fig, out / "robustness.png")
-    from scenarios.paper import write_table_csv
-
-    write_table_csv(out / "robustness.csv", rows)
-    import csv
-
-    with atomic_path(out / "robustness_episodes.csv") as tmp, tmp.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(
-            [
-                "source",
-                "level",
-                "arm",
-                "seed",
-                "episode",
-                "steps",
-                "mean_fear",
-                "reason",
-                "obstacle_contacts",
-            ]
-        )
-        w.writerows(episode_rows)
-    o.csv = "robustness.csv"
-    return o
 
 
 def transfer_outcome(data: dict[str, Any]) -> Outcome:
@@ -413,29 +180,6 @@ def transfer_outcome(data: dict[str, Any]) -> Outcome:
 
 def run_robustness(out: Path, quick: bool = False, backend: str = "local", address: str | None = None,
                    workers: int | None = None, progress: bool = True, config: Path | None = None) -> list[Outcome]:  # fmt: skip
-    """Run the study into ``out`` (resumable, locked) and return its outcomes."""
-    base = from_mapping(RobustnessConfig, load_toml(config)) if config else RobustnessConfig()
-    cfg = base.scaled(quick)
-    with folder_lock(out):
-        store = RunStore(out)
-        all_specs = specs(cfg)
-        report = run_all(
-            [s for v in all_specs.values() for s in v], store, backend, workers, address, progress
-        )
-        if report.failed:
-            raise RuntimeError(f"{len(report.failed)} robustness runs failed; rerun to retry them")
-        outcomes = [
-            analyse(cfg, store, all_specs, out),
-            transfer_outcome(transfer(cfg, out, progress)),
-        ]
-    summary = {
-        o.name: {
-            "holds": o.holds,
-            "checks": [c.__dict__ for c in o.checks],
-            "table": o.table,
-            "figure": o.figure,
-        }
-        for o in outcomes
-    }
-    write_text_atomic(out / "verdicts.json", json.dumps(summary, indent=1, default=float))
-    return outcomes
+    """Run a study file (default: the shipped ``early_advantage``) into ``out``."""
+    study = load_study(config or DEFAULT_STUDY).scaled(quick)
+    return run_study(study, out, backend, workers, address, progress)

@@ -22,7 +22,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -53,6 +53,32 @@ class RunSpec:
     """Physics runs: episodes of learning on the hex grid (fused engine, ``world``'s task)
     before the physics episodes (0: the brain learns from scratch on the robots). Only
     the physics episodes are stored."""
+    eval_episodes: int = 0
+    """Physics runs: episodes played after the learning (and reversal) episodes with the
+    brain as ``evaluation`` says; stored after them."""
+    evaluation: Literal["frozen", "learning"] = "frozen"
+    """``frozen``: the critic, actor and planner memory stay fixed during the evaluation
+    episodes (the arbitrator's filters still follow the TD error); ``learning``: the
+    brain goes on learning while it is measured."""
+    initial: str = ""
+    """The digest of the tables the brain starts from (``""``: a fresh brain). The arrays
+    themselves are passed to :func:`execute` beside the spec (a stored run's
+    ``keep_tables`` result or a ``tables.npz``)."""
+    keep_tables: bool = False
+    """Store the brain's tables at the end of the run (``table_*`` arrays), so that other
+    runs can start from them."""
+
+    def __post_init__(self) -> None:
+        for name in ("episodes", "reversal_episodes", "pretrain_episodes", "eval_episodes"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"RunSpec.{name} must be an integer >= 0, got {value!r}")
+        if self.eval_episodes and self.physics is None:
+            raise ValueError("RunSpec.eval_episodes: evaluation episodes need the physics world")
+        if self.episodes + self.reversal_episodes + self.eval_episodes == 0:
+            raise ValueError("RunSpec: a run plays at least one episode (episodes, reversal or eval)")
+        if self.evaluation not in ("frozen", "learning"):
+            raise ValueError(f"RunSpec.evaluation must be 'frozen' or 'learning', got {self.evaluation!r}")
 
     @property
     def config_hash(self) -> str:
@@ -68,6 +94,13 @@ class RunSpec:
         d = {
             "physics": to_mapping(self.physics) if self.physics is not None else None,
             **({"pretrain_episodes": self.pretrain_episodes} if self.pretrain_episodes else {}),
+            **(
+                {"eval_episodes": self.eval_episodes, "evaluation": self.evaluation}
+                if self.eval_episodes
+                else {}
+            ),
+            **({"initial": self.initial} if self.initial else {}),
+            **({"keep_tables": True} if self.keep_tables else {}),
             "brain": brain,
             "world": to_mapping(self.world),
             "episodes": self.episodes,
@@ -88,19 +121,25 @@ class RunSpec:
         """A rough relative cost, to start the longest runs first."""
         planner = "mb" in self.brain.systems
         if self.physics is not None:
-            return (self.episodes + self.reversal_episodes) * (600.0 if planner else 400.0)
+            n = self.episodes + self.reversal_episodes + self.eval_episodes
+            return n * (600.0 if planner else 400.0) + self.pretrain_episodes * (30.0 if planner else 1.0)
         return (self.episodes + 4 * self.reversal_episodes) * (30.0 if planner else 1.0)
 
 
-def execute(spec: RunSpec) -> dict[str, np.ndarray]:
-    """Run ``spec`` (in any process) and return its per-episode and per-step arrays."""
+def execute(spec: RunSpec, initial: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+    """Run ``spec`` (in any process) and return its per-episode and per-step arrays.
+
+    ``initial``: the tables the brain starts from, when ``spec.initial`` names some."""
     from scenarios.engine import run_hex
 
+    if bool(spec.initial) != (initial is not None):
+        raise ValueError(
+            f"run {spec.label or spec.key}: spec.initial is {spec.initial!r} but "
+            f"{'no' if initial is None else ''} initial tables were passed"
+        )
     if spec.physics is not None:
-        return _execute_physics(spec)
-    world_ss, agent_ss = np.random.SeedSequence(spec.seed).spawn(2)
-    agent = Agent(spec.brain, agent_rngs(agent_ss), record=False)
-    rng = np.random.default_rng(world_ss)
+        return _execute_physics(spec, initial)
+    agent, rng = _agent_and_world_rng(spec, initial)
     parts = []
     phases = [(spec.world, spec.episodes)]
     if spec.reversal_episodes:
@@ -115,12 +154,33 @@ def execute(spec: RunSpec) -> dict[str, np.ndarray]:
             assert steps is not None
             parts.append((ep, steps))
             left -= k
-    return _result(parts, spec, t0)
+    return _result(parts, spec, t0, agent)
 
 
-def _result(parts: list[tuple[Any, Any]], spec: RunSpec, t0: float) -> dict[str, np.ndarray]:
+def _agent_and_world_rng(
+    spec: RunSpec, initial: dict[str, np.ndarray] | None
+) -> tuple[Agent, np.random.Generator]:
+    """The run's brain (from ``initial`` when given) and its world's generator.
+
+    A brain that starts from stored tables draws from streams split off ``[seed, 1]``,
+    not ``seed``: the run that made those tables used ``seed``'s, and reusing them would
+    replay its random choices."""
+    from controllers.agent import apply_tables
+
+    root = np.random.SeedSequence([spec.seed, 1] if initial is not None else spec.seed)
+    world_ss, agent_ss = root.spawn(2)
+    agent = Agent(spec.brain, agent_rngs(agent_ss), record=False)
+    if initial is not None:
+        apply_tables(agent, initial, f"the initial tables of run {spec.label or spec.key}")
+    return agent, np.random.default_rng(world_ss)
+
+
+def _result(
+    parts: list[tuple[Any, Any]], spec: RunSpec, t0: float, agent: Agent
+) -> dict[str, np.ndarray]:
     """A run's stored arrays from its phases' (episode table, step table) parts: the
-    per-episode results, the mechanism summaries and, for physics runs, the contacts."""
+    per-episode results, the mechanism summaries, for physics runs the contacts, and
+    with ``keep_tables`` the brain's tables (``table_<name>``)."""
     from scenarios.engine import StepTable
     from scenarios.mechanism import summarise
 
@@ -139,21 +199,31 @@ def _result(parts: list[tuple[Any, Any]], spec: RunSpec, t0: float) -> dict[str,
     if spec.physics is not None:
         out["contacts"] = np.concatenate([p[0].contacts for p in parts]).astype(np.int32)
     out.update(summarise(out["steps"], **log, arbitrator=spec.brain.arbitrator))
+    if spec.keep_tables:
+        from controllers.agent import table_arrays
+
+        out.update({f"table_{k}": v for k, v in table_arrays(agent).items()})
     return out
 
 
-def _execute_physics(spec: RunSpec) -> dict[str, np.ndarray]:
+def tables_of(result: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The brain's tables stored in a ``keep_tables`` run's result."""
+    tables = {k[len("table_") :]: v for k, v in result.items() if k.startswith("table_")}
+    if not tables:
+        raise ValueError("this run's result holds no tables (it was not run with keep_tables)")
+    return tables
+
+
+def _execute_physics(spec: RunSpec, initial: dict[str, np.ndarray] | None) -> dict[str, np.ndarray]:
     """A physics run with the objects (after ``pretrain_episodes`` on the hex grid): the
     per-episode results and the mechanism summaries, as for a hex run, plus obstacle
-    contacts."""
+    contacts; the evaluation episodes last."""
     from robotsim.physics import PhysicsWorld
     from scenarios.engine import run_hex
     from scenarios.train import _python_world
 
     assert spec.physics is not None
-    world_ss, agent_ss = np.random.SeedSequence(spec.seed).spawn(2)
-    agent = Agent(spec.brain, agent_rngs(agent_ss), record=False)
-    rng = np.random.default_rng(world_ss)
+    agent, rng = _agent_and_world_rng(spec, initial)
     t0 = time.perf_counter()
     if spec.pretrain_episodes:  # a hex-trained brain: the fused engine, its own stream
         hex_rng = np.random.default_rng(np.random.SeedSequence([spec.seed, 99]))
@@ -166,13 +236,19 @@ def _execute_physics(spec: RunSpec) -> dict[str, np.ndarray]:
     if spec.reversal_episodes:
         assert spec.reversal is not None
         phases.append((spec.reversal, spec.reversal_episodes))
+    if spec.eval_episodes:
+        phases.append((phases[-1][0], spec.eval_episodes))
     parts = []
-    for world_cfg, n in phases:
+    for i, (world_cfg, n) in enumerate(phases):
+        if not n:
+            continue
+        agent.learning = not (spec.eval_episodes and i == len(phases) - 1 and spec.evaluation == "frozen")
         world = PhysicsWorld(world_cfg, spec.physics, rng)
         ep, log = _python_world(agent, world, n, log_steps=True)
         assert log is not None
         parts.append((ep, log))
-    return _result(parts, spec, t0)
+    agent.learning = True
+    return _result(parts, spec, t0, agent)
 
 
 class RunStore:
@@ -245,8 +321,13 @@ def run_all(
     address: str | None = None,
     progress: bool = True,
     on_done: Callable[[RunSpec], None] | None = None,
+    initial_of: Callable[[RunSpec], dict[str, np.ndarray] | None] | None = None,
+    desc: str = "runs",
 ) -> RunReport:
-    """Compute every spec not yet in ``store``, longest first, on local processes or Ray."""
+    """Compute every spec not yet in ``store``, longest first, on local processes or Ray.
+
+    ``initial_of(spec)``: the tables a run with ``spec.initial`` starts from (read in this
+    process and sent with the run, so Ray workers need no shared files)."""
     from tqdm import tqdm
 
     unique: dict[str, RunSpec] = {}
@@ -261,7 +342,7 @@ def run_all(
             todo.append(s)
     todo.sort(key=lambda s: -s.cost)
     bar = tqdm(
-        total=len(unique), initial=len(report.reused), desc="runs", unit="run", disable=not progress
+        total=len(unique), initial=len(report.reused), desc=desc, unit="run", disable=not progress
     )
 
     def finish(spec: RunSpec, result: dict[str, np.ndarray] | None, error: str | None) -> None:
@@ -279,19 +360,27 @@ def run_all(
     if not todo:
         bar.close()
         return report
+    def job(spec: RunSpec) -> tuple[RunSpec, dict[str, np.ndarray] | None]:
+        return spec, (initial_of(spec) if initial_of is not None and spec.initial else None)
+
     if backend == "ray":
-        _run_ray(todo, finish, address, workers)
+        _run_ray(todo, finish, address, workers, job)
     elif backend == "local":
-        _run_local(todo, finish, workers)
+        _run_local(todo, finish, workers, job)
     else:
         raise ValueError(f"unknown backend {backend!r}; use 'local' or 'ray'")
     bar.close()
     return report
 
 
-def _safe_execute(spec: RunSpec) -> tuple[dict[str, np.ndarray] | None, str | None]:
+Job = Callable[[RunSpec], tuple[RunSpec, "dict[str, np.ndarray] | None"]]
+
+
+def _safe_execute(
+    spec: RunSpec, initial: dict[str, np.ndarray] | None = None
+) -> tuple[dict[str, np.ndarray] | None, str | None]:
     try:
-        return execute(spec), None
+        return execute(spec, initial), None
     except Exception:
         return None, traceback.format_exc()
 
@@ -322,11 +411,13 @@ def _die_with_parent(parent: int) -> None:
     threading.Thread(target=watch, daemon=True, name="robotsim-parent-watch").start()
 
 
-def _run_local(todo: list[RunSpec], finish: Callable[..., None], workers: int | None) -> None:
+def _run_local(
+    todo: list[RunSpec], finish: Callable[..., None], workers: int | None, job: Job
+) -> None:
     n = workers or os.cpu_count() or 1
     if n == 1 or len(todo) == 1:
         for spec in todo:
-            finish(spec, *_safe_execute(spec))
+            finish(spec, *_safe_execute(*job(spec)))
         return
     # "spawn": the numba threading layer is not fork-safe; workers load the numba cache.
     import signal
@@ -342,7 +433,9 @@ def _run_local(todo: list[RunSpec], finish: Callable[..., None], workers: int | 
         # handles it and stops them, so no worker prints a KeyboardInterrupt traceback.
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
-            pending: dict[Future[Any], RunSpec] = {pool.submit(_safe_execute, s): s for s in todo}
+            pending: dict[Future[Any], RunSpec] = {
+                pool.submit(_safe_execute, *job(s)): s for s in todo
+            }
         finally:
             signal.signal(signal.SIGINT, previous)
         while pending:
@@ -368,7 +461,11 @@ def _run_local(todo: list[RunSpec], finish: Callable[..., None], workers: int | 
 
 
 def _run_ray(
-    todo: list[RunSpec], finish: Callable[..., None], address: str | None, workers: int | None
+    todo: list[RunSpec],
+    finish: Callable[..., None],
+    address: str | None,
+    workers: int | None,
+    job: Job,
 ) -> None:
     try:
         import ray
@@ -385,7 +482,17 @@ def _run_ray(
         started = True
     try:
         remote = ray.remote(_safe_execute)
-        refs = {remote.remote(s): s for s in todo}
+        shared: dict[int, Any] = {}  # each distinct set of initial tables is put once
+
+        def submit(spec: RunSpec) -> Any:
+            _, initial = job(spec)
+            if initial is None:
+                return remote.remote(spec)
+            if id(initial) not in shared:
+                shared[id(initial)] = (ray.put(initial), initial)
+            return remote.remote(spec, shared[id(initial)][0])
+
+        refs = {submit(s): s for s in todo}
         while refs:
             ready, _ = ray.wait(list(refs), num_returns=1)
             for ref in ready:

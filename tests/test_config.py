@@ -57,7 +57,7 @@ def _config_classes() -> list[type]:
     for module in (
         "robotsim.render", "robotsim.physics.drive", "robotsim.physics.config", "robotsim.hexworld",
         "controllers.actor_critic", "controllers.arbitration", "controllers.evolution",
-        "controllers.agent", "controllers.planner", "scenarios.robustness", "scenarios.video",
+        "controllers.agent", "controllers.planner", "scenarios.study", "scenarios.video",
         "scenarios.train",
     ):  # fmt: skip
         mod = importlib.import_module(module)
@@ -67,6 +67,7 @@ def _config_classes() -> list[type]:
                 and dataclasses.is_dataclass(obj)
                 and obj.__module__ == module
                 and name.endswith(("Config", "Style", "Control"))
+                and name != "StudyConfig"  # needs arms; its float fields are its nested configs'
             ):
                 found[name] = obj
     return list(found.values())
@@ -88,7 +89,7 @@ def test_every_float_field_refuses_nan_and_inf(cls: type, bad: float) -> None:
 def test_config_sweep_covers_the_configs() -> None:
     names = {c.__name__ for c in _config_classes()}
     assert {"PhysicsConfig", "NoiseConfig", "WorldConfig", "ArbitratorConfig", "RenderStyle",
-            "RobustnessConfig", "TrainConfig", "VideoConfig", "HeadingControl"} <= names  # fmt: skip
+            "TransferConfig", "TrainConfig", "VideoConfig", "HeadingControl"} <= names  # fmt: skip
 
 
 def test_a_bad_map_in_a_config_file_names_the_file_and_key(tmp_path: Path) -> None:

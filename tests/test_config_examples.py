@@ -19,13 +19,14 @@ def test_committed_example_is_up_to_date(name: str) -> None:
 def test_examples_load_as_the_defaults() -> None:
     from robotsim.render import RenderStyle
     from scenarios.check import Scenario, load_suite
-    from scenarios.robustness import RobustnessConfig
+    from scenarios.study import load_study
     from scenarios.train import TrainConfig
 
     assert TrainConfig.from_toml(FOLDER / "train.toml") == TrainConfig()
     assert from_mapping(RenderStyle, load_toml(FOLDER / "style.toml")) == RenderStyle()
-    rob = from_mapping(RobustnessConfig, load_toml(FOLDER / "robustness.toml"))
-    assert rob == RobustnessConfig()
+    study = load_study(FOLDER / "study.toml")
+    assert [a.name for a in study.arms] == ["robots-trained", "model-free"]
+    assert study.noise.grid == ("pose_position", "slip") and study.transfer is not None
     (sc,) = load_suite(FOLDER / "suite.toml").scenarios
     assert dataclass_without(sc, "thresholds") == dataclass_without(
         Scenario(name=sc.name), "thresholds"

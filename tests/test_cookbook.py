@@ -23,10 +23,33 @@ SMALL = {
     "python examples/ppo_physics.py": "--steps 256 --eval-episodes 2 --episode-seconds 6 "
     "--n-envs 2 --n-steps 64 --batch-size 64",
 }
-TINY_ROBUSTNESS = (
-    "episodes = 12\nseeds = 2\nmax_steps = 30\ntransfer_starts = 8\ntransfer_population = 4\n"
-    "transfer_generations = 2\ntransfer_episodes = 2\ntransfer_steps = 15\n"
-)
+TINY_ROBUSTNESS = """
+name = "tiny"
+episodes = 12
+seeds = 2
+[world]
+max_steps = 30
+[robot]
+sim_dt = 0.016666666666666666
+ctrl_dt = 0.1
+[[arms]]
+name = "model-free"
+systems = ["mf"]
+[[arms]]
+name = "all three"
+systems = ["pav", "mf", "mb"]
+[noise.levels]
+slip = [0.4]
+[[compare]]
+a = "all three"
+b = "model-free"
+[transfer]
+starts = 8
+population = 4
+generations = 2
+episodes = 2
+steps = 15
+"""
 
 
 def recipes() -> dict[str, tuple[str, str]]:
@@ -84,7 +107,7 @@ def test_robustness_recipe(tmp_path: Path) -> None:
     (tmp_path / "tiny_robustness.toml").write_text(TINY_ROBUSTNESS)
     printed = run_block(recipes()["robustness"][1], tmp_path)
     assert "holds" in printed
-    for name in ("robustness.png", "verdicts.json", "robustness_episodes.csv"):
+    for name in ("degradation.png", "study.json", "study.md", "study_episodes.csv.gz"):
         assert (tmp_path / "results/rob" / name).exists(), name
 
 

@@ -248,31 +248,27 @@ def test_a_failing_run_is_reported_and_the_others_kept(
     assert store.has(specs[0]) and store.has(specs[2]) and not store.has(specs[1])
 
 
-def test_robustness_sweep_and_report_section(quick_report: Path, tmp_path: Path) -> None:
+def test_a_study_beside_a_reproduction_joins_its_report(quick_report: Path, tmp_path: Path) -> None:
     from scenarios.reproduce import refresh_report
     from scenarios.robustness import run_robustness
 
     cfg = tmp_path / "robust.toml"
     cfg.write_text(
-        "episodes = 12\nseeds = 2\nmax_steps = 30\ntransfer_starts = 8\ntransfer_population = 4\n"
-        "transfer_generations = 2\ntransfer_episodes = 2\ntransfer_steps = 15\n"
+        'name = "tiny"\nquestion = "Does it hold?"\nepisodes = 12\nseeds = 2\n[world]\nmax_steps = 30\n'
+        '[[arms]]\nname = "model-free"\nsystems = ["mf"]\n[[arms]]\nname = "all three"\n'
+        'systems = ["pav", "mf", "mb"]\n[noise.levels]\nslip = [0.4]\nlatency = [2]\n'
+        '[[compare]]\na = "all three"\nb = "model-free"\n'
+        "[transfer]\nstarts = 8\npopulation = 4\ngenerations = 2\nepisodes = 2\nsteps = 15\n"
     )
     out = quick_report / "robustness"
     outcomes = run_robustness(out, quick=True, progress=False, config=cfg)
-    assert {o.name for o in outcomes} == {"robustness", "transfer"}
-    assert (out / "robustness.png").stat().st_size > 5000 and (out / "robustness.csv").exists()
-    rows = (out / "robustness.csv").read_text().splitlines()
-    assert rows[0].startswith(
-        "source,level,arm,seed,mean_fear,escaped_distance,escaped_hidden,timeout"
-    )
+    assert [o.name for o in outcomes] == ["study", "transfer"]
     assert all(c.numbers for o in outcomes for c in o.checks)
-    n_runs = len(list((out / "runs").glob("*.npz")))
-    assert n_runs == 6 * 3 * 2  # 5 sources x 1 level + the shared level 0, 3 arms, 2 seeds
-    mtimes = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.npz")}
-    run_robustness(out, quick=True, progress=False, config=cfg)  # resumes: nothing recomputed
-    assert {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.npz")} == mtimes
+    assert len(list((out / "runs").glob("*.npz"))) == 3 * 2 * 2  # baseline + 2 levels, 2 arms, 2 seeds
     html = refresh_report(quick_report).read_text()
-    assert "Beyond the paper" in html and "robustness/robustness.png" in html
+    assert "Beyond the paper" in html and "robustness/degradation.png" in html
+    assert "Does it hold?" in html and "What the data say" in html and "Transfer of the Pavlovian net" in html
+    assert "all three does better than model-free on mean fear per step" in html
 
 
 def test_robustness_bad_config(tmp_path: Path) -> None:

@@ -1,0 +1,250 @@
+"""Robustness studies as data: the schema's errors, the runs, the outputs, resume and Ray."""
+
+from __future__ import annotations
+
+import gzip
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from robotsim.config import ConfigError
+from scenarios.study import SOURCES, load_study, run_study, study_runs
+
+TINY = """
+name = "tiny"
+question = "smoke"
+episodes = 4
+eval_episodes = 3
+seeds = 2
+[world]
+max_steps = 15
+[robot]
+sim_dt = 0.016666666666666666
+ctrl_dt = 0.1
+[[arms]]
+name = "hex-trained"
+systems = ["pav", "mf", "mb"]
+pretrain = { world = "hex", episodes = 40 }
+[[arms]]
+name = "robots"
+systems = ["mf"]
+pretrain = { world = "robots", episodes = 3 }
+[noise]
+grid = ["pose_position", "slip"]
+[noise.levels]
+pose_position = [0.1]
+slip = [0.3]
+latency = [2]
+[[compare]]
+a = "robots"
+b = "hex-trained"
+metric = "escape_rate"
+"""
+
+
+def write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_shipped_studies_load_and_count_their_runs() -> None:
+    early = load_study("early_advantage")
+    assert early.n_runs == 16 * 3 * 5 and early.transfer is not None  # today's study: 240 runs
+    deg = load_study("degradation")
+    assert deg.n_runs >= 1000 and deg.noise.grid == ("pose_position", "slip")
+    assert len(study_runs(deg).pretrain) == 3 * 10
+
+
+def test_conditions_one_at_a_time_and_grid_each_once(tmp_path: Path) -> None:
+    study = load_study(write(tmp_path, TINY))
+    names = [c.name for c in study.conditions]
+    assert names == [
+        "baseline",
+        "pose_position=0.1",
+        "slip=0.3",
+        "latency=2",
+        "pose_position=0.1, slip=0.3",
+    ]
+    grid_only = load_study(
+        write(tmp_path, TINY.replace("[noise]", "[noise]\none_at_a_time = false"))
+    )
+    assert [c.name for c in grid_only.conditions] == [
+        "baseline", "slip=0.3", "pose_position=0.1", "pose_position=0.1, slip=0.3",
+    ]  # fmt: skip
+    slip = study.physics_of(study.conditions[2]).noise
+    assert slip.slip_longitudinal == 0.3 and slip.slip_lateral == 0.15 and slip.pose_position == 0
+
+
+BAD = [
+    ('map = "forest"', "unknown key 'map'"),
+    ('[world]\nmap = "forest"', "world.map: list the study's maps"),
+    ("seeds = 'five'", "seeds must be an integer"),
+    ("seeds = 1", "seeds must be >= 2"),
+    ('maps = ["atlantis"]', r"maps\[0\]"),
+    ("[noise]\ngrid = []", "an empty grid"),
+    (
+        '[noise]\ngrid = ["pose_position", "slip"]\n[noise.levels]\npose_position = [0.1]',
+        "levels.slip is empty",
+    ),
+    ('[noise]\ngrid = ["pose_position", "gps"]', "unknown source 'gps'"),
+    ("[noise.levels]\ngps = [1.0]", "unknown key 'gps'"),
+    ("[noise.levels]\nslip = [0.0]", "levels must be > 0"),
+    ("[noise.levels]\nslip = [0.2, 0.2]", "lists a level twice"),
+    ("[noise.levels]\nslip = [nan]", "finite"),
+    ("[noise.levels]\npredator_speed = [1.5]", "predator_speed"),
+    ("[noise.base]\nrange_sensor = 0.1", "range_sensor"),
+    ("[robot.noise]\nslip_lateral = 0.1", "robot.noise"),
+    ('[[compare]]\na = "all three"\nb = "nobody"', r"compare\[0\]\.b: no arm named 'nobody'"),
+    ('[[compare]]\na = "all three"\nb = "all three"', "with itself"),
+    ('[[compare]]\na = "all three"\nb = "model-free"\nmetric = "speed"', "metric must be one of"),
+    ('[[arms]]\nname = "all three"\nsystems = ["mf"]', "two arms are named 'all three'"),
+    ('[[arms]]\nname = "x"\nsystems = ["mf", "xx"]', "systems"),
+    (
+        '[[arms]]\nname = "x"\nsystems = ["mf"]\n[arms.brain]\nsystems = ["mf"]',
+        r"arms\[2\]\.brain\.systems",
+    ),
+    ('[[arms]]\nname = "x"\nsystems = ["mf"]\ntables = "missing.npz"', "does not exist"),
+    ('[[arms]]\nname = "x"\nsystems = ["mf"]\n[arms.pretrain]\nepisodes = -1', "episodes"),
+    ("episodes = 0\neval_episodes = 0", "nothing to measure"),
+]
+BASE = """
+[[arms]]
+name = "model-free"
+systems = ["mf"]
+[[arms]]
+name = "all three"
+systems = ["pav", "mf", "mb"]
+"""
+
+
+@pytest.mark.parametrize(("extra", "match"), BAD, ids=[m for _, m in BAD])
+def test_bad_study_files_name_the_key(tmp_path: Path, extra: str, match: str) -> None:
+    head, tables = (extra, "") if not extra.startswith("[") else ("", extra)
+    path = write(tmp_path, head + "\n" + BASE + "\n" + tables)
+    with pytest.raises(ConfigError, match=match) as err:
+        study_runs(load_study(path))
+    assert "s.toml" in str(err.value) or "tables" in str(err.value)
+
+
+def test_no_arms_is_an_error(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="at least one arm"):
+        load_study(write(tmp_path, 'name = "x"\n'))
+
+
+def test_tables_from_robotsim_train_start_the_runs(tmp_path: Path) -> None:
+    from controllers.agent import BrainConfig, save_tables
+    from robotsim.hexworld import WorldConfig
+    from scenarios.train import TrainConfig, train
+
+    result = train(
+        TrainConfig(
+            brain=BrainConfig(systems=("mf",)), world=WorldConfig(max_steps=20), episodes=30
+        )
+    )
+    save_tables(result.agent, tmp_path / "tables.npz")
+    text = BASE.replace('systems = ["mf"]', 'systems = ["mf"]\ntables = "tables.npz"', 1)
+    runs = study_runs(load_study(write(tmp_path, text)))
+    first = next(iter(runs.runs.values()))
+    assert first.initial.startswith("file:") and first.initial in runs.files
+    wrong = BASE.replace(
+        'systems = ["pav", "mf", "mb"]', 'systems = ["pav", "mf", "mb"]\ntables = "tables.npz"'
+    )
+    with pytest.raises(Exception, match="tables are for systems"):
+        study_runs(load_study(write(tmp_path, wrong)))
+
+
+def test_a_frozen_evaluation_learns_nothing() -> None:
+    from controllers.agent import Agent, BrainConfig, agent_rngs
+    from robotsim.hexworld import WorldConfig
+    from robotsim.physics import PhysicsConfig, PhysicsWorld
+    from scenarios.train import _python_world
+
+    agent = Agent(BrainConfig(), agent_rngs(np.random.SeedSequence(0)), record=False)
+    world = PhysicsWorld(WorldConfig(max_steps=15), PhysicsConfig(), np.random.default_rng(0))
+    _python_world(agent, world, 3, False)
+    assert agent.planner is not None
+    before = agent.actor_critic.v.copy(), agent.actor_critic.pref.copy(), agent.planner.mem_r.copy()
+    agent.learning = False
+    _python_world(agent, world, 3, False)
+    after = agent.actor_critic.v, agent.actor_critic.pref, agent.planner.mem_r
+    assert all(np.array_equal(a, b) for a, b in zip(before, after, strict=True))
+    agent.learning = True
+    _python_world(agent, world, 3, False)
+    assert not np.array_equal(before[0], agent.actor_critic.v)
+
+
+def test_a_study_writes_its_figures_tidy_rows_and_verdicts_and_resumes(tmp_path: Path) -> None:
+    import pandas as pd
+
+    study = load_study(write(tmp_path, TINY))
+    out = tmp_path / "out"
+    (outcome,) = run_study(study, out, workers=2, progress=False)
+    for name in ("degradation.png", "grid.png"):
+        assert (out / name).stat().st_size > 20_000, name
+    episodes = pd.read_csv(out / "study_episodes.csv.gz")
+    assert len(episodes) == study.n_runs * (study.episodes + study.eval_episodes)
+    assert set(episodes["phase"]) == {"learn", "eval"}
+    # only the varied sources get a column; a run's condition is its levels
+    assert [c for c in episodes.columns if c in SOURCES] == ["pose_position", "slip", "latency"]
+    row = episodes[episodes["condition"] == "pose_position=0.1, slip=0.3"].iloc[0]
+    assert row["pose_position"] == 0.1 and row["slip"] == 0.3 and row["latency"] == 0
+    escaped = episodes[episodes["escaped"] == 1]
+    assert (
+        escaped["time_to_escape_s"].notna().all()
+        and episodes[episodes["escaped"] == 0]["time_to_escape_s"].isna().all()
+    )
+    assert np.allclose(
+        episodes[["share_pavlovian", "share_model_free", "share_model_based"]].sum(axis=1), 1
+    )
+    runs = pd.read_csv(out / "study_runs.csv")
+    assert len(runs) == study.n_runs and {
+        "escape_rate",
+        "mean_fear",
+        "time_to_escape_s",
+        "contacts",
+    } <= set(runs.columns)
+    # the metrics come from the evaluation episodes
+    ev = episodes[
+        (episodes["phase"] == "eval")
+        & (episodes["arm"] == "robots")
+        & (episodes["condition"] == "baseline")
+    ]
+    mine = runs[(runs["arm"] == "robots") & (runs["condition"] == "baseline")].sort_values("seed")
+    assert np.allclose(
+        ev.groupby("seed")["escaped"].mean().to_numpy(), mine["escape_rate"].to_numpy()
+    )
+    data = json.loads((out / "study.json").read_text())
+    assert data["runs"] == study.n_runs and len(data["summary"]) == 2
+    (check,) = data["outcomes"]["study"]["checks"]
+    assert "robots does better than hex-trained on escape rate" in check["claim"]
+    assert check["numbers"].count("[") == len(study.conditions)  # an interval per condition
+    assert outcome.checks[0].holds == check["holds"]
+    assert "| comparison | verdict |" in (out / "study.md").read_text()
+    stored = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.npz")}
+    assert len(stored) == study.n_runs + 4  # and the 2 arms x 2 seeds pretraining runs
+    run_study(study, out, workers=2, progress=False)  # resumes: nothing recomputed
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.npz")} == stored
+    with gzip.open(out / "study_episodes.csv.gz", "rt") as fh:
+        assert fh.readline().startswith(
+            "study,map,arm,condition,pose_position,slip,latency,seed,phase"
+        )
+
+
+def test_a_study_on_ray_stores_the_same_runs_as_on_local_processes(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    study = load_study(write(tmp_path, TINY.replace("[[compare]]", "seeds = 2\n[[compare]]", 0)))
+    local, ray_out = tmp_path / "local", tmp_path / "ray"
+    run_study(study, local, workers=2, progress=False)
+    run_study(study, ray_out, backend="ray", workers=2, progress=False)
+    files = sorted(p.name for p in (local / "runs").glob("*.npz"))
+    assert len(files) == study.n_runs + 4
+    assert files == sorted(p.name for p in (ray_out / "runs").glob("*.npz"))
+    for name in files:
+        with np.load(local / "runs" / name) as x, np.load(ray_out / "runs" / name) as y:
+            for k in x.files:
+                if k != "seconds":
+                    assert np.array_equal(x[k], y[k]), (name, k)
+    assert (local / "study_runs.csv").read_bytes() == (ray_out / "study_runs.csv").read_bytes()
