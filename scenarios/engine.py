@@ -66,6 +66,70 @@ class StepTable:
     same: np.ndarray  # int8: 1 when s' == s (and the episode went on)
 
 
+@numba.njit(cache=True, inline="always")
+def brain_act(
+    flags, mb_state, ac_rng, ac_params, mb_params, mb_eps, kappas, d_pos, d_neg, last_r,
+    rel_state, pref, mem_next, mem_r, mem_n, mem_mean, pav_table, pav_index, s, values,
+):  # fmt: skip
+    """Arbitrate (Eq. 5, or the reliability arbitrator) and ask that system for an
+    action, drawing as ``Agent.act`` does: returns ``(system, action)``."""
+    has_pav, has_mf, has_mb, literal = flags[0], flags[1], flags[2], flags[3]
+    reliability, sample = flags[7], flags[8]
+    _, _, _, epsilon = ac_params
+    rollouts, horizon = mb_params
+    eps_m, eps_g, gamma_m = mb_eps
+    _, k_pd, k_pr, k_mn, k_mp = kappas
+    if reliability:
+        draw = uniform(mb_state) if (sample and has_mb and has_mf) else 0.5
+        system = choose_reliability(
+            has_pav, has_mf, has_mb, d_neg, last_r, k_pd, k_pr, rel_state[R_P], draw
+        )
+    else:
+        system = choose(
+            has_pav, has_mf, has_mb, d_pos, d_neg, last_r, k_pd, k_pr, k_mn, k_mp, literal
+        )
+    if system == 0:
+        a = pav_table[pav_index]
+    elif system == 1:
+        a = epsilon_greedy(pref[s], epsilon, ac_rng)
+    else:
+        a = plan(
+            mem_next, mem_r, mem_n, mem_mean, s, rollouts, horizon, eps_m, eps_g, gamma_m,
+            mb_state, values,
+        )  # fmt: skip
+    return system, a
+
+
+@numba.njit(cache=True, inline="always")
+def brain_learn(
+    flags, learning, ac_params, kappas, rel_state, rel_params, d_pos, d_neg, v, pref,
+    mem_next, mem_r, mem_n, mem_head, mem_mean, s, a, r, s2, terminal,
+):  # fmt: skip
+    """Learn from one transition as ``Agent.observe`` does (``learning`` False: a frozen
+    brain, only the filters move): returns ``(delta, d_pos, d_neg)``."""
+    has_mf, has_mb = flags[1], flags[2]
+    terminal_zero, reliability = flags[6], flags[7]
+    alpha, beta, gamma, _ = ac_params
+    rho = kappas[0]
+    spe_zero, eta, delta_max, a_alpha, b_alpha, a_beta, b_beta, _ = rel_params
+    delta = td_error(v, s, r, s2, terminal and terminal_zero, gamma)
+    if learning:
+        ac_update(v, pref, s, a, delta, alpha, beta, has_mf)
+    spe = 0.0
+    if has_mb:
+        if reliability:  # before the outcome is stored
+            spe = spe_of(mem_next, mem_n, s, a, TERMINAL if terminal else s2)
+        if learning:
+            record(mem_next, mem_r, mem_n, mem_head, mem_mean, s, a, TERMINAL if terminal else s2, r)
+    d_pos, d_neg = filter_surprise(d_pos, d_neg, delta, rho)
+    if reliability:
+        reliability_update(
+            rel_state, delta, spe, has_mb, spe_zero, eta, delta_max, a_alpha, b_alpha,
+            a_beta, b_beta,
+        )  # fmt: skip
+    return delta, d_pos, d_neg
+
+
 @numba.njit(cache=True)
 def _run(
     k,
@@ -103,15 +167,8 @@ def _run(
 ):
     """Play ``n_episodes`` (fewer when logging and the log would overflow: the episodes
     played are returned with the steps logged)."""
-    (
-        has_pav, has_mf, has_mb, literal, reset_filters, log_steps, terminal_zero,
-        reliability, sample, reset_rel,
-    ) = flags  # fmt: skip
-    spe_zero, eta, delta_max, a_alpha, b_alpha, a_beta, b_beta, p0 = rel_params
-    alpha, beta, gamma, epsilon = ac_params
-    rollouts, horizon = mb_params
-    eps_m, eps_g, gamma_m = mb_eps
-    rho, k_pd, k_pr, k_mn, k_mp = kappas
+    reset_filters, log_steps, reliability, reset_rel = flags[4], flags[5], flags[7], flags[9]
+    delta_max, p0 = rel_params[2], rel_params[7]
     d_pos, d_neg = filters[0], filters[1]
     (
         tiles,
@@ -148,75 +205,24 @@ def _run(
         total = 0.0
         code = 0
         while code == 0:
-            if reliability:
-                draw = uniform(mb_state) if (sample and has_mb and has_mf) else 0.5
-                system = choose_reliability(
-                    has_pav, has_mf, has_mb, d_neg, last_r, k_pd, k_pr, rel_state[R_P], draw
-                )
-            else:
-                system = choose(
-                    has_pav, has_mf, has_mb, d_pos, d_neg, last_r, k_pd, k_pr, k_mn, k_mp, literal
-                )
-            if system == 0:
-                a = pav_table[tiles[prey, 0] * N_AREAS + tiles[pred, 0]]
-            elif system == 1:
-                a = epsilon_greedy(pref[s], epsilon, ac_rng)
-            else:
-                a = plan(
-                    mem_next,
-                    mem_r,
-                    mem_n,
-                    mem_mean,
-                    s,
-                    rollouts,
-                    horizon,
-                    eps_m,
-                    eps_g,
-                    gamma_m,
-                    mb_state,
-                    values,
-                )
+            pav_index = tiles[prey, 0] * N_AREAS + tiles[pred, 0]
+            system, a = brain_act(
+                flags, mb_state, ac_rng, ac_params, mb_params, mb_eps, kappas, d_pos, d_neg,
+                last_r, rel_state, pref, mem_next, mem_r, mem_n, mem_mean, pav_table, pav_index,
+                s, values,
+            )  # fmt: skip
             prey, pred, code, word = K.step(
-                tiles,
-                pairs,
-                centres,
-                target,
-                escape,
-                max_steps,
-                prey_moves,
-                alternating,
-                prey,
-                pred,
-                steps,
-                a,
-            )
+                tiles, pairs, centres, target, escape, max_steps, prey_moves, alternating,
+                prey, pred, steps, a,
+            )  # fmt: skip
             steps += 1
             r = K.reward_of(levels, word)
             s2 = K.state_of(tiles, prey, word)
             terminal = code == K.ESCAPED_DISTANCE or code == K.ESCAPED_HIDDEN
-            delta = td_error(v, s, r, s2, terminal and terminal_zero, gamma)
-            ac_update(v, pref, s, a, delta, alpha, beta, has_mf)
-            spe = 0.0
-            if has_mb:
-                if reliability:  # before the outcome is stored
-                    spe = spe_of(mem_next, mem_n, s, a, TERMINAL if terminal else s2)
-                record(
-                    mem_next,
-                    mem_r,
-                    mem_n,
-                    mem_head,
-                    mem_mean,
-                    s,
-                    a,
-                    TERMINAL if terminal else s2,
-                    r,
-                )
-            d_pos, d_neg = filter_surprise(d_pos, d_neg, delta, rho)
-            if reliability:
-                reliability_update(
-                    rel_state, delta, spe, has_mb, spe_zero, eta, delta_max, a_alpha, b_alpha,
-                    a_beta, b_beta,
-                )  # fmt: skip
+            delta, d_pos, d_neg = brain_learn(
+                flags, True, ac_params, kappas, rel_state, rel_params, d_pos, d_neg, v, pref,
+                mem_next, mem_r, mem_n, mem_head, mem_mean, s, a, r, s2, terminal,
+            )  # fmt: skip
             ep_system[e, system] += 1
             if log_steps:
                 log_system[t] = system

@@ -220,6 +220,8 @@ def _execute_physics(spec: RunSpec, initial: dict[str, np.ndarray] | None) -> di
     contacts; the evaluation episodes last."""
     from robotsim.physics import PhysicsWorld
     from scenarios.engine import run_hex
+    from scenarios.physics_engine import run_physics
+    from scenarios.physics_engine import supported as physics_fused
     from scenarios.train import _python_world
 
     assert spec.physics is not None
@@ -244,7 +246,8 @@ def _execute_physics(spec: RunSpec, initial: dict[str, np.ndarray] | None) -> di
             continue
         agent.learning = not (spec.eval_episodes and i == len(phases) - 1 and spec.evaluation == "frozen")
         world = PhysicsWorld(world_cfg, spec.physics, rng)
-        ep, log = _python_world(agent, world, n, log_steps=True)
+        play = run_physics if physics_fused(world) else _python_world  # the same numbers
+        ep, log = play(agent, world, n, log_steps=True)
         assert log is not None
         parts.append((ep, log))
     agent.learning = True

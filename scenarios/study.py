@@ -69,12 +69,16 @@ class Source:
 
     unit: str
     meaning: str
+    note: str = ""
+    """Said above the source's panels."""
 
 
 #: The noise sources, in plotting order.
 SOURCES: dict[str, Source] = {
     "pose_position": Source("m", "std of the sensed x and y"),
-    "pose_heading": Source("rad", "std of the sensed heading"),
+    "pose_heading": Source(
+        "rad", "std of the sensed heading", "a null control: the brain perceives positions only"
+    ),
     "wheel_speed": Source("fraction", "std of multiplicative wheel-speed noise"),
     "slip": Source("fraction", "slip: forward speed lost U[0, s], sideways N(0, s/2)"),
     "slip_longitudinal": Source("fraction", "forward speed lost to slip, U[0, s]"),
@@ -719,6 +723,8 @@ def _degradation_figure(study: StudyConfig, values: dict[str, dict[str, dict[str
                 )  # a rate stays in [0, 1]
                 ax.plot(levels, m, "o-", color=colour, lw=1.2, ms=3, label=arm.name)
                 ax.fill_between(levels, lo, hi, color=colour, alpha=0.15, lw=0)
+            if row == 0 and SOURCES[source].note:
+                ax.set_title(SOURCES[source].note, fontsize=7)
             if row == len(METRICS) - 1:
                 ax.set_xlabel(axis_label(source))
             if col == 0:

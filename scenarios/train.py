@@ -56,8 +56,10 @@ class TrainConfig:
     backend: Literal["hex", "physics"] = "hex"
     """Which world: the paper's hex grid or the pymunk robots."""
     engine: Literal["fused", "python"] = "fused"
-    """Hex world only: ``fused`` (numba, fast) or ``python`` (HexWorld + Agent objects);
-    both give identical numbers. The physics world always runs the objects."""
+    """``fused``: the world and the brain in one numba loop (hex: ~100x faster; robots:
+    ~2x, per episode) or ``python``: the world and Agent objects. Both give identical
+    numbers (tested); the robots fall back to the objects where Chipmunk cannot be
+    called directly."""
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     """The robots, time steps and noise of the physics world."""
 
@@ -162,6 +164,8 @@ def train(
     bar = tqdm(total=cfg.episodes, desc=desc, unit="ep", disable=not progress, leave=False)
     from robotsim import hexkernel as K
     from scenarios.engine import pavlovian_table
+    from scenarios.physics_engine import run_physics
+    from scenarios.physics_engine import supported as physics_fused
 
     fused = cfg.backend == "hex" and cfg.engine == "fused"
     if fused:
@@ -177,6 +181,8 @@ def train(
         n = min(chunk, cfg.episodes - done)
         if fused:
             part = run_hex(agent, cfg.world, rng, n, log_steps, kernel=kernel, pav_table=table)
+        elif cfg.engine == "fused" and isinstance(world, PhysicsWorld) and physics_fused(world):
+            part = run_physics(agent, world, n, log_steps)
         else:
             part = _python_world(agent, world, n, log_steps)
         parts.append(part)

@@ -248,3 +248,16 @@ def test_a_study_on_ray_stores_the_same_runs_as_on_local_processes(tmp_path: Pat
                 if k != "seconds":
                     assert np.array_equal(x[k], y[k]), (name, k)
     assert (local / "study_runs.csv").read_bytes() == (ray_out / "study_runs.csv").read_bytes()
+
+
+def test_the_readme_study_example_is_a_valid_study(tmp_path: Path) -> None:
+    import re
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = readme[readme.index("## Robustness studies as data") :]
+    block = re.search(r"```toml\n(.*?)```", section, re.S)
+    assert block is not None
+    text = re.sub(r'tables = "[^"]*"', "", block.group(1))  # no such file here
+    study = load_study(write(tmp_path, text))
+    assert study.maps == ("paper", "forest") and len(study.arms) == 2
+    assert study.noise.base.latency == 1 and study.n_runs == 2 * 2 * 10 * len(study.conditions)

@@ -55,6 +55,12 @@ BODY_GET_ANGLE = _address("cpBodyGetAngle")
 BODY_GET_VELOCITY = _address("cpBodyGetVelocity")
 BODY_SET_VELOCITY = _address("cpBodySetVelocity")
 BODY_SET_ANGULAR_VELOCITY = _address("cpBodySetAngularVelocity")
+SHAPE_SEGMENT_QUERY = _address("cpShapeSegmentQuery")
+
+
+def shape_handle(shape: Any) -> int:
+    """The C address behind a pymunk ``Shape``."""
+    return int(ffi.cast("uintptr_t", shape._shape))
 
 
 def _call_get_vec(typingctx: Any, fn: Any, obj: Any) -> Any:
@@ -117,3 +123,33 @@ def _call_set_double(typingctx: Any, fn: Any, obj: Any, x: Any) -> Any:
 
 
 call_set_double: Any = intrinsic(_call_set_double)
+
+
+def _call_segment_query(
+    typingctx: Any, fn: Any, shape: Any, ax: Any, ay: Any, bx: Any, by: Any, radius: Any
+) -> Any:
+    """``cpBool cpShapeSegmentQuery(shape, cpVect a, cpVect b, double radius, NULL)``:
+    whether the segment a -> b (swept by ``radius``) touches the shape."""
+    sig = types.boolean(
+        types.uintp, types.uintp, types.float64, types.float64, types.float64, types.float64,
+        types.float64,
+    )  # fmt: skip
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        i8 = ir.IntType(8)
+        f = builder.inttoptr(
+            args[0], ir.FunctionType(i8, [_I8P, _VEC, _VEC, _D, _I8P]).as_pointer()
+        )
+        a = ir.Constant(_VEC, ir.Undefined)
+        a = builder.insert_value(builder.insert_value(a, args[2], 0), args[3], 1)
+        b = ir.Constant(_VEC, ir.Undefined)
+        b = builder.insert_value(builder.insert_value(b, args[4], 0), args[5], 1)
+        res = builder.call(
+            f, [builder.inttoptr(args[1], _I8P), a, b, args[6], ir.Constant(_I8P, None)]
+        )
+        return builder.icmp_unsigned("!=", res, ir.Constant(i8, 0))
+
+    return sig, codegen
+
+
+call_segment_query: Any = intrinsic(_call_segment_query)

@@ -1,0 +1,86 @@
+"""The fused physics engine plays the same episodes as the world and agent objects."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from controllers.agent import Agent, BrainConfig, agent_rngs, table_arrays
+from controllers.arbitration import ArbitratorConfig, ReliabilityConfig
+from robotsim.hexworld import WorldConfig
+from robotsim.physics import NoiseConfig, PhysicsConfig, PhysicsWorld
+from scenarios.engine import EpisodeTable, StepTable
+from scenarios.physics_engine import run_physics, supported
+from scenarios.train import _python_world
+
+NOISY = NoiseConfig(
+    pose_position=0.05, pose_heading=0.1, wheel_speed=0.1, slip_longitudinal=0.1,
+    slip_lateral=0.05, latency=2, predator_speed=0.2,
+)  # fmt: skip
+CASES = {
+    "model-free": (BrainConfig(systems=("mf",)), WorldConfig(max_steps=40), PhysicsConfig()),
+    "all three": (BrainConfig(), WorldConfig(max_steps=40), PhysicsConfig()),
+    "noise, alternating": (
+        BrainConfig(systems=("pav", "mf")),
+        WorldConfig(max_steps=40, schedule="alternating"),
+        PhysicsConfig(noise=NOISY),
+    ),
+    "forest, 60 Hz": (
+        BrainConfig(arbitrator=ArbitratorConfig(reset_filters=True)),
+        WorldConfig(map="forest", max_steps=40),
+        PhysicsConfig(sim_dt=1 / 60, ctrl_dt=0.1),
+    ),
+    "reliability, sampled": (
+        BrainConfig(
+            arbitrator=ArbitratorConfig(
+                kind="reliability", reliability=ReliabilityConfig(choice="sample")
+            )
+        ),
+        WorldConfig(max_steps=40),
+        PhysicsConfig(noise=NoiseConfig(pose_position=0.1)),
+    ),
+}
+
+
+def play(fused: bool, brain: BrainConfig, world_cfg: WorldConfig, physics: PhysicsConfig,
+         episodes: int, learning: bool = True) -> tuple[EpisodeTable, StepTable, Agent, PhysicsWorld]:  # fmt: skip
+    world_ss, agent_ss = np.random.SeedSequence(3).spawn(2)
+    agent = Agent(brain, agent_rngs(agent_ss), record=False)
+    world = PhysicsWorld(world_cfg, physics, np.random.default_rng(world_ss))
+    if not learning:
+        _python_world(agent, world, 5, False)  # learn a little first, the same way for both
+        agent.learning = False
+    ep, log = (run_physics if fused else _python_world)(agent, world, episodes, True)
+    assert log is not None
+    return ep, log, agent, world
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_fused_physics_episodes_equal_the_objects(case: str) -> None:
+    brain, world_cfg, physics = CASES[case]
+    (ea, la, ga, wa), (eb, lb, gb, wb) = (
+        play(f, brain, world_cfg, physics, 12) for f in (False, True)
+    )
+    assert supported(wb)
+    for f in dataclasses.fields(EpisodeTable):
+        assert np.array_equal(getattr(ea, f.name), getattr(eb, f.name)), f.name
+    for f in dataclasses.fields(StepTable):
+        assert np.array_equal(getattr(la, f.name), getattr(lb, f.name)), f.name
+    ta, tb = table_arrays(ga), table_arrays(gb)
+    assert ta.keys() == tb.keys() and all(np.array_equal(ta[k], tb[k]) for k in ta)
+    # the worlds' generators are where the same draws left them, and the worlds agree on the end
+    assert wa.rng.bit_generator.state == wb.rng.bit_generator.state
+    assert (wa.steps, wa.reason) == (wb.steps, wb.reason)
+    assert wa.percept == wb.percept
+    assert ea.steps.sum() > 100  # long enough to mean something
+
+
+def test_a_frozen_brain_plays_the_same_fused() -> None:
+    brain, world_cfg, physics = CASES["all three"]
+    (ea, _, ga, _), (eb, _, gb, _) = (
+        play(f, brain, world_cfg, physics, 8, learning=False) for f in (False, True)
+    )
+    assert np.array_equal(ea.steps, eb.steps) and np.array_equal(ea.reward_sum, eb.reward_sum)
+    assert np.array_equal(ga.actor_critic.v, gb.actor_critic.v)
