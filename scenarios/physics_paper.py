@@ -89,9 +89,10 @@ class Scale:
         return out
 
 
-#: The study's scale: 39 min 49 s on 2 cores (README, "The paper on the robots"). The
-#: model-free curve is still rising at 2500 episodes; flattening it would take ~80 min.
-FULL = Scale(episodes=2500, fig8_episodes=1500, fig8_reversal=500, pretrain_episodes=5000)
+#: The study's scale (README, "The paper on the robots", for its time on 2 cores): at
+#: 2500 episodes the model-free curve was still rising on the robots; 5000 is where it
+#: flattens on the hex grid, and the fused physics engine makes them fit.
+FULL = Scale(episodes=5000, fig8_episodes=2000, fig8_reversal=1000, pretrain_episodes=5000)
 #: A smoke scale that runs the same code in about a minute (verdicts not expected to hold).
 QUICK = Scale(episodes=40, fig8_episodes=30, fig8_reversal=20, pretrain_episodes=200, seeds=2)
 
