@@ -55,8 +55,9 @@ CLAIMS = ("fig3", "fig4", "fig5", "fig6", "table1", "fig7", "fig8")
 
 @dataclass(frozen=True)
 class Scale:
-    """How long the runs are: the robots are ~25x slower per decision than the fused
-    hex engine, so the paper's 20000 episodes per run do not fit the 45-minute budget."""
+    """How long the runs are: a decision on the robots costs ~50 us (Chipmunk's physics
+    steps bound it, in the fused physics engine) against 0.6-10 us on the hex grid, so
+    the paper's 20000 episodes per run do not fit the 45-minute budget."""
 
     episodes: int
     """Episodes per run of the 20000-episode experiments (Figs. 3-7)."""

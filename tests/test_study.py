@@ -261,3 +261,37 @@ def test_the_readme_study_example_is_a_valid_study(tmp_path: Path) -> None:
     study = load_study(write(tmp_path, text))
     assert study.maps == ("paper", "forest") and len(study.arms) == 2
     assert study.noise.base.latency == 1 and study.n_runs == 2 * 2 * 10 * len(study.conditions)
+
+
+def test_a_killed_study_resumes_without_repeating_finished_runs(tmp_path: Path) -> None:
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    path = write(tmp_path, TINY.replace("eval_episodes = 3", "eval_episodes = 12"))
+    out, fresh = tmp_path / "out", tmp_path / "fresh"
+    code = (
+        "from pathlib import Path; from scenarios.study import load_study, run_study; "
+        f"run_study(load_study({str(path)!r}), Path({str(out)!r}), workers=1, progress=False)"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code])
+    runs = out / "runs"
+
+    def results() -> list[Path]:  # final names only: a killed writer's .partial stays hidden
+        return [p for p in runs.glob("*.npz") if not p.name.startswith(".")] if runs.exists() else []
+
+    deadline = time.time() + 240
+    while time.time() < deadline and len(results()) < 7:  # the 4 pretraining runs and some more
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    before = {p.name: p.stat().st_mtime_ns for p in results()}
+    study = load_study(path)
+    assert 7 <= len(before) < study.n_runs + 4, len(before)
+    run_study(study, out, workers=1, progress=False)
+    after = {p.name: p.stat().st_mtime_ns for p in results()}
+    assert all(after[n] == before[n] for n in before)  # finished runs were kept, not recomputed
+    assert len(after) == study.n_runs + 4
+    run_study(study, fresh, workers=2, progress=False)  # an uninterrupted study: the same numbers
+    assert (out / "study_runs.csv").read_bytes() == (fresh / "study_runs.csv").read_bytes()
