@@ -557,7 +557,7 @@ def evolve(
     ``stop_after`` stops (after checkpointing) once that many generations are done,
     as an interruption would; tests use it.
     """
-    from tqdm import tqdm
+    from robotsim.progress import bar as tqdm
 
     ckpt = out / "checkpoint.npz"
     evaluator = FitnessEvaluator(cfg)

@@ -203,7 +203,7 @@ def transfer(
     """A brain (all three systems) trained on the hex grid with the fused engine, then
     played from the same held-out starts in the hex world, in the physics world with
     noise off and with each noise source in ``noise``; a random prey beside it."""
-    from tqdm import tqdm
+    from robotsim.progress import bar as tqdm
 
     world = world or WorldConfig()
     physics = physics or PhysicsConfig()

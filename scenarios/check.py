@@ -362,7 +362,7 @@ class ScenarioResult:
 def run_suite(suite: Suite, progress: bool = True) -> list[ScenarioResult]:
     """Evaluate every scenario of ``suite`` (a progress bar per scenario); an error in
     one scenario is its result, not the end of the suite."""
-    from tqdm import tqdm
+    from robotsim.progress import bar as tqdm
 
     out = []
     for sc in tqdm(

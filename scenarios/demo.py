@@ -11,13 +11,13 @@ import csv
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from controllers.base import Controller, RandomController
 from controllers.heuristic import EscapeHeuristic
 from robotsim.files import atomic_path, write_text_atomic
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.maps import builtin_maps
+from robotsim.progress import bar as tqdm
 from scenarios.rollout import run_episodes
 
 

@@ -49,9 +49,8 @@ def transfer(
     cfg: TransferConfig, robot: PhysicsConfig, out: Path, progress: bool = True
 ) -> dict[str, Any]:
     """Hex-evolved vs physics-evolved Pavlovian nets, each in both worlds, same held-out starts."""
-    from tqdm import tqdm
-
     from controllers.pavlovian_net import PavlovianNet
+    from robotsim.progress import bar as tqdm
 
     cache = out / "transfer.json"
     key = {"transfer": to_mapping(cfg), "robot": to_mapping(robot)}

@@ -331,7 +331,7 @@ def run_all(
 
     ``initial_of(spec)``: the tables a run with ``spec.initial`` starts from (read in this
     process and sent with the run, so Ray workers need no shared files)."""
-    from tqdm import tqdm
+    from robotsim.progress import bar as tqdm
 
     unique: dict[str, RunSpec] = {}
     for s in specs:

@@ -10,7 +10,6 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from tqdm import tqdm
 
 from controllers.agent import Agent, BrainConfig, agent_rngs, save_tables
 from controllers.arbitration import System
@@ -29,6 +28,7 @@ from robotsim.files import atomic_path, write_text_atomic
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.percept import Termination
 from robotsim.physics import PhysicsConfig, PhysicsWorld
+from robotsim.progress import bar as tqdm
 from scenarios.engine import EpisodeTable, StepTable, run_hex
 
 CSV_FIELDS = (

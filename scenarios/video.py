@@ -26,7 +26,6 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from tqdm import tqdm
 
 from controllers.agent import Agent, BrainConfig, agent_rngs, load_tables
 from controllers.arbitration import ArbitratorConfig, ReliabilityArbitrator
@@ -43,6 +42,7 @@ from robotsim.files import atomic_path, temporary_sibling
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.percept import Termination
 from robotsim.physics import PhysicsConfig, PhysicsWorld
+from robotsim.progress import bar as tqdm
 from robotsim.render import Frame, RenderStyle, Robot, frame_of, render, title_card
 from robotsim.video import VideoWriter, check_output_path
 from scenarios.engine import run_hex
