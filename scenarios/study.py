@@ -697,6 +697,7 @@ def _episode_rows(
 
 
 ARM_COLOURS = ("#2171b5", "#e6550d", "#31a354", "#756bb1", "#636363", "#d6616b")
+ARM_STYLES = ("o-", "s--", "^:", "D-.")
 
 
 def _degradation_figure(study: StudyConfig, values: dict[str, dict[str, dict[str, np.ndarray]]],
@@ -721,7 +722,8 @@ def _degradation_figure(study: StudyConfig, values: dict[str, dict[str, dict[str
                     np.clip(lo, *meta.bounds),
                     np.clip(hi, *meta.bounds),
                 )  # a rate stays in [0, 1]
-                ax.plot(levels, m, "o-", color=colour, lw=1.2, ms=3, label=arm.name)
+                style = ARM_STYLES[k % len(ARM_STYLES)]  # identical arms stay visible
+                ax.plot(levels, m, style, color=colour, lw=1.2, ms=3, label=arm.name)
                 ax.fill_between(levels, lo, hi, color=colour, alpha=0.15, lw=0)
             if row == 0 and SOURCES[source].note:
                 ax.set_title(SOURCES[source].note, fontsize=7)
