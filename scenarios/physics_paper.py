@@ -339,17 +339,13 @@ def _episode_rows(w: Any, cond: Condition, spec: RunSpec, r: dict[str, np.ndarra
     return len(steps)
 
 
-def write_html(out: Path, matrix: dict[str, Any]) -> Path:
-    """``out/physics_report.html``: the scale, the worlds, the conditions x claims table
-    (each cell's verdict and key numbers with their 95% intervals) and the matrix figure."""
+def matrix_table(matrix: dict[str, Any]) -> str:
+    """The conditions x claims table as HTML: each cell's verdict and key numbers."""
     import html
 
-    from scenarios.readings import KEY_MEANING, TITLES, _fmt_key
-    from scenarios.report import STYLE
+    from scenarios.readings import TITLES, _fmt_key
 
     e = html.escape
-    meta = matrix["meta"]
-    quick = str(meta["scale"]).startswith("QUICK")
     head = "".join(f"<th>{e(TITLES.get(c, c))}</th>" for c in matrix["claims"])
     body = []
     for r in matrix["rows"]:
@@ -366,6 +362,20 @@ def write_html(out: Path, matrix: dict[str, Any]) -> Path:
                 f"<td style='background:{colour}'><b>{word}</b><br><small>{keys}</small></td>"
             )
         body.append(f"<tr><th title='{e(r['label'])}'>{e(r['name'])}</th>{''.join(cells)}</tr>")
+    return f"<table class='summary'><tr><th>world</th>{head}</tr>{''.join(body)}</table>"
+
+
+def write_html(out: Path, matrix: dict[str, Any]) -> Path:
+    """``out/physics_report.html``: the scale, the worlds, the conditions x claims table
+    (each cell's verdict and key numbers with their 95% intervals) and the matrix figure."""
+    import html
+
+    from scenarios.readings import KEY_MEANING, TITLES
+    from scenarios.report import STYLE
+
+    e = html.escape
+    meta = matrix["meta"]
+    quick = str(meta["scale"]).startswith("QUICK")
     rows = "".join(f"<li><b>{e(r['name'])}</b>: {e(r['label'])}</li>" for r in matrix["rows"])
     facts = "".join(f"<tr><th>{e(k)}</th><td>{e(str(v))}</td></tr>" for k, v in meta.items())
     meaning = "".join(
@@ -386,8 +396,8 @@ def write_html(out: Path, matrix: dict[str, Any]) -> Path:
         "verdict code as <code>robotsim paper</code>, on runs stored in "
         f"<code>{e(str(out / 'runs'))}</code>; per-episode rows in "
         "<code>physics_episodes.csv.gz</code>.</p><ul>" + rows + "</ul>"
-        f"<table class='summary'><tr><th>world</th>{head}</tr>{''.join(body)}</table>"
-        f"<p>Key numbers:</p><ul>{meaning}</ul><p><img src='physics.png' alt='claims x worlds'>"
+        + matrix_table(matrix)
+        + f"<p>Key numbers:</p><ul>{meaning}</ul><p><img src='physics.png' alt='claims x worlds'>"
         "</p></body></html>"
     )
     path = out / "physics_report.html"

@@ -109,6 +109,21 @@ def write_report(
             parts.append(f"<p>{html.escape(note)}</p>")
         if o.csv:
             parts.append(f"<p>Data: <a href='{_attr(o.csv)}'>{html.escape(o.csv)}</a></p>")
+    robots = out / "physics" / "physics.json"
+    if robots.exists():  # `robotsim paper --world physics --out THIS/physics`
+        import json
+
+        from scenarios.physics_paper import matrix_table
+
+        matrix = json.loads(robots.read_text())
+        parts.append(
+            "<h2 id='robots'>The paper on the robots</h2>"
+            f"<p>{html.escape(str(matrix['meta']['scale']))}; the same verdict code on the pymunk "
+            "robots, beside the hex grid at the same scale. Details: "
+            "<a href='physics/physics_report.html'>physics/physics_report.html</a>.</p>"
+            + matrix_table(matrix)
+            + "<p><img src='physics/physics.png' alt='claims x worlds'></p>"
+        )
     studies = sorted(out.glob("*/study.json"))
     if studies:
         parts.append(

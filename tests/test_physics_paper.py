@@ -53,7 +53,8 @@ def test_the_study_writes_the_matrix_the_report_and_tidy_episodes(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.setattr(pp, "QUICK", TINY)
-    matrix = pp.run_physics_paper(tmp_path, quick=True, progress=False)
+    out = tmp_path / "physics"  # inside a paper folder: its report shows the matrix
+    matrix = pp.run_physics_paper(out, quick=True, progress=False)
     names = [r["name"] for r in matrix["rows"]]
     assert names == ["hex grid", "robots, no noise", "robots, default noise", "robots, hex-trained"]
     for name in names:
@@ -61,13 +62,13 @@ def test_the_study_writes_the_matrix_the_report_and_tidy_episodes(
         assert {"fig3", "fig5", "fig6", "fig7", "fig8"} <= set(cells), (name, sorted(cells))
         assert all(isinstance(c["holds"], bool) for c in cells.values())
     for f in ("physics.json", "physics.md", "physics.csv", "physics.png", "physics_report.html"):
-        assert (tmp_path / f).stat().st_size > 100, f
-    html = (tmp_path / "physics_report.html").read_text()
+        assert (out / f).stat().st_size > 100, f
+    html = (out / "physics_report.html").read_text()
     assert "Quick smoke run" in html and "robots, hex-trained" in html
 
     import pandas as pd
 
-    df = pd.read_csv(tmp_path / "physics_episodes.csv.gz")  # no options
+    df = pd.read_csv(out / "physics_episodes.csv.gz")  # no options
     assert list(df.columns) == list(pp.EPISODE_FIELDS)
     assert set(df["world"]) == set(names)
     robots = df[df["world"] != "hex grid"]
@@ -79,11 +80,16 @@ def test_the_study_writes_the_matrix_the_report_and_tidy_episodes(
     assert np.allclose(shares, 1.0, atol=2e-3)
     assert set(df["phase"]) == {"learning", "reversed"}
     # a second invocation reuses every run and gives the same matrix
-    again = pp.run_physics_paper(tmp_path, quick=True, progress=False)
+    again = pp.run_physics_paper(out, quick=True, progress=False)
     import json
 
     assert json.dumps(again["cells"]) == json.dumps(matrix["cells"])  # (NaN != NaN in ==)
     assert again["meta"]["runs computed / reused / failed"].startswith("0 / ")
+    from scenarios.report import write_report
+
+    report = write_report(tmp_path, [], {}, None).read_text()
+    assert "The paper on the robots" in report and "physics/physics_report.html" in report
+    assert report.count("<tr><th title=") == 4 and "physics/physics.png" in report
 
 
 def test_the_full_scale_is_what_the_readme_says() -> None:

@@ -455,22 +455,22 @@ CASES = [
         lambda t: [
             "robustness",
             "--config",
-            _write(t, "r.toml", "transfer_starts = 0\n"),
+            _write(t, "r.toml", '[[arms]]\nname = "a"\nsystems = ["mf"]\n' + "[transfer]\nstarts = 0\n"),
             "--out",
             str(t / "r"),
         ],
-        "transfer_starts must be >= 1",
+        "starts must be >= 1",
     ),
     Case(
         "robustness --config bad noise level",
         lambda t: [
             "robustness",
             "--config",
-            _write(t, "r.toml", "wheel_speed = [0.1, -2.0]\n"),
+            _write(t, "r.toml", '[[arms]]\nname = "a"\nsystems = ["mf"]\n' + "[noise.levels]\nwheel_speed = [0.1, -2.0]\n"),
             "--out",
             str(t / "r"),
         ],
-        "wheel_speed level -2.0",
+        "NoiseLevels.wheel_speed: levels must be > 0",
     ),
     Case(
         "config is a FIFO",
@@ -559,27 +559,22 @@ CASES = [
         lambda t: [
             "robustness",
             "--config",
-            _write(t, "r.toml", "seeds = 1000000000000\n"),
+            _write(t, "r.toml", "seeds = 1000000000000\n" + '[[arms]]\nname = "a"\nsystems = ["mf"]\n'),
             "--out",
             str(t / "r"),
         ],
         "seeds must be <= 10000",
     ),
     Case(
-        "robustness: every level list empty",
+        "robustness: a study without arms",
         lambda t: [
             "robustness",
             "--config",
-            _write(
-                t,
-                "r.toml",
-                "pose_position = []\nwheel_speed = []\n"
-                "slip = []\nlatency = []\npredator_speed = []\n",
-            ),
+            _write(t, "r.toml", 'name = "no arms"\n'),
             "--out",
             str(t / "r"),
         ],
-        "empty list of levels",
+        "a study needs at least one arm",
     ),
     Case(
         "check: eval_episodes = 10**12",
@@ -753,7 +748,7 @@ CASES = [
         lambda t: [
             "robustness",
             "--config",
-            _write(t, "r.toml", "wheel_speed = [0.1, 0.1]\n"),
+            _write(t, "r.toml", '[[arms]]\nname = "a"\nsystems = ["mf"]\n' + "[noise.levels]\nwheel_speed = [0.1, 0.1]\n"),
             "--out",
             str(t / "r"),
         ],
@@ -764,11 +759,11 @@ CASES = [
         lambda t: [
             "robustness",
             "--config",
-            _write(t, "r.toml", "wheel_speed = [0.0, 0.1]\n"),
+            _write(t, "r.toml", '[[arms]]\nname = "a"\nsystems = ["mf"]\n' + "[noise.levels]\nwheel_speed = [0.0, 0.1]\n"),
             "--out",
             str(t / "r"),
         ],
-        "level 0 (no noise) is always run",
+        "level 0, no noise, is always",
     ),
     Case(
         "paper: runs/ is a file",
@@ -805,11 +800,11 @@ CASES = [
         lambda t: [
             "robustness",
             "--config",
-            _write(t, "r.toml", "transfer_population = 2\n"),
+            _write(t, "r.toml", '[[arms]]\nname = "a"\nsystems = ["mf"]\n' + "[transfer]\npopulation = 2\n"),
             "--out",
             str(t / "r"),
         ],
-        "transfer_population must be >= 3",
+        "population must be >= 3",
     ),
     Case(
         "evolve --population 4",
