@@ -34,12 +34,24 @@ class _Lines(io.TextIOBase):
         self.stream.flush()
 
 
+class _LogBar(tqdm):
+    """In a log, a bar that finished leaves its last line (even with ``leave=False``)."""
+
+    def close(self) -> None:
+        if not self.disable and self.total is not None and self.n >= self.total:
+            self.leave = True
+        super().close()
+
+
 def bar(iterable: Any = None, **kwargs: Any) -> tqdm:
-    """A :class:`tqdm.tqdm` bar on stderr: redrawn in a terminal, one line per update
-    (every :data:`LOG_INTERVAL` s) elsewhere."""
+    """A :class:`tqdm.tqdm` bar on stderr: redrawn in a terminal; elsewhere one line per
+    update, every :data:`LOG_INTERVAL` s, the first after that long (work that ends
+    sooner, or fails, prints no bar) and the last when the bar completes."""
     stream = kwargs.get("file", sys.stderr)
-    if not getattr(stream, "isatty", lambda: False)():
-        kwargs["file"] = _Lines(stream)
-        kwargs.setdefault("mininterval", LOG_INTERVAL)
-        kwargs.setdefault("ascii", True)
-    return tqdm(iterable, **kwargs)
+    if getattr(stream, "isatty", lambda: False)():
+        return tqdm(iterable, **kwargs)
+    kwargs["file"] = _Lines(stream)
+    kwargs.setdefault("mininterval", LOG_INTERVAL)
+    kwargs.setdefault("delay", LOG_INTERVAL)
+    kwargs.setdefault("ascii", True)
+    return _LogBar(iterable, **kwargs)
