@@ -507,15 +507,16 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 def _cmd_robustness(args: argparse.Namespace) -> int:
     from scenarios.robustness import run_robustness
-    from scenarios.study import DEFAULT_STUDY, load_study
+    from scenarios.study import DEFAULT_STUDY, _plural, load_study
 
     out = Path(args.out)
     _check_writable(out / "study.json")
     _check_address(args)
     study = load_study(args.config or DEFAULT_STUDY)  # a bad file fails here, before any work
     small = study.scaled(args.quick)
-    print(f"study {study.name!r}: {small.n_runs} runs ({len(small.conditions)} noise conditions x "
-          f"{len(small.arms)} arms x {len(small.maps)} maps x {small.seeds} seeds) into {out}")  # fmt: skip
+    counts = " x ".join(_plural(n, w) for n, w in ((len(small.conditions), "noise condition"),
+                        (len(small.arms), "arm"), (len(small.maps), "map"), (small.seeds, "seed")))  # fmt: skip
+    print(f"study {study.name!r}: {small.n_runs} runs ({counts}) into {out}")
     outcomes = run_robustness(out, quick=args.quick, backend=args.backend, address=args.address, workers=args.workers,
                               config=Path(args.config) if args.config else None)  # fmt: skip
     if args.quick:
@@ -526,8 +527,11 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
         for c in o.checks:
             print(f"   {'+' if c.holds else '-'} {c.claim}\n       {c.numbers}")
     print(" ".join(outcomes[0].mechanism_notes))
-    figures = [f for f in ("degradation.png", "grid.png") if (out / f).exists()]
-    print(f"wrote {', '.join(str(out / f) for f in [*figures, 'study.md', 'study.json', 'study_runs.csv', 'study_episodes.csv.gz'])}")
+    figures = [f for o in outcomes for f in ([o.figure] if o.figure else [])]
+    figures += [n.removeprefix("figure: ") for n in outcomes[0].notes if n.startswith("figure: ")]
+    files = [*figures, "study.md", "study.json", "study_runs.csv", "study_episodes.csv.gz"]
+    files += ["transfer.json"] if (out / "transfer.json").exists() and len(outcomes) > 1 else []
+    print(f"wrote {', '.join(str(out / f) for f in files)}")
     parent = out.parent
     if (parent / "outcomes.json").exists():  # a paper reproduction beside it: refresh its report
         from scenarios.reproduce import refresh_report
@@ -845,7 +849,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_paper.add_argument(
         "--world", choices=["hex", "physics"], default="hex",
         help="physics: the experiments on the pymunk robots beside the hex grid (no noise, "
-        "default noise, a hex-trained brain; 10 runs per arm, 2500 episodes; about 40 min), "
+        "default noise, a hex-trained brain; 10 runs per arm, 5000 episodes; about 31 min here), "
         "written to physics_report.html",
     )  # fmt: skip
     p_paper.add_argument(
@@ -997,6 +1001,19 @@ INTERRUPTED: list[int] = []
 LOCKED_COMMANDS = frozenset({"train", "evolve", "demo", "agreement", "depth-study"})
 
 
+#: Commands whose finished work survives an interrupt (rerunning them resumes).
+RESUMABLE = frozenset({"paper", "readings", "robustness", "evolve", "sweep"})
+
+
+def _resume_hint(args: argparse.Namespace) -> str:
+    out = getattr(args, "out", None)
+    if args.command not in RESUMABLE or not out:
+        return ""
+    if args.command == "evolve":
+        return f"; the last checkpoint is in {out}: rerun with --resume to continue"
+    return f"; finished runs are kept in {out}: rerun the same command to resume"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line on ``argv``; returns the exit code (0 done, 1 a check failed or
     an internal error, 2 bad input, 130 interrupted)."""
@@ -1026,7 +1043,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt as exc:
         how = " by SIGTERM" if str(exc) == f"signal {int(signal.SIGTERM)}" else ""
-        print(f"robotsim: interrupted{how}", file=sys.stderr)
+        print(f"\nrobotsim: interrupted{how}{_resume_hint(args)}", file=sys.stderr)
         return 130
     except Exception as exc:  # a bug: one line by default, the traceback on request
         if INTERRUPTED:  # the interrupt surfaced as another library's error

@@ -118,6 +118,16 @@ def position_shares(runs: list[dict[str, np.ndarray]], system: int) -> np.ndarra
 
 
 # -- the analyses: figures and measured sentences ---------------------------------------------
+def _tight(fig: Any) -> None:
+    """``tight_layout`` without its warning when tiny runs leave a panel without data."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Tight layout not applied")
+        fig.tight_layout()
+
+
+
 def _band_bins(ax: Any, runs: list[dict[str, np.ndarray]], name: str, colour: str, label: str,
                scale: float = 1.0) -> None:  # fmt: skip
     from scenarios.paper import t95
@@ -173,7 +183,7 @@ def fig4_mechanism(
     ax2.set_ylabel("% of steps")
     ax2.set_title("Eq. 5's Pavlovian test")
     ax2.legend(fontsize=7)
-    fig.tight_layout()
+    _tight(fig)
     name = _save(fig, out / f"{stem}_mechanism.png")
     n_bins = len(runs[0]["mech_d_neg"])
     early, late = (0, max(1, n_bins // 20)), (n_bins - max(1, n_bins // 4), None)
@@ -237,7 +247,7 @@ def fig7_mechanism(
     ax3.set_ylabel("% of steps under model-free control")
     ax3.set_title("all three: model-free share by position")
     ax3.legend(fontsize=7)
-    fig.tight_layout()
+    _tight(fig)
     name = _save(fig, out / f"{stem}_mechanism.png")
     n_bins = len(three[0]["mech_d_pos"])
     late = (n_bins - max(1, n_bins // 4), None)

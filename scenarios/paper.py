@@ -248,8 +248,14 @@ def mean_ci(values: Sequence[float] | np.ndarray) -> tuple[float, float, float]:
 
 
 def fmt_ci(m: float, lo: float, hi: float, digits: int = 3) -> str:
-    """A mean and its 95% interval as ``+m [+lo, +hi]``."""
-    return f"{m:+.{digits}f} [{lo:+.{digits}f}, {hi:+.{digits}f}]"
+    """A mean and its 95% interval as ``+m [+lo, +hi]`` (a value that rounds to zero is
+    written ``+0.000``, never ``-0.000``)."""
+
+    def f(x: float) -> str:
+        text = f"{x:+.{digits}f}"
+        return "+" + text[1:] if text.startswith("-") and float(text) == 0 else text
+
+    return f"{f(m)} [{f(lo)}, {f(hi)}]"
 
 
 @dataclass

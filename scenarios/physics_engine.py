@@ -1,6 +1,6 @@
 """The fused physics engine: a whole episode of the robots and the brain in one numba call.
 
-:func:`run_physics` plays episodes of a :class:`~robotsim.physics.PhysicsWorld` with an
+:func:`run_physics` plays episodes of a :class:`~robotsim.physics.world.PhysicsWorld` with an
 :class:`~controllers.agent.Agent` as ``world.step`` + ``agent.act``/``observe`` do, with
 the same numbers (a test proves the episodes and step logs equal): each decision's
 prey path and waypoints, the predator's chase tile, every control period and physics

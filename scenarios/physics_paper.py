@@ -384,7 +384,8 @@ def write_html(out: Path, matrix: dict[str, Any]) -> Path:
     banner = (
         (
             "<p style='background:#fff3b0;padding:8px'><b>Quick smoke run</b>: a tiny scale "
-            "that checks everything runs; the verdicts are not expected to hold.</p>"
+            "that checks everything runs; the verdicts are not expected to hold (Table I, "
+            "judged at e = 100 episodes, is '-' in its 40).</p>"
         )
         if quick
         else ""

@@ -10,6 +10,7 @@ half-written result. A failing run is reported and does not lose the others.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -17,7 +18,7 @@ import os
 import sys
 import time
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from multiprocessing import get_context
@@ -463,6 +464,41 @@ def _run_local(
     pool.shutdown(wait=True)
 
 
+@contextlib.contextmanager
+def ray_session(backend: str, address: str | None, workers: int | None) -> Iterator[None]:
+    """One Ray connection for several :func:`run_all` calls (``backend == "ray"``; a
+    no-op otherwise or when Ray is already initialised)."""
+    if backend != "ray":
+        yield
+        return
+    ray = _import_ray()
+    if ray.is_initialized():
+        yield
+        return
+    _init_ray(ray, address, workers)
+    try:
+        yield
+    finally:
+        ray.shutdown()
+
+
+def _import_ray() -> Any:
+    try:
+        import ray
+    except ImportError:
+        raise RuntimeError("the Ray backend needs ray: pip install 'robotsim[ray]'") from None
+    return ray
+
+
+def _init_ray(ray: Any, address: str | None, workers: int | None) -> None:
+    kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+    if address:
+        kwargs["address"] = address
+    elif workers:
+        kwargs["num_cpus"] = workers
+    ray.init(**kwargs)
+
+
 def _run_ray(
     todo: list[RunSpec],
     finish: Callable[..., None],
@@ -470,18 +506,10 @@ def _run_ray(
     workers: int | None,
     job: Job,
 ) -> None:
-    try:
-        import ray
-    except ImportError:
-        raise RuntimeError("the Ray backend needs ray: pip install 'robotsim[ray]'") from None
+    ray = _import_ray()
     started = False
     if not ray.is_initialized():
-        kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
-        if address:
-            kwargs["address"] = address
-        elif workers:
-            kwargs["num_cpus"] = workers
-        ray.init(**kwargs)
+        _init_ray(ray, address, workers)
         started = True
     try:
         remote = ray.remote(_safe_execute)

@@ -33,6 +33,7 @@ import hashlib
 import itertools
 import json
 import math
+import textwrap
 import tomllib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -56,7 +57,7 @@ from robotsim.hexworld import WorldConfig
 from robotsim.percept import Termination
 from robotsim.physics import NoiseConfig, PhysicsConfig
 from scenarios.paper import Check, Outcome, _plt, _save, fmt_ci, mean_ci, t95
-from scenarios.runner import RunSpec, RunStore, run_all, tables_of
+from scenarios.runner import RunSpec, RunStore, ray_session, run_all, tables_of
 
 #: Where the shipped studies live (``robotsim robustness --config NAME`` finds them by name).
 STUDIES = Path(__file__).with_name("studies")
@@ -177,11 +178,16 @@ class NoiseStudy:
                 "NoiseStudy.base.range_sensor: the range sensor feeds only the Gymnasium env's "
                 "vector observation, never the brain; leave it at 0"
             )
+        if self.grid is None and not self.one_at_a_time and self.levels.varied:
+            raise ConfigError(
+                f"NoiseStudy: levels are given for {', '.join(self.levels.varied)} but neither "
+                "one_at_a_time nor a grid uses them; set one_at_a_time = true or a grid"
+            )
         if self.grid is not None:
             if len(self.grid) != 2 or len(set(self.grid)) != 2:
                 raise ConfigError(
                     f"NoiseStudy.grid must name two different sources, got {list(self.grid)}"
-                    + (" (an empty grid)" if not self.grid else "")
+                    + (" (an empty grid; leave the key out for none)" if not self.grid else "")
                 )
             for name in self.grid:
                 if name not in SOURCES:
@@ -307,6 +313,8 @@ class StudyConfig:
     """Also run the Pavlovian-net transfer study (absent: not run)."""
 
     def __post_init__(self) -> None:
+        if not self.name.strip():
+            raise ConfigError("StudyConfig.name must not be empty (it names the study in the outputs)")
         check_range(self, "episodes", 0, MAX_EPISODES)
         check_range(self, "eval_episodes", 0, MAX_EPISODES)
         check_range(self, "seeds", 2, MAX_SEEDS)  # a 95% interval needs two
@@ -371,9 +379,11 @@ class StudyConfig:
         return len(self.maps) * len(self.arms) * self.seeds * len(self.conditions)
 
     def world_of(self, map_name: str) -> WorldConfig:
+        """The task on one of the study's maps."""
         return dataclasses.replace(self.world, map=map_name)
 
     def physics_of(self, condition: Condition) -> PhysicsConfig:
+        """The robots under one condition's noise (the base noise, the varied sources set)."""
         return dataclasses.replace(
             self.robot, noise=noise_with(self.noise.base, dict(condition.levels))
         )
@@ -408,9 +418,11 @@ class Condition:
 
     @property
     def name(self) -> str:
+        """``baseline`` or ``source=level, ...``: how the outputs name the condition."""
         return ", ".join(f"{s}={v:g}" for s, v in self.levels) or "baseline"
 
     def level(self, source: str) -> float:
+        """The level of ``source`` here (0 when the condition does not vary it)."""
         return dict(self.levels).get(source, 0.0)
 
 
@@ -430,7 +442,10 @@ def noise_with(base: NoiseConfig, levels: dict[str, float]) -> NoiseConfig:
 def load_study(path: str | Path) -> StudyConfig:
     """Read and check a study file; every error names the file and the key."""
     p = Path(path)
-    if not p.exists() and not p.suffix and (STUDIES / f"{p}.toml").exists():
+    if not p.exists() and not p.suffix:
+        if not (STUDIES / f"{p}.toml").exists():
+            shipped = ", ".join(sorted(q.stem for q in STUDIES.glob("*.toml")))
+            raise ConfigError(f"study file not found: {p} (shipped studies, by name: {shipped})")
         p = STUDIES / f"{p}.toml"  # a shipped study by name
     data = load_toml(p, "study file")
     where = p.name
@@ -462,7 +477,14 @@ def load_study(path: str | Path) -> StudyConfig:
         if isinstance(arm, dict) and isinstance(arm.get("tables"), str) and arm["tables"]:
             q = Path(arm["tables"])
             arm["tables"] = str(q if q.is_absolute() else base / q)
-    return from_mapping(StudyConfig, data, where=where)
+    study = from_mapping(StudyConfig, data, where=where)
+    for i, arm in enumerate(study.arms):
+        if arm.tables:
+            try:
+                _file_tables(arm)
+            except (ConfigError, ValueError, OSError) as exc:
+                raise ConfigError(f"{where}: arms[{i}].tables ({arm.name!r}): {exc}") from None
+    return study
 
 
 # -- runs -----------------------------------------------------------------------------------------
@@ -536,14 +558,15 @@ def run_study(
     """Run ``study`` into ``out`` (locked, resumable: finished runs are kept) and judge it."""
     from scenarios.robustness import transfer, transfer_outcome
 
-    with folder_lock(out):
+    plan = study_runs(study)  # reads and checks the arms' tables files, before any folder
+    with folder_lock(out), ray_session(backend, address, workers):
         store = RunStore(out)
-        plan = study_runs(study)
         write_text_atomic(out / "study_config.json", json.dumps(to_mapping(study), indent=1))
-        stage = run_all(list(plan.pretrain.values()), store, backend, workers, address, progress,
-                        desc="pretraining")  # fmt: skip
-        if stage.failed:
-            raise RuntimeError(f"{len(stage.failed)} pretraining runs failed; rerun to retry them")
+        if plan.pretrain:
+            stage = run_all(list(plan.pretrain.values()), store, backend, workers, address,
+                            progress, desc="pretraining")  # fmt: skip
+            if stage.failed:
+                raise RuntimeError(f"{len(stage.failed)} pretraining runs failed; rerun to retry them")
         cache: dict[str, dict[str, np.ndarray]] = dict(plan.files)
         by_key = {s.key: s for s in plan.pretrain.values()}
 
@@ -599,7 +622,17 @@ def _band(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return m, lo, hi
 
 
+#: Sources whose levels are counts (written and ticked as integers).
+INTEGER_SOURCES = frozenset({"latency"})
+
+
+def level_text(source: str, level: float) -> str:
+    """A level as the CSVs write it (integers for counts)."""
+    return str(round(level)) if source in INTEGER_SOURCES else repr(float(level))
+
+
 def axis_label(source: str) -> str:
+    """A source's name with its unit, for an axis."""
     return f"{source.replace('_', ' ')} ({SOURCES[source].unit})"
 
 
@@ -628,7 +661,7 @@ def analyse(study: StudyConfig, store: RunStore, plan: StudyRuns, out: Path) -> 
                             met = run_metrics(res, part, decision_dt)
                             for m, v in met.items():
                                 per[m][seed] = v
-                            levels = [c.level(s) for s in varied]
+                            levels = [level_text(s, c.level(s)) for s in varied]
                             run_rows.append([study.name, map_name, arm.name, c.name, *levels, seed,
                                              *(met[m] for m in METRICS)])  # fmt: skip
                             for row in _episode_rows(res, study, decision_dt):
@@ -662,22 +695,23 @@ def analyse(study: StudyConfig, store: RunStore, plan: StudyRuns, out: Path) -> 
             o.checks.append(_judge(study, comp, values[map_name], map_name, i))
     o.table = [
         {"map": m, "arm": a, "condition": c.name,
-         **{k: fmt_band(values[m][a][c.name][k]) for k in METRICS}}
+         **{k: band_numbers(values[m][a][c.name][k], METRICS[k].bounds) for k in METRICS}}
         for m in study.maps for a in (x.name for x in study.arms) for c in conditions
     ]  # fmt: skip
     o.mechanism_notes = summary_sentences(study, values)
     return o
 
 
-def fmt_band(v: np.ndarray, digits: int = 3) -> str:
-    """Mean [95% interval] of finite values (``n/a`` without any)."""
+def band_numbers(v: np.ndarray, bounds: tuple[float, float]) -> dict[str, float | int | None]:
+    """Mean and 95% interval (clipped to the metric's range) over the seeds with a value
+    (``None`` where there are too few: an interval needs two)."""
     v = v[np.isfinite(v)]
     if not len(v):
-        return "n/a"
+        return {"mean": None, "low": None, "high": None, "seeds": 0}
     m, lo, hi = mean_ci(v)
     if len(v) < 2:
-        return f"{m:.{digits}f}"
-    return f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+        return {"mean": m, "low": None, "high": None, "seeds": 1}
+    return {"mean": m, "low": max(lo, bounds[0]), "high": min(hi, bounds[1]), "seeds": len(v)}
 
 
 def _episode_rows(
@@ -690,7 +724,7 @@ def _episode_rows(
         why = Termination(int(reason[e]))
         escaped = why in ESCAPES
         yield [
-            "learn" if e < study.episodes else "eval", e, n, repr(float(total[e] / max(n, 1))),
+            "learning" if e < study.episodes else "evaluation", e, n, repr(float(total[e] / max(n, 1))),
             why.label, int(escaped), repr(n * decision_dt) if escaped else "",
             int(res["contacts"][e]), *(repr(float(x)) for x in shares[e]),
         ]  # fmt: skip
@@ -703,6 +737,8 @@ ARM_STYLES = ("o-", "s--", "^:", "D-.")
 def _degradation_figure(study: StudyConfig, values: dict[str, dict[str, dict[str, np.ndarray]]],
                         path: Path, map_name: str) -> str:  # fmt: skip
     """One column per varied source, one row per metric, a line per arm with its 95% band."""
+    from matplotlib.ticker import MaxNLocator
+
     plt = _plt()
     sources = study.noise.levels.varied
     fig, axes = plt.subplots(len(METRICS), len(sources), figsize=(2.9 * len(sources) + 0.6, 2.2 * len(METRICS)),
@@ -727,6 +763,8 @@ def _degradation_figure(study: StudyConfig, values: dict[str, dict[str, dict[str
                 ax.fill_between(levels, lo, hi, color=colour, alpha=0.15, lw=0)
             if row == 0 and SOURCES[source].note:
                 ax.set_title(SOURCES[source].note, fontsize=7)
+            if source in INTEGER_SOURCES:
+                ax.xaxis.set_major_locator(MaxNLocator(integer=True))
             if row == len(METRICS) - 1:
                 ax.set_xlabel(axis_label(source))
             if col == 0:
@@ -738,10 +776,8 @@ def _degradation_figure(study: StudyConfig, values: dict[str, dict[str, dict[str
         if study.eval_episodes
         else f"{study.episodes} learning episodes"
     )
-    fig.suptitle(
-        f"{study.name}: {Path(map_name).stem} map, {phase}, {study.seeds} seeds, 95% bands",
-        fontsize=9,
-    )
+    title = f"{study.name}: {Path(map_name).stem} map, {phase}, {study.seeds} seeds, 95% bands"
+    fig.suptitle(textwrap.fill(title, int(fig.get_figwidth() * 11)), fontsize=9)
     fig.tight_layout()
     return _save(fig, path)
 
@@ -787,12 +823,32 @@ def _grid_figure(study: StudyConfig, values: dict[str, dict[str, dict[str, np.nd
             ax.set_ylabel(axis_label(b), fontsize=8)
             ax.set_title(f"{arm.name}: {meta.label}", fontsize=8)
             fig.colorbar(im, ax=ax, label=meta.unit, shrink=0.85)
-    fig.suptitle(
-        f"{study.name}: {Path(map_name).stem} map, {a} x {b} (mean of {study.seeds} seeds)",
-        fontsize=9,
-    )
+    title = (f"{study.name}: {Path(map_name).stem} map, {a.replace('_', ' ')} x {b.replace('_', ' ')} "
+             f"(mean of {study.seeds} seeds)")  # fmt: skip
+    fig.suptitle(textwrap.fill(title, int(fig.get_figwidth() * 11)), fontsize=9)
     fig.tight_layout()
     return _save(fig, path)
+
+
+#: Seeds needed for a sign test at 5% (two-sided: 2 x 0.5^6 = 0.031).
+SIGN_TEST_SEEDS = 6
+
+
+def better(d: np.ndarray, sign: float) -> bool:
+    """Whether paired differences ``d`` (finite, at least 2) show a better arm: the 95%
+    t-interval lies on the better side of 0. When every difference is the same (rates
+    in steps of 1/episodes tie often), the interval has no width and says nothing; then
+    all of them must lie on the better side of 0 and there must be enough for a sign
+    test (:data:`SIGN_TEST_SEEDS`)."""
+    m, lo, hi = mean_ci(d)
+    if tied(d):
+        return len(d) >= SIGN_TEST_SEEDS and bool(sign * m > 0)
+    return bool(lo > 0) if sign > 0 else bool(hi < 0)
+
+
+def tied(d: np.ndarray) -> bool:
+    """Whether every paired difference is the same (to rounding: 0.3 - 0.2 vs 0.4 - 0.3)."""
+    return bool(np.ptp(d) <= 1e-9 * max(1.0, float(np.abs(d).max())))
 
 
 def _judge(study: StudyConfig, comp: Comparison, values: dict[str, dict[str, dict[str, np.ndarray]]],
@@ -810,9 +866,10 @@ def _judge(study: StudyConfig, comp: Comparison, values: dict[str, dict[str, dic
             parts.append(f"{c.name}: {len(d)} seeds with a value (needs 2)")
             continue
         m, lo, hi = mean_ci(d)
-        won = (lo > 0) if sign > 0 else (hi < 0)
+        won = better(d, sign)
         wins += won
-        parts.append(f"{c.name}: {fmt_ci(m, lo, hi)}")
+        tie = " (all seeds equal)" if tied(d) else ""
+        parts.append(f"{c.name}: {fmt_ci(m, lo, hi)}{tie}")
     where = "at every condition" if comp.where == "every" else "at the baseline"
     claim = (f"compare[{index}]: {comp.a} does better than {comp.b} on {meta.label} "
              f"({'higher' if sign > 0 else 'lower'} is better) {where}"
@@ -822,59 +879,72 @@ def _judge(study: StudyConfig, comp: Comparison, values: dict[str, dict[str, dic
     return Check(claim, wins == len(judged), numbers)
 
 
-def summary_sentences(
-    study: StudyConfig, values: dict[str, dict[str, dict[str, dict[str, np.ndarray]]]]
-) -> list[str]:
-    """What the data say, in two sentences computed from the runs: how the escape rate
-    degrades (the worst and the mildest varied source, or the grid's worst corner), and
-    how the comparisons came out."""
-    m0 = study.maps[0]
-    vals = values[m0]
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
+def _degradation_sentence(study: StudyConfig, vals: dict[str, dict[str, dict[str, np.ndarray]]]) -> str:
+    """How the escape rate (averaged over the arms) moves on one map."""
     arms = [a.name for a in study.arms]
 
     def rate(name: str) -> float:
         return float(np.mean([np.nanmean(vals[a][name]["escape_rate"]) for a in arms]))
 
     base = rate("baseline")
-    where = f" on the {Path(m0).stem} map" if len(study.maps) > 1 else ""
     lv = study.noise.levels
     if study.noise.one_at_a_time and lv.varied:
-        drops = []
-        for s in lv.varied:
-            top = lv.of(s)[-1]
-            drops.append((rate(Condition(((s, top),)).name) - base, s, top))
-        drops.sort()
-        worst, mild = drops[0], drops[-1]
-        first = (f"Averaged over the arms{where}, the escape rate goes from {base:.2f} with no varied noise to "
-                 f"{base + worst[0]:.2f} at the highest {worst[1].replace('_', ' ')} ({worst[2]:g} "
-                 f"{SOURCES[worst[1]].unit}), the most harmful of the {len(drops)} sources"
-                 + (f", and to {base + mild[0]:.2f} at the highest {mild[1].replace('_', ' ')} "
-                    f"({mild[2]:g} {SOURCES[mild[1]].unit}), the least harmful." if len(drops) > 1 else "."))  # fmt: skip
-    elif study.noise.grid is not None:
+        moves = sorted((rate(Condition(((src, lv.of(src)[-1]),)).name) - base, src) for src in lv.varied)
+        worst, mild = moves[0], moves[-1]
+
+        def at(move: tuple[float, str]) -> str:
+            src = move[1]
+            return (f"{base + move[0]:.2f} at the highest {src.replace('_', ' ')} "
+                    f"({lv.of(src)[-1]:g} {SOURCES[src].unit})")  # fmt: skip
+
+        if len(moves) == 1:
+            return f"the escape rate goes from {base:.2f} with no varied noise to {at(worst)}"
+        return (f"the escape rate goes from {base:.2f} with no varied noise to {at(worst)}, the "
+                f"lowest of the {len(moves)} sources, and to {at(mild)}, the highest")  # fmt: skip
+    if study.noise.grid is not None:
         a, b = study.noise.grid
         corner = Condition(((a, lv.of(a)[-1]), (b, lv.of(b)[-1])))
-        first = (f"Averaged over the arms{where}, the escape rate goes from {base:.2f} with no varied noise to "
-                 f"{rate(corner.name):.2f} with both {a} = {lv.of(a)[-1]:g} {SOURCES[a].unit} and "
-                 f"{b} = {lv.of(b)[-1]:g} {SOURCES[b].unit}.")  # fmt: skip
+        return (f"the escape rate goes from {base:.2f} with no varied noise to {rate(corner.name):.2f} "
+                f"with both {a.replace('_', ' ')} = {lv.of(a)[-1]:g} {SOURCES[a].unit} and "
+                f"{b.replace('_', ' ')} = {lv.of(b)[-1]:g} {SOURCES[b].unit}")  # fmt: skip
+    best = max(arms, key=lambda x: float(np.nanmean(vals[x]["baseline"]["escape_rate"])))
+    return f"{best} escapes most often ({np.nanmean(vals[best]['baseline']['escape_rate']):.2f} of episodes)"
+
+
+def summary_sentences(study: StudyConfig, values: dict[str, dict[str, dict[str, dict[str, np.ndarray]]]]) -> list[str]:
+    """What the data say, in two sentences computed from the runs: how the escape rate
+    moves (averaged over the arms: the most and the least harmful varied source, or the
+    grid's far corner; per map) and how the comparisons came out."""
+    if len(study.maps) == 1:
+        first = "Averaged over the arms, " + _degradation_sentence(study, values[study.maps[0]]) + "."
     else:
-        best = max(arms, key=lambda a: np.nanmean(vals[a]["baseline"]["escape_rate"]))
-        first = f"With no varied noise{where}, {best} escapes most often ({np.nanmean(vals[best]['baseline']['escape_rate']):.2f} of episodes)."
+        first = "Averaged over the arms, " + "; ".join(
+            f"on the {Path(m).stem} map {_degradation_sentence(study, values[m])}" for m in study.maps
+        ) + "."
     if not study.compare:
         return [first, "The study names no comparisons to judge."]
     said = []
     for comp in study.compare:
         meta = METRICS[comp.metric]
+        sign = 1.0 if meta.higher_is_better else -1.0
         judged = study.conditions if comp.where == "every" else study.conditions[:1]
-        wins = 0
-        for c in judged:
-            d = vals[comp.a][c.name][comp.metric] - vals[comp.b][c.name][comp.metric]
-            d = d[np.isfinite(d)]
-            if len(d) >= 2:
-                _, lo, hi = mean_ci(d)
-                wins += (lo > 0) if meta.higher_is_better else (hi < 0)
-        said.append(f"{comp.a} does better than {comp.b} on {meta.label} at {wins} of {len(judged)} "
-                    f"condition{'s' if len(judged) > 1 else ''} (95% interval of the paired difference)")  # fmt: skip
-    return [first, "Of the comparisons: " + "; ".join(said) + "."]
+        wins, total = 0, 0
+        for m in study.maps:
+            for c in judged:
+                total += 1
+                d = values[m][comp.a][c.name][comp.metric] - values[m][comp.b][c.name][comp.metric]
+                d = d[np.isfinite(d)]
+                wins += len(d) >= 2 and better(d, sign)
+        unit = "condition" if len(study.maps) == 1 else "(map, condition) pair"
+        said.append(
+            f"{comp.a} does better than {comp.b} on {meta.label} at {wins} of {total} {unit}"
+            + ("s" if total != 1 else "")
+        )
+    return [first, "Of the comparisons (95% intervals of the seed-paired differences): " + "; ".join(said) + "."]
 
 
 def write_summary(study: StudyConfig, outcomes: list[Outcome], out: Path) -> None:
@@ -902,11 +972,12 @@ def write_summary(study: StudyConfig, outcomes: list[Outcome], out: Path) -> Non
         " ".join(o.mechanism_notes),
         "",
     ]
-    if o.checks:
-        lines += ["| comparison | verdict | numbers |", "|---|---|---|"]
+    checks = [c for x in outcomes for c in x.checks]  # the transfer study's too
+    if checks:
+        lines += ["| claim | verdict | numbers |", "|---|---|---|"]
         lines += [
             f"| {c.claim} | {'holds' if c.holds else 'does not hold'} | {c.numbers} |"
-            for c in o.checks
+            for c in checks
         ]
     write_text_atomic(out / "study.md", "\n".join(lines) + "\n")
 

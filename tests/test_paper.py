@@ -236,10 +236,10 @@ def test_a_failing_run_is_reported_and_the_others_kept(
     specs = experiment_specs(cfg)[:3]
     real = R.execute
 
-    def flaky(spec: R.RunSpec) -> dict[str, np.ndarray]:
+    def flaky(spec: R.RunSpec, initial: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
         if spec.key == specs[1].key:
             raise RuntimeError("boom")
-        return real(spec)
+        return real(spec, initial)
 
     monkeypatch.setattr(R, "execute", flaky)
     store = R.RunStore(tmp_path)

@@ -106,7 +106,9 @@ BAD = [
         '[[arms]]\nname = "x"\nsystems = ["mf"]\n[arms.brain]\nsystems = ["mf"]',
         r"arms\[2\]\.brain\.systems",
     ),
-    ('[[arms]]\nname = "x"\nsystems = ["mf"]\ntables = "missing.npz"', "does not exist"),
+    ('[[arms]]\nname = "x"\nsystems = ["mf"]\ntables = "missing.npz"', r"arms\[2\]\.tables \('x'\): .*does not exist"),
+    ('name = ""', "name must not be empty"),
+    ("[noise]\none_at_a_time = false\n[noise.levels]\nslip = [0.2]", "neither one_at_a_time nor a grid"),
     ('[[arms]]\nname = "x"\nsystems = ["mf"]\n[arms.pretrain]\nepisodes = -1', "episodes"),
     ("episodes = 0\neval_episodes = 0", "nothing to measure"),
 ]
@@ -125,8 +127,8 @@ def test_bad_study_files_name_the_key(tmp_path: Path, extra: str, match: str) ->
     head, tables = (extra, "") if not extra.startswith("[") else ("", extra)
     path = write(tmp_path, head + "\n" + BASE + "\n" + tables)
     with pytest.raises(ConfigError, match=match) as err:
-        study_runs(load_study(path))
-    assert "s.toml" in str(err.value) or "tables" in str(err.value)
+        load_study(path)  # every error is found when the file is read
+    assert "s.toml" in str(err.value)
 
 
 def test_no_arms_is_an_error(tmp_path: Path) -> None:
@@ -152,8 +154,8 @@ def test_tables_from_robotsim_train_start_the_runs(tmp_path: Path) -> None:
     wrong = BASE.replace(
         'systems = ["pav", "mf", "mb"]', 'systems = ["pav", "mf", "mb"]\ntables = "tables.npz"'
     )
-    with pytest.raises(Exception, match="tables are for systems"):
-        study_runs(load_study(write(tmp_path, wrong)))
+    with pytest.raises(ConfigError, match=r"s.toml: arms\[1\]\.tables \('all three'\): .*tables are for"):
+        load_study(write(tmp_path, wrong))
 
 
 def test_a_frozen_evaluation_learns_nothing() -> None:
@@ -186,7 +188,7 @@ def test_a_study_writes_its_figures_tidy_rows_and_verdicts_and_resumes(tmp_path:
         assert (out / name).stat().st_size > 20_000, name
     episodes = pd.read_csv(out / "study_episodes.csv.gz")
     assert len(episodes) == study.n_runs * (study.episodes + study.eval_episodes)
-    assert set(episodes["phase"]) == {"learn", "eval"}
+    assert set(episodes["phase"]) == {"learning", "evaluation"}
     # only the varied sources get a column; a run's condition is its levels
     assert [c for c in episodes.columns if c in SOURCES] == ["pose_position", "slip", "latency"]
     row = episodes[episodes["condition"] == "pose_position=0.1, slip=0.3"].iloc[0]
@@ -208,7 +210,7 @@ def test_a_study_writes_its_figures_tidy_rows_and_verdicts_and_resumes(tmp_path:
     } <= set(runs.columns)
     # the metrics come from the evaluation episodes
     ev = episodes[
-        (episodes["phase"] == "eval")
+        (episodes["phase"] == "evaluation")
         & (episodes["arm"] == "robots")
         & (episodes["condition"] == "baseline")
     ]
@@ -222,7 +224,7 @@ def test_a_study_writes_its_figures_tidy_rows_and_verdicts_and_resumes(tmp_path:
     assert "robots does better than hex-trained on escape rate" in check["claim"]
     assert check["numbers"].count("[") == len(study.conditions)  # an interval per condition
     assert outcome.checks[0].holds == check["holds"]
-    assert "| comparison | verdict |" in (out / "study.md").read_text()
+    assert "| claim | verdict |" in (out / "study.md").read_text()
     stored = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.npz")}
     assert len(stored) == study.n_runs + 4  # and the 2 arms x 2 seeds pretraining runs
     run_study(study, out, workers=2, progress=False)  # resumes: nothing recomputed
@@ -295,3 +297,32 @@ def test_a_killed_study_resumes_without_repeating_finished_runs(tmp_path: Path) 
     assert len(after) == study.n_runs + 4
     run_study(study, fresh, workers=2, progress=False)  # an uninterrupted study: the same numbers
     assert (out / "study_runs.csv").read_bytes() == (fresh / "study_runs.csv").read_bytes()
+
+
+def test_a_tie_across_all_seeds_needs_a_sign_test_to_count() -> None:
+    from scenarios.study import SIGN_TEST_SEEDS, better
+
+    assert not better(np.array([0.1, 0.1]), 1.0)  # two equal differences: a zero-width interval
+    assert better(np.full(SIGN_TEST_SEEDS, 0.1), 1.0)
+    assert not better(np.full(SIGN_TEST_SEEDS, -0.1), 1.0)
+    assert better(np.array([0.1, 0.2, 0.15]), 1.0) and better(np.array([-0.1, -0.2, -0.15]), -1.0)
+    assert not better(np.array([0.1, -0.1, 0.05]), 1.0)
+    assert not better(np.array([0.3 - 0.2, 0.4 - 0.3]), 1.0)  # equal up to rounding: a tie
+
+
+def test_an_unknown_study_name_lists_the_shipped_ones() -> None:
+    with pytest.raises(ConfigError, match="shipped studies, by name: degradation, early_advantage"):
+        load_study("early_advantag")
+
+
+def test_a_bad_study_leaves_no_folder(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    bad = write(tmp_path, BASE.replace('systems = ["mf"]', 'systems = ["mf"]\ntables = "nope.npz"', 1))
+    out = tmp_path / "out"
+    done = subprocess.run(
+        [sys.executable, "-m", "scenarios.cli", "robustness", "--config", str(bad), "--out", str(out)],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert done.returncode == 2 and "arms[0].tables" in done.stderr and not out.exists()
