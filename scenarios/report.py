@@ -264,6 +264,19 @@ def _study_section(path: Path) -> str:
                 "<p><b>Transfer of the Pavlovian net</b> (mean fear per step)</p>"
                 "<table><tr><th>prey</th><th>hex world</th><th>physics world</th></tr>" + rows + "</table>"
             )
+        if v.get("comparisons"):  # at a glance: the baseline difference, where it holds
+            from scenarios.paper import fmt_ci
+
+            rows = "".join(
+                f"<tr><td>{mark[c['holds']]}</td><td>{html.escape(c['claim'])}</td><td>"
+                + (html.escape(fmt_ci(*k["baseline"])) if k["baseline"] else "too few seeds")
+                + f"</td><td>{k['better_at']} of {k['judged']}</td></tr>"
+                for c, k in zip(v["checks"], v["comparisons"], strict=True)
+            )
+            parts.append(
+                "<table><tr><th></th><th>comparison</th><th>difference at the baseline (95% "
+                "interval)</th><th>better at (conditions)</th></tr>" + rows + "</table>"
+            )
         if v["checks"]:
             rows = "".join(
                 f"<tr><td>{mark[c['holds']]}</td><td>{html.escape(c['claim'])}</td>"

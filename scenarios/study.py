@@ -692,7 +692,9 @@ def analyse(study: StudyConfig, store: RunStore, plan: StudyRuns, out: Path) -> 
     o.notes = [f"figure: {f}" for f in figures[1:]]
     for i, comp in enumerate(study.compare):
         for map_name in study.maps:
-            o.checks.append(_judge(study, comp, values[map_name], map_name, i))
+            check, key = _judge(study, comp, values[map_name], map_name, i)
+            o.checks.append(check)
+            o.keys.append(key)
     o.table = [
         {"map": m, "arm": a, "condition": c.name,
          **{k: band_numbers(values[m][a][c.name][k], METRICS[k].bounds) for k in METRICS}}
@@ -852,7 +854,7 @@ def tied(d: np.ndarray) -> bool:
 
 
 def _judge(study: StudyConfig, comp: Comparison, values: dict[str, dict[str, dict[str, np.ndarray]]],
-           map_name: str, index: int) -> Check:  # fmt: skip
+           map_name: str, index: int) -> tuple[Check, dict[str, Any]]:  # fmt: skip
     """``a`` better than ``b`` on the metric (paired by seed; 95% interval of the difference
     on the better side of 0) at every judged condition."""
     meta = METRICS[comp.metric]
@@ -876,7 +878,11 @@ def _judge(study: StudyConfig, comp: Comparison, values: dict[str, dict[str, dic
              + (f", {Path(map_name).stem} map" if len(study.maps) > 1 else ""))  # fmt: skip
     numbers = (f"{comp.a} minus {comp.b} ({meta.unit}), paired by seed, {study.seeds} seeds: "
                + "; ".join(parts) + f" -> better at {wins} of {len(judged)}")  # fmt: skip
-    return Check(claim, wins == len(judged), numbers)
+    base = values[comp.a]["baseline"][comp.metric] - values[comp.b]["baseline"][comp.metric]
+    base = base[np.isfinite(base)]
+    key = {"label": claim, "baseline": mean_ci(base) if len(base) >= 2 else None,
+           "better_at": wins, "judged": len(judged)}  # fmt: skip
+    return Check(claim, wins == len(judged), numbers), key
 
 
 def _plural(n: int, word: str) -> str:
@@ -959,7 +965,7 @@ def write_summary(study: StudyConfig, outcomes: list[Outcome], out: Path) -> Non
         "summary": o.mechanism_notes,
         "outcomes": {
             x.name: {"title": x.title, "holds": x.holds, "checks": [c.__dict__ for c in x.checks],
-                     "table": x.table, "figure": x.figure,
+                     "table": x.table, "figure": x.figure, "comparisons": x.keys,
                      "figures": [x.figure, *(n.removeprefix("figure: ") for n in x.notes if n.startswith("figure: "))]
                      if x.figure else []}
             for x in outcomes
@@ -972,6 +978,14 @@ def write_summary(study: StudyConfig, outcomes: list[Outcome], out: Path) -> Non
         " ".join(o.mechanism_notes),
         "",
     ]
+    if o.keys:  # the comparisons at a glance
+        lines += ["| comparison | holds | difference at the baseline (95% interval) | better at |",
+                  "|---|---|---|---|"]  # fmt: skip
+        for c, k in zip(o.checks, o.keys, strict=True):
+            at = fmt_ci(*k["baseline"]) if k["baseline"] else "too few seeds"
+            lines.append(f"| {c.claim} | {'yes' if c.holds else 'no'} | {at} | "
+                         f"{k['better_at']} of {k['judged']} conditions |")  # fmt: skip
+        lines.append("")
     checks = [c for x in outcomes for c in x.checks]  # the transfer study's too
     if checks:
         lines += ["| claim | verdict | numbers |", "|---|---|---|"]
