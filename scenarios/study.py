@@ -902,15 +902,16 @@ def _degradation_sentence(study: StudyConfig, vals: dict[str, dict[str, dict[str
         moves = sorted((rate(Condition(((src, lv.of(src)[-1]),)).name) - base, src) for src in lv.varied)
         worst, mild = moves[0], moves[-1]
 
-        def at(move: tuple[float, str]) -> str:
+        def said(move: tuple[float, str]) -> str:
             src = move[1]
-            return (f"{base + move[0]:.2f} at the highest {src.replace('_', ' ')} "
-                    f"({lv.of(src)[-1]:g} {SOURCES[src].unit})")  # fmt: skip
+            verb = "falls to" if move[0] < 0 else ("rises to" if move[0] > 0 else "stays at")
+            return (f"{verb} {base + move[0]:.2f} at {src.replace('_', ' ')} {lv.of(src)[-1]:g} "
+                    f"({SOURCES[src].unit})")  # fmt: skip
 
         if len(moves) == 1:
-            return f"the escape rate goes from {base:.2f} with no varied noise to {at(worst)}"
-        return (f"the escape rate goes from {base:.2f} with no varied noise to {at(worst)}, the "
-                f"lowest of the {len(moves)} sources, and to {at(mild)}, the highest")  # fmt: skip
+            return f"the escape rate, {base:.2f} with no varied noise, {said(worst)}"
+        return (f"the escape rate, {base:.2f} with no varied noise, {said(worst)}, the most harmful "
+                f"of the {len(moves)} sources at their highest levels, and {said(mild)}, the least")  # fmt: skip
     if study.noise.grid is not None:
         a, b = study.noise.grid
         corner = Condition(((a, lv.of(a)[-1]), (b, lv.of(b)[-1])))
