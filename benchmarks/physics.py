@@ -10,6 +10,8 @@ real-time factor: simulated seconds per wall-clock second.
 * the bare PhysicsWorld: random area actions with resets (waypoints, both robots'
   control, discretisation, percepts, termination), with its compiled kernel and,
   as a baseline, the same world through pymunk's Python API;
+* a three-system prey learning on the robots, through the world and agent objects
+  and through the fused physics engine (the same episodes);
 * the Gymnasium env with ``backend="physics"`` (area actions, discrete observation);
 * PettingZoo MPE2's ``simple_tag`` with one prey, one predator and two obstacles
   (the ``bench`` extra; without it the figure is the one quoted here).
@@ -102,6 +104,25 @@ def world_rate(decisions: int, python_loop: bool = False) -> tuple[float, float]
     return decisions * ph.decision_dt / dt, decisions / dt
 
 
+def learning_rate(episodes: int, fused: bool) -> tuple[float, float]:
+    """A three-system prey learning on the robots: (simulated s per wall s, decisions per s),
+    through the objects (``world.step`` + ``agent.act``/``observe``) or the fused engine."""
+    from controllers.agent import Agent, BrainConfig, agent_rngs
+    from scenarios.physics_engine import run_physics
+    from scenarios.train import _python_world
+
+    ph = PhysicsConfig()
+    world_ss, agent_ss = np.random.SeedSequence(7).spawn(2)
+    agent = Agent(BrainConfig(), agent_rngs(agent_ss), record=False)
+    world = PhysicsWorld(WorldConfig(), ph, np.random.default_rng(world_ss))
+    play = run_physics if fused else _python_world
+    t0 = time.perf_counter()
+    ep, _ = play(agent, world, episodes, True)
+    dt = time.perf_counter() - t0
+    n = int(ep.steps.sum())
+    return n * ph.decision_dt / dt, n / dt
+
+
 def env_rate(steps: int) -> float:
     """The Gymnasium env, physics backend: simulated seconds per wall second."""
     env = gym.make(robotsim.ENV_ID, backend="physics")
@@ -149,6 +170,9 @@ def main(argv: list[str] | None = None) -> dict[str, float | str]:
     floor = best(lambda: stepping_floor(n), k)
     world_sim, world_dec = max(world_rate(n) for _ in range(k))
     py_sim, py_dec = max(world_rate(n // 4, python_loop=True) for _ in range(k))
+    learning_rate(3, True)  # compile / load the fused engine's cache
+    fused_sim, fused_dec = max(learning_rate(40, True) for _ in range(k))
+    obj_sim, obj_dec = max(learning_rate(40, False) for _ in range(k))
     env = best(lambda: env_rate(n), k)
     mpe, how = max(mpe_rate(20000) for _ in range(k))
     res: dict[str, float | str] = {
@@ -166,6 +190,11 @@ def main(argv: list[str] | None = None) -> dict[str, float | str]:
         "env_over_mpe": env / mpe,
         "decisions_over_recorded": world_dec / RECORDED_DECISIONS,
         "kernel_over_python_loop": world_sim / py_sim,
+        "learning_fused_sim_s_per_s": fused_sim,
+        "learning_fused_decisions_per_s": fused_dec,
+        "learning_objects_sim_s_per_s": obj_sim,
+        "learning_objects_decisions_per_s": obj_dec,
+        "fused_over_objects": fused_sim / obj_sim,
     }
     if args.json:
         print(json.dumps(res))
@@ -190,6 +219,13 @@ def main(argv: list[str] | None = None) -> dict[str, float | str]:
         f"{'decisions/s / recorded 3,214 (5a06333)':40s} {world_dec / RECORDED_DECISIONS:10.2f} x   (target >= 2)"
     )
     print(f"{'kernel / Python API loop':40s} {world_sim / py_sim:10.2f} x")
+    print(
+        f"{'learning, fused engine (three systems)':40s} {fused_sim:10,.0f} {unit}  ({fused_dec:,.0f} decisions/s)"
+    )
+    print(
+        f"{'learning, world + agent objects':40s} {obj_sim:10,.0f} {unit}  ({obj_dec:,.0f} decisions/s)"
+    )
+    print(f"{'fused / objects':40s} {fused_sim / obj_sim:10.2f} x")
     return res
 
 

@@ -69,6 +69,7 @@ def main() -> None:
         f"| GA generation, initial population (`evolution.py`) | {e['initial_generation_s'] * 1000:.1f} ms | step-by-step {e['initial_step_by_step_s']:.2f} s | {e['initial_speedup']:.0f}x | |",
         f"| PhysicsWorld (`physics.py`) | {p['world_sim_s_per_s']:,.0f} simulated s per wall s ({p['world_decisions_per_s']:,.0f} decisions/s) | raw pymunk, same bodies, API calls {p['raw_sim_s_per_s']:,.0f} | raw/world {p['raw_over_world']:.2f} | <= 1.5 |",
         f"| PhysicsWorld decisions (`physics.py`) | {p['world_decisions_per_s']:,.0f} decisions/s | 3,214 recorded at 5a06333; same world through pymunk's Python API {p['world_python_loop_decisions_per_s']:,.0f} | {p['decisions_over_recorded']:.1f}x | >= 2x |",
+        f"| Learning on the robots, fused engine (`physics.py`) | {p['learning_fused_sim_s_per_s']:,.0f} simulated s per wall s ({p['learning_fused_decisions_per_s']:,.0f} decisions/s) | world + agent objects {p['learning_objects_sim_s_per_s']:,.0f} ({p['learning_objects_decisions_per_s']:,.0f} decisions/s) | {p['fused_over_objects']:.2f}x | |",
         f"| Chipmunk stepping alone, from numba (`physics.py`) | {p['stepping_floor_sim_s_per_s']:,.0f} simulated s per wall s | PhysicsWorld | floor/world {p['floor_over_world']:.2f} | |",
         f"| Gymnasium env, backend physics vs MPE2 simple_tag 1v1, 2 obstacles (`physics.py`) | {p['env_sim_s_per_s']:,.0f} simulated s per wall s | MPE {p['mpe_sim_s_per_s']:,.0f} ({p['mpe_source']}) | {p['env_over_mpe']:.1f}x | >= 3x |",
     ]

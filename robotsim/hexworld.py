@@ -430,6 +430,11 @@ class HexWorld:
             out[i] = prey, cand[self.rng.integers(len(cand))]
         return out
 
+    @property
+    def prey_moves(self) -> int:
+        """Single-tile moves of the prey per decision (2 on the paper's schedule)."""
+        return self._prey_moves
+
     def step(self, action: int) -> Percept:
         """Take one decision: the prey heads for Moore cell ``action`` (0..8)."""
         if action.__class__ is not int:

@@ -16,6 +16,7 @@ physics reproduction run the paper's experiments until the model-free curve is f
 from __future__ import annotations
 
 import math
+import weakref
 
 import numba
 import numpy as np
@@ -29,7 +30,6 @@ from robotsim.interrupts import critical
 from robotsim.percept import Termination
 from robotsim.physics import chipmunk as C
 from robotsim.physics import kernel as K
-from robotsim.physics.space import CAT_OBSTACLE
 from robotsim.physics.world import PhysicsWorld
 from scenarios.engine import EpisodeTable, StepTable, brain_act, brain_learn, pavlovian_table
 
@@ -199,10 +199,10 @@ class _Static:
         self.centres = np.ascontiguousarray(g.centres, dtype=np.float64)
         self.aim0 = np.ascontiguousarray(world.geometry.aim, dtype=np.float64)
         self.aim1 = np.ascontiguousarray(world.predator_geometry.aim, dtype=np.float64)
-        self.shapes = np.array(
-            [C.shape_handle(sh) for sh in world._queries.shapes if sh.filter.categories & CAT_OBSTACLE],
-            dtype=np.uintp,
-        )  # fmt: skip
+        self.shapes = world.obstacle_shape_handles()
+
+
+_STATIC: weakref.WeakKeyDictionary[PhysicsWorld, _Static] = weakref.WeakKeyDictionary()
 
 
 def supported(world: PhysicsWorld) -> bool:
@@ -217,9 +217,9 @@ def run_physics(
     ``agent.learning`` is False), as ``scenarios.train._python_world`` does, fused."""
     if not supported(world):
         raise ValueError("run_physics needs direct Chipmunk calls and no on_tick hook")
-    static = getattr(world, "_fused_static", None)
-    if static is None:
-        static = world._fused_static = _Static(world)  # type: ignore[attr-defined]
+    static = _STATIC.get(world)
+    if static is None:  # (kept beside the world, not in it: a pickled world must not carry C addresses)
+        static = _STATIC[world] = _Static(world)
     table = pavlovian_table(agent, world.config)
     ac, arb = agent.actor_critic, agent.arbitrator
     a_cfg, rel = arb.config, arb.config.reliability
@@ -284,16 +284,15 @@ def run_physics(
         percept = world.reset()
         agent.episode_start()
         filters[0], filters[1] = arb.d_pos, arb.d_neg
-        st, prm = world.state, world._params
-        assert prm is not None
+        st, prm = world.state, world.kernel_params
         with critical:
             n = _episode(
-                world._handles, K.FUNCTIONS, prm, st.wheels, st.waypoints, st.n_waypoints, st.index,
+                world.kernel_handles, K.FUNCTIONS, prm, st.wheels, st.waypoints, st.n_waypoints, st.index,
                 st.queue, st.queue_pos, st.acc, st.command, world.geometry.edges, world.rng,
                 C.SHAPE_SEGMENT_QUERY, static.shapes, static.aim0, static.aim1, static.grid,
                 static.index_of, static.centres, static.tiles, static.pairs, static.target,
-                static.levels, float(world.side), float(world._escape), int(cfg.max_steps),
-                int(world._prey_moves), cfg.schedule == "alternating", float(noise.pose_position),
+                static.levels, float(world.side), world.escape_radius, int(cfg.max_steps),
+                world.prey_moves, cfg.schedule == "alternating", float(noise.pose_position),
                 float(noise.pose_heading), percept.prey_tile, percept.predator_tile, percept.reward,
                 flags, agent.learning, ac.rng, mb_state, ac_params, mb_params, mb_eps, kappas,
                 filters, rel_state, rel_params, ac.v, ac.pref, *mem, table, e, ep_steps,
@@ -308,7 +307,7 @@ def run_physics(
         world.steps = int(ep_steps[e])
         world.reason = Termination(int(out[2]))
         world.percept = world.tables.percept(
-            int(out[0]), int(out[1]), float(world._levels[A.fear_band_of(float(out[3]), world.side)]),
+            int(out[0]), int(out[1]), world.reward_of_distance(float(out[3])),
             float(out[3]), world.reason, world.steps,
         )  # fmt: skip
     steps = (

@@ -407,7 +407,7 @@ def _interpolated(rec: Recorder, world: HexWorld, p: Any, action: int, nxt: Any,
     """``k`` frames of one hex decision: the prey along the tiles it crossed, the predator
     from its tile to the next, heading where they move."""
     c = world.grid.centres
-    moves = world._prey_moves
+    moves = world.prey_moves
     path = [p.prey_tile, *world.tables.prey_path(p.prey_tile, p.predator_tile, action, moves)]
     if path[-1] != nxt.prey_tile:  # (never expected) fall back to the straight line
         path = [p.prey_tile, nxt.prey_tile]

@@ -84,3 +84,14 @@ def test_a_frozen_brain_plays_the_same_fused() -> None:
     )
     assert np.array_equal(ea.steps, eb.steps) and np.array_equal(ea.reward_sum, eb.reward_sum)
     assert np.array_equal(ga.actor_critic.v, gb.actor_critic.v)
+
+
+def test_a_pickled_world_runs_fused_as_the_original_does() -> None:
+    import pickle
+
+    brain, world_cfg, physics = CASES["all three"]
+    ea, _, ga, wa = play(True, brain, world_cfg, physics, 3)  # the engine has seen this world
+    wb, gb = pickle.loads(pickle.dumps(wa)), pickle.loads(pickle.dumps(ga))
+    a, _ = run_physics(ga, wa, 4)  # the copy carries no C addresses of the original
+    b, _ = run_physics(gb, wb, 4)
+    assert np.array_equal(a.steps, b.steps) and np.array_equal(a.reward_sum, b.reward_sum)

@@ -45,6 +45,7 @@ from robotsim.physics import kernel as K
 from robotsim.physics.config import PhysicsConfig
 from robotsim.physics.drive import wrap_angle
 from robotsim.physics.space import (
+    CAT_OBSTACLE,
     CT_PREDATOR,
     CT_PREY,
     OBSTACLE_FILTER,
@@ -390,6 +391,42 @@ class PhysicsWorld:
             prey_tile, pred_tile, self._levels[A.fear_band_of(distance, self.side)],
             distance, reason, self.steps,
         )  # fmt: skip
+
+    # -- what the fused engine (scenarios.physics_engine) reads -----------------------------------
+    @property
+    def prey_moves(self) -> int:
+        """Single-tile moves of the prey per decision (2 on the paper's schedule)."""
+        return self._prey_moves
+
+    @property
+    def escape_radius(self) -> float:
+        """The escape distance (m) between the body centres."""
+        return float(self._escape)
+
+    @property
+    def kernel_params(self) -> K.Params:
+        """This episode's kernel parameters (after :meth:`reset`)."""
+        if self._params is None:
+            raise RuntimeError("call reset() first")
+        return self._params
+
+    @property
+    def kernel_handles(self) -> np.ndarray:
+        """The C addresses of the space and the four bodies (after :meth:`reset`); valid
+        while this episode's space lives."""
+        return self._handles
+
+    def obstacle_shape_handles(self) -> np.ndarray:
+        """The C addresses of the obstacle shapes the line-of-sight test queries (the map's
+        static query space, which lives as long as this world's geometry)."""
+        return np.array(
+            [C.shape_handle(sh) for sh in self._queries.shapes if sh.filter.categories & CAT_OBSTACLE],
+            dtype=np.uintp,
+        )
+
+    def reward_of_distance(self, distance: float) -> float:
+        """The fear (reward) at a distance (m) between the body centres."""
+        return float(self._levels[A.fear_band_of(distance, self.side)])
 
     # -- views -----------------------------------------------------------------------------------
     @property
