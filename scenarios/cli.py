@@ -507,14 +507,14 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 def _cmd_robustness(args: argparse.Namespace) -> int:
     from scenarios.robustness import run_robustness
-    from scenarios.study import DEFAULT_STUDY, _plural, load_study
+    from scenarios.study import DEFAULT_STUDY, load_study, plural
 
     out = Path(args.out)
     _check_writable(out / "study.json")
     _check_address(args)
     study = load_study(args.config or DEFAULT_STUDY)  # a bad file fails here, before any work
     small = study.scaled(args.quick)
-    counts = " x ".join(_plural(n, w) for n, w in ((len(small.conditions), "noise condition"),
+    counts = " x ".join(plural(n, w) for n, w in ((len(small.conditions), "noise condition"),
                         (len(small.arms), "arm"), (len(small.maps), "map"), (small.seeds, "seed")))  # fmt: skip
     print(f"study {study.name!r}: {small.n_runs} runs ({counts}) into {out}")
     outcomes = run_robustness(out, quick=args.quick, backend=args.backend, address=args.address, workers=args.workers,

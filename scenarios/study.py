@@ -700,7 +700,7 @@ def analyse(study: StudyConfig, store: RunStore, plan: StudyRuns, out: Path) -> 
          **{k: band_numbers(values[m][a][c.name][k], METRICS[k].bounds) for k in METRICS}}
         for m in study.maps for a in (x.name for x in study.arms) for c in conditions
     ]  # fmt: skip
-    o.mechanism_notes = summary_sentences(study, values)
+    o.mechanism_notes = summary_sentences(study, values, o.keys)
     return o
 
 
@@ -885,7 +885,8 @@ def _judge(study: StudyConfig, comp: Comparison, values: dict[str, dict[str, dic
     return Check(claim, wins == len(judged), numbers), key
 
 
-def _plural(n: int, word: str) -> str:
+def plural(n: int, word: str) -> str:
+    """``n word`` or ``n words``."""
     return f"{n} {word}{'' if n == 1 else 's'}"
 
 
@@ -922,10 +923,12 @@ def _degradation_sentence(study: StudyConfig, vals: dict[str, dict[str, dict[str
     return f"{best} escapes most often ({np.nanmean(vals[best]['baseline']['escape_rate']):.2f} of episodes)"
 
 
-def summary_sentences(study: StudyConfig, values: dict[str, dict[str, dict[str, dict[str, np.ndarray]]]]) -> list[str]:
+def summary_sentences(study: StudyConfig, values: dict[str, dict[str, dict[str, dict[str, np.ndarray]]]],
+                      judged: list[dict[str, Any]]) -> list[str]:  # fmt: skip
     """What the data say, in two sentences computed from the runs: how the escape rate
     moves (averaged over the arms: the most and the least harmful varied source, or the
-    grid's far corner; per map) and how the comparisons came out."""
+    grid's far corner; per map) and how the comparisons came out (``judged``: what
+    :func:`_judge` found, per comparison and map, in that order)."""
     if len(study.maps) == 1:
         first = "Averaged over the arms, " + _degradation_sentence(study, values[study.maps[0]]) + "."
     else:
@@ -935,21 +938,14 @@ def summary_sentences(study: StudyConfig, values: dict[str, dict[str, dict[str, 
     if not study.compare:
         return [first, "The study names no comparisons to judge."]
     said = []
-    for comp in study.compare:
-        meta = METRICS[comp.metric]
-        sign = 1.0 if meta.higher_is_better else -1.0
-        judged = study.conditions if comp.where == "every" else study.conditions[:1]
-        wins, total = 0, 0
-        for m in study.maps:
-            for c in judged:
-                total += 1
-                d = values[m][comp.a][c.name][comp.metric] - values[m][comp.b][c.name][comp.metric]
-                d = d[np.isfinite(d)]
-                wins += len(d) >= 2 and better(d, sign)
-        unit = "condition" if len(study.maps) == 1 else "(map, condition) pair"
+    per = len(study.maps)
+    for i, comp in enumerate(study.compare):
+        keys = judged[i * per : (i + 1) * per]
+        wins, total = sum(k["better_at"] for k in keys), sum(k["judged"] for k in keys)
+        unit = "condition" if per == 1 else "(map, condition) pair"
         said.append(
-            f"{comp.a} does better than {comp.b} on {meta.label} at {wins} of {total} {unit}"
-            + ("s" if total != 1 else "")
+            f"{comp.a} does better than {comp.b} on {METRICS[comp.metric].label} at {wins} of "
+            f"{total} {unit}" + ("s" if total != 1 else "")
         )
     return [first, "Of the comparisons (95% intervals of the seed-paired differences): " + "; ".join(said) + "."]
 

@@ -90,7 +90,7 @@ def test_a_pickled_world_runs_fused_as_the_original_does() -> None:
     import pickle
 
     brain, world_cfg, physics = CASES["all three"]
-    ea, _, ga, wa = play(True, brain, world_cfg, physics, 3)  # the engine has seen this world
+    _, _, ga, wa = play(True, brain, world_cfg, physics, 3)  # the engine has seen this world
     wb, gb = pickle.loads(pickle.dumps(wa)), pickle.loads(pickle.dumps(ga))
     a, _ = run_physics(ga, wa, 4)  # the copy carries no C addresses of the original
     b, _ = run_physics(gb, wb, 4)
