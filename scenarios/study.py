@@ -928,7 +928,7 @@ def summary_sentences(study: StudyConfig, values: dict[str, dict[str, dict[str, 
     """What the data say, in two sentences computed from the runs: how the escape rate
     moves (averaged over the arms: the most and the least harmful varied source, or the
     grid's far corner; per map) and how the comparisons came out (``judged``: what
-    :func:`_judge` found, per comparison and map, in that order)."""
+    the comparisons' judgement found, per comparison and map, in that order)."""
     if len(study.maps) == 1:
         first = "Averaged over the arms, " + _degradation_sentence(study, values[study.maps[0]]) + "."
     else:
