@@ -130,6 +130,21 @@ def brain_learn(
     return delta, d_pos, d_neg
 
 
+@numba.njit(cache=True, inline="always")
+def log_step(
+    log_system, log_delta, log_dpos, log_dneg, log_reward, log_same, t, system, delta, d_pos,
+    d_neg, r, same,
+):  # fmt: skip
+    """Row ``t`` of the step log (:class:`StepTable`): who acted, the TD error, the filters
+    after the update, the reward, whether the aggregated state stayed the same."""
+    log_system[t] = system
+    log_delta[t] = delta
+    log_dpos[t] = d_pos
+    log_dneg[t] = d_neg
+    log_reward[t] = r
+    log_same[t] = 1 if same else 0
+
+
 @numba.njit(cache=True)
 def _run(
     k,
@@ -225,12 +240,10 @@ def _run(
             )  # fmt: skip
             ep_system[e, system] += 1
             if log_steps:
-                log_system[t] = system
-                log_delta[t] = delta
-                log_dpos[t] = d_pos
-                log_dneg[t] = d_neg
-                log_reward[t] = r
-                log_same[t] = 1 if (s2 == s and not terminal) else 0
+                log_step(
+                    log_system, log_delta, log_dpos, log_dneg, log_reward, log_same, t, system,
+                    delta, d_pos, d_neg, r, s2 == s and not terminal,
+                )  # fmt: skip
             t += 1
             total += r
             s = s2

@@ -31,7 +31,14 @@ from robotsim.percept import Termination
 from robotsim.physics import chipmunk as C
 from robotsim.physics import kernel as K
 from robotsim.physics.world import PhysicsWorld
-from scenarios.engine import EpisodeTable, StepTable, brain_act, brain_learn, pavlovian_table
+from scenarios.engine import (
+    EpisodeTable,
+    StepTable,
+    brain_act,
+    brain_learn,
+    log_step,
+    pavlovian_table,
+)
 
 FEAR_EDGES = np.array(A.FEAR_EDGES)
 
@@ -165,12 +172,10 @@ def _episode(
         )  # fmt: skip
         ep_system[e, system] += 1
         if log_steps:
-            log_system[t] = system
-            log_delta[t] = delta
-            log_dpos[t] = d_pos
-            log_dneg[t] = d_neg
-            log_reward[t] = r
-            log_same[t] = 1 if (s2 == s and not terminal) else 0
+            log_step(
+                log_system, log_delta, log_dpos, log_dneg, log_reward, log_same, t, system,
+                delta, d_pos, d_neg, r, s2 == s and not terminal,
+            )  # fmt: skip
         t += 1
         total += r
         s = s2
