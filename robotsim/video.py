@@ -254,3 +254,73 @@ def probe(path: str | Path) -> dict[str, Any]:
         head.find(b"moov") >= 0 and head.find(b"mdat") < 0
     )
     return info
+
+
+#: The widest GIF :class:`GifWriter` writes (slides show them small; a 1080p GIF is tens of MB).
+GIF_MAX_WIDTH = 960
+
+
+class GifWriter:
+    """An animated GIF for slides: every ``every``-th BGR frame, at half size (at most
+    :data:`GIF_MAX_WIDTH` px wide), with one palette for the whole clip.
+
+    Frames are kept PNG-compressed in memory (about 0.1 MB each, instead of 1.5 MB raw at
+    960x540). :meth:`close` builds a 255-colour palette from frames spread over the whole
+    clip, maps every frame onto it without dithering (the renderer draws flat colours, so
+    the frames stay flat and Pillow stores only the region that changed from one frame to
+    the next) and writes the file atomically (:func:`robotsim.files.atomic_path`).
+    """
+
+    def __init__(self, path: str | Path, width: int, height: int, fps: float, every: int) -> None:
+        self.path = check_output_path(path, (".gif",))
+        if every < 1:
+            raise ValueError(f"every must be >= 1, got {every}")
+        scale = min(0.5, GIF_MAX_WIDTH / width)
+        self.size = (max(1, round(width * scale)), max(1, round(height * scale)))
+        self.every = every
+        # GIF delays are in hundredths of a second
+        self.duration_ms = max(20, 10 * round(100 * every / fps))
+        self._seen = 0
+        self._png: list[bytes] = []
+
+    @property
+    def frames(self) -> int:
+        """Frames kept so far (one per ``every`` written)."""
+        return len(self._png)
+
+    def write(self, frame: np.ndarray) -> None:
+        """Take one BGR ``uint8`` frame (kept when it is an ``every``-th one)."""
+        keep = self._seen % self.every == 0
+        self._seen += 1
+        if keep:
+            small = cv2.resize(frame, self.size, interpolation=cv2.INTER_AREA)
+            ok, buf = cv2.imencode(".png", small, [cv2.IMWRITE_PNG_COMPRESSION, 1])
+            if not ok:
+                raise OSError(f"cannot encode a frame of {self.path}")
+            self._png.append(buf.tobytes())
+
+    def _rgb(self, i: int) -> np.ndarray:
+        bgr = cv2.imdecode(np.frombuffer(self._png[i], np.uint8), cv2.IMREAD_COLOR)
+        return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+    def close(self) -> Path:
+        """Build the palette, write the GIF and return its path."""
+        from PIL import Image
+
+        from robotsim.files import atomic_path
+
+        if not self._png:
+            raise ValueError(f"no frames were written to {self.path}")
+        n = len(self._png)
+        sample = np.concatenate([self._rgb(i) for i in np.linspace(0, n - 1, min(n, 8)).astype(int)])
+        palette = Image.fromarray(sample).quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+        frames = [
+            Image.fromarray(self._rgb(i)).quantize(palette=palette, dither=Image.Dither.NONE)
+            for i in range(n)
+        ]
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(self.path) as tmp:
+            frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:],
+                           duration=self.duration_ms, loop=0, optimize=False)  # fmt: skip
+        self._png.clear()
+        return self.path

@@ -814,7 +814,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_vid = sub.add_parser("video", help="record an escape video (MP4, GIF or PNG frames)")
     _video_flags(p_vid)
     p_vid.add_argument("--out", help="MP4 file to write")
-    p_vid.add_argument("--gif", help="also write a GIF (half size, ~10 fps) for slides")
+    p_vid.add_argument("--gif", help="also write a GIF for slides (~10 fps, half size, at most 960 px wide)")
     p_vid.add_argument("--frames", help="also write every frame as PNG into this folder")
     p_vid.set_defaults(func=_cmd_video)
 

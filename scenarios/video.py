@@ -38,13 +38,13 @@ from robotsim.config import (
     check_nested,
     check_range,
 )
-from robotsim.files import atomic_path, temporary_sibling
+from robotsim.files import temporary_sibling
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.percept import Termination
 from robotsim.physics import PhysicsConfig, PhysicsWorld
 from robotsim.progress import bar as tqdm
 from robotsim.render import Frame, RenderStyle, Robot, frame_of, render, title_card
-from robotsim.video import VideoWriter, check_output_path
+from robotsim.video import GifWriter, VideoWriter, check_output_path
 from scenarios.engine import run_hex
 
 #: Named brains for ``compare``: the prey of Fig. 8, healthy and "OCD" (its raised
@@ -618,7 +618,11 @@ def make_video(
     fps = video_fps(cfg)
     sinks: list[Any] = []
     writer = VideoWriter(mp4, cfg.style.width, cfg.style.height, fps) if mp4 is not None else None
-    gif_frames: list[np.ndarray] = []
+    every = max(1, round(fps / 10))  # ~10 fps in slides
+    gif_writer = (
+        GifWriter(gif_path, cfg.style.width, cfg.style.height, fps, every)
+        if gif_path is not None else None
+    )  # fmt: skip
     try:
         if frames_tmp is not None:  # PNGs go to a hidden sibling, renamed into place when done
             from robotsim.files import remove_stale_partials
@@ -628,8 +632,8 @@ def make_video(
             frames_tmp.mkdir()
         if writer is not None:
             sinks.append(writer.write)
-        if gif_path is not None:
-            sinks.append(_gif_sink(gif_frames, max(1, round(fps / 10))))  # ~10 fps in slides
+        if gif_writer is not None:
+            sinks.append(gif_writer.write)
         if frames_path is not None:
             assert frames_tmp is not None
             sinks.append(_png_sink(frames_tmp, frames_path))
@@ -646,29 +650,10 @@ def make_video(
         if frames_path.exists():
             frames_path.rmdir()  # the empty folder checked above
         os.replace(frames_tmp, frames_path)
-    if gif_path is not None:
-        import imageio.v3 as iio
-
-        with atomic_path(gif_path) as tmp:
-            iio.imwrite(tmp, np.stack(gif_frames), extension=".gif", duration=100, loop=0)
-        result["gif"] = str(gif_path)
+    if gif_writer is not None:
+        result["gif"] = str(gif_writer.close())
     result["fps"] = fps
     return result
-
-
-def _gif_sink(gif_frames: list[np.ndarray], step: int) -> Callable[[np.ndarray], None]:
-    """Every ``step``-th frame at half size, as RGB, into ``gif_frames``."""
-    import cv2
-
-    counter = iter(range(10**12))
-
-    def to_gif(img: np.ndarray) -> None:
-        if next(counter) % step == 0:
-            small = cv2.resize(img, (img.shape[1] // 2, img.shape[0] // 2),
-                               interpolation=cv2.INTER_AREA)  # fmt: skip
-            gif_frames.append(cv2.cvtColor(small, cv2.COLOR_BGR2RGB))
-
-    return to_gif
 
 
 def _png_sink(folder: Path, final: Path) -> Callable[[np.ndarray], None]:

@@ -184,6 +184,48 @@ def test_mp4_decodes_back_as_h264(sample_video: tuple[Path, dict]) -> None:
     assert (path.parent / "escape.gif").stat().st_size > 1000
 
 
+def test_gif_matches_the_mp4_frames(sample_video: tuple[Path, dict]) -> None:
+    # Every third frame (10 fps of 30), half size, one palette: each GIF frame is the
+    # recorded PNG frame at half size, within a few levels where the palette is exact.
+    from PIL import Image, ImageSequence
+
+    path, res = sample_video
+    gif = Image.open(path.parent / "escape.gif")
+    assert gif.size == (320, 180) and gif.info["loop"] == 0
+    frames = []  # Pillow stores a run of identical frames (a held card) once, for longer
+    for f in ImageSequence.Iterator(gif):
+        assert f.info["duration"] % 100 == 0
+        frames += [f.convert("RGB")] * (f.info["duration"] // 100)
+    assert len(frames) == -(-res["frames"] // 3)
+    for k in (0, len(frames) // 2, len(frames) - 1):
+        png = cv2.imread(str(path.parent / "frames" / f"frame_{3 * k:05d}.png"))
+        want = cv2.cvtColor(cv2.resize(png, (320, 180), interpolation=cv2.INTER_AREA),
+                            cv2.COLOR_BGR2RGB).astype(int)  # fmt: skip
+        got = np.asarray(frames[k]).astype(int)
+        err = np.abs(got - want).max(axis=2)
+        assert np.median(err) <= 4 and np.mean(err > 40) < 0.01
+
+
+def test_gif_is_small_and_atomic(tmp_path: Path) -> None:
+    from robotsim.video import GIF_MAX_WIDTH, GifWriter
+
+    f, style = tiny_frame()
+    style = dataclasses.replace(style, width=1920, height=1080)
+    img = render(f, style)
+    g = GifWriter(tmp_path / "a.gif", 1920, 1080, fps=30, every=3)
+    assert g.size == (GIF_MAX_WIDTH, 540)
+    for _ in range(30):
+        g.write(img)
+    assert g.frames == 10
+    g.close()
+    # 10 identical frames: Pillow stores the first and nine tiny unchanged ones
+    assert (tmp_path / "a.gif").stat().st_size < 2 * len(cv2.imencode(".png", img)[1])
+    assert [p.name for p in tmp_path.iterdir()] == ["a.gif"]
+    with pytest.raises(ValueError, match="no frames were written"):
+        GifWriter(tmp_path / "b.gif", 64, 64, fps=30, every=3).close()
+    assert not (tmp_path / "b.gif").exists()
+
+
 def test_colours_survive_encoding(tmp_path: Path) -> None:
     # The style's colours, as flat blocks: decoded back (as a browser would, BT.601
     # limited range), each is within a few levels of what was drawn, greys stay grey.
