@@ -301,6 +301,7 @@ class GifWriter:
 
     def _rgb(self, i: int) -> np.ndarray:
         bgr = cv2.imdecode(np.frombuffer(self._png[i], np.uint8), cv2.IMREAD_COLOR)
+        assert bgr is not None  # encoded by write() a moment ago
         return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
 
     def close(self) -> Path:

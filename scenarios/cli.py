@@ -591,7 +591,7 @@ EXAMPLES: dict[str, str] = {
     "depth-study": "robotsim depth-study --population 100 --generations 300 --out results/depth",
     "video": "robotsim video --world physics --map paper --episodes 3 --seed 0 --out escape.mp4\n"
     "robotsim video --select escapes --best 2 --title 'Escape by hiding' --out talk.mp4\n"
-    "robotsim video --compare mf pav,mf,mb --select escapes --out planner.mp4   # 1920x1080 grid\n"
+    "robotsim video --compare pav,mf,mb mf --select contrast --out planner.mp4   # 1920x1080 grid\n"
     "robotsim video --compare healthy ocd --reversal --out ocd.mp4   # Fig. 8's prey\n"
     "robotsim video --world hex --tables results/run/tables.npz --gif escape.gif --out escape.mp4\n"
     "robotsim video --arbitrator reliability --systems mf,mb --out lee.mp4   # P_MB in the HUD\n"
@@ -666,9 +666,10 @@ def _video_flags(p_vid: argparse.ArgumentParser) -> None:
     )
     p_vid.add_argument("--episodes", type=_int_in(1, 1000), default=None,
                        help="episodes to record or show (default 3)")  # fmt: skip
-    p_vid.add_argument("--select", choices=["all", "escapes", "timeouts"], default="all",
+    p_vid.add_argument("--select", choices=["all", "escapes", "timeouts", "contrast"], default="all",
                        help="record only escapes or only time-outs of a pool of candidate "
-                       "episodes (deterministic for a seed)")  # fmt: skip
+                       "episodes (deterministic for a seed); with --compare, contrast: only "
+                       "those where the first brain escapes and the others do not")  # fmt: skip
     p_vid.add_argument("--best", type=_int_in(0, 1000), default=0,
                        help="record the N best candidates instead of the first N: escapes that "
                        "began in the most danger first (quickest among equals), then the "

@@ -118,8 +118,10 @@ class VideoConfig:
     fps: float = 0.0
     """Frames per second; 0 = real time in physics (30), 30 in the hex world (each
     decision interpolated over 8 frames)."""
-    select: Literal["all", "escapes", "timeouts"] = "all"
-    """Which candidate episodes are recorded: all, only escapes, only time-outs."""
+    select: Literal["all", "escapes", "timeouts", "contrast"] = "all"
+    """Which candidate episodes are recorded: all, only escapes, only time-outs (of the
+    first brain), or with ``compare`` only ``contrast``: those where the first brain
+    escapes and none of the others does (the clip of what a system adds)."""
     best: int = 0
     """Record the ``best`` best of the selected candidates instead of the first
     ``episodes`` (0: off): escapes that began in the most danger (strongest fear at the
@@ -155,7 +157,12 @@ class VideoConfig:
         if self.world not in ("hex", "physics"):
             raise ConfigError(f"VideoConfig.world must be 'hex' or 'physics', got {self.world!r}")
         check_choice(self, "arbitrator", ("paper", "reliability"))
-        check_choice(self, "select", ("all", "escapes", "timeouts"))
+        check_choice(self, "select", ("all", "escapes", "timeouts", "contrast"))
+        if self.select == "contrast" and not self.compare:
+            raise ConfigError(
+                "--select contrast needs --compare: it keeps the episodes where the first "
+                "brain escapes and the others do not"
+            )
         if self.compare:
             if not 2 <= len(self.compare) <= MAX_PANELS:
                 raise ConfigError(
@@ -428,21 +435,28 @@ def _interpolated(rec: Recorder, world: HexWorld, p: Any, action: int, nxt: Any,
     return out
 
 
-def choose(cfg: VideoConfig, agent: Agent, progress: bool = True) -> list[Outcome]:
+def choose(cfg: VideoConfig, agents: list[Agent], progress: bool = True) -> list[Outcome]:
     """The candidates to record: the first ``count`` of the pool, or with ``select`` /
-    ``best`` the ones a dry run of the pool picks (no frames drawn). A selection that
-    finds none is a :class:`ValueError` naming it."""
+    ``best`` the ones a dry run of the pool picks (no frames drawn; the first brain's
+    outcomes, or with ``select = "contrast"`` every brain's). A selection that finds none
+    is a :class:`ValueError` naming it."""
     if cfg.select == "all" and not cfg.best:
         return [Outcome(k, Termination.NONE, 0, 0.0) for k in range(cfg.count)]
-    keep = {"all": lambda o: True, "escapes": lambda o: o.reason.escaped,
-            "timeouts": lambda o: not o.reason.escaped}[cfg.select]  # fmt: skip
+    keep: dict[str, Callable[[list[Outcome]], bool]] = {
+        "all": lambda outs: True,
+        "escapes": lambda outs: outs[0].reason.escaped,
+        "timeouts": lambda outs: not outs[0].reason.escaped,
+        "contrast": lambda outs: outs[0].reason.escaped
+        and not any(o.reason.escaped for o in outs[1:]),
+    }
+    judged = agents if cfg.select == "contrast" else agents[:1]
     found: list[Outcome] = []
     bar = tqdm(total=cfg.candidates, desc="choose", unit="ep", disable=not progress, leave=False)
     for k in range(cfg.candidates):
-        out, _ = play(cfg, agent, k)
+        outs = [play(cfg, agent, k)[0] for agent in judged]
         bar.update(1)
-        if keep(out):
-            found.append(out)
+        if keep[cfg.select](outs):
+            found.append(outs[0])
             bar.set_postfix_str(f"{len(found)} found")
             if not cfg.best and len(found) == cfg.count:
                 bar.total = bar.n  # enough found: the bar ends here, at 100%
@@ -450,9 +464,14 @@ def choose(cfg: VideoConfig, agent: Agent, progress: bool = True) -> list[Outcom
     bar.refresh()
     bar.close()
     if not found:
-        what = {"escapes": "no escape", "timeouts": "no time-out", "all": "no episode"}[cfg.select]
+        if cfg.select == "contrast":
+            what = (f"no episode where {cfg.compare[0]} escapes and "
+                    f"{' and '.join(cfg.compare[1:])} do not")  # fmt: skip
+        else:
+            what = {"escapes": "no escape", "timeouts": "no time-out", "all": "no episode"}[cfg.select]
         hint = {"escapes": "a larger --max-steps (now {m}), more --train-episodes",
                 "timeouts": "a smaller --max-steps (now {m}), fewer --train-episodes",
+                "contrast": "another --train-episodes or --max-steps (now {m})",
                 "all": "a larger --pool"}[cfg.select].format(m=cfg.max_steps)  # fmt: skip
         raise NoEpisodeFound(
             f"--select {cfg.select}: {what} among the {cfg.candidates} candidate episodes "
@@ -501,7 +520,7 @@ def record(
     """Play the chosen candidates with every brain and send each (composed) frame to the sinks."""
     agents = [agents] if isinstance(agents, Agent) else agents
     brains = cfg.brains
-    chosen = chosen if chosen is not None else choose(cfg, agents[0], progress)
+    chosen = chosen if chosen is not None else choose(cfg, agents, progress)
     style = panel_style(cfg)
     world_label = f"{cfg.world} world, map {cfg.map}" + (", reward reversed" if cfg.reversal else "")
     # a comparison's panels are labelled by brain (the world is on the title card)
@@ -614,7 +633,7 @@ def make_video(
         train_brain(cfg, b.config, progress, desc=f"train {b.name}" if cfg.compare else "train")
         for b in brains
     ]
-    chosen = choose(cfg, agents[0], progress)
+    chosen = choose(cfg, agents, progress)
     fps = video_fps(cfg)
     sinks: list[Any] = []
     writer = VideoWriter(mp4, cfg.style.width, cfg.style.height, fps) if mp4 is not None else None
@@ -685,7 +704,7 @@ def view(cfg: VideoConfig, speed: float = 1.0, progress: bool = True) -> dict[st
     try:
         viewer.show(title_card(cfg.style, "training the prey ...", _subtitle(cfg, cfg.brains)))
         agents = [train_brain(cfg, b.config, progress) for b in cfg.brains]
-        chosen = choose(cfg, agents[0], progress)
+        chosen = choose(cfg, agents, progress)
 
         def show(img: np.ndarray) -> None:
             if not viewer.show(img):

@@ -47,14 +47,14 @@ def test_select_escapes_records_the_first_escapes_of_the_pool_and_replays_them(w
     pool = [play(cfg, agent, k)[0] for k in range(cfg.pool)]
     escapes = [o.candidate for o in pool if o.reason.escaped][:2]
     assert escapes, "the test needs a pool with escapes"
-    chosen = choose(cfg, agent, progress=False)
+    chosen = choose(cfg, [agent], progress=False)
     assert [o.candidate for o in chosen] == escapes
     res = record(cfg, agent, [], progress=False, chosen=chosen)
     # each candidate replays exactly as in the dry run (same brain, same start)
     assert res["outcomes"] == [pool[k].reason.label for k in escapes]
     assert all(o.startswith("escaped") for o in res["outcomes"])
     # and the choice is deterministic for the seed
-    assert [o.candidate for o in choose(cfg, agent, progress=False)] == escapes
+    assert [o.candidate for o in choose(cfg, [agent], progress=False)] == escapes
     # a hidden escape's last frame marks where an obstacle cuts the predator's sight
     from robotsim.percept import Termination
     from scenarios.video import Recorder
@@ -71,14 +71,14 @@ def test_best_n_takes_the_best_ranked_and_timeouts_select_timeouts() -> None:
     agent = train_brain(cfg, cfg.brains[0].config, progress=False)
     pool = [play(cfg, agent, k)[0] for k in range(cfg.pool)]
     best = sorted(sorted(pool, key=lambda o: o.rank)[:2], key=lambda o: o.candidate)
-    assert [o.candidate for o in choose(cfg, agent, progress=False)] == [o.candidate for o in best]
+    assert [o.candidate for o in choose(cfg, [agent], progress=False)] == [o.candidate for o in best]
     # escapes rank first, the one that began in the most danger before the others
     ranked = sorted(pool, key=lambda o: o.rank)
     esc = [o for o in ranked if o.reason.escaped]
     assert ranked[: len(esc)] == esc
     assert all(a.start_fear <= b.start_fear for a, b in itertools.pairwise(esc))
     t = dataclasses.replace(cfg, best=0, select="timeouts", episodes=1)
-    chosen = choose(t, agent, progress=False)
+    chosen = choose(t, [agent], progress=False)
     if any(not o.reason.escaped for o in pool):
         assert not chosen[0].reason.escaped
 
@@ -153,6 +153,23 @@ def test_compare_is_a_synchronised_grid_from_the_same_starts() -> None:
     assert images4[0].shape == (320, 384, 3) and len(res4["panels"]) == 4
 
 
+def test_select_contrast_keeps_the_starts_where_only_the_first_brain_escapes() -> None:
+    cfg = _cfg(compare=("pav,mf,mb", "mf"), select="contrast", episodes=2, pool=30,
+               train_episodes=150, max_steps=10, style=RenderStyle(width=384, height=160))  # fmt: skip
+    agents = [train_brain(cfg, b.config, progress=False) for b in cfg.brains]
+    pool = [[play(cfg, a, k)[0] for a in agents] for k in range(cfg.pool)]
+    want = [k for k, (a, b) in enumerate(pool) if a.reason.escaped and not b.reason.escaped][:2]
+    assert want, "the test needs a pool where the planner escapes and model-free does not"
+    chosen = choose(cfg, agents, progress=False)
+    assert [o.candidate for o in chosen] == want
+    res = record(cfg, agents, [], progress=False, chosen=chosen)
+    assert all(o.startswith("escaped") for o in res["panels"]["Pav + MF + MB"])
+    assert not any(o.startswith("escaped") for o in res["panels"]["MF"])
+    same = dataclasses.replace(cfg, compare=("mf", "mf"), pool=5)  # the same brain twice: never
+    with pytest.raises(ValueError, match="no episode where mf escapes and mf do not"):
+        choose(same, [agents[1], agents[1]], progress=False)
+
+
 def test_healthy_and_ocd_after_the_reversal() -> None:
     cfg = _cfg(compare=("healthy", "ocd"), reversal=True, reversal_episodes=50, episodes=1,
                style=RenderStyle(width=384, height=160))  # fmt: skip
@@ -172,6 +189,7 @@ def test_healthy_and_ocd_after_the_reversal() -> None:
         ({"compare": ("mf", "mb", "pav", "healthy", "ocd")}, "takes 2 to 4 brains, got 5"),
         ({"select": "some"}, "select"),
         ({"pool": 2, "episodes": 3}, "pool"),
+        ({"select": "contrast"}, "--select contrast needs --compare"),
     ],
 )
 def test_bad_video_input_is_an_error_before_any_work(kw: dict, message: str) -> None:  # type: ignore[type-arg]
