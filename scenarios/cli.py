@@ -291,7 +291,7 @@ def _video_config(args: argparse.Namespace) -> Any:
             style = dataclasses.replace(style, width=1920, height=1080)
     if args.best and args.episodes is not None:
         raise ValueError("give --episodes N (the first N chosen) or --best N, not both")
-    cfg = VideoConfig(
+    fields = dict(
         world=args.world,
         map=args.map,
         systems=tuple(s.strip() for s in args.systems.split(",") if s.strip()),
@@ -311,7 +311,13 @@ def _video_config(args: argparse.Namespace) -> Any:
         reversal_episodes=args.reversal_episodes,
         style=style,
     )
-    return cfg
+    try:
+        return VideoConfig(**fields)
+    except ConfigError as exc:  # name the flag the user typed, not the field behind it
+        import re
+
+        flag = re.sub(r"VideoConfig\.(\w+)", lambda m: "--" + m.group(1).replace("_", "-"), str(exc))
+        raise ConfigError(flag) from None
 
 
 def _cmd_view(args: argparse.Namespace) -> int:

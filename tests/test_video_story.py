@@ -208,6 +208,9 @@ def test_cli_errors_name_the_flag_and_write_nothing(
         (["--compare", "mf", "mb", "pav", "ocd", "healthy"], "2 to 4 brains, got 5"),
         (["--best", "2", "--episodes", "3"], "not both"),
         (["--style", str(tmp_path / "s.toml")], "robot_scale"),
+        (["--tables", str(tmp_path / "none.npz")], "--tables: agent tables file not found"),
+        (["--fps", "0.05"], "--fps must be 0 (automatic) or 0.1..240"),
+        (["--select", "contrast"], "--select contrast needs --compare"),
     ):
         (tmp_path / "s.toml").write_text("robot_scale = 40.0\n")
         assert main(["video", *argv, "--out", str(out)]) == 2
