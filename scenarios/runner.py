@@ -491,7 +491,11 @@ def _import_ray() -> Any:
 
 
 def _init_ray(ray: Any, address: str | None, workers: int | None) -> None:
-    kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+    import logging
+
+    # WARNING: Ray's "Started a local Ray instance." would land among the progress bars
+    kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
+                              "logging_level": logging.WARNING}  # fmt: skip
     if address:
         kwargs["address"] = address
     elif workers:
