@@ -418,6 +418,10 @@ def _try_layout(style: RenderStyle, f: float, label: str, reliability: bool) -> 
                   label, m)  # fmt: skip
 
 
+#: The smallest font scale the HUD is set at (below it, the map is drawn alone).
+_MIN_FONT = 0.12
+
+
 @functools.lru_cache(maxsize=64)
 def layout(style: RenderStyle, label: str = "", reliability: bool = False) -> Layout:
     """Where the map and the HUD's elements go in a frame of this style (see :class:`Layout`).
@@ -425,18 +429,34 @@ def layout(style: RenderStyle, label: str = "", reliability: bool = False) -> La
     ``label`` is the HUD's free text and ``reliability`` whether the reliability-based
     arbitrator's rows are shown; both change what must fit. The font scale is the
     style's, times the frame's height over 540 px for taller frames (so text keeps its
-    share of a 720p, 1080p or 4K frame); it is set smaller,
-    in steps of 8%, until the HUD fits; a frame too small for any legible HUD draws
-    the map alone.
+    share of a 720p, 1080p or 4K frame). Where the HUD does not fit at that scale its
+    text is set at the largest scale that fits, to 1% (found on fixed ladders, so a larger
+    ``font_scale`` never gives text more than 1% smaller); a frame too small for any
+    legible HUD draws the map alone.
     """
     w, h = style.width, style.height
     if style.hud:
-        f = style.font_scale * max(1.0, h / 540)
-        while f >= 0.12:
-            lay = _try_layout(style, f, label, reliability)
+        want = style.font_scale * max(1.0, h / 540)
+        lay = _try_layout(style, want, label, reliability)
+        if lay is not None:
+            return lay
+        # The largest scale that fits, on fixed ladders (so that a larger ``want`` never
+        # ends smaller): down a coarse ladder of 8% steps to the first that fits, then up
+        # in 1% steps while it still fits. (The fit is not monotone in the scale, since the
+        # label is shortened and the legend wraps to fit; fixed ladders keep the result
+        # monotone in ``want``.)
+        k = math.floor(math.log(want / _MIN_FONT) / math.log(1.08)) if want > _MIN_FONT else -1
+        while k >= 0:
+            lay = _try_layout(style, _MIN_FONT * 1.08**k, label, reliability)
             if lay is not None:
+                f = _MIN_FONT * 1.08**k
+                for _ in range(8):
+                    up = _try_layout(style, f * 1.01, label, reliability) if f * 1.01 < want else None
+                    if up is None:
+                        break
+                    f, lay = f * 1.01, up
                 return lay
-            f *= 0.92
+            k -= 1
     side = min(w, h)
     m = _margin(style, side)
     return Layout((w - side) // 2 + m, (h - side) // 2 + m, side - 2 * m, margin=m)
@@ -502,10 +522,11 @@ def static_layer(grid: HexGrid, size: int, style: RenderStyle | None = None) -> 
             for k in range(-n, n, spacing):
                 cv2.line(roi, (k, y1 - y0), (k + (y1 - y0), 0), HATCH, thick, cv2.LINE_AA)
         img = np.asarray(cv2.addWeighted(hatch, 0.6, img, 0.4, 0), dtype=np.uint8)
+        grid_line = _line_unit(size)
         for i in range(1, A.AREAS_PER_SIDE):
             p = round(i * cell)
-            cv2.line(img, (p, 0), (p, size), (255, 255, 255), 1, cv2.LINE_AA)
-            cv2.line(img, (0, p), (size, p), (255, 255, 255), 1, cv2.LINE_AA)
+            cv2.line(img, (p, 0), (p, size), (255, 255, 255), grid_line, cv2.LINE_AA)
+            cv2.line(img, (0, p), (size, p), (255, 255, 255), grid_line, cv2.LINE_AA)
     # the map's obstacle polygons, which the robots collide with and sight is tested
     # against (the grey tiles are their discretisation)
     polys = [np.round(np.array([(x * scale, size - y * scale) for x, y in poly]) * 16).astype(np.int32)
@@ -527,6 +548,12 @@ def _base(grid: HexGrid, style: RenderStyle, lay: Layout) -> np.ndarray:
     return img
 
 
+def _line_unit(map_size: int) -> int:
+    """The width (px) of a thin line on a ``map_size`` px map: 1 up to a 540 px map, and
+    growing with it, so lines keep their weight at 1080p and 4K."""
+    return max(1, round(map_size / 540))
+
+
 def _px(lay: Layout, grid: HexGrid, x: float, y: float) -> tuple[int, int]:
     s = lay.map_size / grid.side
     return round(lay.map_x + x * s), round(lay.map_y + lay.map_size - y * s)
@@ -546,10 +573,11 @@ def _trail(
     if n < 2:
         return
     px = [_px(lay, grid, x, y) for x, y in pts]
+    thick = 2 * _line_unit(lay.map_size)
     for i in range(1, n):
         f = i / n  # older segments fade toward the background
         c = tuple(int(v * f + 255 * (1 - f) * 0.6) for v in colour)
-        cv2.line(img, px[i - 1], px[i], c, 2, cv2.LINE_AA)
+        cv2.line(img, px[i - 1], px[i], c, thick, cv2.LINE_AA)
 
 
 def _prey_shape(
@@ -619,7 +647,7 @@ def _tile_outline(img: np.ndarray, lay: Layout, grid: HexGrid, tile: int, colour
     corners = _hex_corners(grid, lay.map_size).copy()[tile]
     corners[:, 0] += lay.map_x * 16
     corners[:, 1] += lay.map_y * 16
-    cv2.polylines(img, [corners], True, colour, 2, cv2.LINE_AA, shift=4)
+    cv2.polylines(img, [corners], True, colour, 2 * _line_unit(lay.map_size), cv2.LINE_AA, shift=4)
 
 
 def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
@@ -628,10 +656,12 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
     grid = frame.grid
     lay = layout(style, frame.label, frame.reliability is not None)
     img = _base(grid, style, lay).copy()
+    unit = _line_unit(lay.map_size)
     if style.show_areas:
         pa = int(grid.tile_area[frame.predator_tile])
-        a, b = _area_rect(lay, pa % 7, pa // 7)  # inset: the 2 px frame stays on the map
-        cv2.rectangle(img, (a[0] + 1, a[1] + 1), (b[0] - 2, b[1] - 2), style.predator, 2)
+        a, b = _area_rect(lay, pa % 7, pa // 7)  # inset: the frame stays on the map
+        cv2.rectangle(img, (a[0] + unit, a[1] + unit), (b[0] - 1 - unit, b[1] - 1 - unit),
+                      style.predator, 2 * unit)  # fmt: skip
     if style.show_target and frame.target is not None:
         # a target beyond the rim (the prey heads out of the arena) is drawn on the rim:
         # nothing is drawn outside the map, over the HUD
@@ -641,12 +671,15 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
         ax = min(max(int(tx * A.AREAS_PER_SIDE // grid.side), 0), last)
         ay = min(max(int(ty * A.AREAS_PER_SIDE // grid.side), 0), last)
         a, b = _area_rect(lay, ax, ay)
-        cv2.rectangle(img, (a[0] + 3, a[1] + 3), (b[0] - 3, b[1] - 3), style.prey, 1, cv2.LINE_AA)
+        inset = 2 + unit
+        cv2.rectangle(img, (a[0] + inset, a[1] + inset), (b[0] - inset, b[1] - inset), style.prey,
+                      unit, cv2.LINE_AA)  # fmt: skip
         mx, my = _px(lay, grid, tx, ty)
-        m = 6  # half the cross and its line: the cross stays inside the map at the rim
+        size, thick = 10 * unit, 2 * unit
+        m = size // 2 + thick  # half the cross and its line: it stays inside the map at the rim
         mx = min(max(mx, lay.map_x + m), lay.map_x + lay.map_size - 1 - m)
         my = min(max(my, lay.map_y + m), lay.map_y + lay.map_size - 1 - m)
-        cv2.drawMarker(img, (mx, my), style.prey, cv2.MARKER_CROSS, 10, 2)
+        cv2.drawMarker(img, (mx, my), style.prey, cv2.MARKER_CROSS, size, thick)
     if style.trail:
         _trail(img, lay, grid, frame.trail_predator[-style.trail :], (20, 20, 20))
         _trail(img, lay, grid, frame.trail_prey[-style.trail :], style.prey)

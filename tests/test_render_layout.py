@@ -227,3 +227,29 @@ def test_a_hidden_escape_shows_where_the_line_of_sight_is_cut() -> None:
     red = np.abs(b.astype(int) - np.array((40, 40, 230))).sum(axis=2) < 60
     assert (red & changed).sum() > 5  # the cross where sight is cut
     assert f"{_clip(-0.04, digits=1):+.1f}" == "+0.0" and f"{_clip(-0.004):+.2f}" == "+0.00"
+
+
+def test_a_larger_font_scale_never_gives_smaller_text() -> None:
+    # where the HUD does not fit, its text is set at the largest scale that fits (to 1%):
+    # asking for a larger font_scale never ends smaller than asking for a smaller one
+    for size, label in itertools.product([*SIZES, (720, 1280), (360, 640)], LABELS):
+        fonts = [layout(RenderStyle(width=size[0], height=size[1], font_scale=f), label).font
+                 for f in (0.5, 0.75, 0.9, 1.0, 1.5, 2.0, 3.0)]  # fmt: skip
+        assert all(b >= 0.99 * a for a, b in itertools.pairwise(fonts)), (size, label, fonts)
+
+
+def test_lines_keep_their_weight_in_large_frames() -> None:
+    # the target's box and cross and the trails: their share of the map's pixels stays
+    # about the same from 640x640 to 4K (1-2 px lines would be a third as heavy at 4K)
+    world = HexWorld(WorldConfig(), np.random.default_rng(0))
+    world.reset()
+    side = world.grid.side
+    trail = tuple((side * (0.2 + 0.01 * i), side * 0.3) for i in range(30))
+    share = []
+    for w, h in ((640, 640), (3840, 2160)):
+        style = RenderStyle(width=w, height=h, hud=False)
+        plain = render(frame_of(world, target=None), style)
+        img = render(frame_of(world, target=(side * 0.5, side * 0.5), trail_prey=trail), style)
+        changed = (np.abs(img.astype(int) - plain.astype(int)).sum(axis=2) > 0).sum()
+        share.append(changed / layout(style).map_size ** 2)
+    assert share[1] > 0.6 * share[0], share
