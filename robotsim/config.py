@@ -175,6 +175,12 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
     return value
 
 
+def _key(prefix: str, name: str) -> str:
+    """How an error names key ``name`` under ``prefix``: ``train.toml: world`` after a
+    file's name, ``train.toml: world.max_steps`` or ``VideoConfig.fps`` otherwise."""
+    return f"{prefix}: {name}" if prefix.lower().endswith(".toml") else f"{prefix}.{name}"
+
+
 def from_mapping(cls: type[T], data: Mapping[str, Any], *, where: str | None = None) -> T:
     """Build the dataclass ``cls`` from ``data``; unknown keys and wrong types are errors."""
     if not dataclasses.is_dataclass(cls):
@@ -189,7 +195,7 @@ def from_mapping(cls: type[T], data: Mapping[str, Any], *, where: str | None = N
             f"{prefix}: unknown key {unknown[0]!r} (known keys: {', '.join(sorted(fields))})"
         )
     hints = typing.get_type_hints(cls)
-    kwargs = {name: _coerce(value, hints[name], f"{prefix}.{name}") for name, value in data.items()}
+    kwargs = {name: _coerce(value, hints[name], _key(prefix, name)) for name, value in data.items()}
     try:
         return cls(**kwargs)
     except TypeError as exc:  # a required field is missing

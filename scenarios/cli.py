@@ -352,6 +352,8 @@ def _frame_size(text: str) -> tuple[int, int]:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
         raise ValueError(f"--size must look like 640x640, got {text!r}") from None
+    if not (64 <= w <= 8192 and 64 <= h <= 8192):
+        raise ValueError(f"--size must be 64..8192 pixels each way, got {w}x{h}")
     return w, h
 
 

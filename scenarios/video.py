@@ -333,12 +333,16 @@ def frames_per_decision(cfg: VideoConfig) -> int:
     return max(1, round(video_fps(cfg) / HEX_DECISIONS_PER_S))
 
 
+def _decisions(n: int) -> str:
+    return "decision" if n == 1 else "decisions"
+
+
 def outcome_card(reason: Termination, steps: int, cfg: VideoConfig) -> tuple[str, str]:
     """The two lines of an ended episode's card: how it ended, and when."""
     if cfg.world == "physics":
-        when = f"after {steps * cfg.physics.decision_dt:.1f} s ({steps} decisions)"
+        when = f"after {steps * cfg.physics.decision_dt:.1f} s ({steps} {_decisions(steps)})"
     else:
-        when = f"after {steps} decisions"
+        when = f"after {steps} {_decisions(steps)}"
     text = OUTCOME_TEXT_REVERSED if cfg.reversal else OUTCOME_TEXT
     return text.get(reason, reason.label), when
 

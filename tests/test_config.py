@@ -98,7 +98,7 @@ def test_a_bad_map_in_a_config_file_names_the_file_and_key(tmp_path: Path) -> No
 
     p = tmp_path / "run.toml"
     p.write_text('[world]\nmap = "papr"\n')
-    with pytest.raises(ConfigError, match=r"run\.toml\.world: map: unknown map 'papr'"):
+    with pytest.raises(ConfigError, match=r"run\.toml: world: map: unknown map 'papr'"):
         TrainConfig.from_toml(p)
     with pytest.raises(MapError, match="unknown map 'papr'"):  # still a MapError in code
         WorldConfig(map="papr")

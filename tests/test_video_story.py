@@ -210,6 +210,7 @@ def test_cli_errors_name_the_flag_and_write_nothing(
         (["--style", str(tmp_path / "s.toml")], "robot_scale"),
         (["--tables", str(tmp_path / "none.npz")], "--tables: agent tables file not found"),
         (["--fps", "0.05"], "--fps must be 0 (automatic) or 0.1..240"),
+        (["--size", "0x0"], "--size must be 64..8192 pixels each way, got 0x0"),
         (["--select", "contrast"], "--select contrast needs --compare"),
     ):
         (tmp_path / "s.toml").write_text("robot_scale = 40.0\n")
@@ -255,3 +256,16 @@ def test_a_comparison_is_1920x1080_unless_sized(tmp_path: Path) -> None:
     assert (sized.width, sized.height, sized.font_scale) == (800, 600, 0.7)
     (tmp_path / "t.toml").write_text("font_scale = 0.7\n")
     assert cfg("--compare", "mf", "mb", "--style", str(tmp_path / "t.toml")).style.width == 1920
+
+
+def test_outcome_cards_say_how_and_when() -> None:
+    from robotsim.percept import Termination
+    from scenarios.video import outcome_card
+
+    phys, hexw = _cfg(world="physics"), _cfg(world="hex")
+    assert outcome_card(Termination.ESCAPED_HIDDEN, 1, phys) == (
+        "escaped: hid behind an obstacle", "after 0.5 s (1 decision)")  # fmt: skip
+    assert outcome_card(Termination.TIMEOUT, 12, hexw) == (
+        "time-out: still within reach", "after 12 decisions")  # fmt: skip
+    rev = dataclasses.replace(phys, reversal=True)
+    assert outcome_card(Termination.ESCAPED_DISTANCE, 2, rev)[0] == "left: went out of reach"

@@ -437,7 +437,7 @@ CASES = [
     Case(
         "video --size 0x0",
         lambda t: ["video", "--size", "0x0", "--out", str(t / "v.mp4")],
-        "RenderStyle.width",
+        "--size must be 64..8192 pixels each way",
     ),
     Case("check --junit DIR", lambda t: ["check", "--junit", str(t)], "must be an .xml file name"),
     Case(
