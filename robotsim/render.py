@@ -857,13 +857,42 @@ def _card(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: RenderSty
         y += gap
 
 
+def _wrap(text: str, scale: float, thick: int, width: float) -> list[str] | None:
+    """``text`` broken at spaces into lines no wider than ``width`` at ``scale``
+    (``None``: a single word is wider)."""
+    lines: list[str] = []
+    for word in text.split():
+        trial = f"{lines[-1]} {word}" if lines else word
+        if lines and cv2.getTextSize(trial, FONT, scale, thick)[0][0] <= width:
+            lines[-1] = trial
+        elif cv2.getTextSize(word, FONT, scale, thick)[0][0] <= width:
+            lines.append(word)
+        else:
+            return None
+    return lines or [""]
+
+
+def _title_lines(title: str, scale: float, width: float) -> tuple[list[str], float]:
+    """The title in at most three lines within ``width``: wrapped at its scale where it
+    can be, set smaller (in 8% steps) only where three lines are not enough."""
+    while scale > 0.1:
+        lines = _wrap(title, scale, 2, width)
+        if lines is not None and len(lines) <= 3:
+            return lines, scale
+        scale *= 0.92
+    return [title], scale
+
+
 def title_card(style: RenderStyle, title: str, lines: tuple[str, ...] = ()) -> np.ndarray:
-    """A full frame with ``title`` large and centred and ``lines`` below it (each set
-    smaller where it would be wider than 90% of the frame); read-only."""
+    """A full frame with ``title`` large and centred (wrapped into up to three lines where
+    it is wider than 90% of the frame) and ``lines`` below it (each set smaller where it
+    would be wider than 90% of the frame); read-only."""
     w, h = style.width, style.height
     img = np.full((h, w, 3), style.background, dtype=np.uint8)
     base = style.font_scale * max(1.0, h / 540)
-    texts = [(title, base * 3.0, 2, style.prey)] + [(t, base * 1.4, 1, style.text) for t in lines]
+    title_rows, title_scale = _title_lines(title, base * 3.0, 0.9 * w)
+    texts = [(t, title_scale, 2, style.prey) for t in title_rows]
+    texts += [(t, base * 1.4, 1, style.text) for t in lines]
     fitted = []
     for text, scale, thick, colour in texts:
         tw = cv2.getTextSize(text, FONT, scale, thick)[0][0]
@@ -872,12 +901,16 @@ def title_card(style: RenderStyle, title: str, lines: tuple[str, ...] = ()) -> n
         (tw, th), base_px = cv2.getTextSize(text, FONT, scale, thick)
         fitted.append((text, scale, thick, colour, tw, th, base_px))
     gap = round(h * 0.04)
-    total = sum(th + b for *_, th, b in fitted) + gap * (len(fitted) - 1)
-    y = (h - total) // 2
+    line_gap = round(h * 0.02)  # between the title's own lines
+    n_title = len(title_rows)
+    spacing = [line_gap if i < n_title - 1 else 2 * gap if i == n_title - 1 else gap
+               for i in range(len(fitted))]  # fmt: skip
+    total = sum(th + b for *_, th, b in fitted) + sum(spacing[:-1])
+    y = max(0, (h - total) // 2)
     for i, (text, scale, thick, colour, tw, th, base_px) in enumerate(fitted):
         y += th
         cv2.putText(img, text, ((w - tw) // 2, y), FONT, scale, colour, thick, cv2.LINE_AA)
-        y += base_px + gap + (gap if i == 0 else 0)
+        y += base_px + spacing[i]
     img.setflags(write=False)
     return img
 

@@ -269,3 +269,23 @@ def test_outcome_cards_say_how_and_when() -> None:
         "time-out: still within reach", "after 12 decisions")  # fmt: skip
     rev = dataclasses.replace(phys, reversal=True)
     assert outcome_card(Termination.ESCAPED_DISTANCE, 2, rev)[0] == "left: went out of reach"
+
+
+def test_a_long_title_wraps_instead_of_shrinking() -> None:
+    from robotsim.render import title_card
+
+    style = RenderStyle(width=640, height=360)
+    sub = ("prey brain: Pav + MF + MB", "physics world, map paper, seed 0")
+
+    def bands(img: np.ndarray, colour: tuple[int, int, int]) -> list[int]:
+        rows = (np.abs(img.astype(int) - np.array(colour)).sum(axis=2) < 60).any(axis=1)
+        edges = np.flatnonzero(np.diff(rows.astype(int)))
+        return list(np.diff(edges)[::2])  # the height of each band of text
+
+    long = "What the planner adds when the predator is fast and the arena is crowded"
+    title = bands(title_card(style, long, sub), style.prey)
+    short = bands(title_card(style, "Escape by hiding", sub), style.prey)
+    lines = bands(title_card(style, long, sub), style.text)
+    assert len(short) == 1 and len(title) == 3, (short, title)
+    # each wrapped line is set at the title's size, larger than the subtitle's lines
+    assert max(title) >= 0.9 * short[0] and min(title) > max(lines)
