@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= results/paper
 
-.PHONY: paper quick readings test lint bench clean browser docs
+.PHONY: paper quick readings test lint bench clean browser docs media
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -46,6 +46,15 @@ browser:
 
 test: lint browser
 	$(BIN)/python -m pytest
+
+# The sample clips in media/ and the last frame of each (the outcome cards), with the
+# README's commands ("Videos and pictures"); about 2 minutes.
+media: $(STAMP)
+	$(BIN)/robotsim video --select escapes --best 1 --title "Escape by hiding" --size 1280x720 \
+	  --out media/escape_physics.mp4 --still media/escape_frame.png
+	$(BIN)/robotsim video --compare pav,mf,mb mf --train-episodes 150 --select contrast --best 1 \
+	  --max-steps 30 --title "What the planner adds" --size 1280x720 \
+	  --out media/compare_planner.mp4 --still media/compare_frame.png
 
 bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[bench]'

@@ -325,3 +325,20 @@ class GifWriter:
                            duration=self.duration_ms, loop=0, optimize=False)  # fmt: skip
         self._png.clear()
         return self.path
+
+
+def write_still(path: str | Path, frame: np.ndarray) -> Path:
+    """One BGR frame as a small PNG for slides or a README: a 255-colour palette without
+    dithering (the renderer draws flat colours, so it keeps them), written atomically;
+    a third to a fifth of a full-colour PNG's size."""
+    from PIL import Image
+
+    from robotsim.files import atomic_path
+
+    p = check_output_path(path, (".png",))
+    rgb = Image.fromarray(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB))
+    still = rgb.quantize(colors=255, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(p) as tmp:
+        still.save(tmp, format="PNG", optimize=True)
+    return p

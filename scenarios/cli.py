@@ -332,8 +332,8 @@ def _cmd_video(args: argparse.Namespace) -> int:
     from scenarios.video import make_video
 
     cfg = _video_config(args)
-    res = make_video(cfg, args.out, gif=args.gif, frames_dir=args.frames)
-    where = ", ".join(str(res[k]) for k in ("mp4", "gif") if k in res)
+    res = make_video(cfg, args.out, gif=args.gif, frames_dir=args.frames, still=args.still)
+    where = ", ".join(str(res[k]) for k in ("mp4", "gif", "still") if k in res)
     said = (
         "; ".join(f"{k}: {v}" for k, v in res["panels"].items())
         if "panels" in res
@@ -825,6 +825,8 @@ def build_parser() -> argparse.ArgumentParser:
     p_vid.add_argument("--out", help="MP4 file to write")
     p_vid.add_argument("--gif", help="also write a GIF for slides (~10 fps, half size, at most 960 px wide)")
     p_vid.add_argument("--frames", help="also write every frame as PNG into this folder")
+    p_vid.add_argument("--still", help="also write the last frame (the last outcome card) as a "
+                       "small PNG, for slides")  # fmt: skip
     p_vid.set_defaults(func=_cmd_video)
 
     p_view = sub.add_parser(
@@ -1028,7 +1030,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     an internal error, 2 bad input, 130 interrupted)."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    for name in ("out", "junit", "gif", "frames", "config", "style", "tables", "weights"):
+    for name in ("out", "junit", "gif", "frames", "still", "config", "style", "tables", "weights"):
         if getattr(args, name, None) == "":
             print(f"robotsim: error: --{name} must not be empty", file=sys.stderr)
             return 2

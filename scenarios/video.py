@@ -44,7 +44,7 @@ from robotsim.percept import Termination
 from robotsim.physics import PhysicsConfig, PhysicsWorld
 from robotsim.progress import bar as tqdm
 from robotsim.render import Frame, RenderStyle, Robot, frame_of, render, title_card
-from robotsim.video import GifWriter, VideoWriter, check_output_path
+from robotsim.video import GifWriter, VideoWriter, check_output_path, write_still
 from scenarios.engine import run_hex
 
 #: Named brains for ``compare``: the prey of Fig. 8, healthy and "OCD" (its raised
@@ -317,6 +317,9 @@ OUTCOME_TEXT_REVERSED = {
     Termination.ESCAPED_DISTANCE: "left: went out of reach",
     Termination.TIMEOUT: "time-out: stayed within reach",
 }
+#: A hidden escape in which obstacles hid only part of the prey (its centre, at a corner).
+OUTCOME_CORNER = {False: "escaped: out of sight at an obstacle's corner",
+                  True: "left: out of sight at an obstacle's corner"}  # fmt: skip
 
 
 def video_fps(cfg: VideoConfig) -> float:
@@ -337,12 +340,17 @@ def _decisions(n: int) -> str:
     return "decision" if n == 1 else "decisions"
 
 
-def outcome_card(reason: Termination, steps: int, cfg: VideoConfig) -> tuple[str, str]:
-    """The two lines of an ended episode's card: how it ended, and when."""
+def outcome_card(
+    reason: Termination, steps: int, cfg: VideoConfig, hidden: float = 1.0
+) -> tuple[str, str]:
+    """The two lines of an ended episode's card: how it ended, and when. A hidden escape
+    with ``hidden`` < 1 (only part of the prey behind the obstacle) says it was at a corner."""
     if cfg.world == "physics":
         when = f"after {steps * cfg.physics.decision_dt:.1f} s ({steps} {_decisions(steps)})"
     else:
         when = f"after {steps} {_decisions(steps)}"
+    if reason == Termination.ESCAPED_HIDDEN and hidden < 1.0:
+        return OUTCOME_CORNER[cfg.reversal], when
     text = OUTCOME_TEXT_REVERSED if cfg.reversal else OUTCOME_TEXT
     return text.get(reason, reason.label), when
 
@@ -357,14 +365,23 @@ class Outcome:
     mean_fear: float
     start_fear: float = 0.0
     """The fear at the start (-5: the predator next to the prey)."""
+    hidden: float = 0.0
+    """How much of the prey obstacles hid from the predator at the end of a hidden escape
+    (``hidden_share`` of the world: 1 = all of it; 0 for other endings)."""
+    cover: float = 0.0
+    """The same for a disc three times the prey's radius: how much room to spare the
+    hiding place had (0 for other endings)."""
 
     @property
-    def rank(self) -> tuple[int, float, float]:
-        """Sort key, best first: escapes that began in the most danger (the strongest fear
-        at the start), the quickest among equals; then time-outs with the least fear."""
+    def rank(self) -> tuple[int, float, float, float, float]:
+        """Sort key, best first: escapes in which the prey ended most hidden (its whole body
+        behind an obstacle before one at a corner, before an escape out of reach; among
+        whole-body hides, those with the most room to spare), then those that began in the
+        most danger (the strongest fear at the start), the quickest among equals; then
+        time-outs with the least fear."""
         if self.reason.escaped:
-            return (0, self.start_fear, float(self.steps))
-        return (1, -self.mean_fear, 0.0)
+            return (0, -self.hidden, -self.cover, self.start_fear, float(self.steps))
+        return (1, 0.0, 0.0, -self.mean_fear, 0.0)
 
 
 def _world(cfg: VideoConfig, candidate: int) -> HexWorld | PhysicsWorld:
@@ -410,7 +427,11 @@ def play(
         world.on_tick = None
         if rec is not None:  # the state after the last decision (its step and fear)
             frames.append(rec.snap(world))
-    return Outcome(candidate, p.reason, p.step, fear / max(1, p.step), start_fear), frames
+    hidden = cover = 0.0
+    if p.reason == Termination.ESCAPED_HIDDEN:
+        hidden, cover = world.hidden_share(), world.hidden_share(spread=3.0)
+    outcome = Outcome(candidate, p.reason, p.step, fear / max(1, p.step), start_fear, hidden, cover)
+    return outcome, frames
 
 
 def _interpolated(rec: Recorder, world: HexWorld, p: Any, action: int, nxt: Any, k: int,
@@ -556,7 +577,7 @@ def record(
     for n, cand in enumerate(chosen):
         played = [play(cfg, a, cand.candidate, r) for a, r in zip(agents, recs, strict=True)]
         length = max(len(fr) for _, fr in played)
-        cards = [outcome_card(out.reason, out.steps, cfg) for out, _ in played]
+        cards = [outcome_card(out.reason, out.steps, cfg, out.hidden) for out, _ in played]
         for t in range(length + hold):
             imgs = []
             for (_, fr), lines in zip(played, cards, strict=True):
@@ -611,15 +632,17 @@ def _subtitle(cfg: VideoConfig, brains: tuple[Brain, ...]) -> tuple[str, ...]:
 
 def make_video(
     cfg: VideoConfig, out: str | Path | None, gif: str | Path | None = None, frames_dir: str | Path | None = None,
-    progress: bool = True,
+    progress: bool = True, still: str | Path | None = None,
 ) -> dict[str, Any]:  # fmt: skip
-    """Train or load, choose the episodes, then record to an MP4 (``out``), a GIF and/or
-    PNG frames. Paths and names are checked first; nothing is written until the episodes
-    are chosen, and a failure leaves no partial file."""
-    if out is None and gif is None and frames_dir is None:
-        raise ValueError("nothing to write: give an MP4 path, --gif or --frames")
+    """Train or load, choose the episodes, then record to an MP4 (``out``), a GIF, PNG
+    frames and/or a ``still`` (the last frame: the last outcome card, as a small PNG).
+    Paths and names are checked first; nothing is written until the episodes are
+    chosen, and a failure leaves no partial file."""
+    if out is None and gif is None and frames_dir is None and still is None:
+        raise ValueError("nothing to write: give an MP4 path, --gif, --frames or --still")
     mp4 = check_output_path(out) if out is not None else None
     gif_path = check_output_path(gif, (".gif",)) if gif is not None else None
+    still_path = check_output_path(still, (".png",)) if still is not None else None
     frames_path = Path(frames_dir) if frames_dir is not None else None
     frames_tmp: Path | None = None
     if frames_path is not None:
@@ -646,6 +669,7 @@ def make_video(
         GifWriter(gif_path, cfg.style.width, cfg.style.height, fps, every)
         if gif_path is not None else None
     )  # fmt: skip
+    last: list[np.ndarray] = []  # the last frame, for the still
     try:
         if frames_tmp is not None:  # PNGs go to a hidden sibling, renamed into place when done
             from robotsim.files import remove_stale_partials
@@ -657,6 +681,12 @@ def make_video(
             sinks.append(writer.write)
         if gif_writer is not None:
             sinks.append(gif_writer.write)
+        if still_path is not None:
+
+            def keep_last(img: np.ndarray) -> None:
+                last[:] = [img]
+
+            sinks.append(keep_last)
         if frames_path is not None:
             assert frames_tmp is not None
             sinks.append(_png_sink(frames_tmp, frames_path))
@@ -675,6 +705,8 @@ def make_video(
         os.replace(frames_tmp, frames_path)
     if gif_writer is not None:
         result["gif"] = str(gif_writer.close())
+    if still_path is not None and last:
+        result["still"] = str(write_still(still_path, last[-1]))
     result["fps"] = fps
     return result
 

@@ -510,3 +510,29 @@ def test_physics_info_counts_contacts() -> None:
     assert {"contact_time", "touch_time"} <= set(info)
     headings = [s.heading for s in env.unwrapped.world.robot_states()]
     assert all(-math.pi <= h < math.pi for h in headings)
+
+
+def test_hidden_share_measures_how_much_of_the_prey_an_obstacle_hides() -> None:
+    # the centre line is one of the five sight lines: a prey whose centre is hidden is at
+    # least 1/5 hidden; a prey in plain sight of an open arena is not hidden at all; and
+    # the paper's map has both whole-body hides and corners
+    pw = PhysicsWorld(WorldConfig(), PhysicsConfig(), np.random.default_rng(0))
+    hw = HexWorld(WorldConfig(), np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+    free = [t for t in np.flatnonzero(pw.clear)]
+    shares = []
+    for _ in range(300):
+        a, b = (int(t) for t in rng.choice(free, 2, replace=False))
+        pw.reset(start=(a, b))
+        share = pw.hidden_share()
+        assert share in (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)
+        if pw.sight_blocked_at() is not None:
+            assert share >= 0.2
+            shares.append(share)
+        hw.reset(start=(a, b))
+        if not hw.grid.los[a, b]:  # hidden by the world's own test
+            assert hw.hidden_share() >= 0.2
+    assert 1.0 in shares and any(0 < s < 1 for s in shares)
+    open_world = PhysicsWorld(WorldConfig(map="open"), PhysicsConfig(), np.random.default_rng(0))
+    open_world.reset()
+    assert open_world.hidden_share() == 0.0

@@ -161,6 +161,7 @@ def sample_video(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
         gif=folder / "escape.gif",
         frames_dir=folder / "frames",
         progress=False,
+        still=folder / "still.png",
     )
     return folder / "escape.mp4", res
 
@@ -204,6 +205,17 @@ def test_gif_matches_the_mp4_frames(sample_video: tuple[Path, dict]) -> None:
         got = np.asarray(frames[k]).astype(int)
         err = np.abs(got - want).max(axis=2)
         assert np.median(err) <= 4 and np.mean(err > 40) < 0.01
+
+
+def test_the_still_is_the_last_frame_in_a_small_png(sample_video: tuple[Path, dict]) -> None:
+    path, res = sample_video
+    last = cv2.imread(str(path.parent / "frames" / f"frame_{res['frames'] - 1:05d}.png"))
+    still = cv2.imread(str(path.parent / "still.png"))
+    assert res["still"] == str(path.parent / "still.png") and still.shape == last.shape
+    err = np.abs(still.astype(int) - last.astype(int)).max(axis=2)
+    assert np.median(err) <= 2 and np.mean(err > 40) < 0.01
+    full = len(cv2.imencode(".png", last)[1])
+    assert (path.parent / "still.png").stat().st_size < 0.6 * full
 
 
 def test_gif_is_small_and_atomic(tmp_path: Path) -> None:

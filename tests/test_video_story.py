@@ -72,11 +72,16 @@ def test_best_n_takes_the_best_ranked_and_timeouts_select_timeouts() -> None:
     pool = [play(cfg, agent, k)[0] for k in range(cfg.pool)]
     best = sorted(sorted(pool, key=lambda o: o.rank)[:2], key=lambda o: o.candidate)
     assert [o.candidate for o in choose(cfg, [agent], progress=False)] == [o.candidate for o in best]
-    # escapes rank first, the one that began in the most danger before the others
+    # escapes rank first: the prey most hidden at the end first, then the one that began
+    # in the most danger
     ranked = sorted(pool, key=lambda o: o.rank)
     esc = [o for o in ranked if o.reason.escaped]
     assert ranked[: len(esc)] == esc
-    assert all(a.start_fear <= b.start_fear for a, b in itertools.pairwise(esc))
+    assert all(a.hidden >= b.hidden for a, b in itertools.pairwise(esc))
+    assert all(a.cover >= b.cover for a, b in itertools.pairwise(esc) if a.hidden == b.hidden)
+    assert all(a.start_fear <= b.start_fear for a, b in itertools.pairwise(esc)
+               if (a.hidden, a.cover) == (b.hidden, b.cover))  # fmt: skip
+    assert all((o.hidden > 0) == (o.reason.label == "escaped_hidden") for o in pool)
     t = dataclasses.replace(cfg, best=0, select="timeouts", episodes=1)
     chosen = choose(t, [agent], progress=False)
     if any(not o.reason.escaped for o in pool):
@@ -269,6 +274,9 @@ def test_outcome_cards_say_how_and_when() -> None:
         "time-out: still within reach", "after 12 decisions")  # fmt: skip
     rev = dataclasses.replace(phys, reversal=True)
     assert outcome_card(Termination.ESCAPED_DISTANCE, 2, rev)[0] == "left: went out of reach"
+    # only the prey's centre hidden, at a corner: the card says so
+    assert outcome_card(Termination.ESCAPED_HIDDEN, 3, phys, hidden=0.6)[0] == (
+        "escaped: out of sight at an obstacle's corner")  # fmt: skip
 
 
 def test_a_long_title_wraps_instead_of_shrinking() -> None:
