@@ -71,9 +71,9 @@ class RenderStyle:
     hud: bool = True
     """Draw the HUD (episode, step, fear, the system in control, the surprise filters)."""
     font_scale: float = 0.5
-    """OpenCV font scale of the HUD's text in a frame up to 540 px high (0.5: about 11 px
-    high; 0.1..10); taller frames scale it with their height. Where the HUD would not fit
-    the frame at this scale its text is set smaller, with a note."""
+    """OpenCV font scale of the HUD's text in a frame up to 540 px on its smaller side
+    (0.5: about 11 px high; 0.1..10); larger frames scale it with that side. Where the
+    HUD would not fit the frame at this scale its text is set smaller, with a note."""
     robot_scale: float = 1.0
     """Drawn size of the robots: 1 draws each at its true size but at least 3% of the
     map's width across; 2 twice that (0.25..5)."""
@@ -350,37 +350,54 @@ def _side_rows(label: str, reliability: bool) -> list[list[_Item] | float]:
     return rows
 
 
+def _panel_boxes(
+    style: RenderStyle, f: float, label: str, reliability: bool, px: int, py: int, pw: int, ph: int
+) -> tuple[list[Box], str] | None:
+    """The full HUD's rows (:func:`_side_rows` and the legend) in the panel at ``(px, py)``
+    of ``pw`` x ``ph`` pixels, with the label as it fits; ``None`` when they do not fit."""
+    pad = max(4, round(16 * f))
+    vgap = max(1, round(6 * f))
+    line = _text_size("Ag", f)[1] + _text_size("Ag", f)[2] + vgap
+    label = _fit_label(label, f, pw - 2 * pad)
+    boxes: list[Box] = []
+    y = py + pad
+    for row in _side_rows(label, reliability):
+        if isinstance(row, float):
+            y += round(row * line)
+            continue
+        placed = _row_boxes(row, px + pad, y, pw - 2 * pad, f)
+        if placed is None:
+            return None
+        boxes += placed[0]
+        y += placed[1] + vgap
+    if style.legend:
+        y += round(0.6 * line)
+        flow = _flow_boxes(_legend_groups(), px + pad, y, pw - 2 * pad, f)
+        if flow is None:
+            return None
+        boxes += flow[0]
+        y += flow[1]
+    if y + pad > py + ph:
+        return None
+    return boxes, label
+
+
 def _try_layout(style: RenderStyle, f: float, label: str, reliability: bool) -> Layout | None:
     """The layout at font scale ``f``, or ``None`` when the HUD does not fit."""
     w, h = style.width, style.height
     pad = max(4, round(16 * f))
     vgap = max(1, round(6 * f))
-    line = _text_size("Ag", f)[1] + _text_size("Ag", f)[2] + vgap
     if w - h >= 220:  # a side panel right of the map
-        px, pw = h, w - h
-        label = _fit_label(label, f, pw - 2 * pad)
-        boxes: list[Box] = []
-        y = pad
-        for row in _side_rows(label, reliability):
-            if isinstance(row, float):
-                y += round(row * line)
-                continue
-            placed = _row_boxes(row, px + pad, y, pw - 2 * pad, f)
-            if placed is None:
-                return None
-            boxes += placed[0]
-            y += placed[1] + vgap
-        if style.legend:
-            y += round(0.6 * line)
-            flow = _flow_boxes(_legend_groups(), px + pad, y, pw - 2 * pad, f)
-            if flow is None:
-                return None
-            boxes += flow[0]
-            y += flow[1]
-        if y + pad > h:
+        panel = _panel_boxes(style, f, label, reliability, h, 0, w - h, h)
+        if panel is None:
             return None
         m = _margin(style, h)
-        return Layout(m, m, h - 2 * m, px, 0, pw, h, f, tuple(boxes), label, m)
+        return Layout(m, m, h - 2 * m, h, 0, w - h, h, f, tuple(panel[0]), panel[1], m)
+    if h - w >= 220:  # a portrait frame: the panel below the map, else the band on top
+        panel = _panel_boxes(style, f, label, reliability, 0, w, w, h - w)
+        if panel is not None:
+            m = _margin(style, w)
+            return Layout(m, m, w - 2 * m, 0, w, w, h - w, f, tuple(panel[0]), panel[1], m)
     # a band on top of the map
     T = _TEMPLATES
     inner = w - 2 * pad
@@ -418,6 +435,13 @@ def _try_layout(style: RenderStyle, f: float, label: str, reliability: bool) -> 
                   label, m)  # fmt: skip
 
 
+def text_scale(style: RenderStyle) -> float:
+    """The font scale text is set at before fitting: the style's ``font_scale`` in frames
+    up to 540 px on their smaller side, times that side over 540 px in larger ones (so
+    text keeps its share of a 720p, 1080p or 4K frame, landscape or portrait)."""
+    return style.font_scale * max(1.0, min(style.width, style.height) / 540)
+
+
 #: The smallest font scale the HUD is set at (below it, the map is drawn alone).
 _MIN_FONT = 0.12
 
@@ -427,16 +451,15 @@ def layout(style: RenderStyle, label: str = "", reliability: bool = False) -> La
     """Where the map and the HUD's elements go in a frame of this style (see :class:`Layout`).
 
     ``label`` is the HUD's free text and ``reliability`` whether the reliability-based
-    arbitrator's rows are shown; both change what must fit. The font scale is the
-    style's, times the frame's height over 540 px for taller frames (so text keeps its
-    share of a 720p, 1080p or 4K frame). Where the HUD does not fit at that scale its
+    arbitrator's rows are shown; both change what must fit. The font scale is
+    :func:`text_scale`'s. Where the HUD does not fit at that scale its
     text is set at the largest scale that fits, to 1% (found on fixed ladders, so a larger
     ``font_scale`` never gives text more than 1% smaller); a frame too small for any
     legible HUD draws the map alone.
     """
     w, h = style.width, style.height
     if style.hud:
-        want = style.font_scale * max(1.0, h / 540)
+        want = text_scale(style)
         lay = _try_layout(style, want, label, reliability)
         if lay is not None:
             return lay
@@ -826,7 +849,7 @@ def _card(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: RenderSty
     the ``avoid`` circles (the robots: x, y, radius in px) if it can: the map's centre,
     else higher or lower."""
     font = cv2.FONT_HERSHEY_SIMPLEX
-    base = style.font_scale * max(1.0, style.height / 540)
+    base = text_scale(style)
     scales = [base * 2.0] + [base * 1.3] * (len(lines) - 1)
     sizes = [cv2.getTextSize(t, font, sc, 2)[0] for t, sc in zip(lines, scales, strict=True)]
     fit = min(1.0, 0.9 * lay.map_size / (max(w for w, _ in sizes) + 40))  # long lines shrink
@@ -889,7 +912,7 @@ def title_card(style: RenderStyle, title: str, lines: tuple[str, ...] = ()) -> n
     would be wider than 90% of the frame); read-only."""
     w, h = style.width, style.height
     img = np.full((h, w, 3), style.background, dtype=np.uint8)
-    base = style.font_scale * max(1.0, h / 540)
+    base = text_scale(style)
     title_rows, title_scale = _title_lines(title, base * 3.0, 0.9 * w)
     texts = [(t, title_scale, 2, style.prey) for t in title_rows]
     texts += [(t, base * 1.4, 1, style.text) for t in lines]

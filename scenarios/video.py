@@ -607,12 +607,12 @@ def record(
 
 def _note_fit(style: RenderStyle, label: str, reliability: bool) -> None:
     """Say so when the HUD cannot be drawn as the style asks (text set smaller, or no HUD)."""
-    from robotsim.render import layout
+    from robotsim.render import layout, text_scale
 
     if not style.hud:
         return
     lay = layout(style, label, reliability)
-    asked = style.font_scale * max(1.0, style.height / 540)
+    asked = text_scale(style)
     size = f"{style.width}x{style.height}"
     if not lay.boxes:
         print(f"note: a {size} frame (or panel) has no room for the HUD; it is left out")

@@ -22,7 +22,8 @@ from robotsim.render import (
 )
 
 SIZES = [(640, 360), (640, 480), (640, 640), (800, 600), (960, 540), (960, 1080), (1024, 768),
-         (1280, 720), (1920, 1080), (2560, 1440), (3840, 2160)]  # fmt: skip
+         (1280, 720), (1920, 1080), (2560, 1440), (3840, 2160),
+         (360, 640), (720, 1280), (1080, 1920)]  # portrait  # fmt: skip
 FONTS = [0.5, 0.75, 1.0, 1.5, 2.0]
 LABELS = ["", "physics world, map paper", "hex world, map /a/very/long/path/to/some/map_file.toml"]
 LEGEND = ["legend_prey", "legend_predator", "legend_target", "legend_area"]
@@ -48,7 +49,8 @@ def test_no_two_hud_elements_overlap_and_none_leaves_the_frame(
 
 
 @pytest.mark.parametrize(("size", "font"), [((640, 360), 2.0), ((640, 640), 0.9), ((1280, 720), 0.9),
-                                            ((960, 1080), 2.0), ((3840, 2160), 2.0)])  # fmt: skip
+                                            ((960, 1080), 2.0), ((3840, 2160), 2.0),
+                                            ((720, 1280), 0.5), ((360, 640), 2.0)])  # fmt: skip
 def test_nothing_is_drawn_outside_the_boxes_the_layout_returns(
     size: tuple[int, int], font: float
 ) -> None:
@@ -253,3 +255,12 @@ def test_lines_keep_their_weight_in_large_frames() -> None:
         changed = (np.abs(img.astype(int) - plain.astype(int)).sum(axis=2) > 0).sum()
         share.append(changed / layout(style).map_size ** 2)
     assert share[1] > 0.6 * share[0], share
+
+
+def test_a_portrait_frame_puts_the_whole_hud_below_the_map() -> None:
+    style = RenderStyle(width=720, height=1280)
+    lay = layout(style, "physics world, map paper")
+    assert lay.box("share_stack") is None and lay.box("shares_title") is not None  # the panel
+    assert lay.label == "physics world, map paper"  # not shortened
+    assert lay.map_y + lay.map_size + lay.margin <= min(b.y for b in lay.boxes)  # below the map
+    assert lay.map_size >= 0.9 * 720
