@@ -600,13 +600,14 @@ EXAMPLES: dict[str, str] = {
     "video": "robotsim video --world physics --map paper --episodes 3 --seed 0 --out escape.mp4\n"
     "robotsim video --select escapes --best 2 --title 'Escape by hiding' --out talk.mp4\n"
     "robotsim video --compare pav,mf,mb mf --select contrast --out planner.mp4   # 1920x1080 grid\n"
-    "robotsim video --compare healthy ocd --reversal --out ocd.mp4   # Fig. 8's prey\n"
+    "robotsim video --compare ocd healthy --reversal --select contrast --out ocd.mp4   # Fig. 8\n"
     "robotsim video --world hex --tables results/run/tables.npz --gif escape.gif --out escape.mp4\n"
+    "robotsim video --select escapes --best 1 --still last.png --out escape.mp4   # a slide too\n"
     "robotsim video --arbitrator reliability --systems mf,mb --out lee.mp4   # P_MB in the HUD\n"
     "robotsim example-config style > style.toml   # every style key, its default and meaning\n"
     "robotsim video --style style.toml --size 1920x1080 --out talk.mp4",
     "view": "robotsim view --world physics --select escapes   # space pauses, right steps, +/- speed\n"
-    "robotsim view --compare healthy ocd --reversal --size 1280x720 --speed 2\n"
+    "robotsim view --compare ocd healthy --reversal --select contrast --size 1280x720 --speed 2\n"
     "xvfb-run robotsim view --episodes 1   # on a server without a display",
     "paper": "robotsim paper --out results/paper          # the whole reproduction (make paper)\n"
     "robotsim paper --quick --out results/quick    # a smoke run, not the paper's scale\n"
