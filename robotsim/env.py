@@ -353,7 +353,7 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         bc, bs = ((dx * c + dy * s) / d, (dy * c - dx * s) / d) if d > 0 else (1.0, 0.0)
         closing = -((ux - vx) * dx + (uy - vy) * dy) / d if d > 0 else 0.0
         ph = self.physics_config
-        ranges = range_readings(w.geometry.space, x, y, h, ph.sensor, ph.noise.range_sensor, w.rng)
+        ranges = range_readings(w.geometry.space, x, y, h, ph.sensor, ph.noise.range_sensor, w.noise_rng)
         head = [vx * c + vy * s, prey.angular_velocity, d, bc, bs, closing]
         out = np.concatenate([head, p.neighbourhood, ranges]).astype(np.float32)
         return np.clip(out, self._vector_lo, self._vector_hi)

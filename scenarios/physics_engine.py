@@ -293,7 +293,7 @@ def run_physics(
         with critical:
             n = _episode(
                 world.kernel_handles, K.FUNCTIONS, prm, st.wheels, st.waypoints, st.n_waypoints, st.index,
-                st.queue, st.queue_pos, st.acc, st.command, world.geometry.edges, world.rng,
+                st.queue, st.queue_pos, st.acc, st.command, world.geometry.edges, world.noise_rng,
                 C.SHAPE_SEGMENT_QUERY, static.shapes, static.aim0, static.aim1, static.grid,
                 static.index_of, static.centres, static.tiles, static.pairs, static.target,
                 static.levels, float(world.side), world.escape_radius, int(cfg.max_steps),

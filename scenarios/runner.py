@@ -31,7 +31,7 @@ from controllers.agent import Agent, BrainConfig, agent_rngs
 from robotsim.config import to_mapping
 from robotsim.files import atomic_path
 from robotsim.hexworld import WorldConfig
-from robotsim.physics import PhysicsConfig
+from robotsim.physics import NoiseConfig, PhysicsConfig
 
 RESULT_FORMAT = "robotsim-run/3"  # 2: the mech_* summaries of the step log; 3: the planner's own generator
 
@@ -92,8 +92,12 @@ class RunSpec:
         if self.brain.arbitrator.kind == "paper":
             for key in ("kind", "reliability"):
                 brain["arbitrator"].pop(key, None)
+        noisy = self.physics is not None and self.physics.noise != NoiseConfig()
         d = {
             "physics": to_mapping(self.physics) if self.physics is not None else None,
+            # the disturbances draw from their own generator (PhysicsWorld.noise_rng) since
+            # this marker; runs without noise draw nothing from it and keep their keys
+            **({"noise_rng": "own"} if noisy else {}),
             **({"pretrain_episodes": self.pretrain_episodes} if self.pretrain_episodes else {}),
             **(
                 {"eval_episodes": self.eval_episodes, "evaluation": self.evaluation}

@@ -188,16 +188,22 @@ def test_robot_at_tile_centre_maps_to_that_tile_and_percepts_match() -> None:
         assert np.array_equal(p_phys.neighbourhood, p_hex.neighbourhood)
 
 
-def test_pose_noise_changes_percept_not_physics() -> None:
-    base = PhysicsWorld(WorldConfig(), PhysicsConfig(), np.random.default_rng(3))
-    noisy = PhysicsWorld(
-        WorldConfig(), PhysicsConfig(noise=NoiseConfig(pose_position=0.5)), np.random.default_rng(3)
-    )
-    start = (int(base.reset().prey_tile), int(base.percept.predator_tile))  # type: ignore[union-attr]
-    base.reset(start=start)
-    noisy.reset(start=start)
-    tiles = [noisy.step(4).prey_tile for _ in range(5)]
-    assert len(set(tiles)) > 1 or tiles[0] != base.step(4).prey_tile
+def test_pose_noise_changes_the_percept_not_the_true_pose() -> None:
+    # the sensed prey tile is the true one without pose noise and, with 0.5 m of it, not
+    # always; the robots' true poses are what the physics moved
+    def sensed_vs_true(noise: NoiseConfig) -> list[bool]:
+        world = PhysicsWorld(WorldConfig(), PhysicsConfig(noise=noise), np.random.default_rng(3))
+        same = []
+        for _ in range(4):
+            p = world.reset()
+            while not p.done:
+                p = world.step(4)
+                x, y, _ = world.prey.pose()  # type: ignore[union-attr]
+                same.append(p.prey_tile == world.grid.pose_to_tile(x, y))
+        return same
+
+    assert all(sensed_vs_true(NoiseConfig()))
+    assert not all(sensed_vs_true(NoiseConfig(pose_position=0.5)))
 
 
 @pytest.mark.parametrize(
@@ -536,3 +542,51 @@ def test_hidden_share_measures_how_much_of_the_prey_an_obstacle_hides() -> None:
     open_world = PhysicsWorld(WorldConfig(map="open"), PhysicsConfig(), np.random.default_rng(0))
     open_world.reset()
     assert open_world.hidden_share() == 0.0
+
+
+def _episode(noise: NoiseConfig, seed: int, episodes: int = 3) -> list[tuple[Any, ...]]:
+    """Starts and the end of a few episodes of a fixed action sequence."""
+    world = PhysicsWorld(WorldConfig(max_steps=8), PhysicsConfig(noise=noise),
+                         np.random.default_rng(seed))  # fmt: skip
+    out = []
+    for _ in range(episodes):
+        p = world.reset()
+        start = (world.prey.pose(), world.predator.pose())  # type: ignore[union-attr]  # true poses
+        k = 0
+        while not p.done:
+            p = world.step(k % 9)
+            k += 1
+        end = (world.prey.pose(), world.predator.pose())  # type: ignore[union-attr]
+        out.append((start, p.step, p.reason, end, p.prey_tile))
+    return out
+
+
+def test_noise_draws_from_its_own_generator_so_starts_are_common() -> None:
+    # the starts (tiles, heading) come from the world's generator, the disturbances from
+    # a child of it: conditions that differ only in noise meet the same starts
+    quiet = _episode(NoiseConfig(), 5)
+    for noise in (NoiseConfig(wheel_speed=0.3), NoiseConfig(slip_lateral=0.2, pose_position=0.3),
+                  NoiseConfig(predator_speed=0.3)):  # fmt: skip
+        noisy = _episode(noise, 5)
+        assert [e[0] for e in noisy] == [e[0] for e in quiet], noise
+        assert [e[1:] for e in noisy] != [e[1:] for e in quiet], noise  # the noise acts
+    # the heading's noise is a null control: the percept uses positions only, so the runs
+    # are identical to the noiseless ones, step for step
+    assert _episode(NoiseConfig(pose_heading=0.5), 5) == quiet
+
+
+def test_a_reseeded_env_repeats_its_noisy_episodes() -> None:
+    noise = NoiseConfig(wheel_speed=0.3, pose_position=0.2)
+    env = gym.make(robotsim.ENV_ID, backend="physics", physics=PhysicsConfig(noise=noise))
+    runs = []
+    for _ in range(3):
+        _, info = env.reset(seed=11)
+        trace = [info["distance"]]
+        for k in range(6):
+            _, _, done, _, info = env.step(k % 9)
+            trace.append(info["distance"])
+            if done:
+                break
+        runs.append(trace)
+        env.reset()  # an unseeded episode in between draws on
+    assert runs[0] == runs[1] == runs[2]

@@ -103,8 +103,6 @@ class PhysicsWorld:
                 f"robotsim.config.from_mapping), got {type(config).__name__} and "
                 f"{type(physics).__name__}"
             )
-        if not isinstance(rng, np.random.Generator):
-            raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         self.config = config
         self.physics = physics
         self.rng = rng
@@ -168,6 +166,25 @@ class PhysicsWorld:
          "_start_ok", "_levels", "_escape", "_prey_moves", "_standoff", "_queries", "_handles"}
     )  # fmt: skip
 
+    @property
+    def rng(self) -> np.random.Generator:
+        """The generator of the episodes' starts (tiles, the prey's heading).
+
+        The disturbances (:class:`robotsim.physics.config.NoiseConfig`) draw from
+        ``noise_rng``, a child of it (``rng.spawn``) made when the generator is set:
+        the starts are the same whatever the noise, so conditions that differ only in
+        their noise meet the same episodes (common random numbers), and at each level
+        of one source the same normal draws are scaled."""
+        return self._rng
+
+    @rng.setter
+    def rng(self, rng: np.random.Generator) -> None:
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        if getattr(self, "_rng", None) is not rng:
+            self._rng = rng
+            self.noise_rng: np.random.Generator = rng.spawn(1)[0]  # the disturbances' draws
+
     def __getstate__(self) -> dict[str, Any]:
         state = {k: v for k, v in self.__dict__.items() if k not in self._DERIVED}
         state["on_tick"] = None
@@ -210,7 +227,7 @@ class PhysicsWorld:
         self.space = space
         noise = ph.noise
         scale = (
-            1.0 + float(self.rng.uniform(-noise.predator_speed, noise.predator_speed))
+            1.0 + float(self.noise_rng.uniform(-noise.predator_speed, noise.predator_speed))
             if noise.predator_speed
             else 1.0
         )
@@ -326,14 +343,14 @@ class PhysicsWorld:
             if self.python_loop:
                 K.run_ticks_python(
                     self.space, self.prey, self.predator, self._tick, chunk, p, s, use_command,
-                    self.geometry.edges, self.rng,
+                    self.geometry.edges, self.noise_rng,
                 )  # fmt: skip
             else:
                 with critical:  # an interrupt waits until the kernel (and its loading) is done
                     K.run_ticks(
                         self._handles, K.FUNCTIONS, self._tick, chunk, p, s.wheels, s.waypoints,
                         s.n_waypoints, s.index, s.queue, s.queue_pos, s.acc, s.command,
-                        use_command, self.geometry.edges, self.rng,
+                        use_command, self.geometry.edges, self.noise_rng,
                     )  # fmt: skip
             self._tick = (self._tick + chunk) % p.ticks
             n -= chunk
@@ -383,10 +400,10 @@ class PhysicsWorld:
         x, y, h = robot.pose()
         n = self.physics.noise
         if n.pose_position:
-            dx, dy = self.rng.normal(0.0, n.pose_position, 2)
+            dx, dy = self.noise_rng.normal(0.0, n.pose_position, 2)
             x, y = x + float(dx), y + float(dy)
         if n.pose_heading:
-            h += float(self.rng.normal(0.0, n.pose_heading))
+            h += float(self.noise_rng.normal(0.0, n.pose_heading))
         return x, y, h
 
     def _observe(self, check_end: bool) -> Percept:
