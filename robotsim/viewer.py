@@ -66,6 +66,16 @@ class Viewer:
             )
         try:
             pg.display.init()
+            driver = pg.display.get_driver()
+            asked = os.environ.get("SDL_VIDEODRIVER")
+            if driver in ("dummy", "offscreen") and driver != asked:
+                # SDL falls back to an invisible driver when the display does not answer
+                pg.display.quit()
+                raise ViewerError(
+                    f"the live viewer cannot open a window: the display "
+                    f"{os.environ.get('DISPLAY') or os.environ.get('WAYLAND_DISPLAY')!r} does "
+                    f"not answer (SDL fell back to its {driver!r} driver, which shows nothing)"
+                )
             self.screen = pg.display.set_mode((width, height))
         except pg.error as exc:
             raise ViewerError(f"the live viewer cannot open a window: {exc}") from None

@@ -145,6 +145,24 @@ def test_the_viewer_without_a_display_is_a_clear_error(monkeypatch: pytest.Monke
         Viewer(64, 64)
 
 
+def test_a_display_that_does_not_answer_is_a_clear_error() -> None:
+    """SDL falls back to an invisible driver when DISPLAY names no X server: the viewer
+    says so instead of playing into nothing (a subprocess: pygame's display is global)."""
+    for n in range(200, 260):
+        if not Path(f"/tmp/.X11-unix/X{n}").exists():
+            break
+    env = {k: v for k, v in os.environ.items() if k not in ("SDL_VIDEODRIVER", "WAYLAND_DISPLAY")}
+    env["DISPLAY"] = f":{n}"
+    code = (
+        "from robotsim.viewer import Viewer, ViewerError\n"
+        "try:\n    Viewer(64, 64)\nexcept ViewerError as e:\n    print('ERROR', e)\n"
+        "else:\n    print('OPENED')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=60, check=True).stdout  # fmt: skip
+    assert out.startswith("ERROR the live viewer cannot open a window"), out
+
+
 def test_robotsim_view_without_a_display_exits_2_with_one_line(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
