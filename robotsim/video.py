@@ -265,8 +265,8 @@ class GifWriter:
     :data:`GIF_MAX_WIDTH` px wide), with one palette for the whole clip.
 
     Frames are kept PNG-compressed in memory (about 0.1 MB each, instead of 1.5 MB raw at
-    960x540). :meth:`close` builds a 255-colour palette from frames spread over the whole
-    clip, maps every frame onto it without dithering (the renderer draws flat colours, so
+    960x540). :meth:`close` builds a 256-colour palette from frames spread over the whole
+    clip (a :class:`FlatPalette`: the flat colours exactly), maps every frame onto it without dithering (the renderer draws flat colours, so
     the frames stay flat and Pillow stores only the region that changed from one frame to
     the next) and writes the file atomically (:func:`robotsim.files.atomic_path`).
     """
@@ -306,19 +306,16 @@ class GifWriter:
 
     def close(self) -> Path:
         """Build the palette, write the GIF and return its path."""
-        from PIL import Image
-
         from robotsim.files import atomic_path
 
         if not self._png:
             raise ValueError(f"no frames were written to {self.path}")
         n = len(self._png)
-        sample = np.concatenate([self._rgb(i) for i in np.linspace(0, n - 1, min(n, 8)).astype(int)])
-        palette = Image.fromarray(sample).quantize(colors=255, method=Image.Quantize.MEDIANCUT)
-        frames = [
-            Image.fromarray(self._rgb(i)).quantize(palette=palette, dither=Image.Dither.NONE)
-            for i in range(n)
-        ]
+        sample = np.concatenate(
+            [self._rgb(i) for i in np.linspace(0, n - 1, min(n, 8)).astype(int)]
+        )
+        palette = FlatPalette(sample)
+        frames = [palette.image(self._rgb(i)) for i in range(n)]
         self.path.parent.mkdir(parents=True, exist_ok=True)
         with atomic_path(self.path) as tmp:
             frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:],
@@ -327,17 +324,75 @@ class GifWriter:
         return self.path
 
 
-def write_still(path: str | Path, frame: np.ndarray) -> Path:
-    """One BGR frame as a small PNG for slides or a README: a 255-colour palette without
-    dithering (the renderer draws flat colours, so it keeps them), written atomically;
-    a third to a fifth of a full-colour PNG's size."""
-    from PIL import Image
+class FlatPalette:
+    """A 256-colour palette for the renderer's flat-colour frames, and an exact mapping.
 
+    The palette holds the ``exact`` most frequent colours of ``sample`` (an RGB image) as
+    they are, so every colour the renderer filled an area with keeps its value however
+    small the area (a median cut alone merges a small red cross into its surroundings),
+    and median-cut colours of the remaining pixels (the anti-aliased edges) for the rest.
+    A sample with 256 colours or fewer is kept exactly. Each pixel maps to its nearest
+    palette colour (Euclidean in RGB), without dithering, through a table of the 24-bit
+    colours met so far.
+    """
+
+    def __init__(self, sample: np.ndarray, exact: int = 224) -> None:
+        from PIL import Image
+
+        packed = _packed(sample).ravel()
+        colours, counts = np.unique(packed, return_counts=True)
+        if len(colours) <= 256:
+            keep = colours
+        else:
+            keep = colours[np.argsort(-counts, kind="stable")[:exact]]
+            rest = sample.reshape(-1, 3)[~np.isin(packed, keep)]
+            cut = Image.fromarray(rest.reshape(1, -1, 3)).quantize(
+                colors=256 - len(keep), method=Image.Quantize.MEDIANCUT
+            )
+            extra = np.asarray(cut.getpalette()[: 3 * (256 - len(keep))], np.int64).reshape(-1, 3)
+            keep = np.unique(np.concatenate([keep, _packed(extra.astype(np.uint8))]))
+        self.colours = np.stack([(keep >> 16) & 255, (keep >> 8) & 255, keep & 255], axis=1)
+        self._lut = np.full(1 << 24, -1, np.int16)
+
+    def indices(self, rgb: np.ndarray) -> np.ndarray:
+        """The palette index of each pixel of an RGB image (``uint8``, same height and width)."""
+        packed = _packed(rgb)
+        idx = self._lut[packed]
+        missing = np.unique(packed[idx < 0])
+        if len(missing):
+            pix = np.stack([(missing >> 16) & 255, (missing >> 8) & 255, missing & 255], axis=1)
+            # |p - c|^2 up to the |p|^2 term, in float32: every term is an integer below
+            # 2^24, so the distances and their ties are exact
+            pal = self.colours.astype(np.float32)
+            d = (pal**2).sum(axis=1)[None, :] - 2.0 * (pix.astype(np.float32) @ pal.T)
+            self._lut[missing] = d.argmin(axis=1)
+            idx = self._lut[packed]
+        return idx.astype(np.uint8)
+
+    def image(self, rgb: np.ndarray) -> Any:
+        """The RGB image as a Pillow palette ("P") image on this palette."""
+        from PIL import Image
+
+        img = Image.fromarray(self.indices(rgb), mode="P")
+        img.putpalette(self.colours.astype(np.uint8).ravel().tolist())
+        return img
+
+
+def _packed(rgb: np.ndarray) -> np.ndarray:
+    """Each RGB ``uint8`` triple of an array (last axis) as one integer 0xRRGGBB."""
+    a = rgb.astype(np.int64)
+    return (a[..., 0] << 16) | (a[..., 1] << 8) | a[..., 2]
+
+
+def write_still(path: str | Path, frame: np.ndarray) -> Path:
+    """One BGR frame as a small PNG for slides or a README: a 256-colour
+    :class:`FlatPalette` without dithering (the renderer draws flat colours, so it keeps
+    them exactly), written atomically; a third to a fifth of a full-colour PNG's size."""
     from robotsim.files import atomic_path
 
     p = check_output_path(path, (".png",))
-    rgb = Image.fromarray(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB))
-    still = rgb.quantize(colors=255, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    rgb = cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
+    still = FlatPalette(rgb).image(rgb)
     p.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(p) as tmp:
         still.save(tmp, format="PNG", optimize=True)

@@ -218,6 +218,44 @@ def test_the_still_is_the_last_frame_in_a_small_png(sample_video: tuple[Path, di
     assert (path.parent / "still.png").stat().st_size < 0.6 * full
 
 
+def test_the_still_and_the_gif_keep_every_flat_colour_exactly(tmp_path: Path) -> None:
+    """A median cut merged the small red cross of a hidden escape into its surroundings
+    when little else in the frame was red (a reversed reward's green bars): every colour
+    that fills an area keeps its exact value, in the still and in the GIF."""
+    from robotsim.video import GifWriter, write_still
+
+    f, style = tiny_frame(status="escaped_hidden")
+    mid = ((f.prey.x + f.predator.x) / 2, (f.prey.y + f.predator.y) / 2)
+    f = dataclasses.replace(f, fear=3.0, blocked_at=mid)
+    style = dataclasses.replace(style, width=1280, height=720)
+    img = render(f, style)
+    noisy = img.copy()  # many more colours than a palette holds, as at the edges of text
+    rng = np.random.default_rng(0)
+    noisy[:40] = rng.integers(0, 256, (40, 1280, 3), dtype=np.uint8)
+    write_still(tmp_path / "s.png", noisy)
+    still = cv2.imread(str(tmp_path / "s.png"))
+    packed = (noisy[40:].astype(np.int64) * (1 << 16, 1 << 8, 1)).sum(axis=2)
+    colours, counts = np.unique(packed, return_counts=True)
+    flat = colours[counts >= 100]  # a 1280x720 frame has about 120 such colours
+    mask = np.isin(packed, flat)
+    assert len(flat) > 10 and (still[40:][mask] == noisy[40:][mask]).all()
+    cross = np.all(img == (40, 40, 230), axis=2)  # the red cross where sight is cut
+    assert 20 < cross.sum() < 2000 and (still[cross] == img[cross]).all()
+    g = GifWriter(tmp_path / "a.gif", 1280, 720, fps=30, every=1)
+    g.write(noisy)
+    g.close()
+    from PIL import Image
+
+    small = cv2.cvtColor(
+        np.asarray(Image.open(tmp_path / "a.gif").convert("RGB")), cv2.COLOR_RGB2BGR
+    )
+    ref = cv2.resize(noisy, g.size, interpolation=cv2.INTER_AREA)
+    packed = (ref[20:].astype(np.int64) * (1 << 16, 1 << 8, 1)).sum(axis=2)
+    colours, counts = np.unique(packed, return_counts=True)
+    mask = np.isin(packed, colours[counts >= 100])
+    assert mask.sum() > 0.5 * mask.size and (small[20:][mask] == ref[20:][mask]).all()
+
+
 def test_gif_is_small_and_atomic(tmp_path: Path) -> None:
     from robotsim.video import GIF_MAX_WIDTH, GifWriter
 
@@ -357,6 +395,7 @@ def test_killed_recording_leaves_no_file(tmp_path: Path, sig: signal.Signals) ->
     # after the interrupt, the assertion shows every thread's Python stack.
     log_path = tmp_path / "child.log"
     log = log_path.open("w")
+
     def default_sigint() -> None:
         # A signal mask and an ignored disposition are inherited across exec: whatever an
         # earlier test left in this pytest process (threads of Ray, say), the child gets
@@ -372,6 +411,7 @@ def test_killed_recording_leaves_no_file(tmp_path: Path, sig: signal.Signals) ->
     parent_mask = next(
         ln for ln in Path("/proc/self/status").read_text().splitlines() if ln.startswith("SigBlk")
     )
+
     def partial() -> list[Path]:
         return [p for p in tmp_path.glob(".v.*.partial.mp4") if p.stat().st_size > 2000]
 
