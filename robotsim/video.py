@@ -349,7 +349,8 @@ class FlatPalette:
             cut = Image.fromarray(rest.reshape(1, -1, 3)).quantize(
                 colors=256 - len(keep), method=Image.Quantize.MEDIANCUT
             )
-            extra = np.asarray(cut.getpalette()[: 3 * (256 - len(keep))], np.int64).reshape(-1, 3)
+            flat = cut.getpalette() or []
+            extra = np.asarray(flat[: 3 * (256 - len(keep))], np.int64).reshape(-1, 3)
             keep = np.unique(np.concatenate([keep, _packed(extra.astype(np.uint8))]))
         self.colours = np.stack([(keep >> 16) & 255, (keep >> 8) & 255, keep & 255], axis=1)
         self._lut = np.full(1 << 24, -1, np.int16)
