@@ -435,35 +435,38 @@ class HexWorld:
         """Single-tile moves of the prey per decision (2 on the paper's schedule)."""
         return self._prey_moves
 
-    def hidden_share(self, lines: int = 5, spread: float = 1.0) -> float:
+    def hidden_share(self, lines: int = 5, spread: float = 1.0, from_body: bool = False) -> float:
         """How much of the prey's tile obstacle tiles hide from the predator's: the share of
         ``lines`` sight lines from the predator's tile centre to points spread across the
         prey's tile (perpendicular to the line between the centres, half a tile each side)
         that are blocked. The centre line is the world's own test (the tiles'
         line-of-sight table); the others cross an obstacle tile (sampled every third of a
         tile). 1: the whole tile is hidden. ``spread`` widens the span the lines reach
-        (2: a whole tile each side)."""
+        (2: a whole tile each side). ``from_body``: the lines start from ``lines`` points
+        across the predator's tile too (``lines`` squared lines)."""
         g = self.grid
         (x, y), (qx, qy) = g.centres[self.prey], g.centres[self.predator]
         d = math.hypot(x - qx, y - qy)
         if d == 0.0:
             return 0.0
         nx, ny = -(y - qy) / d, (x - qx) / d
+        span = [2 * i / (lines - 1) - 1 for i in range(lines)] if lines > 1 else [0.0]
         r = spread * 0.5 * g.size
-        offsets = [r * (2 * i / (lines - 1) - 1) for i in range(lines)] if lines > 1 else [0.0]
+        eyes = [u * 0.5 * g.size for u in span] if from_body else [0.0]
+        pairs = [(e, u * r) for e in eyes for u in span]
         cut = 0
-        for o in offsets:
-            if o == 0.0:
+        for e, o in pairs:
+            if e == 0.0 and o == 0.0:
                 cut += not g.los[self.prey, self.predator]
                 continue
-            bx, by = x + nx * o, y + ny * o
-            n = max(2, math.ceil(math.hypot(bx - qx, by - qy) / (g.size / 3)))
+            ax, ay, bx, by = qx + nx * e, qy + ny * e, x + nx * o, y + ny * o
+            n = max(2, math.ceil(math.hypot(bx - ax, by - ay) / (g.size / 3)))
             for i in range(1, n):
-                t = g.pose_to_tile(qx + (bx - qx) * i / n, qy + (by - qy) * i / n)
+                t = g.pose_to_tile(ax + (bx - ax) * i / n, ay + (by - ay) * i / n)
                 if t >= 0 and g.obstacle[t]:
                     cut += 1
                     break
-        return cut / len(offsets)
+        return cut / len(pairs)
 
     def step(self, action: int) -> Percept:
         """Take one decision: the prey heads for Moore cell ``action`` (0..8)."""

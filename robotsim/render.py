@@ -165,7 +165,7 @@ FONT = cv2.FONT_HERSHEY_SIMPLEX
 #: layout stays put while the numbers change.
 _TEMPLATES = {
     "episode": "episode 99999   step 99999",
-    "status": "escaped distance",
+    "status": "kept away: out of reach",
     "fear": "reward -99",
     "system": "model-based",
     "pct": "100%",
@@ -173,6 +173,10 @@ _TEMPLATES = {
     "band_head": "ep 99999  step 99999",
     "band_signals": "P_MB 0.00 chiMB 0.00 chiMF 0.00",
 }
+#: The HUD's words for an episode's end (``Frame.status`` holds the termination's
+#: label, or these words themselves).
+STATUS_TEXT = {"escaped_hidden": "escaped: hidden", "escaped_distance": "escaped: out of reach",
+               "timeout": "time-out"}  # fmt: skip
 _LEGEND = (("prey", "prey"), ("predator", "predator"), ("target", "prey's target"),
            ("area", "predator's area"))  # fmt: skip
 
@@ -795,7 +799,8 @@ def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
     if lay.box("share_stack") is None:  # the side panel
         _put(img, lay, "episode", f"episode {f.episode}   step {f.step}", text)
         if f.status and f.status != "running":
-            _put(img, lay, "status", f.status.replace("_", " "), (80, 220, 255))
+            _put(img, lay, "status", STATUS_TEXT.get(f.status, f.status.replace("_", " ")),
+                 (80, 220, 255))  # fmt: skip
         _put(img, lay, "control_title", "in control:", text)
         if f.system is not None:
             _put(img, lay, "system", sys_name, sys_colour, 1.5)
@@ -850,9 +855,22 @@ def _card(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: RenderSty
     else higher or lower."""
     font = cv2.FONT_HERSHEY_SIMPLEX
     base = text_scale(style)
-    scales = [base * 2.0] + [base * 1.3] * (len(lines) - 1)
-    sizes = [cv2.getTextSize(t, font, sc, 2)[0] for t, sc in zip(lines, scales, strict=True)]
-    fit = min(1.0, 0.9 * lay.map_size / (max(w for w, _ in sizes) + 40))  # long lines shrink
+
+    def sized(rows: tuple[str, ...], big: int) -> tuple[list[float], list[tuple[int, int]], float]:
+        scales = [base * 2.0] * big + [base * 1.3] * (len(rows) - big)
+        sizes: list[tuple[int, int]] = []
+        for t, sc in zip(rows, scales, strict=True):
+            w, h = cv2.getTextSize(t, font, sc, 2)[0]
+            sizes.append((int(w), int(h)))
+        return scales, sizes, min(1.0, 0.9 * lay.map_size / (max(w for w, _ in sizes) + 40))
+
+    scales, sizes, fit = sized(lines, 1)  # long lines shrink to fit the map ...
+    if fit < 0.8 and lines and ": " in lines[0]:  # ... or the first breaks after its colon
+        head, tail = lines[0].split(": ", 1)
+        broken = (head + ":", tail, *lines[1:])
+        b_scales, b_sizes, b_fit = sized(broken, 2)
+        if b_fit > fit:
+            lines, scales, sizes, fit = broken, b_scales, b_sizes, b_fit
     scales = [sc * fit for sc in scales]
     sizes = [(round(w * fit), round(h * fit)) for w, h in sizes]
     gap = round(14 * fit * base / 0.5)

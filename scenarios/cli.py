@@ -334,15 +334,11 @@ def _cmd_video(args: argparse.Namespace) -> int:
     cfg = _video_config(args)
     res = make_video(cfg, args.out, gif=args.gif, frames_dir=args.frames, still=args.still)
     where = ", ".join(str(res[k]) for k in ("mp4", "gif", "still") if k in res)
-    said = (
-        "; ".join(f"{k}: {v}" for k, v in res["panels"].items())
-        if "panels" in res
-        else f"outcomes {res['outcomes']}"
-    )
-    print(
-        f"{res['frames']} frames at {res['fps']:g} fps; candidates {res['candidates']}; {said}; "
-        f"wrote {where or args.frames}"
-    )
+    print(f"{res['frames']} frames at {res['fps']:g} fps; wrote {where or args.frames}")
+    cards = res.get("panel_cards", {"": res["cards"]})
+    for n, cand in enumerate(res["candidates"]):
+        said = "; ".join(f"{name}: {c[n]}" if name else c[n] for name, c in cards.items())
+        print(f"  episode {n + 1} (candidate {cand}): {said}")
     return 0
 
 
@@ -680,9 +676,9 @@ def _video_flags(p_vid: argparse.ArgumentParser) -> None:
                        "episodes (deterministic for a seed); with --compare, contrast: only "
                        "those where the first brain escapes and the others do not")  # fmt: skip
     p_vid.add_argument("--best", type=_int_in(0, 1000), default=0,
-                       help="record the N best candidates instead of the first N: escapes that "
-                       "began in the most danger first (quickest among equals), then the "
-                       "time-outs with the least fear")  # fmt: skip
+                       help="record the N best candidates instead of the first N: escapes in "
+                       "which the prey ended most hidden first (then those that began in the "
+                       "most danger, the quickest), then the time-outs with the least fear")  # fmt: skip
     p_vid.add_argument("--pool", type=_int_in(0, 100_000), default=0,
                        help="candidate episodes to choose from (0: max(20, 5 x episodes))")  # fmt: skip
     p_vid.add_argument("--title", help="a title card for the first 2.5 s")

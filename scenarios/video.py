@@ -313,13 +313,23 @@ OUTCOME_TEXT = {
 }
 #: ... with the reward reversed (Fig. 8), where there is nothing left to escape from.
 OUTCOME_TEXT_REVERSED = {
-    Termination.ESCAPED_HIDDEN: "left: hid behind an obstacle",
-    Termination.ESCAPED_DISTANCE: "left: went out of reach",
+    Termination.ESCAPED_HIDDEN: "kept away: hid behind an obstacle",
+    Termination.ESCAPED_DISTANCE: "kept away: went out of reach",
     Termination.TIMEOUT: "time-out: stayed within reach",
 }
 #: A hidden escape in which obstacles hid only part of the prey (its centre, at a corner).
 OUTCOME_CORNER = {False: "escaped: out of sight at an obstacle's corner",
-                  True: "left: out of sight at an obstacle's corner"}  # fmt: skip
+                  True: "kept away: out of sight at an obstacle's corner"}  # fmt: skip
+
+
+def hud_status(reason: Termination, hidden: float, reversal: bool) -> str:
+    """The HUD's short word for how an episode ended, the same as its card's."""
+    head = "kept away" if reversal else "escaped"
+    if reason == Termination.ESCAPED_HIDDEN:
+        return f"{head}: " + ("hidden" if hidden >= 1.0 else "at a corner")
+    if reason == Termination.ESCAPED_DISTANCE:
+        return f"{head}: out of reach"
+    return "time-out" if reason == Termination.TIMEOUT else reason.label.replace("_", " ")
 
 
 def video_fps(cfg: VideoConfig) -> float:
@@ -371,17 +381,22 @@ class Outcome:
     cover: float = 0.0
     """The same for a disc three times the prey's radius: how much room to spare the
     hiding place had (0 for other endings)."""
+    shadow: float = 0.0
+    """The same from the predator's whole body (``hidden_share(from_body=True)``): 1 when
+    no part of the predator sees any part of the prey, an obstacle plainly between them;
+    below 1 when the predator's centre is just behind an obstacle's corner (0 for other
+    endings)."""
 
     @property
-    def rank(self) -> tuple[int, float, float, float, float]:
+    def rank(self) -> tuple[int, float, float, float, float, float]:
         """Sort key, best first: escapes in which the prey ended most hidden (its whole body
         behind an obstacle before one at a corner, before an escape out of reach; among
-        whole-body hides, those with the most room to spare), then those that began in the
-        most danger (the strongest fear at the start), the quickest among equals; then
-        time-outs with the least fear."""
+        whole-body hides, those hidden from the predator's whole body too, then those with
+        the most room to spare), then those that began in the most danger (the strongest
+        fear at the start), the quickest among equals; then time-outs with the least fear."""
         if self.reason.escaped:
-            return (0, -self.hidden, -self.cover, self.start_fear, float(self.steps))
-        return (1, 0.0, 0.0, -self.mean_fear, 0.0)
+            return (0, -self.hidden, -self.shadow, -self.cover, self.start_fear, float(self.steps))
+        return (1, 0.0, 0.0, 0.0, -self.mean_fear, 0.0)
 
 
 def _world(cfg: VideoConfig, candidate: int) -> HexWorld | PhysicsWorld:
@@ -392,16 +407,18 @@ def _world(cfg: VideoConfig, candidate: int) -> HexWorld | PhysicsWorld:
 
 
 def play(
-    cfg: VideoConfig, agent: Agent, candidate: int, rec: Recorder | None = None
+    cfg: VideoConfig, agent: Agent, candidate: int, rec: Recorder | None = None, shown: int = 0
 ) -> tuple[Outcome, list[Frame]]:
     """Play candidate episode ``candidate`` with a copy of ``agent`` (which learns within
-    the episode); with a recorder, also the frames of it, interpolated in the hex world."""
+    the episode); with a recorder, also the frames of it, interpolated in the hex world,
+    numbered ``shown`` on the HUD (the recorded episode's place in the video, from 1; 0:
+    the candidate's number)."""
     agent = copy.deepcopy(agent)
     world = _world(cfg, candidate)
     frames: list[Frame] = []
     if rec is not None:
         rec.agent = agent
-        rec.new_episode(candidate)
+        rec.new_episode(shown or candidate)
         if isinstance(world, PhysicsWorld):
             world.on_tick = lambda w: frames.append(rec.snap(w))
     p = world.reset()
@@ -427,10 +444,16 @@ def play(
         world.on_tick = None
         if rec is not None:  # the state after the last decision (its step and fear)
             frames.append(rec.snap(world))
-    hidden = cover = 0.0
+    hidden = cover = shadow = 0.0
     if p.reason == Termination.ESCAPED_HIDDEN:
         hidden, cover = world.hidden_share(), world.hidden_share(spread=3.0)
-    outcome = Outcome(candidate, p.reason, p.step, fear / max(1, p.step), start_fear, hidden, cover)
+        shadow = world.hidden_share(from_body=True)
+    outcome = Outcome(candidate, p.reason, p.step, fear / max(1, p.step), start_fear, hidden,
+                      cover, shadow)  # fmt: skip
+    if frames:  # the HUD says how it ended in the card's words
+        status = hud_status(p.reason, hidden, cfg.reversal)
+        frames = [f if f.status in ("", "running") else dataclasses.replace(f, status=status)
+                  for f in frames]  # fmt: skip
     return outcome, frames
 
 
@@ -556,9 +579,11 @@ def record(
     hold = max(1, round(OUTCOME_SECONDS * fps))  # the outcome card's frames
     budget = 1 + cfg.max_steps * frames_per_decision(cfg) + hold  # most frames of an episode
     title = max(1, round(TITLE_SECONDS * fps)) if cfg.title else 0
-    # The bar counts frames (one long episode moves it too); an episode that ends early
-    # jumps it to its budget's end, so it reaches 100% with the last frame.
-    bar = tqdm(total=title + len(chosen) * budget, desc="record", unit="frame",
+    # The bar counts frames (one long episode moves it too): an episode not yet played
+    # counts its most frames, and once played (before its frames are drawn) its own, so
+    # the total is exact from the last episode's start and the bar ends at 100%.
+    planned = [budget] * len(chosen)
+    bar = tqdm(total=title + sum(planned), desc="record", unit="frame",
                disable=not progress, leave=False)  # fmt: skip
     frames = 0
 
@@ -574,10 +599,16 @@ def record(
             emit(card)
         bar.update(title)
     outcomes: list[list[str]] = [[] for _ in brains]
+    said: list[list[str]] = [[] for _ in brains]
     for n, cand in enumerate(chosen):
-        played = [play(cfg, a, cand.candidate, r) for a, r in zip(agents, recs, strict=True)]
+        played = [play(cfg, a, cand.candidate, r, shown=n + 1)
+                  for a, r in zip(agents, recs, strict=True)]  # fmt: skip
         length = max(len(fr) for _, fr in played)
         cards = [outcome_card(out.reason, out.steps, cfg, out.hidden) for out, _ in played]
+        planned[n] = length + hold
+        done = title + sum(planned[:n])
+        bar.total = title + sum(planned)
+        bar.refresh()
         for t in range(length + hold):
             imgs = []
             for (_, fr), lines in zip(played, cards, strict=True):
@@ -587,21 +618,24 @@ def record(
             emit(imgs[0] if not cfg.compare else
                  compose(imgs, cfg.style.width, cfg.style.height, cfg.style.background))  # fmt: skip
             if t % 10 == 0:
-                bar.update(title + n * budget + min(t + 1, budget) - bar.n)
-        for i, (out, _) in enumerate(played):
+                bar.update(done + t + 1 - bar.n)
+        for i, ((out, _), lines) in enumerate(zip(played, cards, strict=True)):
             outcomes[i].append(out.reason.label)
-        bar.set_postfix_str(f"episode {n + 1}/{len(chosen)}: {played[0][0].reason.label}")
-        bar.update(title + (n + 1) * budget - bar.n)
+            said[i].append(f"{lines[0]}, {lines[1]}")
+        bar.set_postfix_str(f"episode {n + 1}/{len(chosen)}: {cards[0][0]}")
+        bar.update(done + planned[n] - bar.n)
     bar.refresh()
     bar.close()
     result: dict[str, Any] = {
         "frames": frames,
         "outcomes": outcomes[0],
+        "cards": said[0],
         "candidates": [c.candidate for c in chosen],
         "shares": (recs[0].counts / max(1, recs[0].counts.sum())).tolist(),
     }
     if cfg.compare:
         result["panels"] = {b.name: o for b, o in zip(brains, outcomes, strict=True)}
+        result["panel_cards"] = {b.name: o for b, o in zip(brains, said, strict=True)}
     return result
 
 
@@ -616,9 +650,10 @@ def _note_fit(style: RenderStyle, label: str, reliability: bool) -> None:
     size = f"{style.width}x{style.height}"
     if not lay.boxes:
         print(f"note: a {size} frame (or panel) has no room for the HUD; it is left out")
-    elif lay.font < 0.8 * asked:
-        print(f"note: the HUD's text is set at font scale {lay.font:.2f}, not {asked:.2f}, to "
-              f"fit a {size} frame (or panel); a larger --size makes room")  # fmt: skip
+    elif lay.font < 0.8 * asked:  # in the style's own units (text_scale grows with the frame)
+        fitted = style.font_scale * lay.font / asked
+        print(f"note: the HUD's text is set at font_scale {fitted:.2f}, not {style.font_scale:g}, "
+              f"to fit a {size} frame (or panel); a larger --size makes room")  # fmt: skip
 
 
 def _subtitle(cfg: VideoConfig, brains: tuple[Brain, ...]) -> tuple[str, ...]:

@@ -526,7 +526,8 @@ def test_hidden_share_measures_how_much_of_the_prey_an_obstacle_hides() -> None:
     hw = HexWorld(WorldConfig(), np.random.default_rng(0))
     rng = np.random.default_rng(1)
     free = [t for t in np.flatnonzero(pw.clear)]
-    shares = []
+    shares: list[float] = []
+    bodies: list[float] = []  # of the whole-body hides
     for _ in range(300):
         a, b = (int(t) for t in rng.choice(free, 2, replace=False))
         pw.reset(start=(a, b))
@@ -535,13 +536,21 @@ def test_hidden_share_measures_how_much_of_the_prey_an_obstacle_hides() -> None:
         if pw.sight_blocked_at() is not None:
             assert share >= 0.2
             shares.append(share)
+            # from the predator's whole body: 25 lines, the five of its centre among them
+            body = pw.hidden_share(from_body=True)
+            assert round(body * 25) == body * 25 and body >= 0.04
+            if share == 1.0:
+                bodies.append(body)
         hw.reset(start=(a, b))
         if not hw.grid.los[a, b]:  # hidden by the world's own test
-            assert hw.hidden_share() >= 0.2
+            assert hw.hidden_share() >= 0.2 and hw.hidden_share(from_body=True) >= 0.04
     assert 1.0 in shares and any(0 < s < 1 for s in shares)
+    # a prey hidden from the predator's centre can still be in sight of its edge (an
+    # obstacle's corner between them), and some hides are complete from every part of it
+    assert 1.0 in bodies and min(bodies) < 1.0
     open_world = PhysicsWorld(WorldConfig(map="open"), PhysicsConfig(), np.random.default_rng(0))
     open_world.reset()
-    assert open_world.hidden_share() == 0.0
+    assert open_world.hidden_share() == 0.0 == open_world.hidden_share(from_body=True)
 
 
 def _episode(noise: NoiseConfig, seed: int, episodes: int = 3) -> list[tuple[Any, ...]]:

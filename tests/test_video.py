@@ -475,7 +475,10 @@ def test_the_recording_bar_counts_frames(
     rec = next(b for b in bars if b["desc"] == "record")
     assert rec["unit"] == "frame" and rec["n"] == rec["total"]  # ends at 100%
     assert len(rec["steps"]) > cfg.episodes  # moves within an episode, not once per episode
-    assert res["frames"] <= rec["total"] and "episode 2/2" in rec["postfix"]
+    # the total is exact once an episode is played (before its frames are drawn), so the
+    # bar never jumps ahead: it moves by at most 10 frames at a time
+    assert res["frames"] == rec["total"] and "episode 2/2" in rec["postfix"]
+    assert max(np.diff([0, *rec["steps"]])) <= 10
 
 
 def test_a_target_beyond_the_rim_is_drawn_inside_the_map() -> None:
@@ -514,6 +517,23 @@ def test_the_outcome_card_stays_inside_the_map(size: tuple[int, int], font: floa
     assert xs.size > 100
     assert lay.map_x <= xs.min() and xs.max() < lay.map_x + lay.map_size
     assert lay.map_y <= ys.min() and ys.max() < lay.map_y + lay.map_size
+
+
+def test_a_larger_font_scale_gives_a_larger_card() -> None:
+    """A card as wide as the map breaks its first line after the colon rather than
+    shrink it, so a larger ``font_scale`` still gives larger text."""
+    from robotsim import HexWorld, WorldConfig
+    from robotsim.render import frame_of, render
+
+    world = HexWorld(WorldConfig(), np.random.default_rng(0))
+    world.reset()
+    card = ("escaped: hid behind an obstacle", "after 6.5 s (13 decisions)")
+    text = []
+    for font in (0.5, 1.0):  # the default, and twice it
+        style = RenderStyle(width=1280, height=720, font_scale=font, hud=False)
+        img = render(frame_of(world, card=card), style)
+        text.append(int(np.all(img == style.text, axis=2).sum()))  # the card's lettering
+    assert text[1] > 1.5 * text[0], text
 
 
 def test_each_episode_ends_on_its_outcome_card_for_about_1_5_s(

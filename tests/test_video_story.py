@@ -57,13 +57,24 @@ def test_select_escapes_records_the_first_escapes_of_the_pool_and_replays_them(w
     assert [o.candidate for o in choose(cfg, [agent], progress=False)] == escapes
     # a hidden escape's last frame marks where an obstacle cuts the predator's sight
     from robotsim.percept import Termination
-    from scenarios.video import Recorder
+    from scenarios.video import Recorder, hud_status, outcome_card
 
-    for k in escapes:
-        out, frames = play(cfg, agent, k, Recorder(cfg, agent, []))
+    for n, k in enumerate(escapes):
+        out, frames = play(cfg, agent, k, Recorder(cfg, agent, []), shown=n + 1)
         hidden = out.reason == Termination.ESCAPED_HIDDEN
         assert (frames[-1].blocked_at is not None) == hidden
         assert all(f.blocked_at is None for f in frames[:-1])
+        # the HUD numbers the episode by its place in the video and says how it ended
+        # in the card's words
+        assert {f.episode for f in frames} == {n + 1}
+        assert frames[-1].status == hud_status(out.reason, out.hidden, False)
+        card = outcome_card(out.reason, out.steps, cfg, out.hidden)
+        assert res["cards"][n] == f"{card[0]}, {card[1]}"
+        if out.hidden < 1.0 and hidden:
+            assert "corner" in card[0] and frames[-1].status == "escaped: at a corner"
+    assert hud_status(Termination.ESCAPED_HIDDEN, 1.0, False) == "escaped: hidden"
+    assert hud_status(Termination.ESCAPED_DISTANCE, 0.0, True) == "kept away: out of reach"
+    assert hud_status(Termination.TIMEOUT, 0.0, False) == "time-out"
 
 
 def test_best_n_takes_the_best_ranked_and_timeouts_select_timeouts() -> None:
@@ -78,6 +89,9 @@ def test_best_n_takes_the_best_ranked_and_timeouts_select_timeouts() -> None:
     esc = [o for o in ranked if o.reason.escaped]
     assert ranked[: len(esc)] == esc
     assert all(a.hidden >= b.hidden for a, b in itertools.pairwise(esc))
+    # among whole-body hides, those hidden from the predator's whole body come first
+    whole = [o for o in esc if o.hidden == 1.0]
+    assert all(a.shadow >= b.shadow for a, b in itertools.pairwise(whole))
     assert all(a.cover >= b.cover for a, b in itertools.pairwise(esc) if a.hidden == b.hidden)
     assert all(a.start_fear <= b.start_fear for a, b in itertools.pairwise(esc)
                if (a.hidden, a.cover) == (b.hidden, b.cover))  # fmt: skip
@@ -273,7 +287,7 @@ def test_outcome_cards_say_how_and_when() -> None:
     assert outcome_card(Termination.TIMEOUT, 12, hexw) == (
         "time-out: still within reach", "after 12 decisions")  # fmt: skip
     rev = dataclasses.replace(phys, reversal=True)
-    assert outcome_card(Termination.ESCAPED_DISTANCE, 2, rev)[0] == "left: went out of reach"
+    assert outcome_card(Termination.ESCAPED_DISTANCE, 2, rev)[0] == "kept away: went out of reach"
     # only the prey's centre hidden, at a corner: the card says so
     assert outcome_card(Termination.ESCAPED_HIDDEN, 3, phys, hidden=0.6)[0] == (
         "escaped: out of sight at an obstacle's corner")  # fmt: skip

@@ -369,14 +369,16 @@ class PhysicsWorld:
         hit = self._queries.segment_query_first((qx, qy), (x, y), 0.0, OBSTACLE_FILTER)
         return None if hit is None else (float(hit.point.x), float(hit.point.y))
 
-    def hidden_share(self, lines: int = 5, spread: float = 1.0) -> float:
+    def hidden_share(self, lines: int = 5, spread: float = 1.0, from_body: bool = False) -> float:
         """How much of the prey an obstacle hides from the predator: the share of ``lines``
         sight lines from the predator's centre to points spread across the prey's disc
         (perpendicular to the line between the centres, edge to edge) that an obstacle
         cuts. 1: the whole prey is hidden; a share below 1 with the centre hidden is a
         prey at an obstacle's corner (the "hidden" test uses the centre line alone).
         ``spread`` widens the disc the lines reach (2: twice the prey's radius, a prey
-        hidden with room to spare)."""
+        hidden with room to spare). ``from_body``: the lines start from ``lines`` points
+        across the predator's disc too (``lines`` squared lines; 1: no part of the
+        predator sees any part of the prey, an obstacle plainly between them)."""
         assert self.prey is not None and self.predator is not None
         x, y, _ = self.prey.pose()
         qx, qy, _ = self.predator.pose()
@@ -384,10 +386,15 @@ class PhysicsWorld:
         if d == 0.0:
             return 0.0
         nx, ny = -(y - qy) / d, (x - qx) / d
+        span = [2 * i / (lines - 1) - 1 for i in range(lines)] if lines > 1 else [0.0]
         r = spread * self.physics.prey.radius
-        offsets = [r * (2 * i / (lines - 1) - 1) for i in range(lines)] if lines > 1 else [0.0]
-        cut = sum(not self._in_sight((qx, qy), (x + nx * o, y + ny * o)) for o in offsets)
-        return cut / len(offsets)
+        eyes = [u * self.physics.predator.radius for u in span] if from_body else [0.0]
+        pairs = [(e, u * r) for e in eyes for u in span]
+        cut = sum(
+            not self._in_sight((qx + nx * e, qy + ny * e), (x + nx * o, y + ny * o))
+            for e, o in pairs
+        )
+        return cut / len(pairs)
 
     def _in_sight(self, a: Any, b: Any) -> bool:
         hit = self._queries.segment_query_first(
