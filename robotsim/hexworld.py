@@ -444,29 +444,55 @@ class HexWorld:
         tile). 1: the whole tile is hidden. ``spread`` widens the span the lines reach
         (2: a whole tile each side). ``from_body``: the lines start from ``lines`` points
         across the predator's tile too (``lines`` squared lines)."""
+        pairs = self._sight_lines(lines, spread, from_body)
+        if not pairs:
+            return 0.0
+        c = self.grid.centres
+        centres = ((float(c[self.predator, 0]), float(c[self.predator, 1])),
+                   (float(c[self.prey, 0]), float(c[self.prey, 1])))  # fmt: skip
+        cut = 0
+        for a, b in pairs:
+            if (a, b) == centres:  # the world's own test
+                cut += not self.grid.los[self.prey, self.predator]
+            else:
+                cut += self._inside(a, b) > 0
+        return cut / len(pairs)
+
+    def sight_depth(self, lines: int = 5) -> float:
+        """How plainly obstacle tiles stand between the agents (in tile sizes): over the
+        ``lines`` squared sight lines between points across the two tiles, the least length
+        of line on obstacle tiles (sampled every third of a tile); 0 when any line is clear."""
+        depth = min((self._inside(a, b) for a, b in self._sight_lines(lines, 1.0, True)), default=0.0)
+        return depth / self.grid.size
+
+    def _inside(self, a: tuple[float, float], b: tuple[float, float]) -> float:
+        """The length of the line a -> b on obstacle tiles, sampled every third of a tile."""
+        g = self.grid
+        n = max(2, math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / (g.size / 3)))
+        on = 0
+        for i in range(1, n):
+            t = g.pose_to_tile(a[0] + (b[0] - a[0]) * i / n, a[1] + (b[1] - a[1]) * i / n)
+            on += t >= 0 and bool(g.obstacle[t])
+        return on * math.hypot(b[0] - a[0], b[1] - a[1]) / n
+
+    def _sight_lines(
+        self, lines: int, spread: float, from_body: bool
+    ) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+        """Sight lines from points across the predator's tile (its centre alone without
+        ``from_body``) to points across ``spread`` x the prey's, perpendicular to the line
+        between the centres; none when the centres coincide."""
         g = self.grid
         (x, y), (qx, qy) = g.centres[self.prey], g.centres[self.predator]
+        x, y, qx, qy = float(x), float(y), float(qx), float(qy)
         d = math.hypot(x - qx, y - qy)
         if d == 0.0:
-            return 0.0
+            return []
         nx, ny = -(y - qy) / d, (x - qx) / d
         span = [2 * i / (lines - 1) - 1 for i in range(lines)] if lines > 1 else [0.0]
         r = spread * 0.5 * g.size
         eyes = [u * 0.5 * g.size for u in span] if from_body else [0.0]
-        pairs = [(e, u * r) for e in eyes for u in span]
-        cut = 0
-        for e, o in pairs:
-            if e == 0.0 and o == 0.0:
-                cut += not g.los[self.prey, self.predator]
-                continue
-            ax, ay, bx, by = qx + nx * e, qy + ny * e, x + nx * o, y + ny * o
-            n = max(2, math.ceil(math.hypot(bx - ax, by - ay) / (g.size / 3)))
-            for i in range(1, n):
-                t = g.pose_to_tile(ax + (bx - ax) * i / n, ay + (by - ay) * i / n)
-                if t >= 0 and g.obstacle[t]:
-                    cut += 1
-                    break
-        return cut / len(pairs)
+        return [((qx + nx * e, qy + ny * e), (x + nx * u * r, y + ny * u * r))
+                for e in eyes for u in span]  # fmt: skip
 
     def step(self, action: int) -> Percept:
         """Take one decision: the prey heads for Moore cell ``action`` (0..8)."""

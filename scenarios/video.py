@@ -365,6 +365,11 @@ def outcome_card(
     return text.get(reason, reason.label), when
 
 
+#: The fewest decisions of an escape that ``--best`` takes first: a shorter one (the
+#: prey out of sight after a move or two) shows too little of the brain at work.
+STORY_DECISIONS = 4
+
+
 @dataclass(frozen=True)
 class Outcome:
     """How a candidate episode ended."""
@@ -386,17 +391,24 @@ class Outcome:
     no part of the predator sees any part of the prey, an obstacle plainly between them;
     below 1 when the predator's centre is just behind an obstacle's corner (0 for other
     endings)."""
+    depth: float = 0.0
+    """How plainly an obstacle stands between them (``sight_depth`` of the world: the
+    least length of the sight lines between their bodies inside obstacles, m on the
+    robots, tiles on the hex grid; 0 for other endings or when a line is clear)."""
 
     @property
-    def rank(self) -> tuple[int, float, float, float, float, float]:
-        """Sort key, best first: escapes in which the prey ended most hidden (its whole body
+    def rank(self) -> tuple[int, bool, float, float, float, float, float, float]:
+        """Sort key, best first: escapes of at least :data:`STORY_DECISIONS` decisions
+        before shorter ones; among them those in which the prey ended most hidden (its whole body
         behind an obstacle before one at a corner, before an escape out of reach; among
         whole-body hides, those hidden from the predator's whole body too, then those with
-        the most room to spare), then those that began in the most danger (the strongest
-        fear at the start), the quickest among equals; then time-outs with the least fear."""
+        the most obstacle between them, to a tenth, then the most room to spare), then
+        those that began in the most danger (the strongest fear at the start), the
+        quickest among equals; then time-outs with the least fear."""
         if self.reason.escaped:
-            return (0, -self.hidden, -self.shadow, -self.cover, self.start_fear, float(self.steps))
-        return (1, 0.0, 0.0, 0.0, -self.mean_fear, 0.0)
+            return (0, self.steps < STORY_DECISIONS, -self.hidden, -self.shadow,
+                    -round(self.depth, 1), -self.cover, self.start_fear, float(self.steps))  # fmt: skip
+        return (1, False, 0.0, 0.0, 0.0, 0.0, -self.mean_fear, 0.0)
 
 
 def _world(cfg: VideoConfig, candidate: int) -> HexWorld | PhysicsWorld:
@@ -444,12 +456,12 @@ def play(
         world.on_tick = None
         if rec is not None:  # the state after the last decision (its step and fear)
             frames.append(rec.snap(world))
-    hidden = cover = shadow = 0.0
+    hidden = cover = shadow = depth = 0.0
     if p.reason == Termination.ESCAPED_HIDDEN:
         hidden, cover = world.hidden_share(), world.hidden_share(spread=3.0)
-        shadow = world.hidden_share(from_body=True)
+        shadow, depth = world.hidden_share(from_body=True), world.sight_depth()
     outcome = Outcome(candidate, p.reason, p.step, fear / max(1, p.step), start_fear, hidden,
-                      cover, shadow)  # fmt: skip
+                      cover, shadow, depth)  # fmt: skip
     if frames:  # the HUD says how it ended in the card's words
         status = hud_status(p.reason, hidden, cfg.reversal)
         frames = [f if f.status in ("", "running") else dataclasses.replace(f, status=status)

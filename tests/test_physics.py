@@ -528,6 +528,7 @@ def test_hidden_share_measures_how_much_of_the_prey_an_obstacle_hides() -> None:
     free = [t for t in np.flatnonzero(pw.clear)]
     shares: list[float] = []
     bodies: list[float] = []  # of the whole-body hides
+    depths: list[float] = []
     for _ in range(300):
         a, b = (int(t) for t in rng.choice(free, 2, replace=False))
         pw.reset(start=(a, b))
@@ -539,15 +540,21 @@ def test_hidden_share_measures_how_much_of_the_prey_an_obstacle_hides() -> None:
             # from the predator's whole body: 25 lines, the five of its centre among them
             body = pw.hidden_share(from_body=True)
             assert round(body * 25) == body * 25 and body >= 0.04
+            depth = pw.sight_depth()  # 0 unless every line between the bodies is cut
+            assert (depth > 0) == (body == 1.0) and depth <= pw.grid.side * 1.5
             if share == 1.0:
                 bodies.append(body)
+                depths.append(depth)
         hw.reset(start=(a, b))
         if not hw.grid.los[a, b]:  # hidden by the world's own test
             assert hw.hidden_share() >= 0.2 and hw.hidden_share(from_body=True) >= 0.04
+            assert (hw.sight_depth() > 0) == (hw.hidden_share(from_body=True) == 1.0)
     assert 1.0 in shares and any(0 < s < 1 for s in shares)
     # a prey hidden from the predator's centre can still be in sight of its edge (an
     # obstacle's corner between them), and some hides are complete from every part of it
     assert 1.0 in bodies and min(bodies) < 1.0
+    # behind an obstacle's side (a metre of it or more) as well as just past a corner
+    assert max(depths) > 1.0 and 0 < min(d for d in depths if d > 0) < 0.3
     open_world = PhysicsWorld(WorldConfig(map="open"), PhysicsConfig(), np.random.default_rng(0))
     open_world.reset()
     assert open_world.hidden_share() == 0.0 == open_world.hidden_share(from_body=True)

@@ -85,16 +85,31 @@ def test_best_n_takes_the_best_ranked_and_timeouts_select_timeouts() -> None:
     assert [o.candidate for o in choose(cfg, [agent], progress=False)] == [o.candidate for o in best]
     # escapes rank first: the prey most hidden at the end first, then the one that began
     # in the most danger
+    from typing import Any
+
+    from scenarios.video import STORY_DECISIONS
+
     ranked = sorted(pool, key=lambda o: o.rank)
     esc = [o for o in ranked if o.reason.escaped]
     assert ranked[: len(esc)] == esc
+    # escapes long enough to show the brain at work first
+    long = [o.steps >= STORY_DECISIONS for o in esc]
+    assert long == sorted(long, reverse=True)
+    esc = [o for o in esc if o.steps >= STORY_DECISIONS]
     assert all(a.hidden >= b.hidden for a, b in itertools.pairwise(esc))
     # among whole-body hides, those hidden from the predator's whole body come first
     whole = [o for o in esc if o.hidden == 1.0]
     assert all(a.shadow >= b.shadow for a, b in itertools.pairwise(whole))
-    assert all(a.cover >= b.cover for a, b in itertools.pairwise(esc) if a.hidden == b.hidden)
+    # and of those, the ones with the most obstacle between them (to a tenth)
+    plain = [o for o in whole if o.shadow == 1.0]
+    assert all(round(a.depth, 1) >= round(b.depth, 1) for a, b in itertools.pairwise(plain))
+    assert all(o.depth == 0.0 for o in esc if o.shadow < 1.0)
+    def hide(o: Any) -> tuple[float, float, float]:
+        return o.hidden, o.shadow, round(o.depth, 1)
+
+    assert all(a.cover >= b.cover for a, b in itertools.pairwise(esc) if hide(a) == hide(b))
     assert all(a.start_fear <= b.start_fear for a, b in itertools.pairwise(esc)
-               if (a.hidden, a.cover) == (b.hidden, b.cover))  # fmt: skip
+               if (*hide(a), a.cover) == (*hide(b), b.cover))  # fmt: skip
     assert all((o.hidden > 0) == (o.reason.label == "escaped_hidden") for o in pool)
     t = dataclasses.replace(cfg, best=0, select="timeouts", episodes=1)
     chosen = choose(t, [agent], progress=False)

@@ -378,23 +378,43 @@ class PhysicsWorld:
         ``spread`` widens the disc the lines reach (2: twice the prey's radius, a prey
         hidden with room to spare). ``from_body``: the lines start from ``lines`` points
         across the predator's disc too (``lines`` squared lines; 1: no part of the
-        predator sees any part of the prey, an obstacle plainly between them)."""
+        predator sees any part of the prey)."""
+        pairs = self._sight_lines(lines, spread, from_body)
+        return sum(not self._in_sight(a, b) for a, b in pairs) / len(pairs) if pairs else 0.0
+
+    def sight_depth(self, lines: int = 5) -> float:
+        """How plainly an obstacle stands between the robots (m): over the ``lines``
+        squared sight lines between points across the predator's and the prey's discs, the
+        least length of line inside obstacles (from where it enters the first to where it
+        leaves the last); 0 when any line is clear. A prey hidden just past an obstacle's
+        corner has a small depth, one behind an obstacle's side a large one."""
+        depth = math.inf
+        for a, b in self._sight_lines(lines, 1.0, True):
+            enter = self._queries.segment_query_first(a, b, 0.0, OBSTACLE_FILTER)
+            leave = self._queries.segment_query_first(b, a, 0.0, OBSTACLE_FILTER)
+            if enter is None or leave is None:
+                return 0.0
+            depth = min(depth, float((enter.point - leave.point).length))
+        return 0.0 if depth == math.inf else depth
+
+    def _sight_lines(
+        self, lines: int, spread: float, from_body: bool
+    ) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+        """Sight lines from points across the predator (its centre alone without
+        ``from_body``) to points across ``spread`` x the prey's disc, perpendicular to the
+        line between the centres; none when the centres coincide."""
         assert self.prey is not None and self.predator is not None
         x, y, _ = self.prey.pose()
         qx, qy, _ = self.predator.pose()
         d = math.hypot(x - qx, y - qy)
         if d == 0.0:
-            return 0.0
+            return []
         nx, ny = -(y - qy) / d, (x - qx) / d
         span = [2 * i / (lines - 1) - 1 for i in range(lines)] if lines > 1 else [0.0]
         r = spread * self.physics.prey.radius
         eyes = [u * self.physics.predator.radius for u in span] if from_body else [0.0]
-        pairs = [(e, u * r) for e in eyes for u in span]
-        cut = sum(
-            not self._in_sight((qx + nx * e, qy + ny * e), (x + nx * o, y + ny * o))
-            for e, o in pairs
-        )
-        return cut / len(pairs)
+        return [((qx + nx * e, qy + ny * e), (x + nx * u * r, y + ny * u * r))
+                for e in eyes for u in span]  # fmt: skip
 
     def _in_sight(self, a: Any, b: Any) -> bool:
         hit = self._queries.segment_query_first(
