@@ -266,7 +266,7 @@ class GifWriter:
 
     Frames are kept PNG-compressed in memory (about 0.1 MB each, instead of 1.5 MB raw at
     960x540). :meth:`close` builds a 256-colour palette from frames spread over the whole
-    clip (a :class:`FlatPalette`: the flat colours exactly), maps every frame onto it without dithering (the renderer draws flat colours, so
+    clip (a :class:`FlatPalette`: the drawn colours exactly), maps every frame onto it without dithering (the renderer draws flat colours, so
     the frames stay flat and Pillow stores only the region that changed from one frame to
     the next) and writes the file atomically (:func:`robotsim.files.atomic_path`).
     """
@@ -327,30 +327,36 @@ class GifWriter:
 class FlatPalette:
     """A 256-colour palette for the renderer's flat-colour frames, and an exact mapping.
 
-    The palette holds the ``exact`` most frequent colours of ``sample`` (an RGB image) as
-    they are, so every colour the renderer filled an area with keeps its value however
-    small the area (a median cut alone merges a small red cross into its surroundings),
-    and median-cut colours of the remaining pixels (the anti-aliased edges) for the rest.
-    A sample with 256 colours or fewer is kept exactly. Each pixel maps to its nearest
-    palette colour (Euclidean in RGB), without dithering, through a table of the 24-bit
-    colours met so far.
+    A *flat* colour is one some pixel shares with its four neighbours: the fills, lines
+    and markers the renderer draws, however small (a hidden escape's red cross), have
+    such pixels, anti-aliased edges hardly any. The palette holds up to ``exact`` flat
+    colours of ``sample`` (an RGB image) as they are, the most common first, and
+    median-cut colours of the remaining pixels (the edges) for the rest; a sample with
+    256 colours or fewer is kept whole. (A median cut alone merges a small red cross into
+    its surroundings when little else in the frame is red.) Each pixel maps to its
+    nearest palette colour (Euclidean in RGB), without dithering, through a table of the
+    24-bit colours met so far.
     """
 
     def __init__(self, sample: np.ndarray, exact: int = 224) -> None:
         from PIL import Image
 
-        packed = _packed(sample).ravel()
-        colours, counts = np.unique(packed, return_counts=True)
+        packed = _packed(sample)
+        colours = np.unique(packed)
         if len(colours) <= 256:
             keep = colours
         else:
-            keep = colours[np.argsort(-counts, kind="stable")[:exact]]
-            rest = sample.reshape(-1, 3)[~np.isin(packed, keep)]
+            c = packed[1:-1, 1:-1]
+            flat = ((c == packed[:-2, 1:-1]) & (c == packed[2:, 1:-1])
+                    & (c == packed[1:-1, :-2]) & (c == packed[1:-1, 2:]))  # fmt: skip
+            inner, counts = np.unique(c[flat], return_counts=True)
+            keep = inner[np.argsort(-counts, kind="stable")[:exact]]
+            rest = sample.reshape(-1, 3)[~np.isin(packed.ravel(), keep)]
             cut = Image.fromarray(rest.reshape(1, -1, 3)).quantize(
                 colors=256 - len(keep), method=Image.Quantize.MEDIANCUT
             )
-            flat = cut.getpalette() or []
-            extra = np.asarray(flat[: 3 * (256 - len(keep))], np.int64).reshape(-1, 3)
+            flat_palette = cut.getpalette() or []
+            extra = np.asarray(flat_palette[: 3 * (256 - len(keep))], np.int64).reshape(-1, 3)
             keep = np.unique(np.concatenate([keep, _packed(extra.astype(np.uint8))]))
         self.colours = np.stack([(keep >> 16) & 255, (keep >> 8) & 255, keep & 255], axis=1)
         self._lut = np.full(1 << 24, -1, np.int16)
@@ -387,8 +393,8 @@ def _packed(rgb: np.ndarray) -> np.ndarray:
 
 def write_still(path: str | Path, frame: np.ndarray) -> Path:
     """One BGR frame as a small PNG for slides or a README: a 256-colour
-    :class:`FlatPalette` without dithering (the renderer draws flat colours, so it keeps
-    them exactly), written atomically; a third to a fifth of a full-colour PNG's size."""
+    :class:`FlatPalette` without dithering (every colour the renderer filled with is kept
+    exactly), written atomically; a third to a fifth of a full-colour PNG's size."""
     from robotsim.files import atomic_path
 
     p = check_output_path(path, (".png",))

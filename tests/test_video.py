@@ -220,40 +220,50 @@ def test_the_still_is_the_last_frame_in_a_small_png(sample_video: tuple[Path, di
 
 def test_the_still_and_the_gif_keep_every_flat_colour_exactly(tmp_path: Path) -> None:
     """A median cut merged the small red cross of a hidden escape into its surroundings
-    when little else in the frame was red (a reversed reward's green bars): every colour
-    that fills an area keeps its exact value, in the still and in the GIF."""
+    when little else in the frame was red (the reversed reward's green bars, in a
+    comparison): every colour the renderer filled with keeps its exact value, in the
+    still and in the GIF, however many anti-aliased colours the frame has."""
     from robotsim.video import GifWriter, write_still
+    from scenarios.video import compose
 
     f, style = tiny_frame(status="escaped_hidden")
     mid = ((f.prey.x + f.predator.x) / 2, (f.prey.y + f.predator.y) / 2)
-    f = dataclasses.replace(f, fear=3.0, blocked_at=mid)
-    style = dataclasses.replace(style, width=1280, height=720)
-    img = render(f, style)
+    style = dataclasses.replace(style, width=640, height=720)
+    panels = [render(dataclasses.replace(f, fear=3.0, blocked_at=mid), style),
+              render(dataclasses.replace(f, fear=4.0), style)]  # fmt: skip
+    img = compose(panels, 1280, 720, style.background)
     noisy = img.copy()  # many more colours than a palette holds, as at the edges of text
     rng = np.random.default_rng(0)
     noisy[:40] = rng.integers(0, 256, (40, 1280, 3), dtype=np.uint8)
+    # ... and 300 edge colours, each on more pixels than the cross but 1 px wide (as the
+    # anti-aliased edges of a large frame's many tiles): the most frequent colours are
+    # not the drawn ones
+    noisy[40:400, 100:400] = rng.integers(0, 256, (1, 300, 3), dtype=np.uint8)
+    cross = np.all(noisy == (40, 40, 230), axis=2)  # the red cross where sight is cut
+    assert 20 < cross.sum() < 300
+
+    def flat_pixels(a: np.ndarray) -> np.ndarray:
+        """Pixels of a colour that some pixel shares with its four neighbours."""
+        p = (a.astype(np.int64) * (1 << 16, 1 << 8, 1)).sum(axis=2)
+        c = p[1:-1, 1:-1]
+        inner = (c == p[:-2, 1:-1]) & (c == p[2:, 1:-1]) & (c == p[1:-1, :-2]) & (c == p[1:-1, 2:])
+        colours, counts = np.unique(c[inner], return_counts=True)
+        return np.isin(p, colours[counts >= 20])
+
     write_still(tmp_path / "s.png", noisy)
     still = cv2.imread(str(tmp_path / "s.png"))
-    packed = (noisy[40:].astype(np.int64) * (1 << 16, 1 << 8, 1)).sum(axis=2)
-    colours, counts = np.unique(packed, return_counts=True)
-    flat = colours[counts >= 100]  # a 1280x720 frame has about 120 such colours
-    mask = np.isin(packed, flat)
-    assert len(flat) > 10 and (still[40:][mask] == noisy[40:][mask]).all()
-    cross = np.all(img == (40, 40, 230), axis=2)  # the red cross where sight is cut
-    assert 20 < cross.sum() < 2000 and (still[cross] == img[cross]).all()
+    assert (still[cross] == noisy[cross]).all()
+    mask = flat_pixels(noisy)
+    assert mask[400:].mean() > 0.75 and (still[mask] == noisy[mask]).all()
     g = GifWriter(tmp_path / "a.gif", 1280, 720, fps=30, every=1)
     g.write(noisy)
     g.close()
     from PIL import Image
 
-    small = cv2.cvtColor(
-        np.asarray(Image.open(tmp_path / "a.gif").convert("RGB")), cv2.COLOR_RGB2BGR
-    )
+    small = cv2.cvtColor(np.asarray(Image.open(tmp_path / "a.gif").convert("RGB")), cv2.COLOR_RGB2BGR)
     ref = cv2.resize(noisy, g.size, interpolation=cv2.INTER_AREA)
-    packed = (ref[20:].astype(np.int64) * (1 << 16, 1 << 8, 1)).sum(axis=2)
-    colours, counts = np.unique(packed, return_counts=True)
-    mask = np.isin(packed, colours[counts >= 100])
-    assert mask.sum() > 0.5 * mask.size and (small[20:][mask] == ref[20:][mask]).all()
+    mask = flat_pixels(ref)
+    assert mask[200:].mean() > 0.6 and (small[mask] == ref[mask]).all()
 
 
 def test_gif_is_small_and_atomic(tmp_path: Path) -> None:
