@@ -76,7 +76,8 @@ class RenderStyle:
     HUD would not fit the frame at this scale its text is set smaller, with a note."""
     robot_scale: float = 1.0
     """Drawn size of the robots: 1 draws each at its true size but at least 3% of the
-    map's width across; 2 twice that (0.25..5)."""
+    map's width across (on the paper's 10 m map 1.5 times their 0.2 m bodies; 0.67
+    draws them true to size); 2 twice that (0.25..5)."""
     legend: bool = True
     """Draw a legend in the HUD: the prey, the predator, the prey's target, the predator's area."""
 
@@ -165,7 +166,7 @@ FONT = cv2.FONT_HERSHEY_SIMPLEX
 #: layout stays put while the numbers change.
 _TEMPLATES = {
     "episode": "episode 99999   step 99999",
-    "status": "kept away: out of reach",
+    "status": "escaped anyway: out of reach",
     "fear": "reward -99",
     "system": "model-based",
     "pct": "100%",
@@ -344,11 +345,11 @@ def _side_rows(label: str, reliability: bool) -> list[list[_Item] | float]:
     for k in range(3):
         rows.append([(f"share{k}_name", "text", T["system"], 1.0), (f"share{k}_bar", "bar", "", 1.0),
                      (f"share{k}_pct", "text", T["pct"], 1.0)])  # fmt: skip
-    rows += [0.6, [("filters_title", "text", "surprise filters (Eq. 4)", 1.0)]]
+    rows += [0.6, [("filters_title", "text", "surprise filters, Eq. 4", 1.0)]]
     for name in ("d_pos", "d_neg"):
         rows.append([(name, "text", T["signal"], 1.0), (f"{name}_bar", "bar", "", 1.0)])
     if reliability:
-        rows += [0.6, [("reliability_title", "text", "reliability (Lee et al.)", 1.0)]]
+        rows += [0.6, [("reliability_title", "text", "reliability, Lee et al.", 1.0)]]
         for name in ("P_MB", "chi_MB", "chi_MF"):
             rows.append([(name, "text", T["signal"], 1.0), (f"{name}_bar", "bar", "", 1.0)])
     return rows
@@ -411,7 +412,7 @@ def _try_layout(style: RenderStyle, f: float, label: str, reliability: bool) -> 
         + ([("label", "text", label, 1.0)] if label else [])
         + [("system", "text", T["system"], 1.2)],
         [("fear", "text", T["fear"], 1.0), ("fear_bar", "bar", "", 1.0),
-         ("signals", "text", T["band_signals"] if reliability else "d+ +99.9 d- -99.9", 1.0)],
+         ("signals", "text", T["band_signals"] if reliability else "d_pos +99.9 d_neg -99.9", 1.0)],
     ]  # fmt: skip
     boxes = []
     y = pad // 2
@@ -809,13 +810,13 @@ def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
             _put(img, lay, f"share{k}_name", names[k], cols[k])
             _bar(img, lay, f"share{k}_bar", f.shares[k], cols[k])
             _put(img, lay, f"share{k}_pct", f"{f.shares[k]:4.0%}", text)
-        _put(img, lay, "filters_title", "surprise filters (Eq. 4)", text)
+        _put(img, lay, "filters_title", "surprise filters, Eq. 4", text)
         _put(img, lay, "d_pos", f"d_pos {_clip(f.d_pos):+7.2f}", text)
         _bar(img, lay, "d_pos_bar", f.d_pos / 3.0, (80, 190, 60))
         _put(img, lay, "d_neg", f"d_neg {_clip(f.d_neg):+7.2f}", text)
         _bar(img, lay, "d_neg_bar", -f.d_neg / 10.0, (60, 60, 230))
         if f.reliability is not None:  # the reliability-based arbitrator (Lee et al. 2014)
-            _put(img, lay, "reliability_title", "reliability (Lee et al.)", text)
+            _put(img, lay, "reliability_title", "reliability, Lee et al.", text)
             for name, value, colour in zip(
                 ("P_MB", "chi_MB", "chi_MF"), f.reliability, (cols[2], cols[2], cols[1]), strict=True
             ):
@@ -824,7 +825,7 @@ def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
     else:  # the band on top
         _put(img, lay, "episode", f"ep {f.episode}  step {f.step}", text)
         _put(img, lay, "system", sys_name, sys_colour, 1.2)
-        signals = f"d+ {_clip(f.d_pos, 99.9, 1):+.1f} d- {_clip(f.d_neg, 99.9, 1):+.1f}"
+        signals = f"d_pos {_clip(f.d_pos, 99.9, 1):+.1f} d_neg {_clip(f.d_neg, 99.9, 1):+.1f}"
         if f.reliability is not None:
             p_mb, c_mb, c_mf = f.reliability
             signals = f"P_MB {p_mb:.2f} chiMB {c_mb:.2f} chiMF {c_mf:.2f}"

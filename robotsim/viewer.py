@@ -34,6 +34,10 @@ class ViewerError(OSError):
 
 def _pygame() -> Any:
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+    if not os.environ.get("XDG_RUNTIME_DIR"):  # SDL prints an error line without one
+        import tempfile
+
+        os.environ["XDG_RUNTIME_DIR"] = tempfile.mkdtemp(prefix="robotsim-xdg-")
     try:
         import pygame
     except ImportError:

@@ -334,7 +334,9 @@ def _cmd_video(args: argparse.Namespace) -> int:
     cfg = _video_config(args)
     res = make_video(cfg, args.out, gif=args.gif, frames_dir=args.frames, still=args.still)
     where = ", ".join(str(res[k]) for k in ("mp4", "gif", "still") if k in res)
-    print(f"{res['frames']} frames at {res['fps']:g} fps; wrote {where or args.frames}")
+    if "frames_dir" in res:
+        where += (", " if where else "") + f"{res['frames_dir']}/ (PNG frames)"
+    print(f"{res['frames']} frames at {res['fps']:g} fps; wrote {where}")
     cards = res.get("panel_cards", {"": res["cards"]})
     for n, cand in enumerate(res["candidates"]):
         said = "; ".join(f"{name}: {c[n]}" if name else c[n] for name, c in cards.items())

@@ -82,7 +82,8 @@ def parse_brain(name: str, arbitrator: str = "paper") -> Brain:
     if key in NAMED_BRAINS:
         named, kappa = NAMED_BRAINS[key]
         arb = ArbitratorConfig(kind=arbitrator, kappa_modb_pos=kappa)  # type: ignore[arg-type]
-        label = f"{'OCD' if key == 'ocd' else key} (kappa {kappa:g})"  # kappa_modb_pos
+        # (no brackets in drawn text: the font sets them apart, "( 10 )")
+        label = f"{'OCD' if key == 'ocd' else key}, kappa {kappa:g}"  # kappa_modb_pos
         return Brain(label, BrainConfig(systems=named, arbitrator=arb))
     systems = tuple(s.strip() for s in key.split(",") if s.strip())
     bad = [s for s in systems if s not in SYSTEM_LABELS]
@@ -311,20 +312,21 @@ OUTCOME_TEXT = {
     Termination.ESCAPED_DISTANCE: "escaped: out of reach",
     Termination.TIMEOUT: "time-out: still within reach",
 }
-#: ... with the reward reversed (Fig. 8), where there is nothing left to escape from.
+#: ... with the reward reversed (Fig. 8), where there is nothing left to escape from
+#: (the predator's closeness is now rewarded) and an escape still ends the episode.
 OUTCOME_TEXT_REVERSED = {
-    Termination.ESCAPED_HIDDEN: "kept away: hid behind an obstacle",
-    Termination.ESCAPED_DISTANCE: "kept away: went out of reach",
+    Termination.ESCAPED_HIDDEN: "escaped anyway: hid behind an obstacle",
+    Termination.ESCAPED_DISTANCE: "escaped anyway: went out of reach",
     Termination.TIMEOUT: "time-out: stayed within reach",
 }
 #: A hidden escape in which obstacles hid only part of the prey (its centre, at a corner).
 OUTCOME_CORNER = {False: "escaped: out of sight at an obstacle's corner",
-                  True: "kept away: out of sight at an obstacle's corner"}  # fmt: skip
+                  True: "escaped anyway: out of sight at an obstacle's corner"}  # fmt: skip
 
 
 def hud_status(reason: Termination, hidden: float, reversal: bool) -> str:
     """The HUD's short word for how an episode ended, the same as its card's."""
-    head = "kept away" if reversal else "escaped"
+    head = "escaped anyway" if reversal else "escaped"
     if reason == Termination.ESCAPED_HIDDEN:
         return f"{head}: " + ("hidden" if hidden >= 1.0 else "at a corner")
     if reason == Termination.ESCAPED_DISTANCE:
@@ -346,6 +348,15 @@ def frames_per_decision(cfg: VideoConfig) -> int:
     return max(1, round(video_fps(cfg) / HEX_DECISIONS_PER_S))
 
 
+def episode_frames(cfg: VideoConfig, steps: int) -> int:
+    """The frames :func:`play` draws for an episode of ``steps`` decisions: the start, one
+    per control period and the state after the last decision (physics), or the start and
+    the interpolated frames of each decision (hex)."""
+    if cfg.world == "physics":
+        return 2 + steps * cfg.physics.ticks
+    return 1 + steps * frames_per_decision(cfg)
+
+
 def _decisions(n: int) -> str:
     return "decision" if n == 1 else "decisions"
 
@@ -356,7 +367,7 @@ def outcome_card(
     """The two lines of an ended episode's card: how it ended, and when. A hidden escape
     with ``hidden`` < 1 (only part of the prey behind the obstacle) says it was at a corner."""
     if cfg.world == "physics":
-        when = f"after {steps * cfg.physics.decision_dt:.1f} s ({steps} {_decisions(steps)})"
+        when = f"after {steps * cfg.physics.decision_dt:.1f} s, {steps} {_decisions(steps)}"
     else:
         when = f"after {steps} {_decisions(steps)}"
     if reason == Termination.ESCAPED_HIDDEN and hidden < 1.0:
@@ -575,9 +586,10 @@ def panel_style(cfg: VideoConfig) -> RenderStyle:
 
 def record(
     cfg: VideoConfig, agents: Agent | list[Agent], sinks: list[Any], progress: bool = True,
-    chosen: list[Outcome] | None = None,
+    chosen: list[Outcome] | None = None, desc: str = "record",
 ) -> dict[str, Any]:  # fmt: skip
-    """Play the chosen candidates with every brain and send each (composed) frame to the sinks."""
+    """Play the chosen candidates with every brain and send each (composed) frame to the
+    sinks (``desc``: the progress bar's name)."""
     agents = [agents] if isinstance(agents, Agent) else agents
     brains = cfg.brains
     chosen = chosen if chosen is not None else choose(cfg, agents, progress)
@@ -589,13 +601,20 @@ def record(
     _note_fit(style, recs[0].label, cfg.arbitrator == "reliability")
     fps = video_fps(cfg)
     hold = max(1, round(OUTCOME_SECONDS * fps))  # the outcome card's frames
-    budget = 1 + cfg.max_steps * frames_per_decision(cfg) + hold  # most frames of an episode
+    budget = episode_frames(cfg, cfg.max_steps) + hold  # the most frames of an episode
     title = max(1, round(TITLE_SECONDS * fps)) if cfg.title else 0
-    # The bar counts frames (one long episode moves it too): an episode not yet played
-    # counts its most frames, and once played (before its frames are drawn) its own, so
-    # the total is exact from the last episode's start and the bar ends at 100%.
-    planned = [budget] * len(chosen)
-    bar = tqdm(total=title + sum(planned), desc="record", unit="frame",
+    # The bar counts frames (one long episode moves it too). An episode whose length the
+    # dry run of the pool measured counts its own frames (with --select contrast the
+    # other brains timed out, so the episode takes all of its budget); any other counts
+    # its most frames until it is played (before its frames are drawn), so the total is
+    # exact from the last episode's start and the bar ends at 100%.
+    def planned_frames(o: Outcome) -> int:
+        if o.reason == Termination.NONE or (cfg.compare and cfg.select != "contrast"):
+            return budget
+        return budget if cfg.compare else episode_frames(cfg, o.steps) + hold
+
+    planned = [planned_frames(o) for o in chosen]
+    bar = tqdm(total=title + sum(planned), desc=desc, unit="frame",
                disable=not progress, leave=False)  # fmt: skip
     frames = 0
 
@@ -673,7 +692,7 @@ def _subtitle(cfg: VideoConfig, brains: tuple[Brain, ...]) -> tuple[str, ...]:
     lines = [f"prey brain: {who}" if len(brains) == 1 else f"brains: {who}",
              f"{cfg.world} world, map {cfg.map}, seed {cfg.seed}"]  # fmt: skip
     if cfg.reversal:
-        lines.append(f"after the reward reversal ({cfg.reversal_episodes} episodes of learning)")
+        lines.append(f"after the reward reversal and {cfg.reversal_episodes} episodes of learning")
     return tuple(lines)
 
 
@@ -750,6 +769,7 @@ def make_video(
         if frames_path.exists():
             frames_path.rmdir()  # the empty folder checked above
         os.replace(frames_tmp, frames_path)
+        result["frames_dir"] = str(frames_path)
     if gif_writer is not None:
         result["gif"] = str(gif_writer.close())
     if still_path is not None and last:
@@ -794,7 +814,7 @@ def view(cfg: VideoConfig, speed: float = 1.0, progress: bool = True) -> dict[st
                 raise _Quit
 
         try:
-            result = record(cfg, agents, [show], progress, chosen)
+            result = record(cfg, agents, [show], progress, chosen, desc="play")
         except _Quit:
             return {"frames": viewer.frames, "quit": True, "fps": video_fps(cfg)}
     finally:

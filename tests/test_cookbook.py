@@ -17,7 +17,8 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Appended to the commands that start with these words, to keep the test small.
 SMALL = {
     # (--select all: a prey of 30 episodes may find no escape in a 6-decision episode)
-    "robotsim video": "--train-episodes 30 --episodes 1 --max-steps 6 --size 320x180 --select all",
+    # (--best N and --episodes N exclude each other: the one the command gives is made 1)
+    "robotsim video": "--train-episodes 30 {count} --max-steps 6 --size 320x180 --select all",
     "robotsim train": "--episodes 30",
     "robotsim robustness": "--config {tmp}/tiny_robustness.toml",
     "python examples/ppo_physics.py": "--steps 256 --eval-episodes 2 --episode-seconds 6 "
@@ -69,7 +70,8 @@ def commands(code: str, tmp: Path) -> list[str]:
         command, redirect = [*line.split(" > "), ""][:2]
         for prefix, extra in SMALL.items():
             if command.startswith(prefix):
-                command = f"{command} {extra.format(tmp=tmp)}"
+                count = "--best 1 --pool 3" if "--best" in command else "--episodes 1"
+                command = f"{command} {extra.format(tmp=tmp, count=count)}"
         out.append(command + (f" > {redirect}" if redirect else ""))
     return out
 

@@ -179,7 +179,7 @@ def test_the_outcome_card_leaves_the_robots_visible() -> None:
     world.reset()
     style = RenderStyle(width=640, height=640)
     side = world.grid.side
-    card = ("time-out: still within reach", "after 15.0 s (30 decisions)")
+    card = ("time-out: still within reach", "after 15.0 s, 30 decisions")
     for y in (0.5, 0.3, 0.7):  # robots at the map's centre, above it, below it
         f = frame_of(world, label="x")
         f = Frame(**{**f.__dict__, "prey": Robot(side * 0.45, side * y),

@@ -462,6 +462,7 @@ def test_the_recording_bar_counts_frames(
     class Bar:
         def __init__(self, total: int = 0, desc: str = "", unit: str = "", **kw: object) -> None:
             self.total, self.desc, self.unit, self.n, self.steps = total, desc, unit, 0, []
+            self.first_total = total
             bars.append(self.__dict__)
 
         def update(self, k: int) -> None:
@@ -489,6 +490,12 @@ def test_the_recording_bar_counts_frames(
     # bar never jumps ahead: it moves by at most 10 frames at a time
     assert res["frames"] == rec["total"] and "episode 2/2" in rec["postfix"]
     assert max(np.diff([0, *rec["steps"]])) <= 10
+    # episodes measured by the dry run of --select count their own frames from the start
+    bars.clear()
+    cfg = dataclasses.replace(cfg, select="escapes", pool=12)
+    res = make_video(cfg, tmp_path / "w.mp4", progress=False)
+    rec = next(b for b in bars if b["desc"] == "record")
+    assert rec["first_total"] == rec["total"] == rec["n"] == res["frames"]
 
 
 def test_a_target_beyond_the_rim_is_drawn_inside_the_map() -> None:
@@ -521,7 +528,7 @@ def test_the_outcome_card_stays_inside_the_map(size: tuple[int, int], font: floa
     style = RenderStyle(width=size[0], height=size[1], font_scale=font, hud=False)
     lay = layout(style)
     plain = render(frame_of(world), style)
-    card = ("escaped: hid behind an obstacle", "after 6.5 s (13 decisions)")
+    card = ("escaped: hid behind an obstacle", "after 6.5 s, 13 decisions")
     img = render(frame_of(world, card=card), style)
     ys, xs = np.nonzero(np.abs(img.astype(int) - plain.astype(int)).sum(axis=2) > 0)
     assert xs.size > 100
@@ -537,7 +544,7 @@ def test_a_larger_font_scale_gives_a_larger_card() -> None:
 
     world = HexWorld(WorldConfig(), np.random.default_rng(0))
     world.reset()
-    card = ("escaped: hid behind an obstacle", "after 6.5 s (13 decisions)")
+    card = ("escaped: hid behind an obstacle", "after 6.5 s, 13 decisions")
     text = []
     for font in (0.5, 1.0):  # the default, and twice it
         style = RenderStyle(width=1280, height=720, font_scale=font, hud=False)

@@ -57,7 +57,7 @@ def test_select_escapes_records_the_first_escapes_of_the_pool_and_replays_them(w
     assert [o.candidate for o in choose(cfg, [agent], progress=False)] == escapes
     # a hidden escape's last frame marks where an obstacle cuts the predator's sight
     from robotsim.percept import Termination
-    from scenarios.video import Recorder, hud_status, outcome_card
+    from scenarios.video import Recorder, episode_frames, hud_status, outcome_card
 
     for n, k in enumerate(escapes):
         out, frames = play(cfg, agent, k, Recorder(cfg, agent, []), shown=n + 1)
@@ -67,13 +67,14 @@ def test_select_escapes_records_the_first_escapes_of_the_pool_and_replays_them(w
         # the HUD numbers the episode by its place in the video and says how it ended
         # in the card's words
         assert {f.episode for f in frames} == {n + 1}
+        assert len(frames) == episode_frames(cfg, out.steps)
         assert frames[-1].status == hud_status(out.reason, out.hidden, False)
         card = outcome_card(out.reason, out.steps, cfg, out.hidden)
         assert res["cards"][n] == f"{card[0]}, {card[1]}"
         if out.hidden < 1.0 and hidden:
             assert "corner" in card[0] and frames[-1].status == "escaped: at a corner"
     assert hud_status(Termination.ESCAPED_HIDDEN, 1.0, False) == "escaped: hidden"
-    assert hud_status(Termination.ESCAPED_DISTANCE, 0.0, True) == "kept away: out of reach"
+    assert hud_status(Termination.ESCAPED_DISTANCE, 0.0, True) == "escaped anyway: out of reach"
     assert hud_status(Termination.TIMEOUT, 0.0, False) == "time-out"
 
 
@@ -298,11 +299,11 @@ def test_outcome_cards_say_how_and_when() -> None:
 
     phys, hexw = _cfg(world="physics"), _cfg(world="hex")
     assert outcome_card(Termination.ESCAPED_HIDDEN, 1, phys) == (
-        "escaped: hid behind an obstacle", "after 0.5 s (1 decision)")  # fmt: skip
+        "escaped: hid behind an obstacle", "after 0.5 s, 1 decision")  # fmt: skip
     assert outcome_card(Termination.TIMEOUT, 12, hexw) == (
         "time-out: still within reach", "after 12 decisions")  # fmt: skip
     rev = dataclasses.replace(phys, reversal=True)
-    assert outcome_card(Termination.ESCAPED_DISTANCE, 2, rev)[0] == "kept away: went out of reach"
+    assert outcome_card(Termination.ESCAPED_DISTANCE, 2, rev)[0] == "escaped anyway: went out of reach"
     # only the prey's centre hidden, at a corner: the card says so
     assert outcome_card(Termination.ESCAPED_HIDDEN, 3, phys, hidden=0.6)[0] == (
         "escaped: out of sight at an obstacle's corner")  # fmt: skip
