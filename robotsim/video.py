@@ -265,10 +265,11 @@ class GifWriter:
     :data:`GIF_MAX_WIDTH` px wide), with one palette for the whole clip.
 
     Frames are kept PNG-compressed in memory (about 0.1 MB each, instead of 1.5 MB raw at
-    960x540). :meth:`close` builds a 256-colour palette from frames spread over the whole
-    clip (a :class:`FlatPalette`: the drawn colours exactly), maps every frame onto it without dithering (the renderer draws flat colours, so
-    the frames stay flat and Pillow stores only the region that changed from one frame to
-    the next) and writes the file atomically (:func:`robotsim.files.atomic_path`).
+    960x540). :meth:`close` builds a 256-colour :class:`FlatPalette` from frames spread
+    over the whole clip, maps every frame onto it without dithering (the drawn colours
+    stay exact, so the frames stay flat and Pillow stores only the region that changed
+    from one frame to the next) and writes the file atomically
+    (:func:`robotsim.files.atomic_path`).
     """
 
     def __init__(self, path: str | Path, width: int, height: int, fps: float, every: int) -> None:
@@ -355,8 +356,8 @@ class FlatPalette:
             cut = Image.fromarray(rest.reshape(1, -1, 3)).quantize(
                 colors=256 - len(keep), method=Image.Quantize.MEDIANCUT
             )
-            flat_palette = cut.getpalette() or []
-            extra = np.asarray(flat_palette[: 3 * (256 - len(keep))], np.int64).reshape(-1, 3)
+            values = cut.getpalette() or []  # r, g, b, r, g, b, ...
+            extra = np.asarray(values[: 3 * (256 - len(keep))], np.int64).reshape(-1, 3)
             keep = np.unique(np.concatenate([keep, _packed(extra.astype(np.uint8))]))
         self.colours = np.stack([(keep >> 16) & 255, (keep >> 8) & 255, keep & 255], axis=1)
         self._lut = np.full(1 << 24, -1, np.int16)

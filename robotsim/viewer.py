@@ -37,7 +37,9 @@ def _pygame() -> Any:
     if not os.environ.get("XDG_RUNTIME_DIR"):  # SDL prints an error line without one
         import tempfile
 
-        os.environ["XDG_RUNTIME_DIR"] = tempfile.mkdtemp(prefix="robotsim-xdg-")
+        runtime = os.path.join(tempfile.gettempdir(), f"robotsim-xdg-{getattr(os, 'getuid', lambda: 0)()}")
+        os.makedirs(runtime, mode=0o700, exist_ok=True)
+        os.environ["XDG_RUNTIME_DIR"] = runtime
     try:
         import pygame
     except ImportError:

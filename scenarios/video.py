@@ -604,14 +604,14 @@ def record(
     budget = episode_frames(cfg, cfg.max_steps) + hold  # the most frames of an episode
     title = max(1, round(TITLE_SECONDS * fps)) if cfg.title else 0
     # The bar counts frames (one long episode moves it too). An episode whose length the
-    # dry run of the pool measured counts its own frames (with --select contrast the
-    # other brains timed out, so the episode takes all of its budget); any other counts
-    # its most frames until it is played (before its frames are drawn), so the total is
-    # exact from the last episode's start and the bar ends at 100%.
+    # dry run of the pool measured counts its own frames; any other counts its most
+    # frames (exact for a --select contrast grid, whose other brains timed out) until it
+    # is played, before its frames are drawn, so the total is exact from the last
+    # episode's start and the bar ends at 100%.
     def planned_frames(o: Outcome) -> int:
-        if o.reason == Termination.NONE or (cfg.compare and cfg.select != "contrast"):
+        if o.reason == Termination.NONE or cfg.compare:  # unmeasured, or a grid
             return budget
-        return budget if cfg.compare else episode_frames(cfg, o.steps) + hold
+        return episode_frames(cfg, o.steps) + hold
 
     planned = [planned_frames(o) for o in chosen]
     bar = tqdm(total=title + sum(planned), desc=desc, unit="frame",
