@@ -291,6 +291,22 @@ class HexGrid:
         d2 = (self.centres[:, 0] - x) ** 2 + (self.centres[:, 1] - y) ** 2
         return int(np.argmin(d2))
 
+    def obstacle_samples(
+        self, a: tuple[float, float], b: tuple[float, float]
+    ) -> tuple[list[tuple[float, float]], float]:
+        """The points of the line ``a`` -> ``b``, sampled every third of a tile (ends
+        excluded), that lie on obstacle tiles, from ``a`` on, and the spacing of the
+        samples (m): how far obstacles cut a sight line, and where they first do."""
+        length = math.hypot(b[0] - a[0], b[1] - a[1])
+        n = max(2, math.ceil(length / (self.size / 3)))
+        on = []
+        for i in range(1, n):
+            x, y = a[0] + (b[0] - a[0]) * i / n, a[1] + (b[1] - a[1]) * i / n
+            t = self.pose_to_tile(x, y)
+            if t >= 0 and self.obstacle[t]:
+                on.append((x, y))
+        return on, length / n
+
     def distance(self, a: int, b: int) -> float:
         """Euclidean distance between two tile centres (metres)."""
         ca, cb = self.centres[a], self.centres[b]

@@ -467,13 +467,8 @@ class HexWorld:
 
     def _inside(self, a: tuple[float, float], b: tuple[float, float]) -> float:
         """The length of the line a -> b on obstacle tiles, sampled every third of a tile."""
-        g = self.grid
-        n = max(2, math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / (g.size / 3)))
-        on = 0
-        for i in range(1, n):
-            t = g.pose_to_tile(a[0] + (b[0] - a[0]) * i / n, a[1] + (b[1] - a[1]) * i / n)
-            on += t >= 0 and bool(g.obstacle[t])
-        return on * math.hypot(b[0] - a[0], b[1] - a[1]) / n
+        on, step = self.grid.obstacle_samples(a, b)
+        return len(on) * step
 
     def _sight_lines(
         self, lines: int, spread: float, from_body: bool

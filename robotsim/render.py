@@ -1015,13 +1015,8 @@ def _first_obstacle(
 ) -> tuple[float, float] | None:
     """The first point from ``a`` to ``b`` on an obstacle tile (sampled every third of a
     tile), or ``None``."""
-    n = max(2, math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / (grid.size / 3)))
-    for i in range(1, n):
-        x, y = a[0] + (b[0] - a[0]) * i / n, a[1] + (b[1] - a[1]) * i / n
-        t = grid.pose_to_tile(x, y)
-        if t >= 0 and grid.obstacle[t]:
-            return (x, y)
-    return None
+    on, _ = grid.obstacle_samples(a, b)
+    return on[0] if on else None
 
 
 def render_rgb(world: Any, size: int = 480) -> np.ndarray:
