@@ -27,10 +27,11 @@ quick: $(STAMP)
 readings: $(STAMP)
 	$(BIN)/robotsim readings --out $(OUT)
 
-# The API reference from the docstrings (Sphinx; fails on a broken cross-reference).
+# The documentation site: the user guide and results (docs/*.md, MyST) and the API
+# reference from the docstrings (Sphinx; fails on a warning or a broken cross-reference).
 docs: $(STAMP)
 	$(BIN)/python -m sphinx -b html -n -W --keep-going -q docs results/docs
-	@echo "API reference: results/docs/index.html"
+	@echo "documentation: results/docs/index.html"
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
@@ -48,7 +49,7 @@ test: lint browser
 	$(BIN)/python -m pytest
 
 # The sample clips in media/ and the last frame of each (the outcome cards), with the
-# README's commands ("Videos and pictures"); about 2 minutes.
+# commands of docs/videos.md ("Videos and pictures"); about 2 minutes.
 media: $(STAMP)
 	$(BIN)/robotsim video --select escapes --best 1 --title "Escape by hiding" --size 1280x720 \
 	  --out media/escape_physics.mp4 --still media/escape_frame.png

@@ -15,7 +15,8 @@ import time
 import numpy as np
 
 from controllers.evolution import EvolutionConfig, FitnessEvaluator, next_generation
-from controllers.pavlovian import PavlovianNet, load_genome, shipped_weights_path
+from controllers.pavlovian import load_genome, shipped_weights_path
+from controllers.pavlovian_net import PavlovianNet
 from robotsim.hexworld import HexWorld
 
 

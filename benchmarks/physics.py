@@ -108,16 +108,16 @@ def learning_rate(episodes: int, fused: bool) -> tuple[float, float]:
     """A three-system prey learning on the robots: (simulated s per wall s, decisions per s),
     through the objects (``world.step`` + ``agent.act``/``observe``) or the fused engine."""
     from controllers.agent import Agent, BrainConfig, agent_rngs
-    from scenarios.physics_engine import run_physics
-    from scenarios.train import _python_world
+    from scenarios.engines.objects import play_objects
+    from scenarios.engines.physics import run_physics
 
     ph = PhysicsConfig()
     world_ss, agent_ss = np.random.SeedSequence(7).spawn(2)
     agent = Agent(BrainConfig(), agent_rngs(agent_ss), record=False)
     world = PhysicsWorld(WorldConfig(), ph, np.random.default_rng(world_ss))
-    play = run_physics if fused else _python_world
     t0 = time.perf_counter()
-    ep, _ = play(agent, world, episodes, True)
+    ep, _ = (run_physics(agent, world, episodes, True) if fused
+             else play_objects(agent, world, episodes, log_steps=True))  # fmt: skip
     dt = time.perf_counter() - t0
     n = int(ep.steps.sum())
     return n * ph.decision_dt / dt, n / dt

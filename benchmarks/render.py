@@ -29,9 +29,12 @@ from controllers.agent import Agent, BrainConfig, agent_rngs
 from controllers.base import Transition
 from robotsim import WorldConfig
 from robotsim.physics import PhysicsConfig, PhysicsWorld
-from robotsim.render import Frame, RenderStyle, render
+from robotsim.render import Frame, render
+from robotsim.style import RenderStyle
 from robotsim.video import VideoWriter
-from scenarios.video import Recorder, VideoConfig, compose
+from scenarios.video.config import VideoConfig
+from scenarios.video.episodes import Recorder
+from scenarios.video.record import compose
 
 
 def snapshots(n: int) -> list[Frame]:

@@ -11,6 +11,7 @@ both filters and the reward.
 
 from __future__ import annotations
 
+import json
 from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,15 +29,15 @@ from controllers.arbitration import (
     spe_of,
 )
 from controllers.base import Transition, check_percept, check_transition
-from controllers.pavlovian import load_genome, shipped_weights_path
+from controllers.pavlovian import WeightsError, checked_genome, load_genome, shipped_weights_path
 from controllers.planner import TERMINAL, MonteCarloPlanner, PlannerConfig
 from robotsim.areas import N_STATES
 from robotsim.config import ConfigError, check_range
-from robotsim.files import atomic_path, load_npz
+from robotsim.files import atomic_path, check_input_file, load_npz
 from robotsim.percept import Percept
 
 if TYPE_CHECKING:  # torch is imported when a net is built, not with the configs
-    from controllers.pavlovian_net import PavlovianNet
+    from controllers.pavlovian_net import PavlovianNet  # torch: only when a net is built
 
 
 @dataclass(frozen=True)
@@ -59,7 +60,6 @@ class PavlovianConfig:
                 f"got {self.weights!r}"
             )
         if self.weights not in ("shipped", "random"):  # a path: it must be there now
-            from robotsim.files import check_input_file
 
             check_input_file(self.weights, "PavlovianConfig.weights: genome file", ConfigError)
         if (
@@ -103,7 +103,10 @@ class BrainConfig:
         if not self.systems:
             raise ConfigError("BrainConfig.systems must name at least one of pav, mf, mb")
         for name in self.systems:
-            System.parse(name)
+            try:
+                System.parse(name)
+            except ConfigError as exc:
+                raise ConfigError(f"BrainConfig.systems: {exc}") from None
         if len(set(self.systems)) != len(self.systems):
             raise ConfigError(f"BrainConfig.systems lists a system twice: {self.systems}")
 
@@ -115,7 +118,7 @@ class BrainConfig:
 
 def build_pavlovian(config: PavlovianConfig, rng: np.random.Generator) -> PavlovianNet:
     """The Pavlovian net a config asks for."""
-    from controllers.pavlovian_net import PavlovianNet
+    from controllers.pavlovian_net import PavlovianNet  # torch: only when a net is built
 
     if config.weights == "random":
         return PavlovianNet.random(rng, config.hidden_layers, config.init_scale)
@@ -286,7 +289,6 @@ TABLES_FORMAT = "robotsim-agent-tables/1"
 def table_arrays(agent: Agent) -> dict[str, np.ndarray]:
     """The agent's learned tables (critic, actor, planner memory, filters, Pavlovian
     net) as named arrays: what :func:`save_tables` writes and :func:`apply_tables` reads."""
-    import json
 
     arrays: dict[str, np.ndarray] = {
         "format": np.array(TABLES_FORMAT),
@@ -321,7 +323,6 @@ def save_tables(agent: Agent, path: str | Path) -> None:
 
 def load_tables(agent: Agent, path: str | Path) -> None:
     """Load tables written by :func:`save_tables` into ``agent`` (same systems); never unpickles."""
-    from controllers.pavlovian import WeightsError
 
     p = Path(path)
     apply_tables(agent, load_npz(p, "agent tables file", WeightsError), p)
@@ -331,9 +332,6 @@ def apply_tables(agent: Agent, data: dict[str, np.ndarray], p: str | Path = "tab
     """Put tables (as :func:`table_arrays` gives them) into ``agent``, after checking every
     array (shape, kind, finite, in range) against it; ``p`` names the source in errors.
     Nothing is changed when a check fails."""
-    import json
-
-    from controllers.pavlovian import WeightsError
 
     if str(data.get("format", "")) != TABLES_FORMAT:
         raise WeightsError(f"{p}: not an agent tables file (format {data.get('format')!r})")
@@ -410,8 +408,7 @@ def apply_tables(agent: Agent, data: dict[str, np.ndarray], p: str | Path = "tab
 
 def _stored_pavlovian(p: str | Path, data: dict[str, np.ndarray]) -> PavlovianNet | None:
     """The Pavlovian net saved with the tables (older files without one keep the agent's)."""
-    from controllers.pavlovian import WeightsError, checked_genome
-    from controllers.pavlovian_net import PavlovianNet
+    from controllers.pavlovian_net import PavlovianNet  # torch: only when a net is built
 
     if "pav_genome" not in data and "pav_hidden" not in data:
         return None

@@ -28,6 +28,7 @@ step-by-step run of :class:`~controllers.pavlovian_net.PavlovianNet` on HexWorld
 from __future__ import annotations
 
 import csv
+import dataclasses
 import hashlib
 import json
 import math
@@ -55,6 +56,7 @@ from robotsim.config import (
 )
 from robotsim.files import atomic_path, load_npz
 from robotsim.hexworld import HexWorld, WorldConfig, world_tables
+from robotsim.progress import bar as tqdm
 
 CHECKPOINT_FORMAT = "robotsim-ga-checkpoint/2"
 HISTORY_COLUMNS = ("best", "mean", "worst", "held_out_best", "held_out_best_so_far")
@@ -72,7 +74,9 @@ class EvolutionConfig:
     """The genetic algorithm of Sec. III-B."""
 
     population: int = 500
+    """Individuals per generation (the paper: 500; more than the elites)."""
     generations: int = 15000
+    """Generations to evolve for (the paper: 15000)."""
     elites: int = 4
     init_range: float = 0.1
     """Initial genes ~ U[-init_range, init_range]."""
@@ -103,7 +107,9 @@ class EvolutionConfig:
     hidden_layers: tuple[int, ...] = (10,)
     """Hidden layer sizes of the net (the paper: one layer; size not given)."""
     seed: int = 0
+    """Seed of the GA's random stream (its starts and held-out starts have streams of their own)."""
     map: str = "paper"
+    """Built-in map name or path to a map TOML file the net is evolved on."""
     world: WorldConfig = field(default_factory=WorldConfig)
     """Task settings other than the map and the step limit (taken from above)."""
     checkpoint_every: int = 250
@@ -116,7 +122,8 @@ class EvolutionConfig:
         check_range(self, "elites", 0, MAX_COUNT)
         if self.elites >= self.population:
             raise ConfigError(
-                f"EvolutionConfig.elites ({self.elites}) must be smaller than the population ({self.population})"
+                f"EvolutionConfig.population ({self.population}) must be larger than the "
+                f"{self.elites} elites the GA keeps each generation"
             )
         check_range(self, "init_range", 0.0, 1e6, low_open=True)
         check_range(self, "crossover_rate", 0.0, 1.0)
@@ -144,7 +151,6 @@ class EvolutionConfig:
     @property
     def world_config(self) -> WorldConfig:
         """The evaluation world: the map, and ``steps`` as the step limit."""
-        import dataclasses
 
         return dataclasses.replace(self.world, map=self.map, max_steps=self.steps)
 
@@ -557,7 +563,6 @@ def evolve(
     ``stop_after`` stops (after checkpointing) once that many generations are done,
     as an interruption would; tests use it.
     """
-    from robotsim.progress import bar as tqdm
 
     ckpt = out / "checkpoint.npz"
     evaluator = FitnessEvaluator(cfg)

@@ -22,28 +22,15 @@ import json
 from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from robotsim.areas import N_ACTIONS, NEIGHBOURHOOD_SIZE
 from robotsim.files import atomic_path, load_npz
 
-if TYPE_CHECKING:
-    from controllers.pavlovian_net import PavlovianNet as PavlovianNet
-
 FORMAT = "robotsim-pavlovian-genome/1"
 
-
-def __getattr__(name: str) -> Any:
-    # The torch net (:class:`controllers.pavlovian_net.PavlovianNet`) is imported on first
-    # use: torch takes about a second to import, and checking a config or a genome file
-    # (the command line's errors) should not wait for it.
-    if name == "PavlovianNet":
-        from controllers.pavlovian_net import PavlovianNet
-
-        return PavlovianNet
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class WeightsError(ValueError):

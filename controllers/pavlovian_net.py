@@ -1,8 +1,7 @@
 """The Pavlovian net itself (torch): 27 -> H sigmoid -> 9, weights from a genome.
 
 Kept apart from :mod:`controllers.pavlovian` (genomes and their files, numpy only) so
-that importing the brain's configuration does not import torch;
-``controllers.pavlovian.PavlovianNet`` still names this class.
+that importing the brain's configuration does not import torch.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Sphinx configuration of the API reference (``make docs``; a test builds it with -W -n)."""
+"""Sphinx configuration of the documentation site: the user guide and results (Markdown, MyST)
+and the API reference (``make docs``; a test builds it with -W -n)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,10 @@ import cli_reference  # noqa: E402  (docs/cli_reference.py: the CLI page from th
 
 project = "robotsim"
 author = "the robotsim developers"
-extensions = ["sphinx.ext.autodoc"]
+extensions = ["sphinx.ext.autodoc", "myst_parser"]
+source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
+# Headings get GitHub-style anchors, so `page.md#a-heading` links work on a forge and here.
+myst_heading_anchors = 3
 autodoc_member_order = "bysource"
 autodoc_default_options = {"members": True, "show-inheritance": True}
 autodoc_typehints = "description"
@@ -22,7 +26,7 @@ autodoc_typehints_format = "short"
 python_use_unqualified_type_names = True
 exclude_patterns = ["_build"]
 html_theme = "alabaster"
-html_title = "robotsim API reference"
+html_title = "robotsim"
 
 # Every cross-reference to our own packages must resolve (-n -W fails the build on one
 # that does not). Names of other libraries are not checked: this machine has no network

@@ -4,6 +4,8 @@ The world side of the project: maps, hex tiles, 7x7 areas, the percept, the worl
 and the Gymnasium env (registered as ``robotsim/PredatorAvoidance-v0``).
 """
 
+from gymnasium.envs.registration import register, registry
+
 from robotsim.areas import N_ACTIONS, N_STATES, NEIGHBOURHOOD_SIZE, Category
 from robotsim.config import ConfigError
 from robotsim.hexgrid import HexGrid, hex_grid
@@ -34,8 +36,6 @@ ENV_ID = "robotsim/PredatorAvoidance-v0"
 
 
 def _register() -> None:
-    from gymnasium.envs.registration import register, registry
-
     if ENV_ID not in registry:
         register(
             id=ENV_ID,

@@ -9,16 +9,22 @@ each dataclass's ``__post_init__`` through :func:`check_range` and
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import functools
+import inspect
+import json
 import math
 import re
+import textwrap
 import tomllib
 import types
 import typing
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
+
+from robotsim.files import read_text_file
 
 T = TypeVar("T")
 
@@ -213,7 +219,6 @@ def from_mapping(cls: type[T], data: Mapping[str, Any], *, where: str | None = N
 
 def load_toml(path: str | Path, what: str = "config file") -> dict[str, Any]:
     """Parse a TOML file, turning syntax errors into :class:`ConfigError` with the path."""
-    from robotsim.files import read_text_file
 
     p = Path(path)
     text = read_text_file(p, what, ConfigError)
@@ -240,9 +245,6 @@ def to_mapping(obj: Any) -> dict[str, Any]:
 def field_docs(cls: type) -> dict[str, str]:
     """The attribute docstrings of a dataclass's fields (the string under each field),
     read from its source; fields without one map to ``""``."""
-    import ast
-    import inspect
-    import textwrap
 
     try:
         tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
@@ -269,7 +271,6 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, int | float):
         return repr(float(value)) if isinstance(value, float) else str(value)
     if isinstance(value, str):
-        import json
 
         return json.dumps(value)
     if isinstance(value, tuple | list):
@@ -283,7 +284,6 @@ def annotated_toml(obj: Any, header: str = "", table: str = "", skip: tuple[str,
     ``None`` fields are written commented out (TOML has no null); ``table``: write it
     as the array-of-tables item ``[[table]]``; ``skip``: fields left out, as dotted paths
     below the top (``"brain.systems"``)."""
-    import textwrap
 
     out = [f"# {line}".rstrip() for line in header.splitlines()] if header else []
     if table:

@@ -16,6 +16,11 @@ from robotsim import areas as A
 from robotsim.config import ConfigError, from_mapping
 from robotsim.hexworld import WorldConfig, build_world
 from robotsim.percept import Percept
+from robotsim.physics import PhysicsConfig, PhysicsWorld
+from robotsim.physics.sensors import range_readings
+from robotsim.render import frame_of, render, render_rgb
+from robotsim.style import RenderStyle
+from robotsim.viewer import Viewer
 
 BACKENDS = ("hex", "physics")
 ACTION_MODES = ("area", "wheels")
@@ -188,7 +193,6 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         self.observation_mode = observation
         self.hold_ticks = 1
         if backend == "physics":
-            from robotsim.physics import PhysicsConfig
 
             if physics is not None and not isinstance(physics, PhysicsConfig):
                 if not isinstance(physics, Mapping):
@@ -242,7 +246,6 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         # each reset draws from the env's generator, which seeding replaces.
         if self._world is None:
             if self.backend == "physics":
-                from robotsim.physics import PhysicsWorld
 
                 self._world = PhysicsWorld(self.world_config, self.physics_config, self.np_random)
             else:
@@ -287,11 +290,8 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         if self.render_mode is None or self._world is None:
             return None
         if self.render_mode == "human":
-            from robotsim.render import frame_of, render
 
             if self._renderer is None:
-                from robotsim.render import RenderStyle
-                from robotsim.viewer import Viewer
 
                 style = RenderStyle(width=640, height=640, trail=0)
                 viewer = Viewer(style.width, style.height, self.metadata["render_fps"],
@@ -303,7 +303,6 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
                 self.close()  # the window was closed: stop drawing, keep stepping
                 self.render_mode = None
             return None
-        from robotsim.render import render_rgb
 
         return render_rgb(self._world)
 
@@ -339,7 +338,6 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         )
 
     def _vector(self, p: Percept) -> np.ndarray:
-        from robotsim.physics.sensors import range_readings
 
         w = self._world
         prey, pred = w.prey.body, w.predator.body

@@ -9,10 +9,16 @@ from __future__ import annotations
 
 import itertools
 import os
+import shutil
+import stat
+import tempfile
+import zipfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 _serial = itertools.count()
 
@@ -37,7 +43,6 @@ def fsync_file(path: Path) -> None:
 def remove_stale_partials(path: str | Path) -> None:
     """Remove temporary siblings of ``path`` (see :func:`temporary_sibling`) left by a
     process that no longer runs (killed with -9, say): files or folders."""
-    import shutil
 
     final = Path(path)
     pattern = f".{final.stem}.*.partial{final.suffix}"
@@ -110,7 +115,7 @@ def folder_lock(folder: str | Path) -> Iterator[None]:
     holder checks, after locking, that the name still refers to the file it locked.
     """
     try:
-        import fcntl
+        import fcntl  # POSIX only: elsewhere the folder is not locked
     except ImportError:  # pragma: no cover - not POSIX: no lock
         yield
         return
@@ -177,7 +182,6 @@ def probe_folder(existing: Path, path: Path) -> None:
     """Create and remove an empty folder in ``existing``: a file system that refuses new
     entries (``/proc``, a read-only mount that access() calls writable) fails here,
     before any work, instead of after it."""
-    import tempfile
 
     try:
         os.rmdir(tempfile.mkdtemp(prefix=".robotsim-probe-", dir=existing))
@@ -192,7 +196,6 @@ def check_input_file(
 ) -> Path:
     """``path`` as a regular, readable file, or ``error`` saying what it is instead (missing,
     a folder, a FIFO or device that would block a reader, too large)."""
-    import stat
 
     p = Path(path)
     try:
@@ -239,9 +242,7 @@ def load_npz(path: str | Path, what: str, error: type[Exception] = ValueError) -
     ``what`` it should be) for a missing, truncated, non-zip or ``.npy`` file, an object
     array, or arrays that would decompress to more than ``MAX_NPZ_BYTES`` (each
     member's header is read first, so a crafted shape or a zip bomb allocates nothing)."""
-    import zipfile
 
-    import numpy as np
 
     p = check_input_file(path, what, error)
     try:

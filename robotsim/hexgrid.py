@@ -18,18 +18,17 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 from typing import Any
 
 import numba
 import numpy as np
 
 from robotsim.maps import Map, MapError
+from robotsim.tiling import DEFAULT_TILES_ACROSS, SQRT3, axial_layout, tile_count
 
-SQRT3 = math.sqrt(3.0)
 #: Axial offsets of the six neighbours, counter-clockwise from east (E, NE, NW, W, SW, SE).
 AXIAL_DIRECTIONS = np.array([(1, 0), (0, 1), (-1, 1), (-1, 0), (0, -1), (1, -1)], dtype=np.int64)
-#: Default tiles per row: each of the 7x7 areas is then 6 tiles across.
-DEFAULT_TILES_ACROSS = 42
 #: Bytes of all-pairs tables per pair of tiles at their peak (the sight and chase tables
 #: and the world's distance, band and start tables with their float64 temporaries).
 PAIR_TABLE_BYTES = 64
@@ -37,7 +36,6 @@ PAIR_TABLE_BYTES = 64
 
 def max_table_bytes() -> int:
     """The limit on all-pairs tables: ``ROBOTSIM_MAX_TABLE_GIB`` GiB (default 4)."""
-    import os
 
     raw = os.environ.get("ROBOTSIM_MAX_TABLE_GIB", "4")
     try:
@@ -46,11 +44,6 @@ def max_table_bytes() -> int:
         raise ValueError(f"ROBOTSIM_MAX_TABLE_GIB must be a number of GiB, got {raw!r}") from None
     return int(gib * 2**30)
 
-
-def tile_count(tiles_across: int) -> int:
-    """Tiles of a grid with ``tiles_across`` tiles per row (any arena side)."""
-    n_rows = math.floor(tiles_across * SQRT3 / 1.5 + 1e-9)
-    return n_rows * tiles_across - n_rows // 2
 
 
 def check_table_memory(tiles_across: int) -> None:
@@ -71,7 +64,8 @@ _EPS_Q, _EPS_R = 1e-6, 2e-6
 
 
 @numba.njit(cache=True, inline="always")
-def _lookup(q: int, r: int, index_of: np.ndarray) -> int:
+def tile_at(q: int, r: int, index_of: np.ndarray) -> int:
+    """The tile index at axial ``(q, r)`` (-1 outside the grid), from the ``[row, col]`` table."""
     n_rows, n_cols = index_of.shape
     if r < 0 or r >= n_rows:
         return -1
@@ -82,7 +76,8 @@ def _lookup(q: int, r: int, index_of: np.ndarray) -> int:
 
 
 @numba.njit(cache=True, inline="always")
-def _round_axial(qf: float, rf: float) -> tuple[int, int]:
+def round_axial(qf: float, rf: float) -> tuple[int, int]:
+    """Fractional axial coordinates rounded to the nearest hex (cube rounding)."""
     sf = -qf - rf
     q, r, s = round(qf), round(rf), round(sf)
     dq, dr, ds = abs(q - qf), abs(r - rf), abs(s - sf)
@@ -99,8 +94,8 @@ def _line_tile(aq: int, ar: int, bq: int, br: int, i: int, n: int, index_of: np.
     t = i / n
     qf = aq + (bq - aq) * t + _EPS_Q
     rf = ar + (br - ar) * t + _EPS_R
-    q, r = _round_axial(qf, rf)
-    return _lookup(q, r, index_of)
+    q, r = round_axial(qf, rf)
+    return tile_at(q, r, index_of)
 
 
 @numba.njit(cache=True)
@@ -171,28 +166,6 @@ def _pair_tables(
             chase[a, b] = best
 
 
-def _layout(n_rows: int, tiles_across: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Axial ``q``, ``r`` of every tile and the ``[row, col] -> index`` table (odd rows shorter)."""
-    index_of = np.full((n_rows, tiles_across), -1, dtype=np.int64)
-    qs: list[int] = []
-    rs: list[int] = []
-    for row in range(n_rows):
-        n_cols = tiles_across if row % 2 == 0 else tiles_across - 1
-        index_of[row, :n_cols] = np.arange(len(qs), len(qs) + n_cols)
-        qs.extend(col - (row - (row & 1)) // 2 for col in range(n_cols))
-        rs.extend([row] * n_cols)
-    return np.asarray(qs, dtype=np.int64), np.asarray(rs, dtype=np.int64), index_of
-
-
-def tile_centres(side: float, tiles_across: int = DEFAULT_TILES_ACROSS) -> np.ndarray:
-    """Centres ``(n, 2)`` of the tiles of an arena of side ``side`` (metres)."""
-    width = side / tiles_across
-    row_height = 1.5 * width / SQRT3
-    n_rows = math.floor(side / row_height + 1e-9)
-    q, r, _ = _layout(n_rows, tiles_across)
-    return np.stack(
-        [width / 2.0 + width * (q + r / 2.0), row_height / 2.0 + row_height * r], axis=1
-    )
 
 
 class HexGrid:
@@ -216,7 +189,7 @@ class HexGrid:
         self.x0 = self.width / 2.0
         self.y0 = self.row_height / 2.0
         self.n_rows = math.floor(side / self.row_height + 1e-9)
-        q, r, index_of = _layout(self.n_rows, tiles_across)
+        q, r, index_of = axial_layout(self.n_rows, tiles_across)
         self.q, self.r, self.index_of = q, r, index_of
         self.n_tiles = len(q)
         self.centres = np.stack(
@@ -283,7 +256,7 @@ class HexGrid:
         """The tile whose hexagon contains the point (the nearest tile centre)."""
         rf = (y - self.y0) / self.row_height
         qf = (x - self.x0) / self.width - rf / 2.0
-        q, r = _round_axial(qf, rf)
+        q, r = round_axial(qf, rf)
         tile = self.tile_at_axial(q, r)
         if tile >= 0:
             return tile

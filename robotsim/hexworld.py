@@ -29,9 +29,10 @@ import numpy as np
 
 from robotsim import areas as A
 from robotsim.config import MAX_STEPS, ConfigError, check_range
-from robotsim.hexgrid import DEFAULT_TILES_ACROSS, HexGrid, check_table_memory, hex_grid
+from robotsim.hexgrid import HexGrid, check_table_memory, hex_grid
 from robotsim.maps import Map, MapError, load_map
 from robotsim.percept import Percept, Termination
+from robotsim.tiling import DEFAULT_TILES_ACROSS
 
 Schedule = Literal["paper", "alternating"]
 RewardMode = Literal["fear", "reversed", "neutral"]
@@ -406,7 +407,7 @@ class HexWorld:
             candidates = np.flatnonzero(t.start_ok[prey])
             predator = int(candidates[self.rng.integers(len(candidates))])
         else:
-            prey, predator = _start_tiles(start)
+            prey, predator = start_tiles(start)
             for name, tile in (("prey", prey), ("predator", predator)):
                 if not 0 <= tile < t.n_tiles or self.grid.obstacle[tile]:
                     raise ValueError(f"start {name} tile {tile} is not a free tile of the map")
@@ -492,7 +493,7 @@ class HexWorld:
     def step(self, action: int) -> Percept:
         """Take one decision: the prey heads for Moore cell ``action`` (0..8)."""
         if action.__class__ is not int:
-            action = _as_action(action)
+            action = as_action(action)
         if not 0 <= action < 9:
             raise ValueError(f"action must be an integer in 0..8 (a Moore cell), got {action!r}")
         if self.reason:
@@ -574,7 +575,7 @@ class HexWorld:
         return t.percept(prey, predator, reward, distance, Termination.NONE, 0)
 
 
-def _start_tiles(start: object) -> tuple[int, int]:
+def start_tiles(start: object) -> tuple[int, int]:
     """A ``(prey, predator)`` start as two integers; anything else is a clear error."""
     try:
         pair = list(start)  # type: ignore[call-overload]
@@ -588,7 +589,7 @@ def _start_tiles(start: object) -> tuple[int, int]:
     return int(pair[0]), int(pair[1])
 
 
-def _as_action(action: object) -> int:
+def as_action(action: object) -> int:
     """Accept Python and numpy integers; anything else is a clear error."""
     if isinstance(action, bool) or not isinstance(action, int | np.integer):
         if (

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from robotsim.files import read_text_file
+from robotsim.tiling import DEFAULT_TILES_ACROSS, tile_centres
 
 Vertex = tuple[float, float]
 Polygon = tuple[Vertex, ...]
@@ -270,8 +271,6 @@ def map_from_mapping(data: Mapping[str, Any], source: str = "<map>") -> Map:
         arena = Map(name=name, side=side, obstacles=tuple(obstacles), description=description)
     except MapError as exc:
         raise MapError(str(exc).replace(f"map {name!r}", source, 1)) from None
-    from robotsim.hexgrid import DEFAULT_TILES_ACROSS, tile_centres
-
     if arena.contains(tile_centres(side, DEFAULT_TILES_ACROSS)).all():
         raise MapError(
             f"{source}: no free tile: the obstacles cover every tile centre of the arena"

@@ -15,16 +15,19 @@ import dataclasses
 from collections.abc import Sequence
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from gymnasium import error, spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from robotsim import ENV_ID
 from robotsim import areas as A
 from robotsim.batch import BatchHexWorld, BatchObservation
-from robotsim.hexworld import WorldConfig, world_tables
+from robotsim.hexworld import HexWorld, WorldConfig, world_tables
 from robotsim.percept import Termination
+from robotsim.render import render_rgb
 
 #: ``info["reason"]`` of each termination code, as the single env's ``Percept.reason.label``.
 _LABELS = np.array([Termination(c).label for c in range(len(Termination))], dtype=object)
@@ -296,8 +299,6 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
         """One ``rgb_array`` frame per sub-env (``None`` without a render mode)."""
         if self.render_mode is None:
             return None
-        from robotsim.hexworld import HexWorld
-        from robotsim.render import render_rgb
 
         w = self._world
         o = w.observe()
@@ -443,10 +444,6 @@ def make_vector_env(num_envs: int = 1, backend: str = "hex", **kwargs: Any) -> V
     :class:`gymnasium.vector.SyncVectorEnv` of single envs with the same arguments."""
     if backend != "physics":
         return HexVectorEnv(num_envs=num_envs, backend=backend, **kwargs)
-    import gymnasium as gym
-
-    from robotsim import ENV_ID
-
     if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
         raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
     autoreset = kwargs.pop("autoreset_mode", AutoresetMode.NEXT_STEP)

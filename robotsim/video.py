@@ -14,13 +14,27 @@ calls and ``abort`` must also stop ffmpeg.)
 from __future__ import annotations
 
 import os
+import re
+import select
 import subprocess
+import tempfile
+import time
 from pathlib import Path
 from types import TracebackType
 from typing import Any
 
 import cv2
+import imageio_ffmpeg
 import numpy as np
+from PIL import Image
+
+from robotsim.files import (
+    atomic_path,
+    check_writable,
+    fsync_file,
+    remove_stale_partials,
+    temporary_sibling,
+)
 
 
 def check_output_path(path: str | Path, suffixes: tuple[str, ...] = (".mp4",)) -> Path:
@@ -29,7 +43,6 @@ def check_output_path(path: str | Path, suffixes: tuple[str, ...] = (".mp4",)) -
     if p.suffix.lower() not in suffixes:
         raise ValueError(f"output {p} must end in {' or '.join(suffixes)}")
     # Nothing is created yet: a run that fails later leaves no folder behind.
-    from robotsim.files import check_writable
 
     check_writable(p)
     return p
@@ -55,11 +68,7 @@ class VideoWriter:
         self, path: str | Path, width: int, height: int, fps: float = 30.0, crf: int = 26,
         preset: str = "veryfast",
     ) -> None:  # fmt: skip
-        import tempfile
 
-        import imageio_ffmpeg
-
-        from robotsim.files import temporary_sibling
 
         self.path = check_output_path(path)
         if width % 2 or height % 2:
@@ -69,7 +78,6 @@ class VideoWriter:
         self._made = [d for d in (self.path.parent, *self.path.parent.parents) if not d.exists()]
         """Folders this writer creates (removed again by :meth:`abort` if left empty)."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        from robotsim.files import remove_stale_partials
 
         remove_stale_partials(self.path)
         self.frames = 0
@@ -126,8 +134,6 @@ class VideoWriter:
         ``write`` returns, which it may never do if ffmpeg stalls. ffmpeg that takes
         no data for :data:`STALL_SECONDS` is an error.
         """
-        import select
-        import time
 
         assert self._proc is not None and self._proc.stdin is not None
         fd = self._fd
@@ -171,7 +177,6 @@ class VideoWriter:
                     f"cannot write {self.path}: the encoded file does not read back "
                     f"({info['frames']} of {self.frames} frames, codec {info['codec']})"
                 )
-            from robotsim.files import fsync_file
 
             fsync_file(self.tmp)
             self.tmp.replace(self.path)
@@ -225,9 +230,7 @@ def is_valid_video(path: str | Path) -> bool:
 
 def probe(path: str | Path) -> dict[str, Any]:
     """Codec, size, frame count and duration of a video, read back with ffmpeg."""
-    import re
 
-    import imageio_ffmpeg
 
     if not Path(path).is_file():
         raise OSError(f"no video at {path}")
@@ -307,7 +310,6 @@ class GifWriter:
 
     def close(self) -> Path:
         """Build the palette, write the GIF and return its path."""
-        from robotsim.files import atomic_path
 
         if not self._png:
             raise ValueError(f"no frames were written to {self.path}")
@@ -340,7 +342,6 @@ class FlatPalette:
     """
 
     def __init__(self, sample: np.ndarray, exact: int = 224) -> None:
-        from PIL import Image
 
         packed = _packed(sample)
         colours = np.unique(packed)
@@ -379,7 +380,6 @@ class FlatPalette:
 
     def image(self, rgb: np.ndarray) -> Any:
         """The RGB image as a Pillow palette ("P") image on this palette."""
-        from PIL import Image
 
         img = Image.fromarray(self.indices(rgb), mode="P")
         img.putpalette(self.colours.astype(np.uint8).ravel().tolist())
@@ -396,7 +396,6 @@ def write_still(path: str | Path, frame: np.ndarray) -> Path:
     """One BGR frame as a small PNG for slides or a README: a 256-colour
     :class:`FlatPalette` without dithering (every colour the renderer filled with is kept
     exactly), written atomically; a third to a fifth of a full-colour PNG's size."""
-    from robotsim.files import atomic_path
 
     p = check_output_path(path, (".png",))
     rgb = cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)

@@ -18,6 +18,7 @@ and ``robotsim view`` draw through it.
 from __future__ import annotations
 
 import os
+import tempfile
 import time
 from typing import Any
 
@@ -35,13 +36,12 @@ class ViewerError(OSError):
 def _pygame() -> Any:
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     if not os.environ.get("XDG_RUNTIME_DIR"):  # SDL prints an error line without one
-        import tempfile
 
         runtime = os.path.join(tempfile.gettempdir(), f"robotsim-xdg-{getattr(os, 'getuid', lambda: 0)()}")
         os.makedirs(runtime, mode=0o700, exist_ok=True)
         os.environ["XDG_RUNTIME_DIR"] = runtime
     try:
-        import pygame
+        import pygame  # optional (the view extra) and slow to import
     except ImportError:
         raise ViewerError(
             "the live viewer needs pygame: pip install 'robotsim[view]' (or pip install pygame)"

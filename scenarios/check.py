@@ -43,7 +43,6 @@ from typing import Literal
 import numpy as np
 
 from controllers.agent import Agent, BrainConfig, agent_rngs
-from controllers.base import Transition
 from robotsim.config import (
     MAX_EPISODES,
     MAX_SEED,
@@ -57,8 +56,11 @@ from robotsim.config import (
 from robotsim.files import atomic_path
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.maps import MapError
-from robotsim.percept import Termination
+from robotsim.percept import Percept, Termination
 from robotsim.physics import NoiseConfig, PhysicsConfig, PhysicsWorld
+from robotsim.progress import bar as tqdm
+from scenarios.engines.objects import StepHook, play_objects
+from scenarios.engines.play import play, split_seed
 
 PHYSICS_METRICS = frozenset({"arena_escapes", "max_penetration", "obstacle_contacts"})
 METRICS = {
@@ -288,65 +290,64 @@ def default_suite() -> Path:
     return Path(__file__).resolve().with_name("ci.toml")
 
 
+class _Invariants(StepHook):
+    """The physical invariants a check watches at every decision: non-finite numbers,
+    robots outside the arena, the deepest penetration, contacts per episode."""
+
+    def __init__(self, world: HexWorld | PhysicsWorld) -> None:
+        self.world = world
+        self.nan = 0
+        self.outside = 0
+        self.penetration = 0.0
+        self.contacts: list[int] = []
+
+    def after_step(self, percept: Percept, action: int, nxt: Percept, delta: float) -> None:
+        self.nan += (not math.isfinite(nxt.reward)) + (not math.isfinite(delta))
+        world = self.world
+        if isinstance(world, PhysicsWorld):
+            side = world.side
+            for robot in world.robot_states():
+                if not all(math.isfinite(v) for v in robot):
+                    self.nan += 1
+                elif not (0.0 <= robot.x <= side and 0.0 <= robot.y <= side):
+                    self.outside += 1
+            self.penetration = max(self.penetration, world.penetration())
+
+    def episode_end(self, world: HexWorld | PhysicsWorld, last: Percept) -> None:
+        if isinstance(world, PhysicsWorld):
+            self.contacts.append(world.contacts)
+
+
 def evaluate(sc: Scenario) -> dict[str, float]:
     """Train (hex grid), then play ``eval_episodes`` in the scenario's world; the metrics."""
-    from scenarios.engine import run_hex
-
-    world_ss, agent_ss, eval_ss = np.random.SeedSequence(sc.seed).spawn(3)
+    world_ss, agent_ss, eval_ss = split_seed(sc.seed, extra=1)
     agent = Agent(sc.brain_config, agent_rngs(agent_ss), record=False)
     world_cfg = sc.world_config
     if sc.train_episodes:
-        run_hex(agent, world_cfg, np.random.default_rng(world_ss), sc.train_episodes)
+        play(agent, HexWorld(world_cfg, np.random.default_rng(world_ss)), sc.train_episodes)
     rng = np.random.default_rng(eval_ss)
     world: HexWorld | PhysicsWorld
     if sc.world == "physics":
         world = PhysicsWorld(world_cfg, sc.physics_config, rng)
     else:
         world = HexWorld(world_cfg, rng)
-    reasons, fears, steps, contacts = [], [], [], []
-    nan = 0
-    outside = 0
-    pen = 0.0
-    side = world.side
-    for _ in range(sc.eval_episodes):
-        p = world.reset()
-        agent.episode_start()
-        total, n = 0.0, 0
-        while not p.done:
-            a = agent.act(p)
-            nxt = world.step(a)
-            delta = agent.observe(Transition(p, a, nxt))
-            nan += (not math.isfinite(nxt.reward)) + (not math.isfinite(delta))
-            if isinstance(world, PhysicsWorld):
-                for robot in world.robot_states():
-                    if not all(math.isfinite(v) for v in robot):
-                        nan += 1
-                    elif not (0.0 <= robot.x <= side and 0.0 <= robot.y <= side):
-                        outside += 1
-                pen = max(pen, world.penetration())
-            total += nxt.reward
-            n += 1
-            p = nxt
-        reasons.append(p.reason)
-        fears.append(total / n)
-        steps.append(n)
-        if isinstance(world, PhysicsWorld):
-            contacts.append(world.contacts)
-    r = np.array([int(x) for x in reasons])
+    watch = _Invariants(world)
+    ep, _ = play_objects(agent, world, sc.eval_episodes, hook=watch)
+    r = ep.reason
     esc = (r == Termination.ESCAPED_DISTANCE) | (r == Termination.ESCAPED_HIDDEN)
-    st = np.array(steps, dtype=float)
+    st = ep.steps.astype(float)
     return {
         "escape_rate": float(esc.mean()),
         "hidden_rate": float((r == Termination.ESCAPED_HIDDEN).mean()),
         "distance_rate": float((r == Termination.ESCAPED_DISTANCE).mean()),
         "timeout_rate": float((r == Termination.TIMEOUT).mean()),
-        "mean_fear": float(np.mean(fears)),
+        "mean_fear": float(np.mean(ep.reward_sum / ep.steps)),
         "mean_steps": float(st.mean()),
         "time_to_escape": float(st[esc].mean()) if esc.any() else math.nan,
-        "nan_count": float(nan),
-        "arena_escapes": float(outside),
-        "max_penetration": float(pen),
-        "obstacle_contacts": float(np.mean(contacts)) if contacts else 0.0,
+        "nan_count": float(watch.nan),
+        "arena_escapes": float(watch.outside),
+        "max_penetration": float(watch.penetration),
+        "obstacle_contacts": float(np.mean(watch.contacts)) if watch.contacts else 0.0,
     }
 
 
@@ -362,7 +363,6 @@ class ScenarioResult:
 def run_suite(suite: Suite, progress: bool = True) -> list[ScenarioResult]:
     """Evaluate every scenario of ``suite`` (a progress bar per scenario); an error in
     one scenario is its result, not the end of the suite."""
-    from robotsim.progress import bar as tqdm
 
     out = []
     for sc in tqdm(

@@ -11,16 +11,16 @@ from __future__ import annotations
 from pathlib import Path
 
 from robotsim.config import annotated_toml
+from robotsim.style import RenderStyle
+from scenarios.check import METRICS, Scenario
+from scenarios.studies.config import example_study
+from scenarios.train import TrainConfig
 
 FOLDER = Path(__file__).resolve().with_name("examples")
 
 
 def examples() -> dict[str, str]:
     """File name -> text of each annotated example."""
-    from robotsim.render import RenderStyle
-    from scenarios.check import METRICS, Scenario
-    from scenarios.study import example_study
-    from scenarios.train import TrainConfig
 
     train = annotated_toml(
         TrainConfig(),

@@ -17,8 +17,10 @@ from controllers.heuristic import EscapeHeuristic
 from robotsim.files import atomic_path, write_text_atomic
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.maps import builtin_maps
+from robotsim.percept import Termination
 from robotsim.progress import bar as tqdm
-from scenarios.rollout import run_episodes
+from scenarios.engines.objects import play_objects
+from scenarios.engines.play import split_seed
 
 
 def run_demo(out: Path, episodes: int = 1000, seed: int = 0) -> Path:
@@ -29,23 +31,24 @@ def run_demo(out: Path, episodes: int = 1000, seed: int = 0) -> Path:
     jobs = [(m, p) for m in builtin_maps() for p in ("random", "heuristic")]
     for map_name, policy in tqdm(jobs, desc="demo", unit="run"):
         cfg = WorldConfig(map=map_name)
-        world_seed, policy_seed = np.random.SeedSequence(seed).spawn(2)
+        world_seed, policy_seed = split_seed(seed)
         world = HexWorld(cfg, np.random.default_rng(world_seed))
         controller: Controller = (
             RandomController(np.random.default_rng(policy_seed))
             if policy == "random"
             else EscapeHeuristic(cfg)
         )
-        for s in run_episodes(world, controller, episodes):
+        ep, _ = play_objects(controller, world, episodes, learn=False)
+        for e in range(episodes):
             rows.append(
                 {
                     "map": map_name,
                     "policy": policy,
                     "seed": seed,
-                    "episode": s.episode,
-                    "steps": s.steps,
-                    "mean_fear": s.mean_fear,
-                    "reason": s.reason,
+                    "episode": e,
+                    "steps": int(ep.steps[e]),
+                    "mean_fear": float(ep.reward_sum[e]) / int(ep.steps[e]),
+                    "reason": Termination(int(ep.reason[e])).label,
                 }
             )
     csv_path = out / "demo_episodes.csv"

@@ -11,9 +11,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from controllers.agent import Agent, BrainConfig, agent_rngs, save_tables
+from controllers.agent import Agent, BrainConfig, save_tables
 from controllers.arbitration import System
-from controllers.base import Transition
 from robotsim.config import (
     MAX_EPISODES,
     MAX_SEED,
@@ -29,18 +28,9 @@ from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.percept import Termination
 from robotsim.physics import PhysicsConfig, PhysicsWorld
 from robotsim.progress import bar as tqdm
-from scenarios.engine import EpisodeTable, StepTable, run_hex
-
-CSV_FIELDS = (
-    "seed",
-    "episode",
-    "steps",
-    "mean_fear",
-    "reason",
-    "share_pav",
-    "share_mf",
-    "share_mb",
-)
+from scenarios.analysis.tables import CSV_FIELDS
+from scenarios.engines.play import HexTables, fresh_brain, play
+from scenarios.engines.tables import EpisodeTable, StepTable
 
 
 @dataclass(frozen=True)
@@ -105,43 +95,8 @@ class RunResult:
 
 
 def make_agent(cfg: TrainConfig) -> tuple[Agent, np.random.Generator]:
-    """A fresh agent and world generator, split from the run's seed."""
-    world_ss, agent_ss = np.random.SeedSequence(cfg.seed).spawn(2)
-    return Agent(cfg.brain, agent_rngs(agent_ss), record=False), np.random.default_rng(world_ss)
-
-
-def _python_world(
-    agent: Agent, world: HexWorld | PhysicsWorld, episodes: int, log_steps: bool
-) -> tuple[EpisodeTable, StepTable | None]:
-    """Play episodes with the objects: ``world.step`` and ``agent.act``/``observe``."""
-    if log_steps:
-        from controllers.agent import StepLog
-
-        agent.log = StepLog()
-    steps = np.zeros(episodes, np.int64)
-    total = np.zeros(episodes)
-    reason = np.zeros(episodes, np.int64)
-    sys_steps = np.zeros((episodes, 3), np.int64)
-    contacts = np.zeros(episodes, np.int64)
-    for e in range(episodes):
-        p = world.reset()
-        agent.episode_start()
-        while not p.done:
-            a = agent.act(p)
-            nxt = world.step(a)
-            agent.observe(Transition(p, a, nxt))
-            steps[e] += 1
-            total[e] += nxt.reward
-            sys_steps[e, agent.last_system] += 1
-            p = nxt
-        reason[e] = int(p.reason)
-        contacts[e] = getattr(world, "contacts", 0)
-    log = None
-    if log_steps and agent.log is not None:
-        arr = agent.log.as_arrays()
-        log = StepTable(**{f.name: arr[f.name] for f in dataclasses.fields(StepTable)})
-        agent.log = None
-    return EpisodeTable(steps, total, reason, sys_steps, contacts), log
+    """A fresh agent and world generator, split from the run's seed (:func:`~scenarios.engines.play.split_seed`)."""
+    return fresh_brain(cfg.brain, cfg.seed)
 
 
 def train(
@@ -162,29 +117,16 @@ def train(
     parts: list[tuple[EpisodeTable, StepTable | None]] = []
     desc = progress if isinstance(progress, str) else "train"
     bar = tqdm(total=cfg.episodes, desc=desc, unit="ep", disable=not progress, leave=False)
-    from robotsim import hexkernel as K
-    from scenarios.engine import pavlovian_table
-    from scenarios.physics_engine import run_physics
-    from scenarios.physics_engine import supported as physics_fused
-
-    fused = cfg.backend == "hex" and cfg.engine == "fused"
-    if fused:
-        kernel = K.make_kernel(cfg.world)
-        table = pavlovian_table(agent, cfg.world)
     world: HexWorld | PhysicsWorld = (
         PhysicsWorld(cfg.world, cfg.physics, rng)
         if cfg.backend == "physics"
         else HexWorld(cfg.world, rng)
     )
+    tables = HexTables(agent, cfg.world) if isinstance(world, HexWorld) and cfg.engine == "fused" else None
     done = 0
     while done < cfg.episodes:
         n = min(chunk, cfg.episodes - done)
-        if fused:
-            part = run_hex(agent, cfg.world, rng, n, log_steps, kernel=kernel, pav_table=table)
-        elif cfg.engine == "fused" and isinstance(world, PhysicsWorld) and physics_fused(world):
-            part = run_physics(agent, world, n, log_steps)
-        else:
-            part = _python_world(agent, world, n, log_steps)
+        part = play(agent, world, n, log_steps=log_steps, engine=cfg.engine, tables=tables)
         parts.append(part)
         done += n
         bar.update(n)

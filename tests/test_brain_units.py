@@ -9,12 +9,12 @@ from controllers.actor_critic import ActorCritic, ActorCriticConfig, ac_update, 
 from controllers.arbitration import ArbitratorConfig, FixedArbitrator, PaperArbitrator, System
 from controllers.base import Transition
 from controllers.pavlovian import (
-    PavlovianNet,
     genome_length,
     genome_to_layers,
     layers_to_genome,
     neuron_boundaries,
 )
+from controllers.pavlovian_net import PavlovianNet
 from controllers.planner import TERMINAL, MonteCarloPlanner, PlannerConfig
 from robotsim.percept import Percept, Termination
 

@@ -55,9 +55,9 @@ def _config_classes() -> list[type]:
 
     found: dict[str, type] = {}
     for module in (
-        "robotsim.render", "robotsim.physics.drive", "robotsim.physics.config", "robotsim.hexworld",
+        "robotsim.render", "robotsim.style", "robotsim.physics.drive", "robotsim.physics.config", "robotsim.hexworld",
         "controllers.actor_critic", "controllers.arbitration", "controllers.evolution",
-        "controllers.agent", "controllers.planner", "scenarios.study", "scenarios.video",
+        "controllers.agent", "controllers.planner", "scenarios.studies.config", "scenarios.video.config",
         "scenarios.train",
     ):  # fmt: skip
         mod = importlib.import_module(module)

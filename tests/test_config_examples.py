@@ -17,9 +17,9 @@ def test_committed_example_is_up_to_date(name: str) -> None:
 
 
 def test_examples_load_as_the_defaults() -> None:
-    from robotsim.render import RenderStyle
+    from robotsim.style import RenderStyle
     from scenarios.check import Scenario, load_suite
-    from scenarios.study import load_study
+    from scenarios.studies.config import load_study
     from scenarios.train import TrainConfig
 
     assert TrainConfig.from_toml(FOLDER / "train.toml") == TrainConfig()

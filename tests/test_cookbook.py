@@ -1,5 +1,6 @@
 """The README's cookbook: every block runs as written, with the smallest settings appended
-(argparse keeps a repeated flag's last value), and writes what the README says."""
+(argparse keeps a repeated flag's last value), and writes what the README says. The same
+small settings serve the documentation's blocks (tests/test_guide.py)."""
 
 from __future__ import annotations
 
@@ -19,10 +20,22 @@ SMALL = {
     # (--select all: a prey of 30 episodes may find no escape in a 6-decision episode)
     # (--best N and --episodes N exclude each other: the one the command gives is made 1)
     "robotsim video": "--train-episodes 30 {count} --max-steps 6 --size 320x180 --select all",
+    "robotsim view": "--train-episodes 30 --episodes 1 --max-steps 6 --size 320x180 "
+    "--select all --speed 64",
+    # (the smoke scale; with --world physics about 80 s, so that block's test is marked slow)
+    "robotsim paper": "--quick",
     "robotsim train": "--episodes 30",
     "robotsim robustness": "--config {tmp}/tiny_robustness.toml",
     "python examples/ppo_physics.py": "--steps 256 --eval-episodes 2 --episode-seconds 6 "
     "--n-envs 2 --n-steps 64 --batch-size 64",
+}
+#: Appended to the commands that contain these flags.
+SMALL_FLAGS = {
+    "--reversal": "--reversal-episodes 5",
+    # (the local backend: `--address auto` needs a running Ray cluster, a Ray instance of
+    # its own costs 30 s to start here, and tests/test_study.py shows that Ray's runs are
+    # the local backend's bit for bit; the empty address keeps --address's check quiet)
+    "--backend ray": "--backend local --address ''",
 }
 TINY_ROBUSTNESS = """
 name = "tiny"
@@ -69,9 +82,13 @@ def commands(code: str, tmp: Path) -> list[str]:
             continue
         command, redirect = [*line.split(" > "), ""][:2]
         for prefix, extra in SMALL.items():
-            if command.startswith(prefix):
+            # (the live viewer runs under xvfb-run in tests/test_guide.py)
+            if command.removeprefix("xvfb-run -a ").startswith(prefix):
                 count = "--best 1 --pool 3" if "--best" in command else "--episodes 1"
                 command = f"{command} {extra.format(tmp=tmp, count=count)}"
+        for flag, extra in SMALL_FLAGS.items():
+            if f" {flag} " in f"{command} ":
+                command = f"{command} {extra}"
         out.append(command + (f" > {redirect}" if redirect else ""))
     return out
 

@@ -1,5 +1,5 @@
-"""The API reference: every public object documented, every cross-reference resolved, the
-examples run."""
+"""The documentation site: every public object documented, every cross-reference resolved,
+the guide and results pages built with their figures, the reference's examples run."""
 
 from __future__ import annotations
 
@@ -58,6 +58,18 @@ def test_api_reference_builds_with_every_cross_reference_resolved(tmp_path: Path
     html = (tmp_path / "html" / "brain.html").read_text()
     assert "save_tables" in html and "MonteCarloPlanner" in html
     assert "robotsim check" in (tmp_path / "html" / "cli.html").read_text()
+    # the guide and results pages (Markdown), their figures copied from media/
+    for page in (ROOT / "docs").glob("*.md"):
+        assert (tmp_path / "html" / f"{page.stem}.html").exists(), page.name
+    figures = set(re.findall(r"\]\(\.\./media/([\w.-]+\.png)\)",
+                             "".join(p.read_text() for p in (ROOT / "docs").glob("*.md"))))  # fmt: skip
+    assert len(figures) >= 14
+    for name in figures:
+        assert (tmp_path / "html" / "_images" / name).exists(), name
+    videos = (tmp_path / "html" / "videos.html").read_text()
+    assert 'src="_images/escape_frame.png"' in videos
+    index = (tmp_path / "html" / "index.html").read_text()
+    assert "User guide" in index and "Results" in index and "API reference" in index
 
 
 def test_reference_examples_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

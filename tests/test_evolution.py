@@ -25,7 +25,8 @@ from controllers.evolution import (
     roulette_weights,
     select,
 )
-from controllers.pavlovian import PavlovianNet, WeightsError, genome_length
+from controllers.pavlovian import WeightsError, genome_length
+from controllers.pavlovian_net import PavlovianNet
 from robotsim import HexWorld, WorldConfig
 from robotsim.batch import BatchHexWorld
 from robotsim.config import ConfigError
@@ -279,7 +280,7 @@ def test_held_out_starts_are_their_own_stream() -> None:
         assert not np.array_equal(train, held[: len(train)])
         assert (train != held[: len(train)]).any(axis=1).mean() > 0.8
     # and not the 1000-start test set of assess-pavlovian
-    from scenarios.pavlovian_report import held_out_starts
+    from scenarios.studies.pavlovian import held_out_starts
 
     test = held_out_starts(cfg.world_config, 200, cfg.seed)
     assert (test != held).any(axis=1).mean() > 0.8
@@ -331,7 +332,7 @@ def test_checkpoint_of_the_old_format_is_refused_by_name(tmp_path: Path) -> None
 
 
 def test_assessment_replays_the_genome_s_own_training_starts(tmp_path: Path) -> None:
-    from scenarios.pavlovian_report import genome_summary
+    from scenarios.studies.pavlovian import genome_summary
 
     cfg = dataclasses.replace(SMALL, episodes=40, generations=3)
     s = evolve(cfg, tmp_path / "fixed40", progress=False)
@@ -379,7 +380,7 @@ def test_resume_errors(tmp_path: Path) -> None:
     [
         ({"population": 0}, "population must be >= 2"),
         ({"generations": 0}, "generations must be >= 1"),
-        ({"population": 10, "elites": 10}, "elites (10) must be smaller"),
+        ({"population": 10, "elites": 10}, "population (10) must be larger than the 10 elites"),
         ({"mutation_rate": 1.5}, "mutation_rate must be <= 1.0"),
         ({"starts": "random"}, "EvolutionConfig.starts must be 'fixed' or 'redraw'"),
         ({"starts": 1}, "EvolutionConfig.starts must be 'fixed' or 'redraw'"),

@@ -7,12 +7,13 @@ import numpy as np
 from controllers.base import RandomController
 from controllers.heuristic import EscapeHeuristic
 from robotsim import HexWorld, WorldConfig
-from scenarios.rollout import run_episodes
+from scenarios.engines.objects import play_objects
 
 
 def mean_fear(controller, seed: int = 11, episodes: int = 1000) -> float:
     world = HexWorld(WorldConfig(), np.random.default_rng(seed))
-    return float(np.mean([s.mean_fear for s in run_episodes(world, controller, episodes)]))
+    ep, _ = play_objects(controller, world, episodes, learn=False)
+    return float(np.mean(ep.mean_fear))
 
 
 def test_heuristic_beats_random_on_paper_map() -> None:

@@ -11,7 +11,7 @@ import pytest
 from controllers.agent import BrainConfig, PavlovianConfig
 from controllers.base import RandomController
 from robotsim import HexWorld, WorldConfig
-from scenarios.rollout import run_episodes
+from scenarios.engines.objects import play_objects
 from scenarios.train import TrainConfig, train, train_to_folder
 
 RANDOM_PAV = PavlovianConfig(weights="random")
@@ -25,8 +25,8 @@ def cfg(systems: tuple[str, ...], episodes: int, seed: int = 0, **kw: object) ->
 
 def random_fear(episodes: int, seed: int = 0) -> float:
     world = HexWorld(WorldConfig(), np.random.default_rng(seed))
-    stats = run_episodes(world, RandomController(np.random.default_rng(seed + 1)), episodes)
-    return float(np.mean([s.mean_fear for s in stats]))
+    ep, _ = play_objects(RandomController(np.random.default_rng(seed + 1)), world, episodes, learn=False)
+    return float(np.mean(ep.mean_fear))
 
 
 def test_model_free_alone_improves() -> None:
@@ -70,7 +70,7 @@ def test_fused_engine_equals_objects(systems: tuple[str, ...]) -> None:
 
 def test_step_log_in_blocks_equals_one_block(monkeypatch: pytest.MonkeyPatch) -> None:
     """The fused engine fills its step log in bounded blocks: the numbers do not change."""
-    import scenarios.engine as E
+    import scenarios.engines.hex as E
 
     one = train(cfg(("pav", "mf", "mb"), 60, seed=2), log_steps=True)
     monkeypatch.setattr(E, "LOG_BLOCK", 1)  # a block per max_steps (200) steps

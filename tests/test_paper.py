@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 from robotsim.config import ConfigError
-from scenarios.paper import load_experiment
-from scenarios.reproduce import reproduce
-from scenarios.runner import RunStore
+from scenarios.paper.experiments import load_experiment
+from scenarios.paper.reproduce import reproduce
+from scenarios.runs.store import RunStore
 from tests.browser import PROBE, console_errors, run_page
 
 
@@ -84,7 +84,7 @@ def test_quick_report_says_what_it_is(quick_report: Path) -> None:
 def test_terminal_verdicts_wrap_and_are_never_cut(
     quick_report: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from scenarios.cli import print_verdicts
+    from scenarios.commands import print_verdicts
 
     outcomes = json.loads((quick_report / "outcomes.json").read_text())["outcomes"]
 
@@ -163,7 +163,7 @@ def test_killed_reproduction_resumes_with_finished_runs(tmp_path: Path) -> None:
     cfgs = tiny_configs(tmp_path / "cfg", episodes=400, reversal=200, seeds=3)
     out = tmp_path / "out"
     code = (
-        "import sys; from pathlib import Path; from scenarios.reproduce import reproduce; "
+        "import sys; from pathlib import Path; from scenarios.paper.reproduce import reproduce; "
         f"reproduce(Path({str(out)!r}), quick=True, only='fig5,fig6,fig8', progress=False, video=False, "
         f"workers=1, config_dir=Path({str(cfgs)!r}))"
     )
@@ -228,29 +228,31 @@ def test_bad_input(tmp_path: Path) -> None:
 def test_a_failing_run_is_reported_and_the_others_kept(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import scenarios.runner as R
+    import scenarios.runs.backends as R
+    from scenarios.runs.spec import RunSpec
+    from scenarios.runs.store import RunStore
 
     cfg = load_experiment("fig4").scaled(True)
-    from scenarios.paper import experiment_specs
+    from scenarios.paper.experiments import experiment_specs
 
     specs = experiment_specs(cfg)[:3]
     real = R.execute
 
-    def flaky(spec: R.RunSpec, initial: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+    def flaky(spec: RunSpec, initial: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
         if spec.key == specs[1].key:
             raise RuntimeError("boom")
         return real(spec, initial)
 
     monkeypatch.setattr(R, "execute", flaky)
-    store = R.RunStore(tmp_path)
+    store = RunStore(tmp_path)
     report = R.run_all(specs, store, workers=1, progress=False)
     assert list(report.failed) == [specs[1].key] and "boom" in report.failed[specs[1].key]
     assert store.has(specs[0]) and store.has(specs[2]) and not store.has(specs[1])
 
 
 def test_a_study_beside_a_reproduction_joins_its_report(quick_report: Path, tmp_path: Path) -> None:
-    from scenarios.reproduce import refresh_report
-    from scenarios.robustness import run_robustness
+    from scenarios.paper.reproduce import refresh_report
+    from scenarios.studies.run import run_robustness
 
     cfg = tmp_path / "robust.toml"
     cfg.write_text(
@@ -272,7 +274,7 @@ def test_a_study_beside_a_reproduction_joins_its_report(quick_report: Path, tmp_
 
 
 def test_robustness_bad_config(tmp_path: Path) -> None:
-    from scenarios.robustness import run_robustness
+    from scenarios.studies.run import run_robustness
 
     cfg = tmp_path / "r.toml"
     cfg.write_text("episodes = 10\nnoise_level = 3\n")

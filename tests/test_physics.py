@@ -273,8 +273,8 @@ def test_brain_runs_unchanged_in_physics() -> None:
 def test_agent_trained_on_hex_continues_in_physics_with_all_systems() -> None:
     from controllers.agent import Agent, BrainConfig, agent_rngs
     from controllers.arbitration import ArbitratorConfig
-    from scenarios.engine import run_hex
-    from scenarios.train import _python_world
+    from scenarios.engines.hex import run_hex
+    from scenarios.engines.objects import play_objects
 
     # The same Agent object: 3000 episodes on the hex grid, then 200 on the robots.
     # Under the paper's gate (d_neg < -7) the Pavlovian system acts in about 0.1% of
@@ -288,7 +288,7 @@ def test_agent_trained_on_hex_continues_in_physics_with_all_systems() -> None:
         PhysicsConfig(sim_dt=1 / 60, ctrl_dt=0.1),
         np.random.default_rng(2),
     )
-    _, log = _python_world(agent, world, 200, log_steps=True)
+    _, log = play_objects(agent, world, 200, log_steps=True)
     counts = np.bincount(log.system, minlength=3)  # type: ignore[union-attr]
     # Measured (seed 0): Pavlovian 3685, model-free 187, model-based 1225 steps.
     assert (counts > 0).all(), counts

@@ -11,9 +11,9 @@ from controllers.agent import Agent, BrainConfig, agent_rngs, table_arrays
 from controllers.arbitration import ArbitratorConfig, ReliabilityConfig
 from robotsim.hexworld import WorldConfig
 from robotsim.physics import NoiseConfig, PhysicsConfig, PhysicsWorld
-from scenarios.engine import EpisodeTable, StepTable
-from scenarios.physics_engine import run_physics, supported
-from scenarios.train import _python_world
+from scenarios.engines.objects import play_objects
+from scenarios.engines.physics import run_physics, supported
+from scenarios.engines.tables import EpisodeTable, StepTable
 
 NOISY = NoiseConfig(
     pose_position=0.05, pose_heading=0.1, wheel_speed=0.1, slip_longitudinal=0.1,
@@ -50,9 +50,10 @@ def play(fused: bool, brain: BrainConfig, world_cfg: WorldConfig, physics: Physi
     agent = Agent(brain, agent_rngs(agent_ss), record=False)
     world = PhysicsWorld(world_cfg, physics, np.random.default_rng(world_ss))
     if not learning:
-        _python_world(agent, world, 5, False)  # learn a little first, the same way for both
+        play_objects(agent, world, 5)  # learn a little first, the same way for both
         agent.learning = False
-    ep, log = (run_physics if fused else _python_world)(agent, world, episodes, True)
+    ep, log = (run_physics(agent, world, episodes, True) if fused
+               else play_objects(agent, world, episodes, log_steps=True))  # fmt: skip
     assert log is not None
     return ep, log, agent, world
 

@@ -9,11 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import scenarios.physics_paper as pp
+import scenarios.paper.physics as pp
 from controllers.agent import BrainConfig
 from robotsim.hexworld import WorldConfig
 from robotsim.physics import PhysicsConfig
-from scenarios.runner import RunSpec, execute
+from scenarios.runs.execute import execute
+from scenarios.runs.spec import RunSpec
 
 TINY = pp.Scale(episodes=6, fig8_episodes=4, fig8_reversal=3, pretrain_episodes=50, seeds=2)
 
@@ -85,7 +86,7 @@ def test_the_study_writes_the_matrix_the_report_and_tidy_episodes(
 
     assert json.dumps(again["cells"]) == json.dumps(matrix["cells"])  # (NaN != NaN in ==)
     assert again["meta"]["runs computed / reused / failed"].startswith("0 / ")
-    from scenarios.report import write_report
+    from scenarios.analysis.report import write_report
 
     report = write_report(tmp_path, [], {}, None).read_text()
     assert "The paper on the robots" in report and "physics/physics_report.html" in report

@@ -10,8 +10,9 @@ from pathlib import Path
 import pytest
 
 from robotsim.config import ConfigError
-from scenarios.paper import experiment_specs, load_experiment
-from scenarios.readings import CLAIMS, READINGS, parse_only, study_configs
+from scenarios.analysis.matrix import CLAIMS
+from scenarios.paper.experiments import experiment_specs, load_experiment
+from scenarios.paper.readings import READINGS, parse_only, study_configs
 
 BY_NAME = {r.name: r for r in READINGS}
 
@@ -59,7 +60,7 @@ def test_paper_reading_first_and_unknown_names_refused() -> None:
     configs = study_configs(quick=False)
     assert all(c.seeds == 10 and not c.sweep for c in configs.values())
     # the paper's reading is exactly the runs of `robotsim paper` (reused, same verdicts)
-    from scenarios.paper import experiment_specs, load_experiment
+    from scenarios.paper.experiments import experiment_specs, load_experiment
 
     for stem, cfg in configs.items():
         own = {READINGS[0].apply(s).key for s in experiment_specs(cfg)}

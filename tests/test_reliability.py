@@ -148,7 +148,8 @@ def test_tables_keep_the_reliability_state(tmp_path) -> None:  # type: ignore[no
 
 def test_hud_shows_the_reliabilities() -> None:
     from robotsim import HexWorld, WorldConfig
-    from robotsim.render import RenderStyle, frame_of, render
+    from robotsim.render import frame_of, render
+    from robotsim.style import RenderStyle
 
     world = HexWorld(WorldConfig(), np.random.default_rng(0))
     world.reset()
@@ -165,7 +166,7 @@ def test_hud_shows_the_reliabilities() -> None:
 
 def test_run_identity_ignores_the_reliability_table_under_the_paper_arbitrator() -> None:
     from robotsim.hexworld import WorldConfig
-    from scenarios.runner import RunSpec
+    from scenarios.runs.spec import RunSpec
 
     def spec(arb: ArbitratorConfig) -> RunSpec:
         return RunSpec(BrainConfig(arbitrator=arb), WorldConfig(), 100, 0)
@@ -179,7 +180,7 @@ def test_run_identity_ignores_the_reliability_table_under_the_paper_arbitrator()
 
 
 def test_video_config_refuses_an_unknown_arbitrator() -> None:
-    from scenarios.video import VideoConfig
+    from scenarios.video.config import VideoConfig
 
     with pytest.raises(ConfigError, match=r"VideoConfig\.arbitrator must be one of"):
         VideoConfig(arbitrator="lee")  # type: ignore[arg-type]

@@ -9,17 +9,10 @@ import numpy as np
 import pytest
 
 from robotsim import HexWorld, WorldConfig
+from robotsim.layout import layout
 from robotsim.physics import PhysicsConfig, PhysicsWorld
-from robotsim.render import (
-    Frame,
-    RenderStyle,
-    Robot,
-    frame_of,
-    layout,
-    render,
-    robot_radius,
-    static_layer,
-)
+from robotsim.render import Frame, Robot, frame_of, render, robot_radius, static_layer
+from robotsim.style import RenderStyle
 
 SIZES = [(640, 360), (640, 480), (640, 640), (800, 600), (960, 540), (960, 1080), (1024, 768),
          (1280, 720), (1920, 1080), (2560, 1440), (3840, 2160),

@@ -7,7 +7,7 @@ import numpy as np
 from controllers.agent import Agent, BrainConfig, agent_rngs
 from controllers.evolution import EvolutionConfig, FitnessEvaluator
 from controllers.pavlovian import load_genome, shipped_weights_path
-from scenarios.pavlovian_report import held_out
+from scenarios.studies.pavlovian import held_out
 
 
 def test_shipped_genome_loads_and_reproduces_its_fitness() -> None:

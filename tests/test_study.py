@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 from robotsim.config import ConfigError
-from scenarios.study import SOURCES, load_study, run_study, study_runs
+from scenarios.studies.config import SOURCES, load_study
+from scenarios.studies.plan import study_runs
+from scenarios.studies.run import run_study
 
 TINY = """
 name = "tiny"
@@ -162,19 +164,19 @@ def test_a_frozen_evaluation_learns_nothing() -> None:
     from controllers.agent import Agent, BrainConfig, agent_rngs
     from robotsim.hexworld import WorldConfig
     from robotsim.physics import PhysicsConfig, PhysicsWorld
-    from scenarios.train import _python_world
+    from scenarios.engines.objects import play_objects
 
     agent = Agent(BrainConfig(), agent_rngs(np.random.SeedSequence(0)), record=False)
     world = PhysicsWorld(WorldConfig(max_steps=15), PhysicsConfig(), np.random.default_rng(0))
-    _python_world(agent, world, 3, False)
+    play_objects(agent, world, 3)
     assert agent.planner is not None
     before = agent.actor_critic.v.copy(), agent.actor_critic.pref.copy(), agent.planner.mem_r.copy()
     agent.learning = False
-    _python_world(agent, world, 3, False)
+    play_objects(agent, world, 3)
     after = agent.actor_critic.v, agent.actor_critic.pref, agent.planner.mem_r
     assert all(np.array_equal(a, b) for a, b in zip(before, after, strict=True))
     agent.learning = True
-    _python_world(agent, world, 3, False)
+    play_objects(agent, world, 3)
     assert not np.array_equal(before[0], agent.actor_critic.v)
 
 
@@ -252,11 +254,11 @@ def test_a_study_on_ray_stores_the_same_runs_as_on_local_processes(tmp_path: Pat
     assert (local / "study_runs.csv").read_bytes() == (ray_out / "study_runs.csv").read_bytes()
 
 
-def test_the_readme_study_example_is_a_valid_study(tmp_path: Path) -> None:
+def test_the_docs_study_example_is_a_valid_study(tmp_path: Path) -> None:
     import re
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    section = readme[readme.index("## Robustness studies as data") :]
+    page = (Path(__file__).resolve().parents[1] / "docs" / "studies.md").read_text()
+    section = page[page.index("# Robustness studies as data") :]
     block = re.search(r"```toml\n(.*?)```", section, re.S)
     assert block is not None
     text = re.sub(r'tables = "[^"]*"', "", block.group(1))  # no such file here
@@ -274,7 +276,7 @@ def test_a_killed_study_resumes_without_repeating_finished_runs(tmp_path: Path) 
     path = write(tmp_path, TINY.replace("eval_episodes = 3", "eval_episodes = 12"))
     out, fresh = tmp_path / "out", tmp_path / "fresh"
     code = (
-        "from pathlib import Path; from scenarios.study import load_study, run_study; "
+        "from pathlib import Path; from scenarios.studies.config import load_study; from scenarios.studies.run import run_study; "
         f"run_study(load_study({str(path)!r}), Path({str(out)!r}), workers=1, progress=False)"
     )
     proc = subprocess.Popen([sys.executable, "-c", code])
@@ -300,7 +302,7 @@ def test_a_killed_study_resumes_without_repeating_finished_runs(tmp_path: Path) 
 
 
 def test_a_tie_across_all_seeds_needs_a_sign_test_to_count() -> None:
-    from scenarios.study import SIGN_TEST_SEEDS, better
+    from scenarios.analysis.stats import SIGN_TEST_SEEDS, better
 
     assert not better(np.array([0.1, 0.1]), 1.0)  # two equal differences: a zero-width interval
     assert better(np.full(SIGN_TEST_SEEDS, 0.1), 1.0)

@@ -12,7 +12,7 @@ import pytest
 from robotsim.config import ConfigError
 from robotsim.percept import Termination
 from scenarios.cli import main
-from scenarios.sweep import SweepConfig, brain_for, measure, resolve, run_sweep
+from scenarios.studies.sweep import SweepConfig, brain_for, measure, resolve, run_sweep
 
 
 def test_parameter_names_resolve_or_are_named() -> None:
@@ -42,7 +42,7 @@ def test_bad_values_are_named_before_any_run() -> None:
 
 
 def test_measure_by_hand(monkeypatch: pytest.MonkeyPatch) -> None:
-    import scenarios.sweep as sweep_module
+    import scenarios.studies.sweep as sweep_module
 
     monkeypatch.setattr(sweep_module, "STOP_WINDOW", 2)
     cfg = SweepConfig(("kappa_modb_pos",), ((1.0,),), episodes=4, after=6, window=2)

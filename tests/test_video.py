@@ -16,11 +16,14 @@ import pytest
 
 from robotsim import HexWorld, WorldConfig, hex_grid
 from robotsim.config import ConfigError
+from robotsim.layout import layout
 from robotsim.maps import Map
 from robotsim.physics import PhysicsConfig, PhysicsWorld
-from robotsim.render import Frame, RenderStyle, Robot, layout, render
+from robotsim.render import Frame, Robot, render
+from robotsim.style import RenderStyle
 from robotsim.video import VideoWriter, probe
-from scenarios.video import VideoConfig, make_video
+from scenarios.video.config import VideoConfig
+from scenarios.video.record import make_video
 from tests.browser import console_errors, run_page, video_page
 
 TINY = Map(name="tiny", side=2.0, obstacles=(((0.9, 0.9), (1.3, 0.9), (1.3, 1.3), (0.9, 1.3)),))
@@ -100,7 +103,7 @@ def test_render_does_not_modify_inputs_and_is_pure() -> None:
 
 
 def physics_trajectory(with_render: bool) -> list[tuple[float, ...]]:
-    from scenarios.video import Recorder
+    from scenarios.video.episodes import Recorder
 
     cfg = VideoConfig(train_episodes=0, episodes=1, max_steps=25)
     world = PhysicsWorld(WorldConfig(max_steps=25), PhysicsConfig(), np.random.default_rng(4))
@@ -224,7 +227,7 @@ def test_the_still_and_the_gif_keep_every_flat_colour_exactly(tmp_path: Path) ->
     comparison): every colour the renderer filled with keeps its exact value, in the
     still and in the GIF, however many anti-aliased colours the frame has."""
     from robotsim.video import GifWriter, write_still
-    from scenarios.video import compose
+    from scenarios.video.record import compose
 
     f, style = tiny_frame(status="escaped_hidden")
     mid = ((f.prey.x + f.predator.x) / 2, (f.prey.y + f.predator.y) / 2)
@@ -387,7 +390,7 @@ def test_two_writers_on_one_path_do_not_share_a_file(tmp_path: Path) -> None:
 
 def test_damaged_sample_video_is_recorded_again(tmp_path: Path) -> None:
     from robotsim.video import is_valid_video
-    from scenarios.reproduce import _sample_video
+    from scenarios.paper.reproduce import _sample_video
 
     (tmp_path / "escape.mp4").write_bytes(b"\x00" * 5000)  # no moov atom: does not decode
     assert not is_valid_video(tmp_path / "escape.mp4")
@@ -455,7 +458,8 @@ def test_hex_world_frame_shows_tiles() -> None:
 def test_the_recording_bar_counts_frames(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, world: str
 ) -> None:
-    import scenarios.video as video_module
+    import scenarios.video.episodes as episodes_module
+    import scenarios.video.record as video_module
 
     bars: list[dict] = []  # type: ignore[type-arg]
 
@@ -480,6 +484,7 @@ def test_the_recording_bar_counts_frames(
             pass
 
     monkeypatch.setattr(video_module, "tqdm", Bar)
+    monkeypatch.setattr(episodes_module, "tqdm", Bar)
     cfg = VideoConfig(world=world, train_episodes=50, episodes=2, max_steps=15,  # type: ignore[arg-type]
                       style=RenderStyle(width=160, height=160))  # fmt: skip
     res = make_video(cfg, tmp_path / "v.mp4", progress=False)
@@ -492,7 +497,7 @@ def test_the_recording_bar_counts_frames(
     assert max(np.diff([0, *rec["steps"]])) <= 10
     # episodes measured by the dry run of --select count their own frames from the start
     bars.clear()
-    cfg = dataclasses.replace(cfg, select="escapes", pool=12)
+    cfg = dataclasses.replace(cfg, select="escapes", pool=40)
     res = make_video(cfg, tmp_path / "w.mp4", progress=False)
     rec = next(b for b in bars if b["desc"] == "record")
     assert rec["first_total"] == rec["total"] == rec["n"] == res["frames"]
@@ -500,7 +505,8 @@ def test_the_recording_bar_counts_frames(
 
 def test_a_target_beyond_the_rim_is_drawn_inside_the_map() -> None:
     from robotsim import HexWorld, WorldConfig
-    from robotsim.render import frame_of, layout, render
+    from robotsim.layout import layout
+    from robotsim.render import frame_of, render
 
     world = HexWorld(WorldConfig(), np.random.default_rng(0))
     world.reset()
@@ -521,7 +527,8 @@ def test_a_target_beyond_the_rim_is_drawn_inside_the_map() -> None:
                                             ((640, 640), 2.0), ((3840, 2160), 1.0)])  # fmt: skip
 def test_the_outcome_card_stays_inside_the_map(size: tuple[int, int], font: float) -> None:
     from robotsim import HexWorld, WorldConfig
-    from robotsim.render import frame_of, layout, render
+    from robotsim.layout import layout
+    from robotsim.render import frame_of, render
 
     world = HexWorld(WorldConfig(), np.random.default_rng(0))
     world.reset()
@@ -556,8 +563,8 @@ def test_a_larger_font_scale_gives_a_larger_card() -> None:
 def test_each_episode_ends_on_its_outcome_card_for_about_1_5_s(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import scenarios.video as video_module
-    from scenarios.video import OUTCOME_TEXT, video_fps
+    import scenarios.video.record as video_module
+    from scenarios.video.episodes import OUTCOME_TEXT, video_fps
 
     cards: list[tuple[str, ...]] = []
     draw = video_module.render

@@ -11,18 +11,16 @@ import numpy as np
 import pytest
 
 from robotsim.config import ConfigError
-from robotsim.render import RenderStyle
-from scenarios.video import (
-    TITLE_SECONDS,
-    VideoConfig,
+from robotsim.style import RenderStyle
+from scenarios.video.config import TITLE_SECONDS, VideoConfig
+from scenarios.video.episodes import (
     choose,
     frames_per_decision,
-    make_video,
-    play,
-    record,
+    play_candidate,
     train_brain,
     video_fps,
 )
+from scenarios.video.record import make_video, record
 from tests.browser import console_errors, run_page, video_page
 
 SMALL = RenderStyle(width=192, height=160, trail=5)
@@ -44,7 +42,7 @@ def _frames(cfg: VideoConfig) -> tuple[dict, list[np.ndarray]]:  # type: ignore[
 def test_select_escapes_records_the_first_escapes_of_the_pool_and_replays_them(world: str) -> None:
     cfg = _cfg(world=world, select="escapes", episodes=2, pool=12)
     agent = train_brain(cfg, cfg.brains[0].config, progress=False)
-    pool = [play(cfg, agent, k)[0] for k in range(cfg.pool)]
+    pool = [play_candidate(cfg, agent, k)[0] for k in range(cfg.pool)]
     escapes = [o.candidate for o in pool if o.reason.escaped][:2]
     assert escapes, "the test needs a pool with escapes"
     chosen = choose(cfg, [agent], progress=False)
@@ -57,10 +55,10 @@ def test_select_escapes_records_the_first_escapes_of_the_pool_and_replays_them(w
     assert [o.candidate for o in choose(cfg, [agent], progress=False)] == escapes
     # a hidden escape's last frame marks where an obstacle cuts the predator's sight
     from robotsim.percept import Termination
-    from scenarios.video import Recorder, episode_frames, hud_status, outcome_card
+    from scenarios.video.episodes import Recorder, episode_frames, hud_status, outcome_card
 
     for n, k in enumerate(escapes):
-        out, frames = play(cfg, agent, k, Recorder(cfg, agent, []), shown=n + 1)
+        out, frames = play_candidate(cfg, agent, k, Recorder(cfg, agent, []), shown=n + 1)
         hidden = out.reason == Termination.ESCAPED_HIDDEN
         assert (frames[-1].blocked_at is not None) == hidden
         assert all(f.blocked_at is None for f in frames[:-1])
@@ -81,14 +79,14 @@ def test_select_escapes_records_the_first_escapes_of_the_pool_and_replays_them(w
 def test_best_n_takes_the_best_ranked_and_timeouts_select_timeouts() -> None:
     cfg = _cfg(best=2, pool=15)
     agent = train_brain(cfg, cfg.brains[0].config, progress=False)
-    pool = [play(cfg, agent, k)[0] for k in range(cfg.pool)]
+    pool = [play_candidate(cfg, agent, k)[0] for k in range(cfg.pool)]
     best = sorted(sorted(pool, key=lambda o: o.rank)[:2], key=lambda o: o.candidate)
     assert [o.candidate for o in choose(cfg, [agent], progress=False)] == [o.candidate for o in best]
     # escapes rank first: the prey most hidden at the end first, then the one that began
     # in the most danger
     from typing import Any
 
-    from scenarios.video import STORY_DECISIONS
+    from scenarios.video.episodes import STORY_DECISIONS
 
     ranked = sorted(pool, key=lambda o: o.rank)
     esc = [o for o in ranked if o.reason.escaped]
@@ -121,7 +119,7 @@ def test_best_n_takes_the_best_ranked_and_timeouts_select_timeouts() -> None:
 def test_a_selection_that_finds_nothing_is_an_error_and_writes_no_file(tmp_path: Path) -> None:
     cfg = _cfg(pool=1, episodes=1, select="escapes")
     agent = train_brain(cfg, cfg.brains[0].config, progress=False)
-    first = play(cfg, agent, 0)[0]
+    first = play_candidate(cfg, agent, 0)[0]
     missing = "timeouts" if first.reason.escaped else "escapes"  # the one candidate is not that
     bad = dataclasses.replace(cfg, select=missing)
     out = tmp_path / "v.mp4"
@@ -150,10 +148,10 @@ def test_hex_motion_is_interpolated_between_tiles() -> None:
     cfg = _cfg(episodes=1, max_steps=10, select="all")
     assert video_fps(cfg) == 30 and frames_per_decision(cfg) == 8
     agent = train_brain(cfg, cfg.brains[0].config, progress=False)
-    from scenarios.video import Recorder
+    from scenarios.video.episodes import Recorder
 
     rec = Recorder(cfg, agent, [])
-    out, frames = play(cfg, agent, 0, rec)
+    out, frames = play_candidate(cfg, agent, 0, rec)
     assert len(frames) == 1 + out.steps * 8
     grid = HexWorld(WorldConfig(), np.random.default_rng(0)).grid
     spacing = float(np.sqrt(3.0) * grid.size)  # between neighbouring tile centres
@@ -192,7 +190,7 @@ def test_select_contrast_keeps_the_starts_where_only_the_first_brain_escapes() -
     cfg = _cfg(compare=("pav,mf,mb", "mf"), select="contrast", episodes=2, pool=30,
                train_episodes=150, max_steps=10, style=RenderStyle(width=384, height=160))  # fmt: skip
     agents = [train_brain(cfg, b.config, progress=False) for b in cfg.brains]
-    pool = [[play(cfg, a, k)[0] for a in agents] for k in range(cfg.pool)]
+    pool = [[play_candidate(cfg, a, k)[0] for a in agents] for k in range(cfg.pool)]
     want = [k for k, (a, b) in enumerate(pool) if a.reason.escaped and not b.reason.escaped][:2]
     assert want, "the test needs a pool where the planner escapes and model-free does not"
     chosen = choose(cfg, agents, progress=False)
@@ -275,10 +273,11 @@ def test_the_comparison_clip_plays_in_headless_chromium(
 
 
 def test_a_comparison_is_1920x1080_unless_sized(tmp_path: Path) -> None:
-    from scenarios.cli import _video_config, build_parser
+    from scenarios.cli import parse
+    from scenarios.commands import video_config
 
     def cfg(*argv: str) -> VideoConfig:
-        return _video_config(build_parser().parse_args(["video", *argv, "--out", "x.mp4"]))
+        return video_config(parse(["video", *argv, "--out", "x.mp4"]))
 
     assert (
         cfg("--compare", "mf", "mb").style.width,
@@ -295,7 +294,7 @@ def test_a_comparison_is_1920x1080_unless_sized(tmp_path: Path) -> None:
 
 def test_outcome_cards_say_how_and_when() -> None:
     from robotsim.percept import Termination
-    from scenarios.video import outcome_card
+    from scenarios.video.episodes import outcome_card
 
     phys, hexw = _cfg(world="physics"), _cfg(world="hex")
     assert outcome_card(Termination.ESCAPED_HIDDEN, 1, phys) == (

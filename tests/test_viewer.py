@@ -86,7 +86,8 @@ def test_the_viewer_shows_frames_and_obeys_its_keys(display: str) -> None:
 
 def test_env_render_mode_human_draws_each_step_in_a_window(display: str) -> None:
     from robotsim.env import PredatorAvoidanceEnv
-    from robotsim.render import RenderStyle, frame_of, render
+    from robotsim.render import frame_of, render
+    from robotsim.style import RenderStyle
 
     env = PredatorAvoidanceEnv(render_mode="human")
     env.metadata = {**env.metadata, "render_fps": 1000}

@@ -1,5 +1,5 @@
 """One action, one meaning: the physics world follows the hex world's moves (issue: robots
-that move like the paper's prey). Fixed seeds; the figures are in the README."""
+that move like the paper's prey). Fixed seeds; the figures are in docs/physics.md."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 
 from robotsim import HexWorld, WorldConfig
 from robotsim.physics import PhysicsConfig
-from scenarios.agreement import decision_agreement, random_episodes, transfer
+from scenarios.studies.agreement import decision_agreement, random_episodes, transfer
 
 
 def test_prey_path_is_the_hex_worlds_move() -> None:

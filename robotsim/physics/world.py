@@ -36,7 +36,7 @@ import pymunk
 from robotsim import areas as A
 from robotsim.config import ConfigError
 from robotsim.hexgrid import HexGrid
-from robotsim.hexworld import WorldConfig, WorldTables, _as_action, _start_tiles, world_tables
+from robotsim.hexworld import WorldConfig, WorldTables, as_action, start_tiles, world_tables
 from robotsim.interrupts import critical
 from robotsim.maps import MapError
 from robotsim.percept import Percept, Termination
@@ -209,7 +209,7 @@ class PhysicsWorld:
             else:  # pragma: no cover - only on maps with almost no valid start
                 raise MapError(f"map {self.grid.map.name!r}: could not draw a start in sight")
         else:
-            prey, predator = _start_tiles(start)
+            prey, predator = start_tiles(start)
             for name, tile in (("prey", prey), ("predator", predator)):
                 if not 0 <= tile < self.grid.n_tiles or not self.clear[tile]:
                     raise ValueError(
@@ -244,7 +244,7 @@ class PhysicsWorld:
     def step(self, action: int) -> Percept:
         """One decision: the prey drives the hex world's move toward Moore cell ``action`` (0..8)."""
         if action.__class__ is not int:
-            action = _as_action(action)
+            action = as_action(action)
         if not 0 <= action < A.N_ACTIONS:
             raise ValueError(f"action must be an integer in 0..8 (a Moore cell), got {action!r}")
         self._check_running()
@@ -456,7 +456,7 @@ class PhysicsWorld:
             distance, reason, self.steps,
         )  # fmt: skip
 
-    # -- what the fused engine (scenarios.physics_engine) reads -----------------------------------
+    # -- what the fused engine (scenarios.engines.physics) reads -----------------------------------
     @property
     def prey_moves(self) -> int:
         """Single-tile moves of the prey per decision (2 on the paper's schedule)."""

@@ -424,7 +424,7 @@ CASES = [
     Case(
         "train --seed -1",
         lambda t: ["train", "--seed", "-1", "--out", str(t / "o")],
-        "--seed: must be in 0..",
+        "--seed must be >= 0, got -1",
     ),
     Case(
         "paper --workers -1",
@@ -608,7 +608,7 @@ CASES = [
     Case(
         "evolve --hidden abc",
         lambda t: ["evolve", "--hidden", "abc", "--out", str(t / "e")],
-        "--hidden must be layer sizes",
+        "argument --hidden: must be an integer, got 'abc'",
     ),
     Case(
         "evolve --resume past --generations",
@@ -809,7 +809,7 @@ CASES = [
     Case(
         "evolve --population 4",
         lambda t: ["evolve", "--population", "4", "--out", str(t / "e")],
-        "--population: must be in 5..",
+        "--population (4) must be larger than the 4 elites",
     ),
     Case(
         "check: a scenario without a name",
@@ -894,10 +894,10 @@ def _api_cases() -> dict[str, tuple[Callable[[], object], type[Exception], str]]
     from controllers.actor_critic import ActorCritic, ActorCriticConfig
     from controllers.base import Transition
     from controllers.evolution import EvolutionConfig
-    from controllers.pavlovian import PavlovianNet
+    from controllers.pavlovian_net import PavlovianNet
     from robotsim.hexworld import HexWorld, WorldConfig
     from robotsim.physics import PhysicsConfig
-    from robotsim.render import RenderStyle
+    from robotsim.style import RenderStyle
 
     def transition(
         action: object = 3, state: int | None = None, reward: float | None = None

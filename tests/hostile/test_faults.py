@@ -65,7 +65,8 @@ def test_damaged_stored_run_is_recomputed(
 ) -> None:
     from controllers.agent import BrainConfig
     from robotsim import WorldConfig
-    from scenarios.runner import RunSpec, RunStore
+    from scenarios.runs.spec import RunSpec
+    from scenarios.runs.store import RunStore
 
     store = RunStore(tmp_path)
     spec = RunSpec(BrainConfig(), WorldConfig(), episodes=5, seed=0)

@@ -1,0 +1,360 @@
+"""Where everything goes in a frame: the map's square and every HUD element's box.
+
+A small text layout engine: from the frame size, the style's ``font_scale`` and what the
+HUD shows, :func:`layout` places the map and the HUD's boxes (a side panel when the
+frame is much wider than tall, a panel below the map for portrait frames, a band on
+top otherwise), setting the text smaller where it would not fit, so that no two boxes
+overlap and none leaves the frame (tested over a ladder of sizes).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import cv2
+
+from robotsim.style import RenderStyle
+
+FONT = cv2.FONT_HERSHEY_SIMPLEX
+
+
+#: The longest values the HUD's numbers take; the layout reserves their width, so the
+#: layout stays put while the numbers change.
+TEMPLATES = {
+    "episode": "episode 99999   step 99999",
+    "status": "escaped anyway: out of reach",
+    "fear": "reward -99",
+    "system": "model-based",
+    "pct": "100%",
+    "signal": "chi_MB +999.99",
+    "band_head": "ep 99999  step 99999",
+    "band_signals": "P_MB 0.00 chiMB 0.00 chiMF 0.00",
+}
+
+
+#: The HUD's words for an episode's end (``Frame.status`` holds the termination's
+#: label, or these words themselves).
+STATUS_TEXT = {"escaped_hidden": "escaped: hidden", "escaped_distance": "escaped: out of reach",
+               "timeout": "time-out"}  # fmt: skip
+
+
+LEGEND = (("prey", "prey"), ("predator", "predator"), ("target", "prey's target"),
+           ("area", "predator's area"))  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Box:
+    """The rectangle of the frame one HUD element is drawn into (pixels, top-left corner)."""
+
+    name: str
+    x: int
+    y: int
+    w: int
+    h: int
+
+    def overlaps(self, other: Box) -> bool:
+        """Whether the two rectangles share a pixel."""
+        return (
+            self.x < other.x + other.w
+            and other.x < self.x + self.w
+            and self.y < other.y + other.h
+            and other.y < self.y + self.h
+        )
+
+    def inside(self, width: int, height: int) -> bool:
+        """Whether the rectangle lies within a ``width`` x ``height`` frame."""
+        return self.x >= 0 and self.y >= 0 and self.x + self.w <= width and self.y + self.h <= height
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where the map and every HUD element go in the frame.
+
+    Computed from the frame size, the font scale and what the HUD shows
+    (:func:`layout`): a side panel when the frame is much wider than tall, a band on
+    top otherwise. When the HUD would not fit at the style's ``font_scale`` its text
+    is set smaller (``font``), so no two elements overlap and none leaves the frame.
+    """
+
+    map_x: int
+    map_y: int
+    map_size: int
+    hud_x: int = 0
+    hud_y: int = 0
+    hud_w: int = 0
+    hud_h: int = 0
+    font: float = 0.5
+    """The HUD's font scale after fitting (the style's, or smaller where it would not fit)."""
+    boxes: tuple[Box, ...] = ()
+    """Every HUD element's rectangle."""
+    label: str = ""
+    """The label as it fits (shortened with "..." where it is too long)."""
+    margin: int = 0
+    """Background around the map, wide enough for a robot drawn at the rim."""
+
+    @property
+    def map_box(self) -> Box:
+        """The map's square with its margin (where robots at the rim are drawn)."""
+        m = self.margin
+        return Box("map", self.map_x - m, self.map_y - m, self.map_size + 2 * m, self.map_size + 2 * m)
+
+    def box(self, name: str) -> Box | None:
+        """The rectangle of the element ``name`` (``None``: not drawn in this layout)."""
+        return self._index.get(name)
+
+    @functools.cached_property
+    def _index(self) -> dict[str, Box]:
+        return {b.name: b for b in self.boxes}
+
+
+def text_size(text: str, scale: float, thickness: int = 1) -> tuple[int, int, int]:
+    """Width, height above the baseline and depth below it of ``text`` (pixels); the
+    depth is the font's deepest descender, whatever the text, so rows line up."""
+    (w, h), _ = cv2.getTextSize(text, FONT, scale, thickness)
+    _, base = cv2.getTextSize("gjpqy_", FONT, scale, thickness)
+    return w, h, base
+
+
+# A HUD element before placement: (name, kind, text or "", size multiplier). Kinds:
+# "text" (measured), "bar" (takes the row's free width), "swatch" (a legend symbol).
+_Item = tuple[str, str, str, float]
+
+
+def _row_boxes(
+    items: list[_Item], x0: int, y0: int, width: int, f: float
+) -> tuple[list[Box], int] | None:
+    """Place one row's items left to right from ``(x0, y0)`` within ``width``; bars
+    share what is left. ``None`` when the row does not fit; else its boxes and height."""
+    gap = max(2, round(12 * f))
+    sizes = []
+    for _, kind, text, mult in items:
+        if kind == "text":
+            w, h, base = text_size(text, f * mult)
+            sizes.append((w + 1, h + base + 3))  # 1 px above and 2 below for antialiasing
+        else:
+            th = text_size("Ag", f)[1]
+            side = round(th * 1.5) + 2
+            sizes.append((side, side) if kind == "swatch" else (0, th + 2))
+    bars = sum(1 for it in items if it[1] == "bar")
+    fixed = sum(w for w, _ in sizes) + gap * (len(items) - 1)
+    free = width - fixed
+    min_bar = max(8, round(60 * f))
+    if (bars and free < bars * min_bar) or (not bars and free < 0):
+        return None
+    row_h = max(h for _, h in sizes)
+    boxes, x = [], x0
+    for (name, kind, _, _), (w, h) in zip(items, sizes, strict=True):
+        if kind == "bar":
+            w = free // bars
+        boxes.append(Box(name, x, y0 + (row_h - h) // 2, w, h))
+        x += w + gap
+    return boxes, row_h
+
+
+def _flow_boxes(
+    groups: list[list[_Item]], x0: int, y0: int, width: int, f: float
+) -> tuple[list[Box], int] | None:
+    """Legend groups (a symbol and its name) placed in rows, wrapping at ``width``."""
+    gap = max(4, round(24 * f))
+    boxes: list[Box] = []
+    y, x, row_h = y0, x0, 0
+    for group in groups:
+        placed = _row_boxes(group, 0, 0, 10**6, f)
+        assert placed is not None
+        gb, gh = placed
+        gw = gb[-1].x + gb[-1].w
+        if gw > width:
+            return None
+        if x > x0 and x + gw > x0 + width:  # wrap
+            y, x, row_h = y + row_h + max(2, round(6 * f)), x0, 0
+        boxes += [Box(b.name, b.x + x, b.y + y, b.w, b.h) for b in gb]
+        x += gw + gap
+        row_h = max(row_h, gh)
+    return boxes, y + row_h - y0
+
+
+def _legend_groups() -> list[list[_Item]]:
+    return [[(f"legend_{k}", "swatch", "", 1.0), (f"legend_{k}_text", "text", t, 1.0)]
+            for k, t in LEGEND]  # fmt: skip
+
+
+def _fit_label(label: str, f: float, width: int) -> str:
+    if text_size(label, f)[0] <= width:
+        return label
+    while label and text_size(label + "...", f)[0] > width:
+        label = label[:-1]
+    return label + "..." if label else ""
+
+
+def _side_rows(label: str, reliability: bool) -> list[list[_Item] | float]:
+    """The side panel's rows, top to bottom; a float is a vertical gap in line heights."""
+    T = TEMPLATES
+    rows: list[list[_Item] | float] = []
+    if label:
+        rows.append([("label", "text", label, 1.0)])
+    rows += [
+        [("episode", "text", T["episode"], 1.0)],
+        [("status", "text", T["status"], 1.0)],
+        [("fear", "text", T["fear"], 1.0), ("fear_bar", "bar", "", 1.0)],
+        0.6,
+        [("control_title", "text", "in control:", 1.0)],
+        [("system", "text", T["system"], 1.5)],
+        0.6,
+        [("shares_title", "text", "share of steps so far", 1.0)],
+    ]
+    for k in range(3):
+        rows.append([(f"share{k}_name", "text", T["system"], 1.0), (f"share{k}_bar", "bar", "", 1.0),
+                     (f"share{k}_pct", "text", T["pct"], 1.0)])  # fmt: skip
+    rows += [0.6, [("filters_title", "text", "surprise filters, Eq. 4", 1.0)]]
+    for name in ("d_pos", "d_neg"):
+        rows.append([(name, "text", T["signal"], 1.0), (f"{name}_bar", "bar", "", 1.0)])
+    if reliability:
+        rows += [0.6, [("reliability_title", "text", "reliability, Lee et al.", 1.0)]]
+        for name in ("P_MB", "chi_MB", "chi_MF"):
+            rows.append([(name, "text", T["signal"], 1.0), (f"{name}_bar", "bar", "", 1.0)])
+    return rows
+
+
+def _panel_boxes(
+    style: RenderStyle, f: float, label: str, reliability: bool, px: int, py: int, pw: int, ph: int
+) -> tuple[list[Box], str] | None:
+    """The full HUD's rows (:func:`_side_rows` and the legend) in the panel at ``(px, py)``
+    of ``pw`` x ``ph`` pixels, with the label as it fits; ``None`` when they do not fit."""
+    pad = max(4, round(16 * f))
+    vgap = max(1, round(6 * f))
+    line = text_size("Ag", f)[1] + text_size("Ag", f)[2] + vgap
+    label = _fit_label(label, f, pw - 2 * pad)
+    boxes: list[Box] = []
+    y = py + pad
+    for row in _side_rows(label, reliability):
+        if isinstance(row, float):
+            y += round(row * line)
+            continue
+        placed = _row_boxes(row, px + pad, y, pw - 2 * pad, f)
+        if placed is None:
+            return None
+        boxes += placed[0]
+        y += placed[1] + vgap
+    if style.legend:
+        y += round(0.6 * line)
+        flow = _flow_boxes(_legend_groups(), px + pad, y, pw - 2 * pad, f)
+        if flow is None:
+            return None
+        boxes += flow[0]
+        y += flow[1]
+    if y + pad > py + ph:
+        return None
+    return boxes, label
+
+
+def _try_layout(style: RenderStyle, f: float, label: str, reliability: bool) -> Layout | None:
+    """The layout at font scale ``f``, or ``None`` when the HUD does not fit."""
+    w, h = style.width, style.height
+    pad = max(4, round(16 * f))
+    vgap = max(1, round(6 * f))
+    if w - h >= 220:  # a side panel right of the map
+        panel = _panel_boxes(style, f, label, reliability, h, 0, w - h, h)
+        if panel is None:
+            return None
+        m = map_margin(style, h)
+        return Layout(m, m, h - 2 * m, h, 0, w - h, h, f, tuple(panel[0]), panel[1], m)
+    if h - w >= 220:  # a portrait frame: the panel below the map, else the band on top
+        panel = _panel_boxes(style, f, label, reliability, 0, w, w, h - w)
+        if panel is not None:
+            m = map_margin(style, w)
+            return Layout(m, m, w - 2 * m, 0, w, w, h - w, f, tuple(panel[0]), panel[1], m)
+    # a band on top of the map
+    T = TEMPLATES
+    inner = w - 2 * pad
+    label = _fit_label(label, f, max(0, inner // 3))
+    rows: list[list[_Item]] = [
+        [("episode", "text", T["band_head"], 1.0)]
+        + ([("label", "text", label, 1.0)] if label else [])
+        + [("system", "text", T["system"], 1.2)],
+        [("fear", "text", T["fear"], 1.0), ("fear_bar", "bar", "", 1.0),
+         ("signals", "text", T["band_signals"] if reliability else "d_pos +99.9 d_neg -99.9", 1.0)],
+    ]  # fmt: skip
+    boxes = []
+    y = pad // 2
+    for row in rows:
+        placed = _row_boxes(row, pad, y, inner, f)
+        if placed is None:
+            return None
+        boxes += placed[0]
+        y += placed[1] + vgap
+    stack_h = max(3, round(10 * f))
+    boxes.append(Box("share_stack", pad, y, inner, stack_h))
+    y += stack_h + vgap
+    if style.legend:
+        flow = _flow_boxes(_legend_groups(), pad, y, inner, f)
+        if flow is None:
+            return None
+        boxes += flow[0]
+        y += flow[1]
+    band = y + pad // 2
+    if band > 0.3 * h:
+        return None
+    side = min(w, h - band)
+    m = map_margin(style, side)
+    return Layout((w - side) // 2 + m, band + m, side - 2 * m, 0, 0, w, band, f, tuple(boxes),
+                  label, m)  # fmt: skip
+
+
+def text_scale(style: RenderStyle) -> float:
+    """The font scale text is set at before fitting: the style's ``font_scale`` in frames
+    up to 540 px on their smaller side, times that side over 540 px in larger ones (so
+    text keeps its share of a 720p, 1080p or 4K frame, landscape or portrait)."""
+    return style.font_scale * max(1.0, min(style.width, style.height) / 540)
+
+
+#: The smallest font scale the HUD is set at (below it, the map is drawn alone).
+_MIN_FONT = 0.12
+
+
+@functools.lru_cache(maxsize=64)
+def layout(style: RenderStyle, label: str = "", reliability: bool = False) -> Layout:
+    """Where the map and the HUD's elements go in a frame of this style (see :class:`Layout`).
+
+    ``label`` is the HUD's free text and ``reliability`` whether the reliability-based
+    arbitrator's rows are shown; both change what must fit. The font scale is
+    :func:`text_scale`'s. Where the HUD does not fit at that scale its
+    text is set at the largest scale that fits, to 1% (found on fixed ladders, so a larger
+    ``font_scale`` never gives text more than 1% smaller); a frame too small for any
+    legible HUD draws the map alone.
+    """
+    w, h = style.width, style.height
+    if style.hud:
+        want = text_scale(style)
+        lay = _try_layout(style, want, label, reliability)
+        if lay is not None:
+            return lay
+        # The largest scale that fits, on fixed ladders (so that a larger ``want`` never
+        # ends smaller): down a coarse ladder of 8% steps to the first that fits, then up
+        # in 1% steps while it still fits. (The fit is not monotone in the scale, since the
+        # label is shortened and the legend wraps to fit; fixed ladders keep the result
+        # monotone in ``want``.)
+        k = math.floor(math.log(want / _MIN_FONT) / math.log(1.08)) if want > _MIN_FONT else -1
+        while k >= 0:
+            lay = _try_layout(style, _MIN_FONT * 1.08**k, label, reliability)
+            if lay is not None:
+                f = _MIN_FONT * 1.08**k
+                for _ in range(8):
+                    up = _try_layout(style, f * 1.01, label, reliability) if f * 1.01 < want else None
+                    if up is None:
+                        break
+                    f, lay = f * 1.01, up
+                return lay
+            k -= 1
+    side = min(w, h)
+    m = map_margin(style, side)
+    return Layout((w - side) // 2 + m, (h - side) // 2 + m, side - 2 * m, margin=m)
+
+
+def map_margin(style: RenderStyle, side: int) -> int:
+    """The margin around a map in a ``side`` px square: a robot at the rim, drawn at
+    least 1.5% of the map's width in radius times ``robot_scale``, reaches 1.7 radii
+    (the predator's tip) plus its outline beyond its centre."""
+    r = 0.015 * style.robot_scale
+    return math.ceil(side * 1.9 * r / (1 + 2 * 1.9 * r)) + 1

@@ -1,0 +1,74 @@
+"""Statistics of seed-paired runs: moving averages, t intervals and sign tests.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+
+# -- statistics ---------------------------------------------------------------------------------
+def moving_average(x: np.ndarray, w: int) -> np.ndarray:
+    """Mean of each window of ``w`` consecutive values ('valid' part)."""
+    w = max(1, min(w, len(x)))
+    c = np.cumsum(np.insert(np.asarray(x, dtype=np.float64), 0, 0.0))
+    return (c[w:] - c[:-w]) / w
+
+
+def t95(n: int) -> float:
+    """Two-sided 95% Student-t quantile for n - 1 degrees of freedom."""
+    table = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262,
+             10: 2.228, 15: 2.131, 20: 2.086, 30: 2.042}  # fmt: skip
+    df = max(1, n - 1)
+    if df in table:
+        return table[df]
+    keys = sorted(table)
+    for lo, hi in itertools.pairwise(keys):
+        if lo < df < hi:
+            return table[lo] + (table[hi] - table[lo]) * (df - lo) / (hi - lo)
+    return 1.96
+
+
+def mean_ci(values: Sequence[float] | np.ndarray) -> tuple[float, float, float]:
+    """Mean and 95% confidence interval (t) of independent values."""
+    v = np.asarray(values, dtype=np.float64)
+    m = float(v.mean())
+    if len(v) < 2:
+        return m, math.nan, math.nan
+    half = t95(len(v)) * float(v.std(ddof=1)) / math.sqrt(len(v))
+    return m, m - half, m + half
+
+
+def fmt_ci(m: float, lo: float, hi: float, digits: int = 3) -> str:
+    """A mean and its 95% interval as ``+m [+lo, +hi]`` (a value that rounds to zero is
+    written ``+0.000``, never ``-0.000``)."""
+
+    def f(x: float) -> str:
+        text = f"{x:+.{digits}f}"
+        return "+" + text[1:] if text.startswith("-") and float(text) == 0 else text
+
+    return f"{f(m)} [{f(lo)}, {f(hi)}]"
+
+
+#: Seeds needed for a sign test at 5% (two-sided: 2 x 0.5^6 = 0.031).
+SIGN_TEST_SEEDS = 6
+
+
+def better(d: np.ndarray, sign: float) -> bool:
+    """Whether paired differences ``d`` (finite, at least 2) show a better arm: the 95%
+    t-interval lies on the better side of 0. When every difference is the same (rates
+    in steps of 1/episodes tie often), the interval has no width and says nothing; then
+    all of them must lie on the better side of 0 and there must be enough for a sign
+    test (:data:`SIGN_TEST_SEEDS`)."""
+    m, lo, hi = mean_ci(d)
+    if tied(d):
+        return len(d) >= SIGN_TEST_SEEDS and bool(sign * m > 0)
+    return bool(lo > 0) if sign > 0 else bool(hi < 0)
+
+
+def tied(d: np.ndarray) -> bool:
+    """Whether every paired difference is the same (to rounding: 0.3 - 0.2 vs 0.4 - 0.3)."""
+    return bool(np.ptp(d) <= 1e-9 * max(1.0, float(np.abs(d).max())))

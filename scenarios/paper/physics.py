@@ -1,0 +1,389 @@
+"""The paper's experiments on the robots: the verdicts of Figs. 3-8 and Table I in the
+physics world, beside the hex grid's, from the same verdict code.
+
+Each *condition* reruns the experiments with one change to every run: the hex grid
+(the paper's world, at the same scale as the robots, so the columns compare like with
+like), the pymunk robots without noise, the robots with :data:`DEFAULT_NOISE`, and the
+robots with that noise driven by a brain that first learned on the hex grid
+(:attr:`Scale.pretrain_episodes` episodes, the fused engine) and then goes on learning on the
+robots. The first three learn from scratch. Runs are content-hashed like
+``robotsim paper``'s, so an interrupted study resumes without repeating finished runs
+and ``--backend ray`` runs the same runs on a cluster.
+
+Outputs in the folder: ``physics.json`` / ``.md`` / ``.csv`` (conditions x claims, each
+cell's verdict and key numbers with 95% intervals), ``physics.png`` (the matrix), and
+``physics_episodes.csv.gz``: one tidy row per episode of every run (pandas reads it
+with no options).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import functools
+import gzip
+import html
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robotsim.files import atomic_path, folder_lock, write_text_atomic
+from robotsim.percept import Termination
+from robotsim.physics import NoiseConfig, PhysicsConfig
+from scenarios.analysis.matrix import (
+    KEY_MEANING,
+    TITLES,
+    matrix_cell,
+    matrix_table,
+    plot_matrix,
+    write_matrix_csv,
+)
+from scenarios.analysis.matrix import matrix_markdown as table
+from scenarios.analysis.report import STYLE
+from scenarios.paper.experiments import ExperimentConfig, experiment_specs, load_experiment
+from scenarios.paper.reproduce import (
+    analyse_all,
+    shipped_evolution_generations,
+    shipped_evolution_history,
+)
+from scenarios.runs.backends import run_all
+from scenarios.runs.spec import RunSpec
+from scenarios.runs.store import RunStore
+
+#: The noise of the "default noise" rows: small, realistic disturbances of a wheeled
+#: robot, every source at once (a tenth to a half of the CI suite's "noisy robots").
+DEFAULT_NOISE = NoiseConfig(
+    wheel_speed=0.05,
+    slip_longitudinal=0.05,
+    slip_lateral=0.02,
+    pose_position=0.02,
+    pose_heading=0.02,
+    latency=1,
+    predator_speed=0.1,
+)
+
+
+#: The experiments run on the robots (Fig. 4 comes free: its arms are Fig. 5's and 6's).
+STEMS = ("fig3", "fig4", "fig5", "fig6", "fig7", "fig8")
+
+
+CLAIMS = ("fig3", "fig4", "fig5", "fig6", "table1", "fig7", "fig8")
+
+
+@dataclass(frozen=True)
+class Scale:
+    """How long the runs are: a decision on the robots costs ~50 us (Chipmunk's physics
+    steps bound it, in the fused physics engine) against 0.6-10 us on the hex grid, so
+    the paper's 20000 episodes per run do not fit the 45-minute budget."""
+
+    episodes: int
+    """Episodes per run of the 20000-episode experiments (Figs. 3-7)."""
+    fig8_episodes: int
+    """Fig. 8: episodes before the reward reversal ..."""
+    fig8_reversal: int
+    """... and after it."""
+    pretrain_episodes: int
+    """The hex-trained rows: episodes on the hex grid before the robots."""
+    seeds: int = 10
+
+    def configs(self) -> dict[str, ExperimentConfig]:
+        """The experiments at this scale (the kappa sweep left out)."""
+        out = {}
+        for stem in STEMS:
+            cfg = load_experiment(stem)
+            n = self.fig8_episodes if cfg.reversal_episodes else self.episodes
+            out[stem] = dataclasses.replace(
+                cfg,
+                episodes=n,
+                reversal_episodes=self.fig8_reversal if cfg.reversal_episodes else 0,
+                seeds=self.seeds,
+                sweep=(),
+                window=max(10, min(cfg.window, n // 10)),
+                zoom_episodes=min(cfg.zoom_episodes, n),
+                zoom_window=max(5, min(cfg.zoom_window, n // 20)),
+                share_window=max(10, min(cfg.share_window, n // 4)),
+                table_e=tuple(e for e in cfg.table_e if e <= n),
+            )
+        return out
+
+
+#: The study's scale (docs/results-physics.md, for its time on 2 cores): at
+#: 2500 episodes the model-free curve was still rising on the robots; 5000 is where it
+#: flattens on the hex grid, and the fused physics engine makes them fit.
+FULL = Scale(episodes=5000, fig8_episodes=2000, fig8_reversal=1000, pretrain_episodes=5000)
+
+
+#: A smoke scale that runs the same code in about a minute (verdicts not expected to hold).
+QUICK = Scale(episodes=40, fig8_episodes=30, fig8_reversal=20, pretrain_episodes=200, seeds=2)
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One row of the comparison: how every run of the experiments is changed."""
+
+    name: str
+    label: str
+    physics: PhysicsConfig | None = None
+    """The robots' config (``None``: the hex grid)."""
+    pretrained: bool = False
+    """The brain first learns ``Scale.pretrain_episodes`` episodes on the hex grid."""
+
+    def apply(self, spec: RunSpec, scale: Scale) -> RunSpec:
+        """``spec`` in this condition."""
+        return dataclasses.replace(
+            spec,
+            physics=self.physics,
+            pretrain_episodes=scale.pretrain_episodes if self.pretrained else 0,
+            label=f"{self.name}: {spec.label}",
+        )
+
+
+CONDITIONS = (
+    Condition("hex grid", "the paper's hex grid, same scale as the robots"),
+    Condition(
+        "robots, no noise", "pymunk robots, no noise, learning from scratch", PhysicsConfig()
+    ),
+    Condition(
+        "robots, default noise",
+        "pymunk robots with DEFAULT_NOISE, learning from scratch",
+        PhysicsConfig(noise=DEFAULT_NOISE),
+    ),
+    Condition(
+        "robots, hex-trained",
+        "pymunk robots with DEFAULT_NOISE; the brain first learned on the hex grid",
+        PhysicsConfig(noise=DEFAULT_NOISE),
+        pretrained=True,
+    ),
+)
+
+
+def condition_specs(scale: Scale) -> list[tuple[Condition, RunSpec]]:
+    """Every run of the study with its condition, each once (a run several experiments
+    share is one run)."""
+    found: dict[str, tuple[Condition, RunSpec]] = {}
+    for cond in CONDITIONS:
+        for cfg in scale.configs().values():
+            for spec in experiment_specs(cfg):
+                s = cond.apply(spec, scale)
+                found.setdefault(s.key, (cond, s))
+    return list(found.values())
+
+
+def all_specs(scale: Scale) -> list[RunSpec]:
+    """Every run of the study, each once."""
+    return [s for _, s in condition_specs(scale)]
+
+
+def run_physics_paper(
+    out: Path,
+    quick: bool = False,
+    backend: str = "local",
+    address: str | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run the study into ``out`` (resumable, locked) and write its outputs; returns the matrix."""
+    scale = QUICK if quick else FULL
+    configs = scale.configs()
+    t0 = time.perf_counter()
+    with folder_lock(out):
+        store = RunStore(out)
+        specs = all_specs(scale)
+        report = run_all(
+            specs, store, backend=backend, address=address, workers=workers, progress=progress
+        )
+        if report.failed:
+            print(
+                f"{len(report.failed)} run(s) failed; the others are stored. Rerun to retry them."
+            )
+
+        matrix: dict[str, Any] = {"rows": [], "claims": list(CLAIMS), "cells": {}}
+        for cond in CONDITIONS:
+            outcomes = analyse_all(
+                configs,
+                list(CLAIMS),
+                store,
+                None,  # the verdicts only: this study writes its own files
+                shipped_evolution_history(),
+                transform=functools.partial(cond.apply, scale=scale),
+                quiet=True,
+                generations=shipped_evolution_generations(),
+            )
+            matrix["rows"].append(
+                {
+                    "name": cond.name,
+                    "label": cond.label,
+                    "noise": dataclasses.asdict(cond.physics.noise) if cond.physics else None,
+                    "pretrained": cond.pretrained,
+                }
+            )
+            matrix["cells"][cond.name] = {o.name: matrix_cell(o) for o in outcomes}
+        seconds = {c.name: 0.0 for c in CONDITIONS}
+        for cond, s in condition_specs(scale):
+            if store.has(s):
+                seconds[cond.name] += float(store.load(s)["seconds"])
+        matrix["meta"] = {
+            "scale": scale_text(scale, quick),
+            "default noise": dataclasses.asdict(DEFAULT_NOISE),
+            "runs computed / reused / failed": f"{len(report.computed)} / {len(report.reused)} / {len(report.failed)}",
+            "wall time this invocation (s)": round(time.perf_counter() - t0, 1),
+            "compute seconds per condition (summed over runs)": {
+                k: round(v, 1) for k, v in seconds.items()
+            },
+            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        }
+        write_text_atomic(out / "physics.json", json.dumps(matrix, indent=1, default=float))
+        write_text_atomic(out / "physics.md", markdown(matrix))
+        _write_matrix_csv(out / "physics.csv", matrix)
+        plot(matrix, out / "physics.png")
+        write_episodes(out / "physics_episodes.csv.gz", store, scale)
+        write_html(out, matrix)
+    return matrix
+
+
+def scale_text(scale: Scale, quick: bool) -> str:
+    """The study's scale in words."""
+    return (
+        ("QUICK SMOKE RUN, not the study's scale: " if quick else "")
+        + f"{scale.seeds} runs per arm x {scale.episodes} episodes (Figs. 3-7), Fig. 8: "
+        f"{scale.fig8_episodes} + {scale.fig8_reversal} after the reversal; hex-trained "
+        f"rows: {scale.pretrain_episodes} hex episodes first"
+    )
+
+
+def markdown(matrix: dict[str, Any]) -> str:
+    """Conditions x claims as a Markdown table (verdict and first key number per cell)."""
+
+    return table(matrix, rows="rows", header="world")
+
+
+def _write_matrix_csv(path: Path, matrix: dict[str, Any]) -> None:
+
+    write_matrix_csv(path, matrix, rows="rows", header="world")
+
+
+def plot(matrix: dict[str, Any], path: Path) -> None:
+    """The matrix: a column per world, a row per claim, green where it holds."""
+
+    shaped = {
+        **matrix,
+        "readings": [{**r, "paper": False, "not_paper": False} for r in matrix["rows"]],
+    }
+    plot_matrix(
+        shaped,
+        path,
+        title="Which claims hold in which world (green: holds; number: the first key figure)",
+    )
+
+
+#: The columns of ``physics_episodes.csv.gz``.
+EPISODE_FIELDS = (
+    "world",
+    "systems",
+    "kappa_modb_pos",
+    "seed",
+    "phase",
+    "episode",
+    "decisions",
+    "mean_fear",
+    "termination",
+    "escaped",
+    "time_to_escape_s",
+    "contacts",
+    "share_pavlovian",
+    "share_model_free",
+    "share_model_based",
+)
+
+
+def write_episodes(path: Path, store: RunStore, scale: Scale) -> int:
+    """One tidy row per episode of every stored run (pandas reads it with no options);
+    returns the number of rows. Time to escape is in simulated seconds on the robots
+    (decisions x the decision period), in decisions on the hex grid; empty when the
+    episode timed out."""
+    rows = 0
+    with atomic_path(path) as tmp, gzip.open(tmp, "wt", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(EPISODE_FIELDS)
+        for cond, s in condition_specs(scale):
+            if store.has(s):
+                rows += _episode_rows(w, cond, s, store.load(s))
+    return rows
+
+
+def _episode_rows(w: Any, cond: Condition, spec: RunSpec, r: dict[str, np.ndarray]) -> int:
+    steps = r["steps"].astype(np.int64)
+    reason = r["reason"].astype(np.int64)
+    fear = r["reward_sum"] / np.maximum(steps, 1)
+    shares = r["system_steps"] / np.maximum(steps, 1)[:, None]
+    contacts = r.get("contacts", np.zeros_like(steps))
+    dt = cond.physics.decision_dt if cond.physics is not None else 1.0
+    systems = "+".join(spec.brain.systems)
+    kappa = spec.brain.arbitrator.kappa_modb_pos
+    escaped = (reason == int(Termination.ESCAPED_DISTANCE)) | (
+        reason == int(Termination.ESCAPED_HIDDEN)
+    )
+    for e in range(len(steps)):
+        phase = "reversed" if e >= spec.episodes else "learning"
+        tte = f"{steps[e] * dt:g}" if escaped[e] else ""
+        w.writerow(
+            [
+                cond.name,
+                systems,
+                f"{kappa:g}",
+                spec.seed,
+                phase,
+                e,
+                int(steps[e]),
+                f"{fear[e]:.6g}",
+                Termination(int(reason[e])).label,
+                bool(escaped[e]),
+                tte,
+                int(contacts[e]),
+                f"{shares[e, 0]:.4g}",
+                f"{shares[e, 1]:.4g}",
+                f"{shares[e, 2]:.4g}",
+            ]
+        )
+    return len(steps)
+
+
+def write_html(out: Path, matrix: dict[str, Any]) -> Path:
+    """``out/physics_report.html``: the scale, the worlds, the conditions x claims table
+    (each cell's verdict and key numbers with their 95% intervals) and the matrix figure."""
+
+    e = html.escape
+    meta = matrix["meta"]
+    quick = str(meta["scale"]).startswith("QUICK")
+    rows = "".join(f"<li><b>{e(r['name'])}</b>: {e(r['label'])}</li>" for r in matrix["rows"])
+    facts = "".join(f"<tr><th>{e(k)}</th><td>{e(str(v))}</td></tr>" for k, v in meta.items())
+    meaning = "".join(
+        f"<li>{e(TITLES.get(c, c))}: {e(KEY_MEANING[c])}</li>" for c in matrix["claims"]
+    )
+    banner = (
+        (
+            "<p style='background:#fff3b0;padding:8px'><b>Quick smoke run</b>: a tiny scale "
+            "that checks everything runs; the verdicts are not expected to hold (Table I, "
+            "judged at e = 100 episodes, is '-' in its 40).</p>"
+        )
+        if quick
+        else ""
+    )
+    page = (
+        "<!doctype html><html><head><meta charset='utf-8'><title>robotsim: the paper on the "
+        f"robots</title><style>{STYLE}</style></head><body><h1>The paper's claims on the robots"
+        f"</h1>{banner}<table class='summary'>{facts}</table><p>Every cell comes from the same "
+        "verdict code as <code>robotsim paper</code>, on runs stored in "
+        f"<code>{e(str(out / 'runs'))}</code>; per-episode rows in "
+        "<code>physics_episodes.csv.gz</code>.</p><ul>" + rows + "</ul>"
+        + matrix_table(matrix)
+        + f"<p>Key numbers:</p><ul>{meaning}</ul><p><img src='physics.png' alt='claims x worlds'>"
+        "</p></body></html>"
+    )
+    path = out / "physics_report.html"
+    write_text_atomic(path, page)
+    return path

@@ -1,0 +1,254 @@
+"""Where runs execute: local worker processes (the default) or a Ray cluster.
+
+A failing run is reported and does not lose the others; finished runs are stored as they
+come, so an interrupted fan-out resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import logging
+import os
+import signal
+import sys
+import threading
+import time
+import traceback
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from typing import Any
+
+import numpy as np
+
+from robotsim.progress import bar as tqdm
+from scenarios.runs.execute import Job, execute
+from scenarios.runs.spec import RunSpec
+from scenarios.runs.store import RunStore
+
+
+@dataclass
+class RunReport:
+    """What a batch of runs did."""
+
+    computed: list[str] = field(default_factory=list)
+    reused: list[str] = field(default_factory=list)
+    failed: dict[str, str] = field(default_factory=dict)
+
+
+def run_all(
+    specs: Sequence[RunSpec],
+    store: RunStore,
+    backend: str = "local",
+    workers: int | None = None,
+    address: str | None = None,
+    progress: bool = True,
+    on_done: Callable[[RunSpec], None] | None = None,
+    initial_of: Callable[[RunSpec], dict[str, np.ndarray] | None] | None = None,
+    desc: str = "runs",
+) -> RunReport:
+    """Compute every spec not yet in ``store``, longest first, on local processes or Ray.
+
+    ``initial_of(spec)``: the tables a run with ``spec.initial`` starts from (read in this
+    process and sent with the run, so Ray workers need no shared files)."""
+
+    unique: dict[str, RunSpec] = {}
+    for s in specs:
+        unique.setdefault(s.key, s)
+    report = RunReport()
+    todo = []
+    for s in unique.values():
+        if store.has(s):
+            report.reused.append(s.key)
+        else:
+            todo.append(s)
+    todo.sort(key=lambda s: -s.cost)
+    bar = tqdm(
+        total=len(unique), initial=len(report.reused), desc=desc, unit="run", disable=not progress
+    )
+
+    def finish(spec: RunSpec, result: dict[str, np.ndarray] | None, error: str | None) -> None:
+        if error is not None:
+            report.failed[spec.key] = error
+            bar.write(f"run {spec.label or spec.key} failed: {error.strip().splitlines()[-1]}")
+        else:
+            assert result is not None
+            store.save(spec, result)
+            report.computed.append(spec.key)
+            if on_done is not None:
+                on_done(spec)
+        bar.update(1)
+
+    if not todo:
+        bar.close()
+        return report
+    def job(spec: RunSpec) -> tuple[RunSpec, dict[str, np.ndarray] | None]:
+        return spec, (initial_of(spec) if initial_of is not None and spec.initial else None)
+
+    if backend == "ray":
+        _run_ray(todo, finish, address, workers, job)
+    elif backend == "local":
+        _run_local(todo, finish, workers, job)
+    else:
+        raise ValueError(f"unknown backend {backend!r}; use 'local' or 'ray'")
+    bar.close()
+    return report
+
+
+def _safe_execute(
+    spec: RunSpec, initial: dict[str, np.ndarray] | None = None
+) -> tuple[dict[str, np.ndarray] | None, str | None]:
+    try:
+        return execute(spec, initial), None
+    except Exception:
+        return None, traceback.format_exc()
+
+
+def _die_with_parent(parent: int) -> None:
+    """Worker initializer: exit when the parent process dies (even by kill -9), so no
+    worker (each holds hundreds of MB) outlives a killed run.
+
+    Linux delivers SIGKILL on the parent's death (``PR_SET_PDEATHSIG``); elsewhere a
+    daemon thread polls the parent's pid.
+    """
+
+    if sys.platform.startswith("linux"):
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    if os.getppid() != parent:  # the parent died before the signal was armed
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="robotsim-parent-watch").start()
+
+
+def _run_local(
+    todo: list[RunSpec], finish: Callable[..., None], workers: int | None, job: Job
+) -> None:
+    n = workers or os.cpu_count() or 1
+    if n == 1 or len(todo) == 1:
+        for spec in todo:
+            finish(spec, *_safe_execute(*job(spec)))
+        return
+    # "spawn": the numba threading layer is not fork-safe; workers load the numba cache.
+
+    pool = ProcessPoolExecutor(
+        max_workers=min(n, len(todo)),
+        mp_context=get_context("spawn"),
+        initializer=_die_with_parent,
+        initargs=(os.getpid(),),
+    )
+    try:
+        # Workers start with Ctrl-C ignored (a disposition they inherit): the parent alone
+        # handles it and stops them, so no worker prints a KeyboardInterrupt traceback.
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            pending: dict[Future[Any], RunSpec] = {
+                pool.submit(_safe_execute, *job(s)): s for s in todo
+            }
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                spec = pending.pop(fut)
+                try:
+                    result, error = fut.result()
+                except Exception:
+                    result, error = None, traceback.format_exc()
+                finish(spec, result, error)
+    except BaseException:
+        # Interrupted: stop the workers now instead of waiting for their runs to end
+        # (finished runs are stored; the others are recomputed on the next call).
+        procs = list(getattr(pool, "_processes", {}).values())
+        for proc in procs:
+            proc.terminate()
+        for proc in procs:
+            proc.join(timeout=5)
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
+@contextlib.contextmanager
+def ray_session(backend: str, address: str | None, workers: int | None) -> Iterator[None]:
+    """One Ray connection for several :func:`run_all` calls (``backend == "ray"``; a
+    no-op otherwise or when Ray is already initialised)."""
+    if backend != "ray":
+        yield
+        return
+    ray = _import_ray()
+    if ray.is_initialized():
+        yield
+        return
+    _init_ray(ray, address, workers)
+    try:
+        yield
+    finally:
+        ray.shutdown()
+
+
+def _import_ray() -> Any:
+    try:
+        import ray  # optional (the ray extra) and slow to import
+    except ImportError:
+        raise RuntimeError("the Ray backend needs ray: pip install 'robotsim[ray]'") from None
+    return ray
+
+
+def _init_ray(ray: Any, address: str | None, workers: int | None) -> None:
+
+    # WARNING: Ray's "Started a local Ray instance." would land among the progress bars
+    kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
+                              "logging_level": logging.WARNING}  # fmt: skip
+    if address:
+        kwargs["address"] = address
+    elif workers:
+        kwargs["num_cpus"] = workers
+    ray.init(**kwargs)
+
+
+def _run_ray(
+    todo: list[RunSpec],
+    finish: Callable[..., None],
+    address: str | None,
+    workers: int | None,
+    job: Job,
+) -> None:
+    ray = _import_ray()
+    started = False
+    if not ray.is_initialized():
+        _init_ray(ray, address, workers)
+        started = True
+    try:
+        remote = ray.remote(_safe_execute)
+        shared: dict[int, Any] = {}  # each distinct set of initial tables is put once
+
+        def submit(spec: RunSpec) -> Any:
+            _, initial = job(spec)
+            if initial is None:
+                return remote.remote(spec)
+            if id(initial) not in shared:
+                shared[id(initial)] = (ray.put(initial), initial)
+            return remote.remote(spec, shared[id(initial)][0])
+
+        refs = {submit(s): s for s in todo}
+        while refs:
+            ready, _ = ray.wait(list(refs), num_returns=1)
+            for ref in ready:
+                spec = refs.pop(ref)
+                try:
+                    result, error = ray.get(ref)
+                except Exception:
+                    result, error = None, traceback.format_exc()
+                finish(spec, result, error)
+    finally:
+        if started:
+            ray.shutdown()

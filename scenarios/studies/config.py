@@ -1,0 +1,573 @@
+"""Robustness studies as data: a TOML file says what to run, this module runs and judges it.
+
+A study compares *arms* (brains: a set of systems, their parameters, optionally a
+starting point: tables from ``robotsim train`` or a pretraining phase on the hex grid
+or the robots) across *conditions* (the robots' noise: a baseline, each source's
+levels one at a time, and/or a grid of two named sources), on one or more maps, with
+several seeds. Each run (map, arm, condition, seed) plays ``episodes`` of learning
+and then ``eval_episodes`` of evaluation in the physics world. The measured episodes
+(the evaluation's, or the learning's when there is none) give four metrics per run:
+
+* ``escape_rate``: the fraction of episodes that end in an escape (out of reach or hidden);
+* ``mean_fear``: the reward per decision (fear is negative: 0 is best);
+* ``time_to_escape``: simulated seconds from the start to an escape (escapes only);
+* ``contacts``: prey-obstacle contacts per episode.
+
+Outputs, all regenerated from the stored runs: ``degradation.png`` (a panel per varied
+source and metric, one line per arm with its 95% band), ``grid.png`` (heat maps of
+the grid), ``study.json`` / ``study.md`` (the comparisons' verdicts, every number with
+its 95% interval, and two sentences of what the data say), ``study_runs.csv`` (one
+row per run) and ``study_episodes.csv.gz`` (one tidy row per episode).
+
+The schema is documented in docs/studies.md and in the
+annotated example ``scenarios/examples/study.toml``.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+import itertools
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from controllers.agent import Agent, BrainConfig, agent_rngs, apply_tables
+from controllers.pavlovian import WeightsError
+from robotsim.config import (
+    MAX_EPISODES,
+    MAX_SEEDS,
+    ConfigError,
+    annotated_toml,
+    check_range,
+    from_mapping,
+    load_toml,
+)
+from robotsim.files import load_npz
+from robotsim.hexworld import WorldConfig
+from robotsim.physics import NoiseConfig, PhysicsConfig
+
+#: Where the shipped studies live (``robotsim robustness --config NAME`` finds them by name).
+STUDIES = Path(__file__).parent
+"""The shipped studies (``scenarios/studies/*.toml``, beside this package's modules)."""
+
+
+DEFAULT_STUDY = STUDIES / "early_advantage.toml"
+
+
+@dataclass(frozen=True)
+class Source:
+    """A noise source a study can vary: its unit (the axes say it) and what a level does."""
+
+    unit: str
+    meaning: str
+    note: str = ""
+    """Said above the source's panels."""
+
+
+#: The noise sources, in plotting order.
+SOURCES: dict[str, Source] = {
+    "pose_position": Source("m", "std of the sensed x and y"),
+    "pose_heading": Source(
+        "rad", "std of the sensed heading", "a null control: the brain perceives positions only"
+    ),
+    "wheel_speed": Source("fraction", "std of multiplicative wheel-speed noise"),
+    "slip": Source("fraction", "slip: forward speed lost U[0, s], sideways N(0, s/2)"),
+    "slip_longitudinal": Source("fraction", "forward speed lost to slip, U[0, s]"),
+    "slip_lateral": Source("fraction", "sideways slip, N(0, s) x forward speed"),
+    "latency": Source("control periods", "actuation latency"),
+    "predator_speed": Source("x predator speed", "predator top speed x (1 + U[-s, s]) per episode"),
+}
+
+
+@dataclass(frozen=True)
+class Metric:
+    """A per-run number the study reports: its label, unit and which way is better."""
+
+    label: str
+    unit: str
+    higher_is_better: bool
+    bounds: tuple[float, float]
+    """The values it can take (a 95% band is drawn clipped to them)."""
+
+
+METRICS: dict[str, Metric] = {
+    "escape_rate": Metric("escape rate", "fraction of episodes", True, (0.0, 1.0)),
+    "mean_fear": Metric(
+        "mean fear per step", "reward per decision, 0 best", True, (-math.inf, 0.0)
+    ),
+    "time_to_escape": Metric("time to escape", "simulated s", False, (0.0, math.inf)),
+    "contacts": Metric("obstacle contacts", "per episode", False, (0.0, math.inf)),
+}
+
+
+MetricName = Literal["escape_rate", "mean_fear", "time_to_escape", "contacts"]
+
+
+# -- the schema --------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class NoiseLevels:
+    """Levels of each source to run (0, no noise, is always run as the baseline)."""
+
+    pose_position: tuple[float, ...] = ()
+    """m: std of the sensed x and y."""
+    pose_heading: tuple[float, ...] = ()
+    """rad: std of the sensed heading."""
+    wheel_speed: tuple[float, ...] = ()
+    """Fraction: std of multiplicative wheel-speed noise."""
+    slip: tuple[float, ...] = ()
+    """Fraction s: forward speed lost U[0, s] and sideways slip N(0, s/2), together."""
+    slip_longitudinal: tuple[float, ...] = ()
+    """Fraction: forward speed lost to slip alone, U[0, s]."""
+    slip_lateral: tuple[float, ...] = ()
+    """Fraction: sideways slip alone, N(0, s) x forward speed."""
+    latency: tuple[int, ...] = ()
+    """Control periods of actuation latency (integers)."""
+    predator_speed: tuple[float, ...] = ()
+    """x predator speed: its top speed x (1 + U[-s, s]), drawn per episode (< 0.99)."""
+
+    def __post_init__(self) -> None:
+        for name in SOURCES:
+            levels = getattr(self, name)
+            if len(set(levels)) != len(levels):
+                raise ConfigError(f"NoiseLevels.{name} lists a level twice: {list(levels)}")
+            for level in levels:
+                if level <= 0:
+                    raise ConfigError(
+                        f"NoiseLevels.{name}: levels must be > 0 (level 0, no noise, is always "
+                        f"run as the baseline), got {level!r}"
+                    )
+                try:
+                    noise_with(NoiseConfig(), {name: float(level)})
+                except ConfigError as exc:
+                    raise ConfigError(f"NoiseLevels.{name} level {level!r}: {exc}") from None
+
+    def of(self, source: str) -> tuple[float, ...]:
+        """The source's levels, sorted, as floats."""
+        return tuple(sorted(float(v) for v in getattr(self, source)))
+
+    @property
+    def varied(self) -> list[str]:
+        """The sources with at least one level, in :data:`SOURCES` order."""
+        return [name for name in SOURCES if getattr(self, name)]
+
+
+@dataclass(frozen=True)
+class NoiseStudy:
+    """Which noise conditions the study runs."""
+
+    base: NoiseConfig = field(default_factory=NoiseConfig)
+    """Noise under every condition, the baseline included (a varied source replaces
+    its own fields)."""
+    levels: NoiseLevels = NoiseLevels()
+    one_at_a_time: bool = True
+    """Run each source with levels at each of its levels, the others at ``base``."""
+    grid: tuple[str, ...] | None = None
+    """Two sources whose levels are crossed (every pair, 0 included): drawn as heat maps."""
+
+    def __post_init__(self) -> None:
+        if self.base.range_sensor:
+            raise ConfigError(
+                "NoiseStudy.base.range_sensor: the range sensor feeds only the Gymnasium env's "
+                "vector observation, never the brain; leave it at 0"
+            )
+        if self.grid is None and not self.one_at_a_time and self.levels.varied:
+            raise ConfigError(
+                f"NoiseStudy: levels are given for {', '.join(self.levels.varied)} but neither "
+                "one_at_a_time nor a grid uses them; set one_at_a_time = true or a grid"
+            )
+        if self.grid is not None:
+            if len(self.grid) != 2 or len(set(self.grid)) != 2:
+                raise ConfigError(
+                    f"NoiseStudy.grid must name two different sources, got {list(self.grid)}"
+                    + (" (an empty grid; leave the key out for none)" if not self.grid else "")
+                )
+            for name in self.grid:
+                if name not in SOURCES:
+                    raise ConfigError(
+                        f"NoiseStudy.grid: unknown source {name!r} (sources: {', '.join(SOURCES)})"
+                    )
+            for name in self.grid:
+                if not getattr(self.levels, name):
+                    raise ConfigError(
+                        f"NoiseStudy.grid names {name!r} but levels.{name} is empty: give it levels"
+                    )
+
+
+@dataclass(frozen=True)
+class Pretrain:
+    """A learning phase before the study's runs, shared by all their conditions."""
+
+    world: Literal["hex", "robots"] = "robots"
+    """``hex``: the paper's grid (the fused engine); ``robots``: the study's robots with
+    the base noise only."""
+    episodes: int = 0
+    """0: no pretraining."""
+
+    def __post_init__(self) -> None:
+        check_range(self, "episodes", 0, MAX_EPISODES)
+
+
+@dataclass(frozen=True)
+class Arm:
+    """One brain the study compares."""
+
+    name: str
+    """Required; unique in the study (comparisons and the outputs use it)."""
+    systems: tuple[str, ...]
+    """Required: any of ``pav``, ``mf``, ``mb``."""
+    brain: BrainConfig = field(default_factory=BrainConfig)
+    """Brain parameters (actor_critic, planner, arbitrator, pavlovian); not systems."""
+    tables: str = ""
+    """A ``tables.npz`` from ``robotsim train`` to start from (path relative to the study
+    file); its systems must be the arm's."""
+    pretrain: Pretrain = Pretrain()
+
+    def __post_init__(self) -> None:
+        if not self.name.strip():
+            raise ConfigError("Arm.name must not be empty")
+        try:
+            BrainConfig(systems=self.systems)
+        except ConfigError as exc:
+            raise ConfigError(f"Arm {self.name!r}.systems: {exc}") from None
+        if self.tables and self.pretrain.episodes:
+            raise ConfigError(
+                f"Arm {self.name!r}: give tables or pretrain, not both (pretraining would "
+                "start from scratch, not from the tables)"
+            )
+
+    @property
+    def config(self) -> BrainConfig:
+        """The arm's brain: its parameters with its systems."""
+        return dataclasses.replace(self.brain, systems=self.systems)
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """A claim to judge: arm ``a`` does better than arm ``b`` on ``metric``."""
+
+    a: str
+    """An arm's name."""
+    b: str
+    """Another arm's name."""
+    metric: MetricName = "mean_fear"
+    """``escape_rate``, ``mean_fear``, ``time_to_escape`` or ``contacts``."""
+    where: Literal["every", "baseline"] = "every"
+    """``every``: at every condition; ``baseline``: at the baseline only."""
+
+
+@dataclass(frozen=True)
+class TransferConfig:
+    """The Pavlovian-net transfer study (hex-evolved vs robots-evolved nets, both worlds)."""
+
+    starts: int = 100
+    """Held-out starts (valid in both worlds) each net is played from."""
+    population: int = 20
+    """The robots GA's population ..."""
+    generations: int = 12
+    """... its generations ..."""
+    episodes: int = 6
+    """... and the episodes of its fitness."""
+    steps: int = 40
+    """Decisions per episode."""
+
+    def __post_init__(self) -> None:
+        for name in ("starts", "episodes", "generations", "steps"):
+            check_range(self, name, 1, 100_000)
+        check_range(self, "population", 3, 100_000)  # more than its GA's 2 elites
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """A robustness study (docs/studies.md)."""
+
+    name: str = "study"
+    """Shown in the report and the figures' titles."""
+    question: str = ""
+    """One sentence: what the study asks (shown in the report)."""
+    maps: tuple[str, ...] = ("paper",)
+    """Built-in map names or map TOML paths (relative to the study file)."""
+    world: WorldConfig = field(default_factory=WorldConfig)
+    """The task (every WorldConfig key but map)."""
+    robot: PhysicsConfig = field(default_factory=PhysicsConfig)
+    """The robots (every PhysicsConfig key but noise)."""
+    arms: tuple[Arm, ...] = ()
+    noise: NoiseStudy = NoiseStudy()
+    episodes: int = 200
+    """Episodes of learning per run, in the run's condition."""
+    eval_episodes: int = 0
+    """Episodes of evaluation after them (0: the metrics come from the learning episodes)."""
+    evaluation: Literal["frozen", "learning"] = "frozen"
+    """``frozen``: no learning while evaluated (critic, actor, planner memory fixed)."""
+    seeds: int = 5
+    """Runs per (map, arm, condition), paired across arms by seed (at least 2)."""
+    compare: tuple[Comparison, ...] = ()
+    transfer: TransferConfig | None = None
+    """Also run the Pavlovian-net transfer study (absent: not run)."""
+
+    def __post_init__(self) -> None:
+        if not self.name.strip():
+            raise ConfigError("StudyConfig.name must not be empty (it names the study in the outputs)")
+        check_range(self, "episodes", 0, MAX_EPISODES)
+        check_range(self, "eval_episodes", 0, MAX_EPISODES)
+        check_range(self, "seeds", 2, MAX_SEEDS)  # a 95% interval needs two
+        if self.episodes + self.eval_episodes == 0:
+            raise ConfigError(
+                "StudyConfig: episodes and eval_episodes are both 0: nothing to measure"
+            )
+        if not self.arms:
+            raise ConfigError("StudyConfig.arms: a study needs at least one arm ([[arms]] tables)")
+        names = [a.name for a in self.arms]
+        for name in names:
+            if names.count(name) > 1:
+                raise ConfigError(f"StudyConfig.arms: two arms are named {name!r}")
+        for i, c in enumerate(self.compare):
+            for side in ("a", "b"):
+                if getattr(c, side) not in names:
+                    raise ConfigError(
+                        f"StudyConfig.compare[{i}].{side}: no arm named {getattr(c, side)!r} "
+                        f"(arms: {', '.join(map(repr, names))})"
+                    )
+            if c.a == c.b:
+                raise ConfigError(f"StudyConfig.compare[{i}]: compares arm {c.a!r} with itself")
+        if not self.maps:
+            raise ConfigError("StudyConfig.maps: name at least one map")
+        if len(set(self.maps)) != len(self.maps):
+            raise ConfigError(f"StudyConfig.maps lists a map twice: {list(self.maps)}")
+        for i, m in enumerate(self.maps):
+            try:
+                world = dataclasses.replace(self.world, map=m)
+                world.arena  # noqa: B018 - loads and checks the map now, not when a run starts
+            except (ConfigError, ValueError, OSError) as exc:
+                raise ConfigError(f"StudyConfig.maps[{i}]: {exc}") from None
+        if self.robot.noise.any:
+            raise ConfigError(
+                "StudyConfig.robot.noise: put the study's noise in [noise.base] (under every "
+                "condition) and [noise.levels] (varied), not in [robot.noise]"
+            )
+
+    # -- what it runs --------------------------------------------------------------------------
+    @property
+    def conditions(self) -> list[Condition]:
+        """The noise conditions, the baseline first, each once."""
+        out = [Condition(())]
+        lv = self.noise.levels
+        if self.noise.one_at_a_time:
+            out += [Condition(((s, v),)) for s in lv.varied for v in lv.of(s)]
+        if self.noise.grid is not None:
+            a, b = self.noise.grid
+            for va, vb in itertools.product((0.0, *lv.of(a)), (0.0, *lv.of(b))):
+                out.append(Condition(tuple((s, v) for s, v in ((a, va), (b, vb)) if v)))
+        seen: set[tuple[tuple[str, float], ...]] = set()
+        unique = []
+        for c in out:
+            if c.levels not in seen:
+                seen.add(c.levels)
+                unique.append(c)
+        return unique
+
+    @property
+    def n_runs(self) -> int:
+        """Runs in the study (pretraining runs not counted)."""
+        return len(self.maps) * len(self.arms) * self.seeds * len(self.conditions)
+
+    def world_of(self, map_name: str) -> WorldConfig:
+        """The task on one of the study's maps."""
+        return dataclasses.replace(self.world, map=map_name)
+
+    def physics_of(self, condition: Condition) -> PhysicsConfig:
+        """The robots under one condition's noise (the base noise, the varied sources set)."""
+        return dataclasses.replace(
+            self.robot, noise=noise_with(self.noise.base, dict(condition.levels))
+        )
+
+    def scaled(self, quick: bool) -> StudyConfig:
+        """This study at the quick smoke scale (``quick``: 2 seeds, short runs, each source
+        at its highest level only), or unchanged."""
+        if not quick:
+            return self
+        lv = self.noise.levels
+        levels = dataclasses.replace(lv, **{s: tuple(sorted(getattr(lv, s)))[-1:] for s in SOURCES})
+        arms = tuple(
+            dataclasses.replace(a, pretrain=dataclasses.replace(a.pretrain, episodes=min(a.pretrain.episodes, 100)))
+            for a in self.arms
+        )  # fmt: skip
+        transfer = self.transfer and TransferConfig(
+            starts=min(self.transfer.starts, 30), population=min(self.transfer.population, 8),
+            generations=min(self.transfer.generations, 3), episodes=min(self.transfer.episodes, 3),
+            steps=min(self.transfer.steps, 30),
+        )  # fmt: skip
+        return dataclasses.replace(
+            self, seeds=2, episodes=min(self.episodes, 60), eval_episodes=min(self.eval_episodes, 10),
+            arms=arms, noise=dataclasses.replace(self.noise, levels=levels), transfer=transfer,
+        )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Condition:
+    """The varied sources' levels of one condition (``()``: the baseline)."""
+
+    levels: tuple[tuple[str, float], ...]
+
+    @property
+    def name(self) -> str:
+        """``baseline`` or ``source=level, ...``: how the outputs name the condition."""
+        return ", ".join(f"{s}={v:g}" for s, v in self.levels) or "baseline"
+
+    def level(self, source: str) -> float:
+        """The level of ``source`` here (0 when the condition does not vary it)."""
+        return dict(self.levels).get(source, 0.0)
+
+
+def noise_with(base: NoiseConfig, levels: dict[str, float]) -> NoiseConfig:
+    """``base`` with each named source set to its level."""
+    kwargs: dict[str, Any] = {}
+    for name, level in levels.items():
+        if name == "slip":
+            kwargs.update(slip_longitudinal=level, slip_lateral=level / 2)
+        elif name == "latency":
+            kwargs["latency"] = round(level)
+        else:
+            kwargs[name] = level
+    return dataclasses.replace(base, **kwargs)
+
+def read_arm_tables(arm: Arm) -> tuple[str, dict[str, np.ndarray]]:
+    """An arm's tables file, checked against its brain: (content digest, arrays)."""
+
+    path = Path(arm.tables)
+    if not path.is_file():
+        raise ConfigError(f"arm {arm.name!r}: tables file {path} does not exist")
+    data = load_npz(path, "agent tables file", WeightsError)
+    probe = Agent(arm.config, agent_rngs(np.random.SeedSequence(0)), record=False)
+    apply_tables(probe, data, path)  # names what is wrong before any run starts
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    return f"file:{digest}", data
+
+
+def load_study(path: str | Path) -> StudyConfig:
+    """Read and check a study file; every error names the file and the key."""
+    p = Path(path)
+    if not p.exists() and not p.suffix:
+        if not (STUDIES / f"{p}.toml").exists():
+            shipped = ", ".join(sorted(q.stem for q in STUDIES.glob("*.toml")))
+            raise ConfigError(f"study file not found: {p} (shipped studies, by name: {shipped})")
+        p = STUDIES / f"{p}.toml"  # a shipped study by name
+    data = load_toml(p, "study file")
+    where = p.name
+    world = data.get("world", {})
+    if isinstance(world, dict) and "map" in world:
+        raise ConfigError(
+            f"{where}: world.map: list the study's maps at the top level: maps = [...]"
+        )
+    for i, arm in enumerate(data.get("arms", []) if isinstance(data.get("arms"), list) else []):
+        if (
+            isinstance(arm, dict)
+            and isinstance(arm.get("brain"), dict)
+            and "systems" in arm["brain"]
+        ):
+            raise ConfigError(
+                f"{where}: arms[{i}].brain.systems: give the arm's systems as arms[{i}].systems"
+            )
+    base = p.parent
+
+    def relative(value: str) -> str:
+        q = Path(value)
+        return str(base / q) if not q.is_absolute() and (base / q).exists() else value
+
+    if isinstance(data.get("maps"), list):
+        data["maps"] = [
+            relative(m) if isinstance(m, str) and m.endswith(".toml") else m for m in data["maps"]
+        ]
+    for arm in data.get("arms", []) if isinstance(data.get("arms"), list) else []:
+        if isinstance(arm, dict) and isinstance(arm.get("tables"), str) and arm["tables"]:
+            q = Path(arm["tables"])
+            arm["tables"] = str(q if q.is_absolute() else base / q)
+    study = from_mapping(StudyConfig, data, where=where)
+    for i, arm in enumerate(study.arms):
+        if arm.tables:
+            try:
+                read_arm_tables(arm)
+            except (ConfigError, ValueError, OSError) as exc:
+                raise ConfigError(f"{where}: arms[{i}].tables ({arm.name!r}): {exc}") from None
+    return study
+
+
+#: Sources whose levels are counts (written and ticked as integers).
+INTEGER_SOURCES = frozenset({"latency"})
+
+
+def level_text(source: str, level: float) -> str:
+    """A level as the CSVs write it (integers for counts)."""
+    return str(round(level)) if source in INTEGER_SOURCES else repr(float(level))
+
+
+def axis_label(source: str) -> str:
+    """A source's name with its unit, for an axis."""
+    return f"{source.replace('_', ' ')} ({SOURCES[source].unit})"
+
+
+# -- the annotated example ------------------------------------------------------------------------
+def example_study() -> str:
+    """The text of ``scenarios/examples/study.toml``: every key of a study, annotated
+    (generated from the dataclasses above, so it cannot drift from them)."""
+
+    study = StudyConfig(
+        name="example",
+        question="Does a brain that learned on the robots keep escaping as pose noise and slip rise?",
+        world=WorldConfig(max_steps=60),
+        arms=(
+            Arm("robots-trained", ("pav", "mf", "mb"), pretrain=Pretrain("robots", 500)),
+            Arm("model-free", ("mf",), pretrain=Pretrain("robots", 500)),
+        ),
+        noise=NoiseStudy(
+            levels=NoiseLevels(pose_position=(0.05, 0.1, 0.2), slip=(0.2, 0.4), latency=(2, 4)),
+            grid=("pose_position", "slip"),
+        ),
+        episodes=0,
+        eval_episodes=40,
+        seeds=5,
+        compare=(Comparison("robots-trained", "model-free", "escape_rate"),),
+        transfer=TransferConfig(),
+    )
+    header = (
+        "robotsim robustness --config study.toml --out DIR: a robustness study\n"
+        "(docs/studies.md). Every key is shown with its default or an example\n"
+        "value and its meaning; leave out a key or table to keep its default. Paths are\n"
+        "relative to this file. Generated by `python -m scenarios.config_examples`.\n"
+        "\n"
+        "Runs: every map x arm x seed x noise condition; conditions are the baseline\n"
+        "(noise.base), each source of noise.levels at each level (one_at_a_time) and every\n"
+        "pair of the two grid sources' levels (0 included), each once. Metrics per run,\n"
+        "over the evaluation episodes (or the learning ones when eval_episodes = 0):\n"
+        + "".join(f"  {k}: {m.label} ({m.unit}, {'higher' if m.higher_is_better else 'lower'} is better)\n"
+                  for k, m in METRICS.items())
+        + "Noise sources (noise.levels keys) and their units:\n"
+        + "".join(f"  {k} ({s.unit}): {s.meaning}\n" for k, s in SOURCES.items())
+    )  # fmt: skip
+    shown = copy.copy(study)  # the first arm in full; the second is written by hand below
+    object.__setattr__(shown, "arms", study.arms[:1])
+    text = annotated_toml(
+        shown, header.rstrip("\n"), skip=("world.map", "robot.noise", "arms.brain.systems")
+    )
+    lines = text.splitlines()
+    at = lines.index("[noise]")
+    while lines[at - 1].startswith("#"):
+        at -= 1
+    second = [
+        "[[arms]]",
+        "# A second arm: only name and systems are required (the brain keys above keep",
+        "# their defaults when left out). Start from learned tables with",
+        '# tables = "results/run/tables.npz" (written by `robotsim train`).',
+        'name = "model-free"',
+        'systems = ["mf"]',
+        'pretrain = { world = "robots", episodes = 500 }',
+        "",
+    ]
+    text = "\n".join(lines[:at] + second + lines[at:]) + "\n"
+    assert from_mapping(StudyConfig, tomllib.loads(text)) == study, "the example must parse back"
+    return text

@@ -1,0 +1,212 @@
+"""What a video shows: the brains (named subsets of the three systems), the map, the
+episodes, the frame size and style (``robotsim video``'s options as one config).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from controllers.agent import BrainConfig
+from controllers.arbitration import ArbitratorConfig
+from robotsim.config import (
+    MAX_EPISODES,
+    MAX_SEED,
+    MAX_STEPS,
+    ConfigError,
+    check_choice,
+    check_nested,
+    check_range,
+)
+from robotsim.files import check_input_file
+from robotsim.hexworld import WorldConfig
+from robotsim.physics import PhysicsConfig
+from robotsim.style import RenderStyle
+
+#: Named brains for ``compare``: the prey of Fig. 8, healthy and "OCD" (its raised
+#: kappa_modb_pos, scenarios/paper/fig8.toml).
+NAMED_BRAINS: dict[str, tuple[tuple[str, ...], float]] = {
+    "healthy": (("pav", "mf", "mb"), 1.0),
+    "ocd": (("pav", "mf", "mb"), 10.0),
+}
+
+
+SYSTEM_LABELS = {"pav": "Pav", "mf": "MF", "mb": "MB"}
+
+
+#: The most panels of a comparison.
+MAX_PANELS = 4
+
+
+#: Fig. 8's task: an escape is a distance over l/4, starts within l/4.
+REVERSAL_ESCAPE = 0.25
+
+
+#: How long the title card stays on screen (s).
+TITLE_SECONDS = 2.5
+
+
+#: Frames per second of hex-world videos; each decision is interpolated over
+#: ``round(HEX_FPS / HEX_DECISIONS_PER_S)`` frames.
+HEX_FPS = 30.0
+
+
+HEX_DECISIONS_PER_S = 4.0
+
+
+@dataclass(frozen=True)
+class Brain:
+    """One brain of a video: its label, its config and how it came to be."""
+
+    name: str
+    """What its panel says (``pav,mf,mb``, ``healthy``, ...)."""
+    config: BrainConfig
+
+
+def parse_brain(name: str, arbitrator: str = "paper") -> Brain:
+    """A brain from a comparison's name: ``healthy``, ``ocd`` or a comma-separated subset
+    of ``pav,mf,mb``; anything else is a :class:`~robotsim.config.ConfigError` naming it."""
+    key = name.strip().lower()
+    if key in NAMED_BRAINS:
+        named, kappa = NAMED_BRAINS[key]
+        arb = ArbitratorConfig(kind=arbitrator, kappa_modb_pos=kappa)  # type: ignore[arg-type]
+        # (no brackets in drawn text: the font sets them apart, "( 10 )")
+        label = f"{'OCD' if key == 'ocd' else key}, kappa {kappa:g}"  # kappa_modb_pos
+        return Brain(label, BrainConfig(systems=named, arbitrator=arb))
+    systems = tuple(s.strip() for s in key.split(",") if s.strip())
+    bad = [s for s in systems if s not in SYSTEM_LABELS]
+    if not systems or bad or len(set(systems)) != len(systems):
+        raise ConfigError(
+            f"--compare: {name!r} is not a brain: name one of {', '.join(NAMED_BRAINS)} or a "
+            f"comma-separated subset of pav,mf,mb (such as 'mf' or 'pav,mf,mb')"
+        )
+    arb = ArbitratorConfig(kind=arbitrator)  # type: ignore[arg-type]
+    return Brain(" + ".join(SYSTEM_LABELS[s] for s in systems),
+                 BrainConfig(systems=systems, arbitrator=arb))  # fmt: skip
+
+
+@dataclass(frozen=True)
+class VideoConfig:
+    """What to record."""
+
+    world: Literal["hex", "physics"] = "physics"
+    """The world recorded: the paper's hex grid or the pymunk robots."""
+    map: str = "paper"
+    """Built-in map name or path to a map TOML file."""
+    systems: tuple[str, ...] = ("pav", "mf", "mb")
+    """The brain's systems: any non-empty subset of ``pav``, ``mf``, ``mb`` (comma-separated
+    on the command line)."""
+    arbitrator: Literal["paper", "reliability"] = "paper"
+    """The arbitrator: the paper's (Eq. 5) or the reliability-based one (the HUD then
+    shows P_MB, chi_MB and chi_MF)."""
+    train_episodes: int = 3000
+    """Episodes of learning on the hex grid (fused engine) before recording."""
+    episodes: int = 3
+    """Episodes to record."""
+    max_steps: int = 60
+    """Decision limit of a recorded episode."""
+    seed: int = 0
+    """Seed of the training and of the episodes (candidate ``k`` is seeded by ``(seed, 77, k)``)."""
+    tables: str = ""
+    """Load learned tables (from ``robotsim train``) instead of training."""
+    fps: float = 0.0
+    """Frames per second; 0 = real time in physics (30), 30 in the hex world (each
+    decision interpolated over 8 frames)."""
+    select: Literal["all", "escapes", "timeouts", "contrast"] = "all"
+    """Which candidate episodes are recorded: all, only escapes, only time-outs (of the
+    first brain), or with ``compare`` only ``contrast``: those where the first brain
+    escapes and none of the others does (the clip of what a system adds)."""
+    best: int = 0
+    """Record the N best of the selected candidates instead of the first N (0: off): escapes of 4 decisions or more first, whole-body hides before
+    corner hides, the prey most hidden from the predator's whole body and with the most
+    obstacle between them first (then those that began in the most danger, the
+    quickest), then the time-outs with the least fear."""
+    pool: int = 0
+    """Candidate episodes to choose from (0: ``max(20, 5 x episodes)`` when ``select``
+    or ``best`` choose, else just the episodes recorded)."""
+    title: str = ""
+    """A title card held for 2.5 s before the first episode (empty: none)."""
+    compare: tuple[str, ...] = ()
+    """Two to four brains side by side in one synchronised grid (``healthy``, ``ocd``,
+    or subsets such as ``mf`` and ``pav,mf,mb``); the selection judges the first."""
+    reversal: bool = False
+    """Fig. 8's reward reversal: learn the training episodes on Fig. 8's task (escape at
+    l/4), then the reversal episodes with the reward's sign reversed, and record reversed
+    episodes (where there is nothing to avoid any more)."""
+    reversal_episodes: int = 200
+    """Episodes of learning after the reversal, before recording."""
+    style: RenderStyle = field(default_factory=RenderStyle)
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+
+    def __post_init__(self) -> None:
+        check_nested(self)
+        check_range(self, "train_episodes", 0, MAX_EPISODES)
+        check_range(self, "seed", 0, MAX_SEED)
+        check_range(self, "episodes", 1, 10_000)
+        check_range(self, "max_steps", 1, MAX_STEPS)
+        check_range(self, "fps", 0.0, 240.0)
+        check_range(self, "best", 0, 10_000)
+        check_range(self, "pool", 0, 100_000)
+        check_range(self, "reversal_episodes", 0, MAX_EPISODES)
+        if 0 < self.fps < 0.1:
+            raise ConfigError(f"VideoConfig.fps must be 0 (automatic) or 0.1..240, got {self.fps!r}")
+        if self.world not in ("hex", "physics"):
+            raise ConfigError(f"VideoConfig.world must be 'hex' or 'physics', got {self.world!r}")
+        check_choice(self, "arbitrator", ("paper", "reliability"))
+        check_choice(self, "select", ("all", "escapes", "timeouts", "contrast"))
+        if self.select == "contrast" and not self.compare:
+            raise ConfigError(
+                "--select contrast needs --compare: it keeps the episodes where the first "
+                "brain escapes and the others do not"
+            )
+        if self.compare:
+            if not 2 <= len(self.compare) <= MAX_PANELS:
+                raise ConfigError(
+                    f"--compare takes 2 to {MAX_PANELS} brains, got {len(self.compare)}: "
+                    f"{' '.join(self.compare)}"
+                )
+            for name in self.compare:
+                parse_brain(name, self.arbitrator)
+            if self.tables:
+                raise ConfigError("--tables loads one brain; --compare trains each of its brains")
+        if self.pool and self.pool < self.count:
+            raise ConfigError(
+                f"--pool {self.pool} must hold at least the {self.count} episodes recorded "
+                "(--episodes or --best)"
+            )
+        if self.tables:
+
+            check_input_file(self.tables, "VideoConfig.tables: agent tables file", ConfigError)
+
+    @property
+    def count(self) -> int:
+        """How many episodes are recorded."""
+        return self.best or self.episodes
+
+    @property
+    def candidates(self) -> int:
+        """The size of the pool of candidate episodes."""
+        if self.pool:
+            return self.pool
+        return max(20, 5 * self.count) if self.select != "all" or self.best else self.count
+
+    @property
+    def brains(self) -> tuple[Brain, ...]:
+        """The brains recorded: the ``compare`` list, or one of ``systems``."""
+        if self.compare:
+            return tuple(parse_brain(n, self.arbitrator) for n in self.compare)
+        arb = ArbitratorConfig(kind=self.arbitrator)
+        label = " + ".join(SYSTEM_LABELS.get(s, s) for s in self.systems)
+        return (Brain(label, BrainConfig(systems=self.systems, arbitrator=arb)),)
+
+    def world_config(self) -> WorldConfig:
+        """The task of the recorded episodes."""
+        if self.reversal:
+            return WorldConfig(map=self.map, max_steps=self.max_steps, reward="reversed",
+                               escape_distance=REVERSAL_ESCAPE,
+                               start_max_distance=REVERSAL_ESCAPE)  # fmt: skip
+        return WorldConfig(map=self.map, max_steps=self.max_steps)
+
+
+class NoEpisodeFound(ValueError):
+    """``select`` found no episode of its kind among the candidates."""

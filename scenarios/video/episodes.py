@@ -1,0 +1,401 @@
+"""Escape videos: train (or load) a prey, choose episodes, record them as MP4, GIF or PNGs.
+
+Each recorded episode is a *candidate* of a pool: candidate ``k`` starts from the
+trained brain (it keeps learning within the episode) in a world seeded by
+``(seed, 77, k)``, so the same candidate replays bit for bit and every brain of a
+comparison meets the same starts. ``select`` and ``best`` choose candidates from a
+dry run of the pool (deterministic for a seed); a title card may open the video
+and every episode ends on an outcome card. In the physics world a frame is drawn
+after every control period (30 per simulated second); in the hex world each
+decision's moves are interpolated over several frames, so hex videos are smooth at
+30 fps too. ``compare`` renders two to four brains in one synchronised grid.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from controllers.agent import Agent, BrainConfig, load_tables
+from controllers.arbitration import ReliabilityArbitrator
+from robotsim.hexworld import HexWorld, WorldConfig
+from robotsim.percept import Termination
+from robotsim.physics import PhysicsWorld
+from robotsim.progress import bar as tqdm
+from robotsim.render import Frame, Robot, frame_of, render
+from scenarios.engines.objects import StepHook, play_objects
+from scenarios.engines.play import fresh_brain, play
+from scenarios.video.config import (
+    HEX_DECISIONS_PER_S,
+    HEX_FPS,
+    REVERSAL_ESCAPE,
+    NoEpisodeFound,
+    VideoConfig,
+)
+
+
+class Recorder:
+    """Turns world states into frames (with trails and HUD) and hands them to sinks."""
+
+    def __init__(self, cfg: VideoConfig, agent: Agent, sinks: list[Any], label: str = "") -> None:
+        self.cfg, self.agent, self.sinks = cfg, agent, sinks
+        self.episode = 0
+        self.counts = np.zeros(3, dtype=np.int64)
+        self.trail_prey: deque[tuple[float, float]] = deque(maxlen=max(1, cfg.style.trail))
+        self.trail_pred: deque[tuple[float, float]] = deque(maxlen=max(1, cfg.style.trail))
+        self.label = label or f"{cfg.world} world, map {cfg.map}"
+        self.prev_area: int | None = None
+        self.frames = 0
+
+    def new_episode(self, episode: int) -> None:
+        """Start episode ``episode``: clear the trails."""
+        self.episode = episode
+        self.trail_prey.clear()
+        self.trail_pred.clear()
+
+    def snap(self, world: Any, **override: Any) -> Frame:
+        """The frame of the world's present state with the HUD's numbers (``override``
+        replaces frame fields, e.g. interpolated robots)."""
+        arb = self.agent.arbitrator
+        total = max(1, int(self.counts.sum()))
+        hud: dict[str, Any] = {
+            "episode": self.episode,
+            "system": int(self.agent.last_system) if self.counts.sum() else None,
+            "shares": tuple(float(c) / total for c in self.counts),
+            "d_pos": arb.d_pos,
+            "d_neg": arb.d_neg,
+            "label": self.label,
+        }
+        if isinstance(arb, ReliabilityArbitrator):
+            hud["reliability"] = (arb.p_mb, arb.chi_mb, arb.chi_mf)
+        if isinstance(world, HexWorld):
+            hud["prev_area"] = self.prev_area
+        f = frame_of(world, **hud)
+        if override:
+            f = dataclasses.replace(f, **override)
+        self.trail_prey.append((f.prey.x, f.prey.y))
+        self.trail_pred.append((f.predator.x, f.predator.y))
+        return dataclasses.replace(
+            f, trail_prey=tuple(self.trail_prey), trail_predator=tuple(self.trail_pred)
+        )
+
+    def emit(self, world: Any, card: tuple[str, ...] = ()) -> None:
+        """Render the present state (with an outcome ``card``) and hand the image to every
+        sink (video, GIF, PNGs)."""
+        frame = self.snap(world)
+        img = render(dataclasses.replace(frame, card=card) if card else frame, self.cfg.style)
+        for sink in self.sinks:
+            sink(img)
+        self.frames += 1
+
+
+def train_brain(cfg: VideoConfig, brain: BrainConfig, progress: bool = True,
+                desc: str = "train") -> Agent:  # fmt: skip
+    """An agent trained on the hex grid for ``train_episodes`` (and, with ``reversal``,
+    ``reversal_episodes`` more with the reward reversed), or loaded from ``tables``."""
+    agent, rng = fresh_brain(brain, cfg.seed)
+    if cfg.tables:
+        load_tables(agent, cfg.tables)
+        return agent
+    phases = [(WorldConfig(map=cfg.map), cfg.train_episodes)]
+    if cfg.reversal:
+        before = WorldConfig(map=cfg.map, escape_distance=REVERSAL_ESCAPE,
+                             start_max_distance=REVERSAL_ESCAPE)  # fmt: skip
+        after = dataclasses.replace(cfg.world_config(), max_steps=100)  # Fig. 8's cap
+        phases = [(before, cfg.train_episodes), (after, cfg.reversal_episodes)]
+    total = sum(n for _, n in phases)
+    bar = tqdm(total=total, desc=desc, unit="ep", disable=not progress or not total, leave=False)
+    for world_cfg, episodes in phases:
+        world = HexWorld(world_cfg, rng)
+        left = episodes
+        while left:
+            n = min(500, left)
+            play(agent, world, n)
+            bar.update(n)
+            left -= n
+    bar.refresh()
+    bar.close()
+    return agent
+
+
+#: How long each episode's outcome card stays on screen (s).
+OUTCOME_SECONDS = 1.5
+
+
+#: What an episode's end says on its card.
+OUTCOME_TEXT = {
+    Termination.ESCAPED_HIDDEN: "escaped: hid behind an obstacle",
+    Termination.ESCAPED_DISTANCE: "escaped: out of reach",
+    Termination.TIMEOUT: "time-out: still within reach",
+}
+
+
+#: ... with the reward reversed (Fig. 8), where there is nothing left to escape from
+#: (the predator's closeness is now rewarded) and an escape still ends the episode.
+OUTCOME_TEXT_REVERSED = {
+    Termination.ESCAPED_HIDDEN: "escaped anyway: hid behind an obstacle",
+    Termination.ESCAPED_DISTANCE: "escaped anyway: went out of reach",
+    Termination.TIMEOUT: "time-out: stayed within reach",
+}
+
+
+#: A hidden escape in which obstacles hid only part of the prey (its centre, at a corner).
+OUTCOME_CORNER = {False: "escaped: out of sight at an obstacle's corner",
+                  True: "escaped anyway: out of sight at an obstacle's corner"}  # fmt: skip
+
+
+def hud_status(reason: Termination, hidden: float, reversal: bool) -> str:
+    """The HUD's short word for how an episode ended, the same as its card's."""
+    head = "escaped anyway" if reversal else "escaped"
+    if reason == Termination.ESCAPED_HIDDEN:
+        return f"{head}: " + ("hidden" if hidden >= 1.0 else "at a corner")
+    if reason == Termination.ESCAPED_DISTANCE:
+        return f"{head}: out of reach"
+    return "time-out" if reason == Termination.TIMEOUT else reason.label.replace("_", " ")
+
+
+def video_fps(cfg: VideoConfig) -> float:
+    """Frames per second: ``cfg.fps`` or one frame per control period (physics) or 30
+    (hex, each decision interpolated)."""
+    return cfg.fps or (1.0 / cfg.physics.ctrl_dt if cfg.world == "physics" else HEX_FPS)
+
+
+def frames_per_decision(cfg: VideoConfig) -> int:
+    """Frames drawn per decision: the control periods of one (physics) or the frames a
+    hex decision's moves are interpolated over."""
+    if cfg.world == "physics":
+        return cfg.physics.ticks
+    return max(1, round(video_fps(cfg) / HEX_DECISIONS_PER_S))
+
+
+def episode_frames(cfg: VideoConfig, steps: int) -> int:
+    """The frames :func:`play_candidate` draws for an episode of ``steps`` decisions: the start, one
+    per control period and the state after the last decision (physics), or the start and
+    the interpolated frames of each decision (hex)."""
+    if cfg.world == "physics":
+        return 2 + steps * cfg.physics.ticks
+    return 1 + steps * frames_per_decision(cfg)
+
+
+def _decisions(n: int) -> str:
+    return "decision" if n == 1 else "decisions"
+
+
+def outcome_card(
+    reason: Termination, steps: int, cfg: VideoConfig, hidden: float = 1.0
+) -> tuple[str, str]:
+    """The two lines of an ended episode's card: how it ended, and when. A hidden escape
+    with ``hidden`` < 1 (only part of the prey behind the obstacle) says it was at a corner."""
+    if cfg.world == "physics":
+        when = f"after {steps * cfg.physics.decision_dt:.1f} s, {steps} {_decisions(steps)}"
+    else:
+        when = f"after {steps} {_decisions(steps)}"
+    if reason == Termination.ESCAPED_HIDDEN and hidden < 1.0:
+        return OUTCOME_CORNER[cfg.reversal], when
+    text = OUTCOME_TEXT_REVERSED if cfg.reversal else OUTCOME_TEXT
+    return text.get(reason, reason.label), when
+
+
+#: The fewest decisions of an escape that ``--best`` takes first: a shorter one (the
+#: prey out of sight after a move or two) shows too little of the brain at work.
+STORY_DECISIONS = 4
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How a candidate episode ended."""
+
+    candidate: int
+    reason: Termination
+    steps: int
+    mean_fear: float
+    start_fear: float = 0.0
+    """The fear at the start (-5: the predator next to the prey)."""
+    hidden: float = 0.0
+    """How much of the prey obstacles hid from the predator at the end of a hidden escape
+    (``hidden_share`` of the world: 1 = all of it; 0 for other endings)."""
+    cover: float = 0.0
+    """The same for a disc three times the prey's radius: how much room to spare the
+    hiding place had (0 for other endings)."""
+    shadow: float = 0.0
+    """The same from the predator's whole body (``hidden_share(from_body=True)``): 1 when
+    no part of the predator sees any part of the prey, an obstacle plainly between them;
+    below 1 when the predator's centre is just behind an obstacle's corner (0 for other
+    endings)."""
+    depth: float = 0.0
+    """How plainly an obstacle stands between them (``sight_depth`` of the world: the
+    least length of the sight lines between their bodies inside obstacles, m on the
+    robots, tiles on the hex grid; 0 for other endings or when a line is clear)."""
+
+    @property
+    def rank(self) -> tuple[int, bool, float, float, float, float, float, float]:
+        """Sort key, best first: escapes of at least :data:`STORY_DECISIONS` decisions
+        before shorter ones; among them those in which the prey ended most hidden (its whole body
+        behind an obstacle before one at a corner, before an escape out of reach; among
+        whole-body hides, those hidden from the predator's whole body too, then those with
+        the most obstacle between them, to a tenth, then the most room to spare), then
+        those that began in the most danger (the strongest fear at the start), the
+        quickest among equals; then time-outs with the least fear."""
+        if self.reason.escaped:
+            return (0, self.steps < STORY_DECISIONS, -self.hidden, -self.shadow,
+                    -round(self.depth, 1), -self.cover, self.start_fear, float(self.steps))  # fmt: skip
+        return (1, False, 0.0, 0.0, 0.0, 0.0, -self.mean_fear, 0.0)
+
+
+def _world(cfg: VideoConfig, candidate: int) -> HexWorld | PhysicsWorld:
+    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 77, candidate]))
+    if cfg.world == "physics":
+        return PhysicsWorld(cfg.world_config(), cfg.physics, rng)
+    return HexWorld(cfg.world_config(), rng)
+
+
+class _Filming(StepHook):
+    """The recorder's view of an episode: the HUD's counts before each step, the frames
+    of a hex decision after it (a physics world films itself through ``on_tick``)."""
+
+    def __init__(self, cfg: VideoConfig, world: HexWorld | PhysicsWorld, rec: Recorder | None,
+                 frames: list[Frame]) -> None:  # fmt: skip
+        self.world, self.rec, self.frames = world, rec, frames
+        self.k = frames_per_decision(cfg)
+        self.headings = [math.pi / 2, math.pi / 2]
+        self.fear = 0.0
+        self.start_fear = math.nan
+        self.last: Any = None
+
+    def episode_start(self, world: HexWorld | PhysicsWorld, first: Any) -> None:
+        self.start_fear = first.reward
+        if self.rec is not None:
+            self.frames.append(self.rec.snap(world))
+
+    def before_step(self, percept: Any, action: int, system: int) -> None:
+        if self.rec is not None:
+            self.rec.prev_area = percept.prey_area
+            self.rec.counts[system] += 1
+
+    def after_step(self, percept: Any, action: int, nxt: Any, delta: float) -> None:
+        self.fear += nxt.reward
+        if self.rec is not None and isinstance(self.world, HexWorld):
+            self.frames += _interpolated(self.rec, self.world, percept, action, nxt, self.k,
+                                         self.headings)  # fmt: skip
+
+    def episode_end(self, world: HexWorld | PhysicsWorld, last: Any) -> None:
+        self.last = last
+
+
+def play_candidate(
+    cfg: VideoConfig, agent: Agent, candidate: int, rec: Recorder | None = None, shown: int = 0
+) -> tuple[Outcome, list[Frame]]:
+    """Play candidate episode ``candidate`` with a copy of ``agent`` (which learns within
+    the episode); with a recorder, also the frames of it, interpolated in the hex world,
+    numbered ``shown`` on the HUD (the recorded episode's place in the video, from 1; 0:
+    the candidate's number)."""
+    agent = copy.deepcopy(agent)
+    world = _world(cfg, candidate)
+    frames: list[Frame] = []
+    if rec is not None:
+        rec.agent = agent
+        rec.new_episode(shown or candidate)
+        if isinstance(world, PhysicsWorld):
+            world.on_tick = lambda w: frames.append(rec.snap(w))
+    filming = _Filming(cfg, world, rec, frames)
+    play_objects(agent, world, 1, hook=filming)
+    p = filming.last
+    assert p is not None
+    if isinstance(world, PhysicsWorld):
+        world.on_tick = None
+        if rec is not None:  # the state after the last decision (its step and fear)
+            frames.append(rec.snap(world))
+    hidden = cover = shadow = depth = 0.0
+    if p.reason == Termination.ESCAPED_HIDDEN:
+        hidden, cover = world.hidden_share(), world.hidden_share(spread=3.0)
+        shadow, depth = world.hidden_share(from_body=True), world.sight_depth()
+    outcome = Outcome(candidate, p.reason, p.step, filming.fear / max(1, p.step), filming.start_fear, hidden,
+                      cover, shadow, depth)  # fmt: skip
+    if frames:  # the HUD says how it ended in the card's words
+        status = hud_status(p.reason, hidden, cfg.reversal)
+        frames = [f if f.status in ("", "running") else dataclasses.replace(f, status=status)
+                  for f in frames]  # fmt: skip
+    return outcome, frames
+
+
+def _interpolated(rec: Recorder, world: HexWorld, p: Any, action: int, nxt: Any, k: int,
+                  headings: list[float]) -> list[Frame]:  # fmt: skip
+    """``k`` frames of one hex decision: the prey along the tiles it crossed, the predator
+    from its tile to the next, heading where they move."""
+    c = world.grid.centres
+    moves = world.prey_moves
+    path = [p.prey_tile, *world.tables.prey_path(p.prey_tile, p.predator_tile, action, moves)]
+    if path[-1] != nxt.prey_tile:  # (never expected) fall back to the straight line
+        path = [p.prey_tile, nxt.prey_tile]
+    pred = [p.predator_tile, nxt.predator_tile]
+    out = []
+    for i in range(1, k + 1):
+        t = i / k
+        robots = []
+        for j, tiles in enumerate((path, pred)):
+            seg = min(int(t * (len(tiles) - 1)), len(tiles) - 2)
+            u = t * (len(tiles) - 1) - seg
+            (x0, y0), (x1, y1) = c[tiles[seg]], c[tiles[seg + 1]]
+            if (x1, y1) != (x0, y0):
+                headings[j] = math.atan2(y1 - y0, x1 - x0)
+            robots.append(Robot(float(x0 + (x1 - x0) * u), float(y0 + (y1 - y0) * u), headings[j]))
+        extra = {} if i == k else {"blocked_at": None}  # sight is tested where the moves end
+        out.append(rec.snap(world, prey=robots[0], predator=robots[1], **extra))
+    return out
+
+
+def choose(cfg: VideoConfig, agents: list[Agent], progress: bool = True) -> list[Outcome]:
+    """The candidates to record: the first ``count`` of the pool, or with ``select`` /
+    ``best`` the ones a dry run of the pool picks (no frames drawn; the first brain's
+    outcomes, or with ``select = "contrast"`` every brain's). A selection that finds none
+    is a :class:`ValueError` naming it."""
+    if cfg.select == "all" and not cfg.best:
+        return [Outcome(k, Termination.NONE, 0, 0.0) for k in range(cfg.count)]
+    keep: dict[str, Callable[[list[Outcome]], bool]] = {
+        "all": lambda outs: True,
+        "escapes": lambda outs: outs[0].reason.escaped,
+        "timeouts": lambda outs: not outs[0].reason.escaped,
+        "contrast": lambda outs: outs[0].reason.escaped
+        and not any(o.reason.escaped for o in outs[1:]),
+    }
+    judged = agents if cfg.select == "contrast" else agents[:1]
+    found: list[Outcome] = []
+    bar = tqdm(total=cfg.candidates, desc="choose", unit="ep", disable=not progress, leave=False)
+    for k in range(cfg.candidates):
+        outs = [play_candidate(cfg, agent, k)[0] for agent in judged]
+        bar.update(1)
+        if keep[cfg.select](outs):
+            found.append(outs[0])
+            bar.set_postfix_str(f"{len(found)} found")
+            if not cfg.best and len(found) == cfg.count:
+                bar.total = bar.n  # enough found: the bar ends here, at 100%
+                break
+    bar.refresh()
+    bar.close()
+    if not found:
+        if cfg.select == "contrast":
+            what = (f"no episode where {cfg.compare[0]} escapes and "
+                    f"{' and '.join(cfg.compare[1:])} do not")  # fmt: skip
+        else:
+            what = {"escapes": "no escape", "timeouts": "no time-out", "all": "no episode"}[cfg.select]
+        hint = {"escapes": "a larger --max-steps (now {m}), more --train-episodes",
+                "timeouts": "a smaller --max-steps (now {m}), fewer --train-episodes",
+                "contrast": "another --train-episodes or --max-steps (now {m})",
+                "all": "a larger --pool"}[cfg.select].format(m=cfg.max_steps)  # fmt: skip
+        raise NoEpisodeFound(
+            f"--select {cfg.select}: {what} among the {cfg.candidates} candidate episodes "
+            f"(seed {cfg.seed}); try {hint}, a larger --pool or another --seed"
+        )
+    if cfg.best:
+        found = sorted(sorted(found, key=lambda o: o.rank)[: cfg.best], key=lambda o: o.candidate)
+    if len(found) < cfg.count:
+        print(f"note: --select {cfg.select} found {len(found)} of {cfg.count} episodes "
+              f"among {cfg.candidates} candidates; recording those")  # fmt: skip
+    return found
