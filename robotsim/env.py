@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -20,7 +21,7 @@ from robotsim.physics import PhysicsConfig, PhysicsWorld
 from robotsim.physics.sensors import range_readings
 from robotsim.render import frame_of, render, render_rgb
 from robotsim.style import RenderStyle
-from robotsim.viewer import Viewer
+from robotsim.viewer import NoDisplayError, Viewer
 
 BACKENDS = ("hex", "physics")
 ACTION_MODES = ("area", "wheels")
@@ -36,6 +37,11 @@ VECTOR_FIELDS = (
     "predator_bearing_sin",
     "closing_speed",
 )
+
+
+#: Whether this process has said that ``render_mode="human"`` draws off-screen (it says so
+#: once, however many envs it makes).
+_OFF_SCREEN_SAID: list[bool] = []
 
 
 class PredatorAvoidanceEnv(gym.Env[Any, Any]):
@@ -130,7 +136,8 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
     * ``world``: a :class:`~robotsim.hexworld.WorldConfig`.
     * ``render_mode``: ``None``, ``"rgb_array"`` (``render()`` returns the frame) or
       ``"human"`` (every ``reset`` and ``step`` draws it, with the HUD, in a window:
-      :class:`robotsim.viewer.Viewer`, which needs pygame and a display).
+      :class:`robotsim.viewer.Viewer`, which needs pygame; without a display, as on a
+      server or a CI runner, the env warns once and draws off-screen).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 8}  # noqa: RUF012
@@ -290,16 +297,29 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         if self.render_mode is None or self._world is None:
             return None
         if self.render_mode == "human":
-
             if self._renderer is None:
-
                 style = RenderStyle(width=640, height=640, trail=0)
-                viewer = Viewer(style.width, style.height, self.metadata["render_fps"],
-                                title=f"robotsim: {self.backend} world, map {self.world_config.map}")  # fmt: skip
+                try:
+                    viewer: Viewer | None = Viewer(
+                        style.width, style.height, self.metadata["render_fps"],
+                        title=f"robotsim: {self.backend} world, map {self.world_config.map}",
+                    )  # fmt: skip
+                except NoDisplayError:  # a server or CI runner: as Gymnasium's own
+                    # pygame envs do there, keep drawing, off-screen, and say so once
+                    if not _OFF_SCREEN_SAID:
+                        _OFF_SCREEN_SAID.append(True)
+                        warnings.warn(
+                            "render_mode='human': there is no display to open a window on, so "
+                            "the frames are drawn off-screen (set DISPLAY, or run under "
+                            "xvfb-run, to see them)",
+                            RuntimeWarning, stacklevel=3,
+                        )  # fmt: skip
+                    viewer = None
                 self._renderer = (viewer, style)
             viewer, style = self._renderer
             label = f"{self.backend} world, map {self.world_config.map}"
-            if not viewer.show(render(frame_of(self._world, label=label), style)):
+            frame = render(frame_of(self._world, label=label), style)
+            if viewer is not None and not viewer.show(frame):
                 self.close()  # the window was closed: stop drawing, keep stepping
                 self.render_mode = None
             return None
@@ -314,7 +334,8 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
     def close(self) -> None:
         """Close the window of ``render_mode="human"`` (if open)."""
         if self._renderer is not None:
-            self._renderer[0].close()
+            if self._renderer[0] is not None:
+                self._renderer[0].close()
             self._renderer = None
 
     # -- helpers -----------------------------------------------------------------------------

@@ -33,6 +33,12 @@ class ViewerError(OSError):
     :class:`OSError`, so the command line reports it in one line, exit status 2)."""
 
 
+class NoDisplayError(ViewerError):
+    """There is no display to open a window on (none set, or one that does not answer):
+    ``robotsim view`` stops with it, the Gymnasium env's ``render_mode="human"`` warns
+    and draws off-screen."""
+
+
 def _pygame() -> Any:
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     if not os.environ.get("XDG_RUNTIME_DIR"):  # SDL prints an error line without one
@@ -66,7 +72,7 @@ class Viewer:
         if os.environ.get("SDL_VIDEODRIVER") not in ("dummy", "offscreen") and not (
             os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
         ):
-            raise ViewerError(
+            raise NoDisplayError(
                 "the live viewer needs a display: DISPLAY is not set (on a server, run it "
                 "under Xvfb: xvfb-run robotsim view ...; or record a video instead)"
             )
@@ -77,7 +83,7 @@ class Viewer:
             if driver in ("dummy", "offscreen") and driver != asked:
                 # SDL falls back to an invisible driver when the display does not answer
                 pg.display.quit()
-                raise ViewerError(
+                raise NoDisplayError(
                     f"the live viewer cannot open a window: the display "
                     f"{os.environ.get('DISPLAY') or os.environ.get('WAYLAND_DISPLAY')!r} does "
                     f"not answer (SDL fell back to its {driver!r} driver, which shows nothing)"

@@ -9,16 +9,46 @@ from gymnasium.utils.env_checker import check_env
 
 import robotsim
 
+#: Gymnasium's own checker, as a user runs it: every backend, action and observation kind,
+#: in a fresh process with no display and no SDL driver chosen (the checker also makes the
+#: env with every declared render mode, "human" included).
+HEADLESS_CHECK = """
+import warnings
+import gymnasium as gym
+from gymnasium.utils.env_checker import check_env
+import robotsim
+kinds = [dict(backend="hex"), dict(backend="physics"),
+         dict(backend="physics", action="wheels"), dict(backend="physics", observation="pose"),
+         dict(backend="physics", observation="vector", action="wheels")]
+with warnings.catch_warnings(record=True) as seen:
+    warnings.simplefilter("default")
+    for kw in kinds:
+        check_env(gym.make(robotsim.ENV_ID, **kw).unwrapped)
+        env = gym.make(robotsim.ENV_ID, render_mode="human", **kw)
+        env.reset(seed=0)
+        env.step(env.action_space.sample())
+        env.close()
+ours = [str(w.message) for w in seen if "render_mode='human'" in str(w.message)]
+print(len(ours), ours[:1])
+"""
 
-@pytest.fixture
-def no_window(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Gymnasium's checker also makes the env with every declared render mode, "human"
-    included, whose window needs a display: SDL's dummy driver stands in for one (the
-    window itself is tested under Xvfb in test_viewer.py)."""
-    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+
+def test_gymnasiums_checker_passes_on_a_machine_without_a_display() -> None:
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("DISPLAY", "WAYLAND_DISPLAY", "SDL_VIDEODRIVER")}  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", HEADLESS_CHECK], env=env, capture_output=True,
+                         text=True, timeout=600)  # fmt: skip
+    assert out.returncode == 0, out.stderr[-3000:]
+    count, first = out.stdout.strip().split(" ", 1)
+    assert count == "1", out.stdout  # one warning, however many envs draw off-screen
+    assert "no display" in first and "drawn off-screen" in first
 
 
-def test_registered_and_checked(no_window: None) -> None:
+def test_registered_and_checked() -> None:
     env = gym.make(robotsim.ENV_ID)
     check_env(env.unwrapped)
     assert env.action_space == gym.spaces.Discrete(9)
@@ -26,7 +56,7 @@ def test_registered_and_checked(no_window: None) -> None:
     assert env.spec is not None and env.spec.max_episode_steps == 200
 
 
-def test_checked_with_rendering(no_window: None) -> None:
+def test_checked_with_rendering() -> None:
     env = gym.make(robotsim.ENV_ID, render_mode="rgb_array", map="forest")
     check_env(env.unwrapped)
     env.reset(seed=0)
