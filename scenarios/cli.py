@@ -494,6 +494,31 @@ def _resume_hint(args: argparse.Namespace) -> str:
     return f"; finished runs are kept in {out}: rerun the same command to resume"
 
 
+#: Commands whose ``--out`` names a file (every other ``--out`` names a folder).
+FILE_OUT = frozenset({"map show", "assess-pavlovian", "video"})
+
+
+def check_output_flags(args: argparse.Namespace) -> None:
+    """Refuse, naming the flag, an output that is a folder where a file is written (or a
+    file where a folder is), or that lies under a file, before anything is made."""
+    command = " ".join(filter(None, (args.command, getattr(args, "map_command", None))))
+    for name, is_file in (("out", command in FILE_OUT), ("junit", True), ("gif", True),
+                          ("still", True), ("frames", False)):  # fmt: skip
+        value = getattr(args, name, None)
+        if not value:
+            continue
+        path, flag = Path(value), f"--{name}"
+        if is_file and path.is_dir():
+            raise ValueError(f"{flag} {path} is a folder; give the name of a file to write")
+        if not is_file and path.exists() and not path.is_dir():
+            raise ValueError(f"{flag} {path} is a file; give a folder to write into")
+        for parent in path.parents:
+            if parent.exists():
+                if not parent.is_dir():
+                    raise ValueError(f"{flag} {path}: {parent} is a file, not a folder")
+                break
+
+
 def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """The parsed command line, with the command's config options attached
     (``args.config_options``: what :func:`scenarios.flags.given` reads)."""
@@ -514,6 +539,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 2
     func: Handler = args.func
     try:
+        check_output_flags(args)
         if args.command in LOCKED_COMMANDS and getattr(args, "out", None):
             # a second process on the same --out folder is refused (paper, robustness and
             # readings take the same lock themselves)

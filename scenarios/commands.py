@@ -377,7 +377,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 
     if args.junit:
         junit = Path(args.junit)
-        if junit.is_dir() or junit.suffix.lower() != ".xml":
+        if junit.suffix.lower() != ".xml":
             raise ValueError(f"--junit {junit} must be an .xml file name")
         check_writable(junit)
     code, text = check(args.suite, args.junit)

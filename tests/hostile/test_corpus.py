@@ -439,7 +439,7 @@ CASES = [
         lambda t: ["video", "--size", "0x0", "--out", str(t / "v.mp4")],
         "--size must be 64..8192 pixels each way",
     ),
-    Case("check --junit DIR", lambda t: ["check", "--junit", str(t)], "must be an .xml file name"),
+    Case("check --junit DIR", lambda t: ["check", "--junit", str(t)], "is a folder; give the name of a file"),
     Case(
         "check: threshold without bounds",
         lambda t: [
