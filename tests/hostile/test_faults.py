@@ -75,7 +75,12 @@ def test_damaged_stored_run_is_recomputed(
         assert not RunStore(tmp_path).has(spec)
         assert not store.path(spec).exists()
         assert "is damaged" in capsys.readouterr().err
-    store.save(spec, {"x": np.arange(3)})
+    store.save(spec, {"x": np.arange(3)})  # a file the store wrote, but not this run's result
+    assert not RunStore(tmp_path).has(spec)
+    assert "array 'steps' is missing" in capsys.readouterr().err
+    from scenarios.runs.execute import execute
+
+    store.save(spec, execute(spec))
     assert RunStore(tmp_path).has(spec)
 
 
