@@ -15,7 +15,7 @@ from gymnasium import spaces
 
 from robotsim import areas as A
 from robotsim.config import ConfigError, from_mapping
-from robotsim.hexworld import WorldConfig, build_world
+from robotsim.hexworld import WorldConfig, build_world, start_tiles
 from robotsim.percept import Percept
 from robotsim.physics import PhysicsConfig, PhysicsWorld
 from robotsim.physics.sensors import range_readings
@@ -77,9 +77,12 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
 
     Prey and predator on random free tiles, at most l/2 apart and in sight, drawn
     from the env's ``np_random`` (seed it with ``reset(seed=...)``), or the tiles
-    given with ``reset(options={"start": (prey_tile, predator_tile)})``. In the physics
-    world a start tile needs room for the robot (about 12% of the hex world's starts
-    on the paper map lie too close to a wall or obstacle and are refused).
+    given with ``reset(options={"start": (prey_tile, predator_tile)})``, which must be
+    a start the world would draw (an error says which condition fails; add
+    ``"check_start": False`` to the options to place the robots on any two free tiles).
+    In the physics world a start tile needs room for the robot (about 12% of the hex
+    world's starts on the paper map lie too close to a wall or obstacle and are
+    refused) and the line between the two tile centres must be clear.
 
     **Episode End**
 
@@ -243,12 +246,17 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         """Start an episode (Gymnasium's ``reset``): a random start drawn with the env's
         ``np_random``, or ``options={"start": (prey_tile, predator_tile)}``; returns (obs, info)."""
         super().reset(seed=seed)
-        start = None
+        start, check = None, True
         if options:
-            unknown = set(options) - {"start"}
+            unknown = set(options) - {"start", "check_start"}
             if unknown:
-                raise ValueError(f"unknown reset option {sorted(unknown)[0]!r} (known: start)")
+                raise ValueError(
+                    f"unknown reset option {sorted(unknown)[0]!r} (known: start, check_start)"
+                )
             start = options.get("start")
+            check = options.get("check_start", True)
+            if not isinstance(check, bool):
+                raise ValueError(f"reset option check_start must be True or False, got {check!r}")
         # One world for the env's life (everything derived from the map is built once);
         # each reset draws from the env's generator, which seeding replaces.
         if self._world is None:
@@ -258,6 +266,11 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
             else:
                 self._world = build_world(self.world_config, self.np_random)
         self._world.rng = self.np_random
+        if start is not None and check and (why := self._world.start_problem(start)) is not None:
+            raise ValueError(
+                f"reset option start {tuple(start_tiles(start))}: not a start this world draws: "
+                f"{why} (options={{'check_start': False}} places the robots there anyway)"
+            )
         percept = self._world.reset(start)
         if self.render_mode == "human":
             self.render()

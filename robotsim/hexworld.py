@@ -309,6 +309,25 @@ class WorldTables:
         return order, step
 
 
+def start_problem(
+    grid: HexGrid, tables: WorldTables, max_distance: float, start: tuple[int, int]
+) -> str | None:
+    """Why ``start`` is not among ``tables.start_ok`` (``None``: it is), in words."""
+    prey, predator = start_tiles(start)
+    for name, tile in (("prey", prey), ("predator", predator)):
+        if not 0 <= tile < tables.n_tiles or grid.obstacle[tile]:
+            return f"the {name} tile {tile} is not a free tile of the map"
+    if prey == predator:
+        return "prey and predator cannot share a tile"
+    if tables.start_ok[prey, predator]:
+        return None
+    gap = float(np.hypot(*(grid.centres[predator] - grid.centres[prey]))) / grid.side
+    if gap > max_distance:
+        return (f"tiles {prey} and {predator} are {gap:.3g} l apart, more than the "
+                f"start_max_distance of {max_distance:g} l")  # fmt: skip
+    return f"tiles {prey} and {predator} are not in sight of each other"
+
+
 @functools.lru_cache(maxsize=8)
 def world_tables(grid: HexGrid, start_max_distance: float, predator_wins_area: bool) -> WorldTables:
     """The cached :class:`WorldTables` for a grid and task settings."""
@@ -419,6 +438,12 @@ class HexWorld:
         self.reason = Termination.NONE
         self.percept = self._start_percept()
         return self.percept
+
+    def start_problem(self, start: tuple[int, int]) -> str | None:
+        """Why ``start = (prey, predator)`` is not a start this world draws (``None``: it
+        is one): the tiles must be free, distinct, in sight of each other and at most
+        ``start_max_distance`` l apart (:attr:`WorldTables.start_ok`)."""
+        return start_problem(self.grid, self.tables, self.config.start_max_distance, start)
 
     def draw_starts(self, n: int) -> np.ndarray:
         """``n`` random valid starts as an ``(n, 2)`` array of (prey, predator) tiles."""

@@ -25,7 +25,7 @@ from gymnasium.vector.utils import batch_space
 from robotsim import ENV_ID
 from robotsim import areas as A
 from robotsim.batch import BatchHexWorld, BatchObservation
-from robotsim.hexworld import HexWorld, WorldConfig, world_tables
+from robotsim.hexworld import HexWorld, WorldConfig, start_problem, world_tables
 from robotsim.percept import Termination
 from robotsim.render import render_rgb
 
@@ -112,9 +112,11 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
     * ``autoreset_mode``: an :class:`~gymnasium.vector.AutoresetMode` or its value string.
 
     ``reset(options=...)`` knows ``reset_mask`` (bool array of shape ``(num_envs,)``:
-    reset only those sub-envs, as in ``SyncVectorEnv``) and ``start`` (a
+    reset only those sub-envs, as in ``SyncVectorEnv``), ``start`` (a
     ``(prey, predator)`` tile pair for every reset sub-env, as the single env's
-    option, or one pair per sub-env as an array of shape ``(num_envs, 2)``).
+    option, or one pair per sub-env as an array of shape ``(num_envs, 2)``; each must
+    be a start the world would draw) and ``check_start`` (``False``: any two free
+    tiles).
     """
 
     metadata: dict[str, Any] = {  # noqa: RUF012
@@ -195,7 +197,7 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
 
         # Placeholder tiles (the first valid start) until the first reset draws real ones.
-        t = world_tables(cfg.grid, cfg.start_max_distance, cfg.predator_wins_area)
+        t = self._tables = world_tables(cfg.grid, cfg.start_max_distance, cfg.predator_wins_area)
         prey = int(t.start_prey[0])
         predator = int(np.flatnonzero(t.start_ok[prey])[0])
         self._world = BatchHexWorld(cfg, np.tile([prey, predator], (self.num_envs, 1)))
@@ -219,8 +221,13 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
         opts = dict(options or {})
         mask = opts.pop("reset_mask", None)
         start = opts.pop("start", None)
+        check = opts.pop("check_start", True)
         if opts:
-            raise ValueError(f"unknown reset option {sorted(opts)[0]!r} (known: reset_mask, start)")
+            raise ValueError(
+                f"unknown reset option {sorted(opts)[0]!r} (known: reset_mask, start, check_start)"
+            )
+        if not isinstance(check, bool):
+            raise ValueError(f"reset option check_start must be True or False, got {check!r}")
         if mask is None:
             rows = np.arange(n)
         else:
@@ -232,7 +239,7 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
         if start is None:
             self._restart(rows)
         else:
-            self._world.restart(rows, self._explicit_starts(start, rows))
+            self._world.restart(rows, self._explicit_starts(start, rows, check))
         self._autoreset[rows] = False
         self._never_reset[rows] = False
         self._needs_reset = bool(self._never_reset.any())
@@ -353,8 +360,9 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
     def _restart(self, rows: np.ndarray) -> None:
         self._world.restart(rows, self._draw_starts(rows), validate=False)
 
-    def _explicit_starts(self, start: Any, rows: np.ndarray) -> np.ndarray:
-        """``options["start"]`` as one (prey, predator) pair per reset row."""
+    def _explicit_starts(self, start: Any, rows: np.ndarray, check: bool = True) -> np.ndarray:
+        """``options["start"]`` as one (prey, predator) pair per reset row (``check``: each
+        a start the single env would draw, see :func:`~robotsim.hexworld.start_problem`)."""
         s = np.asarray(start)
         if not np.issubdtype(s.dtype, np.integer) or s.shape not in ((2,), (self.num_envs, 2)):
             raise ValueError(
@@ -369,6 +377,12 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
                     raise ValueError(f"start {name} tile {tile} is not a free tile of the map")
             if prey == predator:
                 raise ValueError("start: prey and predator cannot share a tile")
+            cfg = self.world_config
+            if check and (why := start_problem(cfg.grid, self._tables, cfg.start_max_distance, (prey, predator))):
+                raise ValueError(
+                    f"reset option start ({prey}, {predator}): not a start this world draws: {why} "
+                    "(options={'check_start': False} places the robots there anyway)"
+                )
         return pairs
 
     def _seed_list(self, seed: int | Sequence[int | None] | None) -> list[int | None]:

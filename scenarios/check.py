@@ -54,7 +54,7 @@ from robotsim.config import (
     load_toml,
 )
 from robotsim.files import atomic_path
-from robotsim.hexworld import HexWorld, WorldConfig
+from robotsim.hexworld import HexWorld, WorldConfig, world_tables
 from robotsim.maps import MapError
 from robotsim.percept import Percept, Termination
 from robotsim.physics import NoiseConfig, PhysicsConfig, PhysicsWorld
@@ -253,7 +253,22 @@ def load_suite(path: str | Path) -> Suite:
         except ConfigError as exc:
             msg = str(exc).removeprefix(f"scenario {scenario.name!r}: ")  # named once
             raise ConfigError(f"{where}: {msg}") from None
+        _check_starts(scenarios[-1], where)
     return Suite(str(data.get("name", p.stem)), tuple(scenarios))
+
+
+def _check_starts(sc: Scenario, where: str) -> None:
+    """A scenario whose map has no valid episode start under its task (and, in the
+    physics world, its robots) is an error at load, naming the scenario and the map,
+    not at run time (the tables are cached: the run does not build them again)."""
+    wc = sc.world_config
+    try:
+        if sc.world == "physics":
+            PhysicsWorld(wc, sc.physics_config, np.random.default_rng(0))
+        else:
+            world_tables(wc.grid, wc.start_max_distance, wc.predator_wins_area)
+    except (MapError, ConfigError) as exc:
+        raise ConfigError(f"{where}: {exc}") from None
 
 
 #: Keys of the nested tables that the scenario's own keys set (one place for each).

@@ -19,6 +19,7 @@ from robotsim.files import check_writable, folder_lock
 from robotsim.hexworld import WorldConfig
 from robotsim.interrupts import defer
 from robotsim.maps import MapError
+from robotsim.progress import log_interval
 from robotsim.version import commit, version
 from scenarios.commands import (
     cmd_agreement,
@@ -39,6 +40,7 @@ from scenarios.commands import (
     cmd_view,
 )
 from scenarios.flags import config_option, flag_error, options_of
+from scenarios.runs.backends import RunsFailed
 from scenarios.studies.sweep import SweepConfig
 from scenarios.train import TrainConfig
 from scenarios.video.config import VideoConfig
@@ -530,8 +532,8 @@ def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line on ``argv``; returns the exit code (0 done, 1 a check failed or
-    an internal error, 2 bad input, 130 interrupted)."""
+    """Run the command line on ``argv``; returns the exit code (0 done, 1 a check failed,
+    runs failed or an internal error, 2 bad input, 130 interrupted)."""
     args = parse(argv)
     for name in ("out", "junit", "gif", "frames", "still", "config", "style", "tables", "weights"):
         if getattr(args, name, None) == "":
@@ -539,6 +541,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 2
     func: Handler = args.func
     try:
+        log_interval()  # a bad ROBOTSIM_LOG_INTERVAL fails here, not at the first bar
         check_output_flags(args)
         if args.command in LOCKED_COMMANDS and getattr(args, "out", None):
             # a second process on the same --out folder is refused (paper, robustness and
@@ -557,8 +560,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MemoryError:
         print("robotsim: error: out of memory (try a smaller scale)", file=sys.stderr)
         return 2
+    except RunsFailed as exc:  # what finished is stored and written; the rest is retried on a rerun
+        where = f" in {args.out}" if getattr(args, "out", None) else ""
+        print(f"robotsim: error: {exc}{where}; rerun the same command to retry the failed ones",
+              file=sys.stderr)  # fmt: skip
+        return 1
     except KeyboardInterrupt as exc:
-        how = " by SIGTERM" if str(exc) == f"signal {int(signal.SIGTERM)}" else ""
+        # the signal that stopped it (a library may re-raise the interrupt as its own)
+        signum = INTERRUPTED[-1] if INTERRUPTED else None
+        how = " by SIGTERM" if signum == signal.SIGTERM or str(exc) == f"signal {int(signal.SIGTERM)}" else ""
         print(f"\nrobotsim: interrupted{how}{_resume_hint(args)}", file=sys.stderr)
         return 130
     except Exception as exc:  # a bug: one line by default, the traceback on request
@@ -601,12 +611,30 @@ def run() -> NoReturn:
     signal.signal(signal.SIGTERM, _terminate)
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _terminate)
-    code = main()
+    try:
+        code = main()
+    except KeyboardInterrupt:  # a signal after main's own handlers, as it returned
+        print("\nrobotsim: interrupted", file=sys.stderr)
+        code = 130
+    _ignore_signals_from_here()
     if code == 130:
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(130)
     sys.exit(code)
+
+
+def _ignore_signals_from_here() -> None:
+    """Ignore Ctrl-C and SIGTERM once the command has finished (or stopped cleanly).
+
+    A signal that lands after :func:`main` returned, while the interpreter exits, used to
+    kill the process by that signal (a run whose outputs were complete reported death by
+    SIGINT, rc -2): the handler's KeyboardInterrupt escaped at the top level, which
+    CPython turns into death by SIGINT, and during finalisation CPython puts its
+    handlers back to the default action. Ignored dispositions are left alone, so the exit
+    code is the command's (``tests/test_signals_at_exit.py`` sends them at each point)."""
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, signal.SIG_IGN)
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib.util
 import json
 import shutil
 import sys
@@ -39,6 +40,7 @@ from scenarios.flags import given
 from scenarios.paper.physics import markdown, run_physics_paper
 from scenarios.paper.readings import parse_only, run_readings
 from scenarios.paper.reproduce import refresh_report, reproduce
+from scenarios.runs.backends import check_ray_address
 from scenarios.studies.agreement import report
 from scenarios.studies.analyse import plural
 from scenarios.studies.config import DEFAULT_STUDY, load_study
@@ -433,9 +435,23 @@ def cmd_agreement(args: argparse.Namespace) -> int:
 
 
 def check_address(args: argparse.Namespace) -> None:
-    """``--address`` only makes sense with ``--backend ray``: refuse it otherwise."""
+    """The backend flags, before any output folder is made: ``--address`` needs
+    ``--backend ray``; ``--workers`` has no meaning with ``--address`` (the cluster's
+    nodes decide how many runs run at once); Ray must be installed; and a cluster must
+    answer at the address (an error within seconds, not Ray's minutes of retries)."""
     if args.address and args.backend != "ray":
         raise ValueError(
             f"--address {args.address} needs --backend ray (the backend is {args.backend})"
         )
+    if args.backend != "ray":
+        return
+    if args.address and args.workers:
+        raise ValueError(
+            f"--workers {args.workers} does nothing with --address: the cluster's nodes decide "
+            "how many runs run at once (their CPUs); leave --workers out, or drop --address "
+            "to start a local Ray instance with that many workers"
+        )
+    if importlib.util.find_spec("ray") is None:
+        raise ValueError("--backend ray needs ray: pip install 'robotsim[ray]'")
+    check_ray_address(args.address)
 

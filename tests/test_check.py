@@ -186,3 +186,27 @@ def test_a_missing_suite_fails_before_torch_is_imported(tmp_path: Path) -> None:
     )
     assert out.stdout.split() == ["2", "False"], out
     assert "suite file not found" in out.stderr
+
+
+@pytest.mark.parametrize("world", ["hex", "physics"])
+def test_a_suite_whose_map_has_no_valid_start_is_an_error_at_load(tmp_path: Path, world: str) -> None:
+    p = tmp_path / "s.toml"
+    p.write_text(
+        f'[[scenario]]\nname = "ok"\nmap = "open"\nworld = "{world}"\nthresholds = {{}}\n'
+        f'[[scenario]]\nname = "cramped"\nmap = "forest"\nworld = "{world}"\nthresholds = {{}}\n'
+        "[scenario.task]\nstart_max_distance = 0.01\n"
+    )
+    with pytest.raises(ConfigError) as err:
+        load_suite(p)
+    assert str(err.value) == (
+        "s.toml: scenario[1] (cramped): map 'forest': no valid episode start (no two free tiles "
+        "in sight within 0.01 l)"
+    )
+
+
+def test_a_suite_whose_robots_do_not_fit_the_map_is_an_error_at_load(tmp_path: Path) -> None:
+    p = tmp_path / "s.toml"
+    p.write_text('[[scenario]]\nname = "wide"\nmap = "forest"\nworld = "physics"\nthresholds = {}\n'
+                 "[scenario.physics.prey]\nradius = 0.4\n")  # fmt: skip
+    with pytest.raises(ConfigError, match=r"^s\.toml: scenario\[0\] \(wide\): robots 0\.8 m across .* map 'forest'"):
+        load_suite(p)

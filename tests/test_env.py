@@ -115,3 +115,65 @@ def test_unknown_backend_and_options() -> None:
     env = gym.make(robotsim.ENV_ID)
     with pytest.raises(ValueError, match="unknown reset option"):
         env.reset(seed=0, options={"teleport": 1})
+
+
+def _pairs(world: object) -> dict[str, tuple[int, int]]:
+    """A (prey, predator) pair of free tiles for each way a start can fail its conditions."""
+    grid, t = world.grid, world.tables  # type: ignore[attr-defined]
+    free = np.flatnonzero(~grid.obstacle & getattr(world, "clear", True))  # robots: room too
+    c = grid.centres
+    d = np.hypot(*(c[free][None, :, :] - c[free][:, None, :]).transpose(2, 0, 1)) / grid.side
+    los = grid.los[np.ix_(free, free)].astype(bool)
+    i, j = np.argwhere(d > 0.8)[0]
+    out = {"far": (int(free[i]), int(free[j]))}
+    i, j = np.argwhere(~los & (d < 0.4) & (d > 0))[0]
+    out["hidden"] = (int(free[i]), int(free[j]))
+    i, j = np.argwhere(t.start_ok[np.ix_(free, free)])[0]
+    out["ok"] = (int(free[i]), int(free[j]))
+    return out
+
+
+@pytest.mark.parametrize("backend", ["hex", "physics"])
+def test_a_given_start_is_checked_against_the_start_conditions(backend: str) -> None:
+    env = gym.make(robotsim.ENV_ID, backend=backend, map="forest").unwrapped
+    env.reset(seed=0)
+    pairs = _pairs(env._world)
+    with pytest.raises(ValueError, match=r"l apart, more than the start_max_distance of 0\.5 l \(options=\{'check_start': False\}"):
+        env.reset(options={"start": pairs["far"]})
+    with pytest.raises(ValueError, match=r"not in sight of each other"):
+        env.reset(options={"start": pairs["hidden"]})
+    _, info = env.reset(options={"start": pairs["far"], "check_start": False})  # placed anyway
+    assert info["distance"] > 0.8 * env._world.grid.side
+    with pytest.raises(ValueError, match="check_start must be True or False, got 'no'"):
+        env.reset(options={"start": pairs["far"], "check_start": "no"})
+    if backend == "hex":
+        env.reset(options={"start": pairs["ok"]})
+
+
+def test_a_physics_start_needs_room_for_the_robots_and_a_clear_line() -> None:
+    env = gym.make(robotsim.ENV_ID, backend="physics", map="forest").unwrapped
+    env.reset(seed=0)
+    w = env._world
+    cramped = int(np.flatnonzero(~w.grid.obstacle & ~w.clear)[0])
+    other = int(np.flatnonzero(w.tables.start_ok[cramped])[0]) if w.tables.start_ok[cramped].any() else 0
+    with pytest.raises(ValueError, match=rf"the prey tile {cramped} has no room for the robots"):
+        env.reset(options={"start": (cramped, other)})
+    ok = w.tables.start_ok & w.clear[:, None] & w.clear[None, :]
+    cut = [(int(a), int(b)) for a, b in np.argwhere(ok) if not w._in_sight(w.grid.centres[a], w.grid.centres[b])]
+    assert cut, "no hex start whose centre line the obstacles cut on this map"
+    with pytest.raises(ValueError, match="an obstacle cuts the line between the centres"):
+        env.reset(options={"start": cut[0]})
+    good = next((int(a), int(b)) for a, b in np.argwhere(ok) if (int(a), int(b)) not in cut)
+    env.reset(options={"start": good})
+
+
+def test_the_vector_env_checks_given_starts_as_the_single_env() -> None:
+    envs = gym.make_vec(robotsim.ENV_ID, num_envs=3, vectorization_mode="vector_entry_point", map="forest")
+    envs.reset(seed=0)
+    single = gym.make(robotsim.ENV_ID, map="forest").unwrapped
+    single.reset(seed=0)
+    pairs = _pairs(single._world)
+    with pytest.raises(ValueError, match="l apart, more than the start_max_distance"):
+        envs.reset(options={"start": pairs["far"]})
+    envs.reset(options={"start": pairs["far"], "check_start": False})
+    envs.reset(options={"start": pairs["ok"]})

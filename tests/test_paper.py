@@ -250,6 +250,33 @@ def test_a_failing_run_is_reported_and_the_others_kept(
     assert store.has(specs[0]) and store.has(specs[2]) and not store.has(specs[1])
 
 
+def test_paper_with_failed_runs_exits_1_with_the_count_and_keeps_the_others(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import scenarios.runs.backends as R
+    from scenarios.cli import main
+    from scenarios.runs.spec import RunSpec
+
+    real, bad = R.execute, set()
+
+    def flaky(spec: RunSpec, initial: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+        if spec.seed == 1 and not bad - {spec.key}:  # one run fails
+            bad.add(spec.key)
+            raise RuntimeError("boom")
+        return real(spec, initial)
+
+    monkeypatch.setattr(R, "execute", flaky)
+    out = tmp_path / "p"
+    code = main(["paper", "--quick", "--only", "fig4", "--workers", "1", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 1, err
+    assert f"robotsim: error: 1 of 6 runs failed (the last: RuntimeError: boom); the 5 others are stored in {out}" in err
+    assert len(list((out / "runs").glob("*.npz"))) == 5 and (out / "report.html").exists()
+    monkeypatch.setattr(R, "execute", real)
+    assert main(["paper", "--quick", "--only", "fig4", "--workers", "1", "--out", str(out)]) == 0
+    assert len(list((out / "runs").glob("*.npz"))) == 6
+
+
 def test_a_study_beside_a_reproduction_joins_its_report(quick_report: Path, tmp_path: Path) -> None:
     from scenarios.paper.reproduce import refresh_report
     from scenarios.studies.run import run_robustness

@@ -36,7 +36,14 @@ import pymunk
 from robotsim import areas as A
 from robotsim.config import ConfigError
 from robotsim.hexgrid import HexGrid
-from robotsim.hexworld import WorldConfig, WorldTables, as_action, start_tiles, world_tables
+from robotsim.hexworld import (
+    WorldConfig,
+    WorldTables,
+    as_action,
+    start_problem,
+    start_tiles,
+    world_tables,
+)
 from robotsim.interrupts import critical
 from robotsim.maps import MapError
 from robotsim.percept import Percept, Termination
@@ -415,6 +422,21 @@ class PhysicsWorld:
         eyes = [u * self.physics.predator.radius for u in span] if from_body else [0.0]
         return [((qx + nx * e, qy + ny * e), (x + nx * u * r, y + ny * u * r))
                 for e in eyes for u in span]  # fmt: skip
+
+    def start_problem(self, start: tuple[int, int]) -> str | None:
+        """Why ``start = (prey, predator)`` is not a start this world draws (``None``: it
+        is one): the hex world's conditions (free, distinct, in sight, at most
+        ``start_max_distance`` l apart), room for each robot on its tile, and a clear
+        line between the two tile centres."""
+        prey, predator = start_tiles(start)
+        for name, tile in (("prey", prey), ("predator", predator)):
+            if 0 <= tile < self.grid.n_tiles and not self.grid.obstacle[tile] and not self.clear[tile]:
+                return (f"the {name} tile {tile} has no room for the robots (it lies closer than "
+                        "a robot's radius to a wall or an obstacle)")  # fmt: skip
+        why = start_problem(self.grid, self.tables, self.config.start_max_distance, (prey, predator))
+        if why is None and not self._in_sight(self.grid.centres[prey], self.grid.centres[predator]):
+            why = f"an obstacle cuts the line between the centres of tiles {prey} and {predator}"
+        return why
 
     def _in_sight(self, a: Any, b: Any) -> bool:
         hit = self._queries.segment_query_first(

@@ -196,10 +196,6 @@ def run_physics_paper(
         report = run_all(
             specs, store, backend=backend, address=address, workers=workers, progress=progress
         )
-        if report.failed:
-            print(
-                f"{len(report.failed)} run(s) failed; the others are stored. Rerun to retry them."
-            )
 
         matrix: dict[str, Any] = {"rows": [], "claims": list(CLAIMS), "cells": {}}
         for cond in CONDITIONS:
@@ -242,6 +238,7 @@ def run_physics_paper(
         plot(matrix, out / "physics.png")
         write_episodes(out / "physics_episodes.csv.gz", store, scale)
         write_html(out, matrix)
+    report.check()  # after the outputs of what finished: the command exits 1
     return matrix
 
 

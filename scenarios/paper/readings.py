@@ -235,10 +235,6 @@ def run_readings(
             list(specs.values()), store, backend=backend, address=address, workers=workers,
             progress=progress,
         )  # fmt: skip
-        if report.failed:
-            print(
-                f"{len(report.failed)} run(s) failed; the others are stored. Rerun to retry them."
-            )
 
         evolution = shipped_evolution_history()
         generations = shipped_evolution_generations()
@@ -271,6 +267,7 @@ def run_readings(
         write_matrix_csv(out / "readings.csv", matrix)
         write_text_atomic(out / "readings.md", matrix_markdown(matrix))
         plot_matrix(matrix, out / "readings.png")
+    report.check()  # after the outputs of what finished: the command exits 1
     return matrix
 
 

@@ -149,8 +149,6 @@ def _reproduce(
     report = run_all(
         specs, store, backend=backend, address=address, workers=workers, progress=progress
     )
-    if report.failed:
-        print(f"{len(report.failed)} run(s) failed; the others are stored. Rerun to retry them.")
     evolution = shipped_evolution_history()
     if evolve and "fig3" in configs:
 
@@ -188,6 +186,7 @@ def _reproduce(
         for o in outcomes
     }
     write_text_atomic(out / "verdicts.json", json.dumps(summary, indent=1, default=float))
+    report.check()  # after the report of what finished: the command exits 1
     return outcomes
 
 

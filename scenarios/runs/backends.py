@@ -11,6 +11,7 @@ import ctypes
 import logging
 import os
 import signal
+import socket
 import sys
 import threading
 import time
@@ -36,6 +37,25 @@ class RunReport:
     computed: list[str] = field(default_factory=list)
     reused: list[str] = field(default_factory=list)
     failed: dict[str, str] = field(default_factory=dict)
+
+    def check(self, what: str = "runs") -> None:
+        """Raise :class:`RunsFailed` when a run failed (after the caller stored and wrote
+        what it could)."""
+        if self.failed:
+            raise RunsFailed(self, what)
+
+
+class RunsFailed(Exception):
+    """Some runs of a command failed; the others are stored (the command exits 1)."""
+
+    def __init__(self, report: RunReport, what: str = "runs") -> None:
+        total = len(report.computed) + len(report.reused) + len(report.failed)
+        last = next(reversed(report.failed.values())).strip().splitlines()[-1]
+        super().__init__(
+            f"{len(report.failed)} of {total} {what} failed (the last: {last}); the "
+            f"{total - len(report.failed)} others are stored"
+        )
+        self.report = report
 
 
 def run_all(
@@ -81,19 +101,18 @@ def run_all(
                 on_done(spec)
         bar.update(1)
 
-    if not todo:
-        bar.close()
-        return report
     def job(spec: RunSpec) -> tuple[RunSpec, dict[str, np.ndarray] | None]:
         return spec, (initial_of(spec) if initial_of is not None and spec.initial else None)
 
-    if backend == "ray":
-        _run_ray(todo, finish, address, workers, job)
-    elif backend == "local":
-        _run_local(todo, finish, workers, job)
-    else:
-        raise ValueError(f"unknown backend {backend!r}; use 'local' or 'ray'")
-    bar.close()
+    with bar:  # closed (its last line written) before an interrupt's message
+        if not todo:
+            return report
+        if backend == "ray":
+            _run_ray(todo, finish, address, workers, job)
+        elif backend == "local":
+            _run_local(todo, finish, workers, job)
+        else:
+            raise ValueError(f"unknown backend {backend!r}; use 'local' or 'ray'")
     return report
 
 
@@ -203,8 +222,70 @@ def _import_ray() -> Any:
     return ray
 
 
-def _init_ray(ray: Any, address: str | None, workers: int | None) -> None:
+#: Seconds :func:`check_ray_address` waits for a cluster's port to answer.
+RAY_CONNECT_TIMEOUT_S = 5.0
 
+
+def ray_endpoint(address: str, name: str = "--address") -> tuple[str, int] | None:
+    """The (host, port) a Ray address names (``None``: ``local``, a new local instance);
+    ``auto`` is resolved as Ray resolves it (``RAY_ADDRESS``, then the cluster
+    ``ray start`` last started on this machine). ``name``: what to call it in errors."""
+    if address == "local":
+        return None
+    if address == "auto":
+        env = os.environ.get("RAY_ADDRESS")
+        if env:
+            return ray_endpoint(env, "RAY_ADDRESS (which --address auto reads)")
+        from ray._private.services import find_bootstrap_address  # heavy: ray
+
+        found = find_bootstrap_address(None)
+        if not found:
+            raise ValueError(
+                f"{name} auto: no Ray cluster was started on this machine (start one with "
+                "`ray start --head`, or give the head's host:port)"
+            )
+        return ray_endpoint(found, f"{name} auto (the cluster last started here, {found})")
+    rest, default = (address[len("ray://") :], 10001) if address.startswith("ray://") else (address, None)
+    host, sep, port = rest.rpartition(":")
+    if not sep and default is not None:
+        host, port = rest, str(default)
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(
+            f"{name} {address!r} is not a Ray address: give host:port (the head's GCS port, "
+            "6379 unless `ray start --port` said otherwise), ray://host:port, auto or local"
+        )
+    return host.strip("[]"), int(port)
+
+
+def check_ray_address(address: str | None) -> None:
+    """Fail within :data:`RAY_CONNECT_TIMEOUT_S` when nothing answers at the Ray address
+    (``--address``, or ``RAY_ADDRESS`` when none is given), instead of Ray's own
+    connection retries (minutes): a TCP connection to the head's port, before any
+    output folder is made."""
+    name = "--address"
+    if not address:
+        address, name = os.environ.get("RAY_ADDRESS", ""), "RAY_ADDRESS"
+        if not address:
+            return
+    endpoint = ray_endpoint(address, name)
+    if endpoint is None:
+        return
+    host, port = endpoint
+    try:
+        socket.create_connection((host, port), timeout=RAY_CONNECT_TIMEOUT_S).close()
+    except OSError as exc:
+        why = f"no answer in {RAY_CONNECT_TIMEOUT_S:g} s" if isinstance(exc, TimeoutError) else (
+            exc.strerror or str(exc) or type(exc).__name__).lower()  # fmt: skip
+        raise ValueError(
+            f"{name} {address}: no Ray cluster answers at {host}:{port} ({why}); start one "
+            f"(`ray start --head --port {port}`) or check the address"
+        ) from None
+
+
+def _init_ray(ray: Any, address: str | None, workers: int | None) -> None:
+    """``ray.init`` quietly, keeping this process's SIGTERM and SIGINT handlers: Ray's
+    driver installs its own SIGTERM handler (``sys.exit``), which would replace the
+    command's clean stop (exit 130, partial files removed, the resume hint)."""
     # WARNING: Ray's "Started a local Ray instance." would land among the progress bars
     kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
                               "logging_level": logging.WARNING}  # fmt: skip
@@ -212,7 +293,14 @@ def _init_ray(ray: Any, address: str | None, workers: int | None) -> None:
         kwargs["address"] = address
     elif workers:
         kwargs["num_cpus"] = workers
-    ray.init(**kwargs)
+    main = threading.current_thread() is threading.main_thread()
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGINT)} if main else {}
+    try:
+        ray.init(**kwargs)
+    finally:
+        for signum, handler in handlers.items():
+            if handler is not None and signal.getsignal(signum) is not handler:
+                signal.signal(signum, handler)
 
 
 def _run_ray(

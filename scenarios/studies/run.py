@@ -40,8 +40,7 @@ def run_study(
         if plan.pretrain:
             stage = run_all(list(plan.pretrain.values()), store, backend, workers, address,
                             progress, desc="pretraining")  # fmt: skip
-            if stage.failed:
-                raise RuntimeError(f"{len(stage.failed)} pretraining runs failed; rerun to retry them")
+            stage.check("pretraining runs")  # the study's runs start from their tables
         cache: dict[str, dict[str, np.ndarray]] = dict(plan.files)
         by_key = {s.key: s for s in plan.pretrain.values()}
 
@@ -52,8 +51,7 @@ def run_study(
 
         report = run_all(list(plan.runs.values()), store, backend, workers, address, progress,
                          initial_of=initial_of)  # fmt: skip
-        if report.failed:
-            raise RuntimeError(f"{len(report.failed)} study runs failed; rerun to retry them")
+        report.check("study runs")  # its verdicts need every run
         outcomes = [analyse(study, store, plan, out)]
         if study.transfer is not None:
             outcomes.append(transfer_outcome(transfer(study.transfer, study.robot, out, progress)))

@@ -243,8 +243,7 @@ def run_sweep(
             write_table_csv(out / "sweep.csv", rows)
         write_text_atomic(out / "sweep.json", json.dumps(result, indent=1, default=float))
         plot(result, out / "sweep.png")
-    if report.failed:
-        print(f"{len(report.failed)} run(s) failed; the others are stored. Rerun to retry them.")
+    report.check()  # after the outputs of what finished: the command exits 1
     return result
 
 

@@ -84,7 +84,7 @@ def healed(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
     before = {r.name: dict(np.load(r)) for r in runs}
     csv = (out / "fig4.csv").read_bytes()
     damaged = {}
-    for (kind, (hurt, _)), run in zip(DAMAGE.items(), runs):
+    for (kind, (hurt, _)), run in zip(DAMAGE.items(), runs, strict=True):
         hurt(run)
         damaged[kind] = run
     second = _paper(out)
