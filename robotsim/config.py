@@ -214,6 +214,10 @@ def from_mapping(cls: type[T], data: Mapping[str, Any], *, where: str | None = N
         raise ConfigError(f"{prefix}: {exc}") from None
     except ConfigError as exc:  # a range check: say where in the file it was
         msg = str(exc)
+        if where is not None:  # ``Class.field`` -> the key as the file wrote it
+            msg = msg.removeprefix(f"{cls.__name__}: ")
+            msg = re.sub(rf"\b{cls.__name__}\.(\w+)\b",
+                         lambda m: _key(prefix, m[1]) if m[1] in fields else m[0], msg)  # fmt: skip
         raise ConfigError(msg if msg.startswith(prefix) else f"{prefix}: {msg}") from None
 
 

@@ -442,7 +442,7 @@ class HexWorld:
     def start_problem(self, start: tuple[int, int]) -> str | None:
         """Why ``start = (prey, predator)`` is not a start this world draws (``None``: it
         is one): the tiles must be free, distinct, in sight of each other and at most
-        ``start_max_distance`` l apart (:attr:`WorldTables.start_ok`)."""
+        ``start_max_distance`` l apart (``WorldTables.start_ok``)."""
         return start_problem(self.grid, self.tables, self.config.start_max_distance, start)
 
     def draw_starts(self, n: int) -> np.ndarray:

@@ -28,7 +28,7 @@ from controllers.arbitration import ArbitratorConfig
 from controllers.evolution import EvolutionConfig, evolve
 from controllers.pavlovian import shipped_weights_path
 from robotsim import builtin_maps, hex_grid, load_map
-from robotsim.config import load_toml
+from robotsim.config import ConfigError, load_toml
 from robotsim.files import atomic_path, check_writable, write_text_atomic
 from robotsim.hexworld import WorldConfig
 from robotsim.render import map_picture
@@ -46,6 +46,7 @@ from scenarios.studies.analyse import plural
 from scenarios.studies.config import DEFAULT_STUDY, load_study
 from scenarios.studies.run import run_robustness
 from scenarios.studies.sweep import SweepConfig, resolve, run_sweep
+from scenarios.studies.sweep import check_value as check_sweep_value
 from scenarios.train import TrainConfig, train_to_folder
 from scenarios.video.config import VideoConfig
 from scenarios.video.record import make_video, view
@@ -345,6 +346,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             raise ValueError(
                 f"--values for {name!r} must be numbers separated by commas, got {text!r}"
             ) from None
+        for v in values[-1]:
+            try:
+                check_sweep_value(name, v)
+            except ConfigError as exc:  # named as typed: the flags and the value
+                raise ValueError(f"--values {text} (of --param {name}): {exc}") from None
     scale = {"episodes": 1500, "after": 400, "seeds": 2, "window": 100} if args.quick else {}
     own = given(args, args.config_options, SweepConfig)
     cfg = SweepConfig(tuple(params), tuple(values), **{**scale, **own})

@@ -4,6 +4,7 @@ help from the config dataclass (declared once), and an out-of-range value names 
 from __future__ import annotations
 
 import argparse
+import re
 import typing
 from pathlib import Path
 
@@ -104,3 +105,70 @@ def test_a_flag_overrides_the_config_file_and_an_absent_flag_does_not(tmp_path: 
     from scenarios.train import TrainConfig
 
     assert given(args, parser, TrainConfig) == {"seed": 3}
+
+
+def _numeric_keys(cls: type, prefix: tuple[str, ...] = ()) -> list[tuple[tuple[str, ...], type]]:
+    """Every int or float key of a config file for ``cls``, nested tables walked."""
+    import dataclasses
+
+    out = []
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        tp = hints[f.name]
+        if dataclasses.is_dataclass(tp):
+            out += _numeric_keys(tp, (*prefix, f.name))  # type: ignore[arg-type]
+        elif tp in (int, float):
+            out.append(((*prefix, f.name), tp))
+    return out
+
+
+def test_an_out_of_range_value_in_a_config_file_names_the_file_and_the_key(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from scenarios.train import TrainConfig
+
+    keys = _numeric_keys(TrainConfig)
+    refused = []
+    for key, tp in keys:
+        table, name = ".".join(key[:-1]), key[-1]
+        for bad in ("-1", str(2**63) if tp is int else "1e300"):
+            head = "" if key == ("episodes",) else "episodes = 1\n"
+            body = f"[{table}]\n{name} = {bad}\n" if table else f"{name} = {bad}\n"
+            cfg = tmp_path / "c.toml"
+            cfg.write_text(head + body)
+            rc = main(["train", "--config", str(cfg), "--out", str(tmp_path / "out")])
+            err = capsys.readouterr().err
+            if rc == 2:
+                # the key's path, or (a rule between keys) its table's path and its name
+                path, table_path = ".".join(key), ": " + ".".join(key[:-1]) + ": "
+                assert err.startswith("robotsim: error: c.toml: "), (key, err)
+                assert f" {path} " in err or (table_path in err and name in err), (key, err)
+                assert not re.search(r"\b[A-Z]\w*Config\.", err), (key, err)
+                refused.append(key)
+                break
+    assert len(refused) >= 0.8 * len(keys), sorted(set(keys) - set(refused))
+
+
+def test_an_out_of_range_sweep_value_names_the_flags(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import scenarios.commands
+    from controllers.agent import BrainConfig
+    from scenarios.studies.sweep import _paths
+
+    def no_sweep(*args: object, **kwargs: object) -> None:
+        raise ValueError("in range")  # both values were valid: nothing is run
+
+    monkeypatch.setattr(scenarios.commands, "run_sweep", no_sweep)
+    refused = 0
+    for path, tp in _paths(BrainConfig).items():
+        for bad in ("-1", "1e300"):
+            rc = main(["sweep", "--param", path, f"--values={bad},{bad}0", "--out", str(tmp_path / "o")])
+            err = capsys.readouterr().err
+            if rc == 2 and "in range" not in err:
+                assert err.startswith(f"robotsim: error: --values {bad},{bad}0 (of --param {path}): "), err
+                assert path.rsplit(".", 1)[-1] in err.split("): ", 1)[1], err
+                assert not re.search(r"\b[A-Z]\w*Config\.", err), err
+                refused += 1
+                break
+    assert refused >= 10 and not (tmp_path / "o").exists()

@@ -29,7 +29,7 @@ def test_bad_values_are_named_before_any_run() -> None:
     cfg = SweepConfig(("planner.memory",), ((2.5,),))
     with pytest.raises(ConfigError, match=r"planner\.memory takes integers"):
         brain_for(cfg, (2.5,))
-    with pytest.raises(ConfigError, match=r"arbitrator.reliability.p0 = 2: .*p0"):
+    with pytest.raises(ConfigError, match=r"sweep: arbitrator\.reliability\.p0 must be <= 1\.0, got 2\.0"):
         brain_for(SweepConfig(("p0",), ((2.0,),), arbitrator="reliability"), (2.0,))
     with pytest.raises(ConfigError, match="repeated values"):
         SweepConfig(("kappa_modb_pos",), ((1.0, 1.0),))

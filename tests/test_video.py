@@ -348,7 +348,7 @@ def test_unknown_map_and_style_key(tmp_path: Path) -> None:
         RenderStyle.load({"colour": [1, 2, 3]})
     style = tmp_path / "s.toml"
     style.write_text("width = 100\nprey = [0, 300, 0]\n")
-    with pytest.raises(ConfigError, match=r"RenderStyle\.prey"):
+    with pytest.raises(ConfigError, match=r"s\.toml: prey must be three integers"):
         RenderStyle.load(str(style))
     assert not (tmp_path / "v.mp4").exists()
 

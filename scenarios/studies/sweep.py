@@ -28,6 +28,7 @@ import functools
 import itertools
 import json
 import math
+import re
 import time
 import typing
 from dataclasses import dataclass
@@ -143,17 +144,34 @@ def _set(obj: Any, path: str, value: Any) -> Any:
     return dataclasses.replace(obj, **{head: _set(getattr(obj, head), rest, value)})
 
 
+def _set_value(brain: BrainConfig, name: str, value: float) -> BrainConfig:
+    """``brain`` with parameter ``name`` set to ``value``; a bad value is a ConfigError
+    that names the parameter by its path (``arbitrator.rho must be <= 1.0, got 2.0``)."""
+    path, tp = resolve(name)
+    if tp is int and value != int(value):
+        raise ConfigError(f"{path} takes integers, got {value:g}")
+    try:
+        return _set(brain, path, tp(value))
+    except ConfigError as exc:
+        field = path.rsplit(".", 1)[-1]
+        msg = re.sub(r"^[A-Z]\w*: ", "", str(exc))  # ``ArbitratorConfig: a rule between fields``
+        raise ConfigError(re.sub(rf"\b[A-Z]\w*\.{field}\b", path, msg)) from None
+
+
+def check_value(name: str, value: float) -> None:
+    """Raise :class:`ConfigError` (naming the parameter) when ``value`` is not a valid
+    value of parameter ``name``."""
+    _set_value(BrainConfig(), name, value)
+
+
 def brain_for(cfg: SweepConfig, point: tuple[float, ...]) -> BrainConfig:
     """The three-system brain of one grid point (a bad value: a ConfigError naming it)."""
     brain = BrainConfig(arbitrator=ArbitratorConfig(kind=cfg.arbitrator))
     for name, value in zip(cfg.params, point, strict=True):
-        path, tp = resolve(name)
-        if tp is int and value != int(value):
-            raise ConfigError(f"sweep: {path} takes integers, got {value}")
         try:
-            brain = _set(brain, path, tp(value))
+            brain = _set_value(brain, name, value)
         except ConfigError as exc:
-            raise ConfigError(f"sweep: {path} = {value:g}: {exc}") from None
+            raise ConfigError(f"sweep: {exc}") from None
     return brain
 
 

@@ -470,7 +470,7 @@ CASES = [
             "--out",
             str(t / "r"),
         ],
-        "NoiseLevels.wheel_speed: levels must be > 0",
+        "r.toml: noise.levels.wheel_speed: levels must be > 0",
     ),
     Case(
         "config is a FIFO",
@@ -778,7 +778,7 @@ CASES = [
     Case(
         "train: empty Pavlovian weights",
         _train_config('[brain.pavlovian]\nweights = ""\n'),
-        "PavlovianConfig.weights must be",
+        "brain.pavlovian.weights must be",
     ),
     Case(
         "train --pavlovian missing.npz (even without the Pavlovian system)",
