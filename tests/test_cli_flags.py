@@ -161,7 +161,7 @@ def test_an_out_of_range_sweep_value_names_the_flags(
 
     monkeypatch.setattr(scenarios.commands, "run_sweep", no_sweep)
     refused = 0
-    for path, tp in _paths(BrainConfig).items():
+    for path in _paths(BrainConfig):
         for bad in ("-1", "1e300"):
             rc = main(["sweep", "--param", path, f"--values={bad},{bad}0", "--out", str(tmp_path / "o")])
             err = capsys.readouterr().err
