@@ -295,9 +295,25 @@ def _init_ray(ray: Any, address: str | None, workers: int | None) -> None:
         kwargs["num_cpus"] = workers
     main = threading.current_thread() is threading.main_thread()
     handlers = {s: signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGINT)} if main else {}
+    # Connecting to a cluster, Ray tries 20 times, each try waiting up to ~35 s for the
+    # head to answer (13 min where a port answers but no Ray head does): one try here,
+    # unless the operator set the budget (the variable is read during ray.init only).
+    wait = "RAY_gcs_server_port_wait_time_s"
+    budget = address and address != "local" and wait not in os.environ
+    if budget:
+        os.environ[wait] = "1"
     try:
         ray.init(**kwargs)
+    except ConnectionError as exc:
+        if not address:
+            raise
+        raise ConnectionError(
+            f"--address {address}: the port answers but no Ray cluster responded ({exc}); "
+            f"check the address (`ray status --address {address}`)"
+        ) from None
     finally:
+        if budget:
+            os.environ.pop(wait, None)
         for signum, handler in handlers.items():
             if handler is not None and signal.getsignal(signum) is not handler:
                 signal.signal(signum, handler)
