@@ -181,10 +181,16 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
     return value
 
 
+class FileName(str):
+    """A ``where`` of :func:`from_mapping` that names a file (whatever its suffix): its
+    keys follow a colon (``run.cfg: world``), not a dot."""
+
+
 def _key(prefix: str, name: str) -> str:
     """How an error names key ``name`` under ``prefix``: ``train.toml: world`` after a
     file's name, ``train.toml: world.max_steps`` or ``VideoConfig.fps`` otherwise."""
-    return f"{prefix}: {name}" if prefix.lower().endswith(".toml") else f"{prefix}.{name}"
+    is_file = isinstance(prefix, FileName) or prefix.lower().endswith(".toml")
+    return f"{prefix}: {name}" if is_file else f"{prefix}.{name}"
 
 
 def from_mapping(cls: type[T], data: Mapping[str, Any], *, where: str | None = None) -> T:

@@ -266,11 +266,15 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
             else:
                 self._world = build_world(self.world_config, self.np_random)
         self._world.rng = self.np_random
-        if start is not None and check and (why := self._world.start_problem(start)) is not None:
-            raise ValueError(
-                f"reset option start {tuple(start_tiles(start))}: not a start this world draws: "
-                f"{why} (options={{'check_start': False}} places the robots there anyway)"
-            )
+        if start is not None:
+            where = f"reset option start {tuple(start_tiles(start))}"
+            if (why := self._world.start_problem(start, placement_only=True)) is not None:
+                raise ValueError(f"{where}: {why}")  # no option places robots there
+            if check and (why := self._world.start_problem(start)) is not None:
+                raise ValueError(
+                    f"{where}: not a start this world draws: {why} "
+                    "(options={'check_start': False} places the robots there anyway)"
+                )
         percept = self._world.reset(start)
         if self.render_mode == "human":
             self.render()

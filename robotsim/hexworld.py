@@ -310,16 +310,18 @@ class WorldTables:
 
 
 def start_problem(
-    grid: HexGrid, tables: WorldTables, max_distance: float, start: tuple[int, int]
-) -> str | None:
-    """Why ``start`` is not among ``tables.start_ok`` (``None``: it is), in words."""
+    grid: HexGrid, tables: WorldTables, max_distance: float, start: tuple[int, int],
+    placement_only: bool = False,
+) -> str | None:  # fmt: skip
+    """Why ``start`` is not among ``tables.start_ok`` (``None``: it is), in words;
+    ``placement_only``: only what no start may break (free, distinct tiles)."""
     prey, predator = start_tiles(start)
     for name, tile in (("prey", prey), ("predator", predator)):
         if not 0 <= tile < tables.n_tiles or grid.obstacle[tile]:
             return f"the {name} tile {tile} is not a free tile of the map"
     if prey == predator:
         return "prey and predator cannot share a tile"
-    if tables.start_ok[prey, predator]:
+    if placement_only or tables.start_ok[prey, predator]:
         return None
     gap = float(np.hypot(*(grid.centres[predator] - grid.centres[prey]))) / grid.side
     if gap > max_distance:
@@ -439,11 +441,14 @@ class HexWorld:
         self.percept = self._start_percept()
         return self.percept
 
-    def start_problem(self, start: tuple[int, int]) -> str | None:
+    def start_problem(self, start: tuple[int, int], placement_only: bool = False) -> str | None:
         """Why ``start = (prey, predator)`` is not a start this world draws (``None``: it
         is one): the tiles must be free, distinct, in sight of each other and at most
-        ``start_max_distance`` l apart (``WorldTables.start_ok``)."""
-        return start_problem(self.grid, self.tables, self.config.start_max_distance, start)
+        ``start_max_distance`` l apart (``WorldTables.start_ok``). ``placement_only``:
+        only what :meth:`reset` itself refuses (free, distinct tiles)."""
+        return start_problem(
+            self.grid, self.tables, self.config.start_max_distance, start, placement_only
+        )
 
     def draw_starts(self, n: int) -> np.ndarray:
         """``n`` random valid starts as an ``(n, 2)`` array of (prey, predator) tiles."""

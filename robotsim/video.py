@@ -37,11 +37,14 @@ from robotsim.files import (
 )
 
 
-def check_output_path(path: str | Path, suffixes: tuple[str, ...] = (".mp4",)) -> Path:
-    """Fail early, with a clear message, when ``path`` cannot be written."""
+def check_output_path(
+    path: str | Path, suffixes: tuple[str, ...] = (".mp4",), name: str = "output"
+) -> Path:
+    """Fail early, with a clear message, when ``path`` cannot be written (``name``: what
+    to call it, e.g. the flag that gave it)."""
     p = Path(path)
     if p.suffix.lower() not in suffixes:
-        raise ValueError(f"output {p} must end in {' or '.join(suffixes)}")
+        raise ValueError(f"{name} {p} must end in {' or '.join(suffixes)}")
     # Nothing is created yet: a run that fails later leaves no folder behind.
 
     check_writable(p)

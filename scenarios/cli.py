@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import signal
@@ -22,6 +23,7 @@ from robotsim.maps import MapError
 from robotsim.progress import log_interval
 from robotsim.version import commit, version
 from scenarios.commands import (
+    check_address,
     cmd_agreement,
     cmd_assess,
     cmd_check,
@@ -40,7 +42,7 @@ from scenarios.commands import (
     cmd_view,
 )
 from scenarios.flags import config_option, flag_error, options_of
-from scenarios.runs.backends import RunsFailed
+from scenarios.runs.backends import RunsFailed, ray_session
 from scenarios.studies.sweep import SweepConfig
 from scenarios.train import TrainConfig
 from scenarios.video.config import VideoConfig
@@ -543,15 +545,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         log_interval()  # a bad ROBOTSIM_LOG_INTERVAL fails here, not at the first bar
         check_output_flags(args)
-        if args.command in LOCKED_COMMANDS and getattr(args, "out", None):
-            # a second process on the same --out folder is refused (paper, robustness and
-            # readings take the same lock themselves)
+        if hasattr(args, "address"):
+            check_address(args)  # the backend flags, and a cluster that answers
+        with _cluster(args):
+            if args.command in LOCKED_COMMANDS and getattr(args, "out", None):
+                # a second process on the same --out folder is refused (paper, robustness
+                # and readings take the same lock themselves)
 
-            out = Path(args.out)
-            check_writable(out / ".robotsim.lock")
-            with folder_lock(out):
-                return func(args)
-        return func(args)
+                out = Path(args.out)
+                check_writable(out / ".robotsim.lock")
+                with folder_lock(out):
+                    return func(args)
+            return func(args)
     except (ConfigError, MapError, OSError, ValueError) as exc:  # WeightsError is a ValueError
         if isinstance(exc, ConfigError):  # name the flag the user typed, not the field behind it
             exc = flag_error(exc, args, args.config_options)
@@ -569,7 +574,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         # the signal that stopped it (a library may re-raise the interrupt as its own)
         signum = INTERRUPTED[-1] if INTERRUPTED else None
         how = " by SIGTERM" if signum == signal.SIGTERM or str(exc) == f"signal {int(signal.SIGTERM)}" else ""
-        print(f"\nrobotsim: interrupted{how}{_resume_hint(args)}", file=sys.stderr)
+        gap = "\n" if sys.stderr.isatty() else ""  # a terminal: below the ^C and the bars
+        print(f"{gap}robotsim: interrupted{how}{_resume_hint(args)}", file=sys.stderr)
         return 130
     except Exception as exc:  # a bug: one line by default, the traceback on request
         if INTERRUPTED:  # the interrupt surfaced as another library's error
@@ -583,6 +589,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 1
+
+
+def _cluster(args: argparse.Namespace) -> contextlib.AbstractContextManager[None]:
+    """With ``--backend ray --address``: the connection to the cluster for the whole
+    command, made before the command makes its output folder (a cluster that does not
+    respond then leaves nothing behind); otherwise nothing (a local Ray instance starts
+    when the runs do, after the inputs are checked)."""
+    if getattr(args, "backend", None) == "ray" and getattr(args, "address", None):
+        return ray_session("ray", args.address, None)
+    return contextlib.nullcontext()
 
 
 def _one_line(exc: BaseException) -> str:

@@ -249,7 +249,6 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     check_writable(out / "report.html")
-    check_address(args)
     if args.world == "physics":
         if args.only or args.evolve:
             raise ValueError("--world physics runs every experiment with the shipped net; "
@@ -306,7 +305,6 @@ def cmd_readings(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     check_writable(out / "readings.json")
-    check_address(args)
     parse_only(args.only)  # an unknown name fails before any work
     matrix = run_readings(out, quick=args.quick, only=args.only, backend=args.backend,
                           address=args.address, workers=args.workers)  # fmt: skip
@@ -356,7 +354,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     cfg = SweepConfig(tuple(params), tuple(values), **{**scale, **own})
     out = Path(args.out)
     check_writable(out / "sweep.json")
-    check_address(args)
     result = run_sweep(cfg, out, backend=args.backend, address=args.address, workers=args.workers)
     names = result["params"]
     if args.quick:
@@ -400,7 +397,6 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     check_writable(out / "study.json")
-    check_address(args)
     study = load_study(args.config or DEFAULT_STUDY)  # a bad file fails here, before any work
     small = study.scaled(args.quick)
     counts = " x ".join(plural(n, w) for n, w in ((len(small.conditions), "noise condition"),

@@ -17,6 +17,7 @@ from robotsim.config import (
     MAX_EPISODES,
     MAX_SEED,
     ConfigError,
+    FileName,
     check_nested,
     check_range,
     from_mapping,
@@ -63,7 +64,7 @@ class TrainConfig:
     @classmethod
     def from_toml(cls, path: str | Path) -> TrainConfig:
         p = Path(path)
-        return from_mapping(cls, load_toml(p), where=p.name)
+        return from_mapping(cls, load_toml(p), where=FileName(p.name))
 
 
 @dataclass

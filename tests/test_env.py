@@ -146,6 +146,9 @@ def test_a_given_start_is_checked_against_the_start_conditions(backend: str) -> 
     assert info["distance"] > 0.8 * env._world.grid.side
     with pytest.raises(ValueError, match="check_start must be True or False, got 'no'"):
         env.reset(options={"start": pairs["far"], "check_start": "no"})
+    tile = pairs["far"][0]
+    with pytest.raises(ValueError, match=r"prey and predator cannot share a tile$"):  # no hint
+        env.reset(options={"start": (tile, tile)})
     if backend == "hex":
         env.reset(options={"start": pairs["ok"]})
 
@@ -156,8 +159,9 @@ def test_a_physics_start_needs_room_for_the_robots_and_a_clear_line() -> None:
     w = env._world
     cramped = int(np.flatnonzero(~w.grid.obstacle & ~w.clear)[0])
     other = int(np.flatnonzero(w.tables.start_ok[cramped])[0]) if w.tables.start_ok[cramped].any() else 0
-    with pytest.raises(ValueError, match=rf"the prey tile {cramped} has no room for the robots"):
-        env.reset(options={"start": (cramped, other)})
+    for check in (True, False):  # no option places a robot where it does not fit: no hint
+        with pytest.raises(ValueError, match=rf"the prey tile {cramped} has no room for the robots \(it lies[^(]*\)$"):
+            env.reset(options={"start": (cramped, other), "check_start": check})
     ok = w.tables.start_ok & w.clear[:, None] & w.clear[None, :]
     cut = [(int(a), int(b)) for a, b in np.argwhere(ok) if not w._in_sight(w.grid.centres[a], w.grid.centres[b])]
     assert cut, "no hex start whose centre line the obstacles cut on this map"

@@ -423,18 +423,20 @@ class PhysicsWorld:
         return [((qx + nx * e, qy + ny * e), (x + nx * u * r, y + ny * u * r))
                 for e in eyes for u in span]  # fmt: skip
 
-    def start_problem(self, start: tuple[int, int]) -> str | None:
+    def start_problem(self, start: tuple[int, int], placement_only: bool = False) -> str | None:
         """Why ``start = (prey, predator)`` is not a start this world draws (``None``: it
         is one): the hex world's conditions (free, distinct, in sight, at most
         ``start_max_distance`` l apart), room for each robot on its tile, and a clear
-        line between the two tile centres."""
+        line between the two tile centres. ``placement_only``: only what :meth:`reset`
+        itself refuses (free, distinct tiles with room for the robots)."""
         prey, predator = start_tiles(start)
         for name, tile in (("prey", prey), ("predator", predator)):
             if 0 <= tile < self.grid.n_tiles and not self.grid.obstacle[tile] and not self.clear[tile]:
                 return (f"the {name} tile {tile} has no room for the robots (it lies closer than "
                         "a robot's radius to a wall or an obstacle)")  # fmt: skip
-        why = start_problem(self.grid, self.tables, self.config.start_max_distance, (prey, predator))
-        if why is None and not self._in_sight(self.grid.centres[prey], self.grid.centres[predator]):
+        why = start_problem(self.grid, self.tables, self.config.start_max_distance,
+                            (prey, predator), placement_only)  # fmt: skip
+        if why is None and not placement_only and not self._in_sight(self.grid.centres[prey], self.grid.centres[predator]):
             why = f"an obstacle cuts the line between the centres of tiles {prey} and {predator}"
         return why
 

@@ -304,6 +304,10 @@ def _init_ray(ray: Any, address: str | None, workers: int | None) -> None:
         os.environ[wait] = "1"
     try:
         ray.init(**kwargs)
+    except SystemExit as exc:  # Ray's own SIGTERM handler, active while it connects
+        if isinstance(exc.code, int) and exc.code == signal.SIGTERM:
+            raise KeyboardInterrupt(f"signal {int(signal.SIGTERM)}") from None
+        raise
     except ConnectionError as exc:
         if not address:
             raise

@@ -55,6 +55,8 @@ def damage(spec: RunSpec, arrays: dict[str, np.ndarray]) -> str | None:
         found = str(fmt) if fmt is not None and fmt.dtype.kind == "U" and fmt.shape == () else None
         return f"result format {found!r}, not {RESULT_FORMAT!r}" if found else "not a robotsim run file"
     steps = arrays.get("steps")
+    if steps is not None and steps.dtype.kind in "iu" and (steps < 0).any():
+        return "array 'steps' holds a negative count"
     total = int(steps.sum()) if steps is not None and steps.dtype.kind in "iu" else 0
     expected = expected_arrays(spec, total)
     for name, (dtype, shape) in expected.items():
@@ -72,8 +74,6 @@ def damage(spec: RunSpec, arrays: dict[str, np.ndarray]) -> str | None:
     if extra:
         return f"unexpected array {extra[0]!r}"
     assert steps is not None  # present, of its dtype and shape: checked above
-    if (steps < 0).any():
-        return "array 'steps' holds a negative count"
     if not np.array_equal(arrays["system_steps"].sum(axis=1), steps):
         return "arrays 'system_steps' and 'steps' disagree on an episode's length"
     return None

@@ -159,7 +159,7 @@ def _set_value(brain: BrainConfig, name: str, value: float) -> BrainConfig:
 
 
 def check_value(name: str, value: float) -> None:
-    """Raise :class:`ConfigError` (naming the parameter) when ``value`` is not a valid
+    """Raise :class:`~robotsim.config.ConfigError` (naming the parameter) when ``value`` is not a valid
     value of parameter ``name``."""
     _set_value(BrainConfig(), name, value)
 

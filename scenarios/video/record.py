@@ -187,9 +187,9 @@ def make_video(
     chosen, and a failure leaves no partial file."""
     if out is None and gif is None and frames_dir is None and still is None:
         raise ValueError("nothing to write: give an MP4 path, --gif, --frames or --still")
-    mp4 = check_output_path(out) if out is not None else None
-    gif_path = check_output_path(gif, (".gif",)) if gif is not None else None
-    still_path = check_output_path(still, (".png",)) if still is not None else None
+    mp4 = check_output_path(out, name="--out") if out is not None else None
+    gif_path = check_output_path(gif, (".gif",), "--gif") if gif is not None else None
+    still_path = check_output_path(still, (".png",), "--still") if still is not None else None
     frames_path = Path(frames_dir) if frames_dir is not None else None
     frames_tmp: Path | None = None
     if frames_path is not None:
