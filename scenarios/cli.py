@@ -574,8 +574,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         # the signal that stopped it (a library may re-raise the interrupt as its own)
         signum = INTERRUPTED[-1] if INTERRUPTED else None
         how = " by SIGTERM" if signum == signal.SIGTERM or str(exc) == f"signal {int(signal.SIGTERM)}" else ""
-        gap = "\n" if sys.stderr.isatty() else ""  # a terminal: below the ^C and the bars
-        print(f"{gap}robotsim: interrupted{how}{_resume_hint(args)}", file=sys.stderr)
+        print(f"{_gap()}robotsim: interrupted{how}{_resume_hint(args)}", file=sys.stderr)
         return 130
     except Exception as exc:  # a bug: one line by default, the traceback on request
         if INTERRUPTED:  # the interrupt surfaced as another library's error
@@ -599,6 +598,12 @@ def _cluster(args: argparse.Namespace) -> contextlib.AbstractContextManager[None
     if getattr(args, "backend", None) == "ray" and getattr(args, "address", None):
         return ray_session("ray", args.address, None)
     return contextlib.nullcontext()
+
+
+def _gap() -> str:
+    """A blank line before the interrupt message in a terminal (below the ``^C`` and the
+    bars); none in a log."""
+    return "\n" if sys.stderr.isatty() else ""
 
 
 def _one_line(exc: BaseException) -> str:
@@ -630,7 +635,7 @@ def run() -> NoReturn:
     try:
         code = main()
     except KeyboardInterrupt:  # a signal after main's own handlers, as it returned
-        print("\nrobotsim: interrupted", file=sys.stderr)
+        print(f"{_gap()}robotsim: interrupted", file=sys.stderr)
         code = 130
     _ignore_signals_from_here()
     if code == 130:
