@@ -370,17 +370,15 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
                 f"array of shape ({self.num_envs}, 2), got {s.dtype} {s.shape}"
             )
         pairs = np.broadcast_to(s, (self.num_envs, 2))[rows].astype(np.int64)
-        obstacle = self.world_config.grid.obstacle
+        cfg = self.world_config
         for prey, predator in pairs.tolist():
-            for name, tile in (("prey", prey), ("predator", predator)):
-                if not 0 <= tile < len(obstacle) or obstacle[tile]:
-                    raise ValueError(f"start {name} tile {tile} is not a free tile of the map")
-            if prey == predator:
-                raise ValueError("start: prey and predator cannot share a tile")
-            cfg = self.world_config
+            where = f"reset option start ({prey}, {predator})"
+            why = start_problem(cfg.grid, self._tables, cfg.start_max_distance, (prey, predator), True)
+            if why is not None:  # no option places robots there
+                raise ValueError(f"{where}: {why}")
             if check and (why := start_problem(cfg.grid, self._tables, cfg.start_max_distance, (prey, predator))):
                 raise ValueError(
-                    f"reset option start ({prey}, {predator}): not a start this world draws: {why} "
+                    f"{where}: not a start this world draws: {why} "
                     "(options={'check_start': False} places the robots there anyway)"
                 )
         return pairs
