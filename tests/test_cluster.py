@@ -32,6 +32,12 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def _finished_runs(out: Path) -> list[Path]:
+    """The stored runs under ``out``: final names only (pathlib's glob also matches the
+    hidden ``.name.PID-N.partial.npz`` a writer is filling, removed if it is stopped)."""
+    return [p for p in (out / "runs").glob("*.npz") if not p.name.startswith(".")]
+
+
 def _alive_nodes(address: str) -> int:
     code = (
         f"import logging, ray; ray.init(address={address!r}, logging_level=logging.ERROR)\n"
@@ -108,7 +114,7 @@ def test_sigterm_on_the_cluster_stops_as_locally(cluster: str, tmp_path: Path) -
     proc = subprocess.Popen(_paper(out, "--backend", "ray", "--address", cluster), cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
     deadline = time.time() + 240
-    while time.time() < deadline and not list((out / "runs").glob("*.npz")) and proc.poll() is None:
+    while time.time() < deadline and not _finished_runs(out) and proc.poll() is None:
         time.sleep(0.2)
     assert proc.poll() is None, proc.communicate()
     proc.send_signal(signal.SIGTERM)
@@ -119,12 +125,12 @@ def test_sigterm_on_the_cluster_stops_as_locally(cluster: str, tmp_path: Path) -
         "command to resume"
     ), err
     assert "Traceback" not in err and "Stack trace" not in err and "*** " not in err, err
-    kept = len(list((out / "runs").glob("*.npz")))
+    kept = len(_finished_runs(out))
     assert kept >= 1
     again = subprocess.run(_paper(out, "--backend", "ray", "--address", cluster), cwd=ROOT,
                            capture_output=True, text=True, timeout=600)  # fmt: skip
     assert again.returncode == 0, again.stderr
-    assert len(list((out / "runs").glob("*.npz"))) == 6
+    assert len(_finished_runs(out)) == 6
 
 
 FAILING = '''
