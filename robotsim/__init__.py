@@ -4,6 +4,10 @@ The world side of the project: maps, hex tiles, 7x7 areas, the percept, the worl
 and the Gymnasium env (registered as ``robotsim/PredatorAvoidance-v0``).
 """
 
+from robotsim.jitcache import configure as _configure_jit_cache
+
+_configure_jit_cache()  # before any compiled function is defined (robotsim/jitcache.py)
+
 from gymnasium.envs.registration import register, registry
 
 from robotsim.areas import N_ACTIONS, N_STATES, NEIGHBOURHOOD_SIZE, Category

@@ -202,6 +202,10 @@ def from_mapping(cls: type[T], data: Mapping[str, Any], *, where: str | None = N
         raise ConfigError(f"{prefix} must be a table, got {type(data).__name__}")
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     unknown = sorted(set(data) - set(fields))
+    renamed = getattr(cls, "RENAMED", {})
+    for key in unknown:
+        if key in renamed:  # a key that an earlier version had: say what replaced it
+            raise ConfigError(f"{_key(prefix, key)} was replaced by {renamed[key]}")
     if unknown:
         raise ConfigError(
             f"{prefix}: unknown key {unknown[0]!r} (known keys: {', '.join(sorted(fields))})"

@@ -285,7 +285,7 @@ def test_a_study_beside_a_reproduction_joins_its_report(quick_report: Path, tmp_
     cfg.write_text(
         'name = "tiny"\nquestion = "Does it hold?"\nepisodes = 12\nseeds = 2\n[world]\nmax_steps = 30\n'
         '[[arms]]\nname = "model-free"\nsystems = ["mf"]\n[[arms]]\nname = "all three"\n'
-        'systems = ["pav", "mf", "mb"]\n[noise.levels]\nslip = [0.4]\nlatency = [2]\n'
+        'systems = ["pav", "mf", "mb"]\n[noise.levels]\nslip = [0.4]\nlatency_s = [0.0667]\n'
         '[[compare]]\na = "all three"\nb = "model-free"\n'
         "[transfer]\nstarts = 8\npopulation = 4\ngenerations = 2\nepisodes = 2\nsteps = 15\n"
     )

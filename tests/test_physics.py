@@ -30,7 +30,7 @@ from robotsim.physics.drive import RobotConfig, limit_twist, twist_to_wheels, wh
 
 MAX_NOISE = NoiseConfig(
     wheel_speed=0.3, slip_longitudinal=0.5, slip_lateral=0.3, pose_position=0.2, pose_heading=0.3,
-    latency=3, predator_speed=0.5,
+    latency_s=0.1, predator_speed=0.5,
 )  # fmt: skip
 
 

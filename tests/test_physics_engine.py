@@ -10,14 +10,14 @@ import pytest
 from controllers.agent import Agent, BrainConfig, agent_rngs, table_arrays
 from controllers.arbitration import ArbitratorConfig, ReliabilityConfig
 from robotsim.hexworld import WorldConfig
-from robotsim.physics import NoiseConfig, PhysicsConfig, PhysicsWorld
+from robotsim.physics import HeadingControl, NoiseConfig, PhysicsConfig, PhysicsWorld
 from scenarios.engines.objects import play_objects
 from scenarios.engines.physics import run_physics, supported
 from scenarios.engines.tables import EpisodeTable, StepTable
 
 NOISY = NoiseConfig(
     pose_position=0.05, pose_heading=0.1, wheel_speed=0.1, slip_longitudinal=0.1,
-    slip_lateral=0.05, latency=2, predator_speed=0.2,
+    slip_lateral=0.05, latency_s=2 / 30, predator_speed=0.2,
 )  # fmt: skip
 CASES = {
     "model-free": (BrainConfig(systems=("mf",)), WorldConfig(max_steps=40), PhysicsConfig()),
@@ -31,6 +31,29 @@ CASES = {
         BrainConfig(arbitrator=ArbitratorConfig(reset_filters=True)),
         WorldConfig(map="forest", max_steps=40),
         PhysicsConfig(sim_dt=1 / 60, ctrl_dt=0.1),
+    ),
+    "odometry, destination chase, per-robot noise": (
+        BrainConfig(),
+        WorldConfig(max_steps=40),
+        PhysicsConfig(
+            predator_chases="destination",
+            control=HeadingControl(pose="odometry", assumed_latency_s=1 / 30, gain=30.0),
+            noise=dataclasses.replace(
+                NOISY, wheel_speed_on="prey", slip_on="predator", pose_on="both",
+                predator_speed_paces=True,
+            ),
+        ),
+    ),
+    "pose noise on the predator alone, odometry": (
+        BrainConfig(systems=("mf", "mb")),
+        WorldConfig(max_steps=40),
+        PhysicsConfig(
+            control=HeadingControl(pose="odometry"),
+            noise=NoiseConfig(
+                pose_position=0.1, pose_heading=0.1, slip_longitudinal=0.3, pose_on="predator",
+                latency_s=0.1,
+            ),
+        ),
     ),
     "reliability, sampled": (
         BrainConfig(

@@ -3,7 +3,6 @@ the conditions x claims matrix from the verdict code, tidy per-episode rows."""
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -98,4 +97,4 @@ def test_the_full_scale_is_what_the_readme_says() -> None:
     assert {c.episodes for s, c in cfgs.items() if s != "fig8"} == {pp.FULL.episodes}
     assert cfgs["fig8"].reversal_episodes == pp.FULL.fig8_reversal
     assert all(c.seeds == 10 and c.sweep == () for c in cfgs.values())
-    assert dataclasses.asdict(pp.DEFAULT_NOISE)["latency"] == 1
+    assert PhysicsConfig(noise=pp.DEFAULT_NOISE).latency_periods == 1

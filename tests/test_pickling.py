@@ -17,7 +17,7 @@ from robotsim.physics import NoiseConfig, PhysicsConfig, PhysicsWorld
 
 NOISY = PhysicsConfig(
     noise=NoiseConfig(
-        wheel_speed=0.3, slip_longitudinal=0.3, pose_position=0.1, latency=2, predator_speed=0.3
+        wheel_speed=0.3, slip_longitudinal=0.3, pose_position=0.1, latency_s=2 / 30, predator_speed=0.3
     )
 )
 

@@ -38,7 +38,7 @@ grid = ["pose_position", "slip"]
 [noise.levels]
 pose_position = [0.1]
 slip = [0.3]
-latency = [2]
+latency_s = [0.2]
 [[compare]]
 a = "robots"
 b = "hex-trained"
@@ -67,7 +67,7 @@ def test_conditions_one_at_a_time_and_grid_each_once(tmp_path: Path) -> None:
         "baseline",
         "pose_position=0.1",
         "slip=0.3",
-        "latency=2",
+        "latency_s=0.2",
         "pose_position=0.1, slip=0.3",
     ]
     grid_only = load_study(
@@ -186,15 +186,15 @@ def test_a_study_writes_its_figures_tidy_rows_and_verdicts_and_resumes(tmp_path:
     study = load_study(write(tmp_path, TINY))
     out = tmp_path / "out"
     (outcome,) = run_study(study, out, workers=2, progress=False)
-    for name in ("degradation.png", "grid.png"):
+    for name in ("degradation.png", "grid.png", "escape_curves.png"):
         assert (out / name).stat().st_size > 20_000, name
     episodes = pd.read_csv(out / "study_episodes.csv.gz")
     assert len(episodes) == study.n_runs * (study.episodes + study.eval_episodes)
     assert set(episodes["phase"]) == {"learning", "evaluation"}
     # only the varied sources get a column; a run's condition is its levels
-    assert [c for c in episodes.columns if c in SOURCES] == ["pose_position", "slip", "latency"]
+    assert [c for c in episodes.columns if c in SOURCES] == ["pose_position", "slip", "latency_s"]
     row = episodes[episodes["condition"] == "pose_position=0.1, slip=0.3"].iloc[0]
-    assert row["pose_position"] == 0.1 and row["slip"] == 0.3 and row["latency"] == 0
+    assert row["pose_position"] == 0.1 and row["slip"] == 0.3 and row["latency_s"] == 0
     escaped = episodes[episodes["escaped"] == 1]
     assert (
         escaped["time_to_escape_s"].notna().all()
@@ -206,10 +206,20 @@ def test_a_study_writes_its_figures_tidy_rows_and_verdicts_and_resumes(tmp_path:
     runs = pd.read_csv(out / "study_runs.csv")
     assert len(runs) == study.n_runs and {
         "escape_rate",
+        "timeout_share",
+        "rmst",
         "mean_fear",
         "time_to_escape_s",
         "contacts",
     } <= set(runs.columns)
+    # episodes end by an escape or at the cap: the time-out share is the rest, and the
+    # restricted mean time to escape is the mean of min(time to escape, cap)
+    assert np.allclose(runs["timeout_share"], 1 - runs["escape_rate"])
+    measured = episodes[episodes["phase"] == "evaluation"]
+    capped = measured["decisions"].clip(upper=study.world.max_steps) * study.robot.decision_dt
+    by_run = capped.groupby([measured["arm"], measured["condition"], measured["seed"]]).mean()
+    got = runs.set_index(["arm", "condition", "seed"])["rmst"]
+    assert np.allclose(by_run.sort_index().to_numpy(), got.sort_index().to_numpy())
     # the metrics come from the evaluation episodes
     ev = episodes[
         (episodes["phase"] == "evaluation")
@@ -223,17 +233,22 @@ def test_a_study_writes_its_figures_tidy_rows_and_verdicts_and_resumes(tmp_path:
     data = json.loads((out / "study.json").read_text())
     assert data["runs"] == study.n_runs and len(data["summary"]) == 2
     (check,) = data["outcomes"]["study"]["checks"]
-    assert "robots does better than hex-trained on escape rate" in check["claim"]
-    assert check["numbers"].count("[") == len(study.conditions)  # an interval per condition
+    assert ("robots does better than hex-trained on share escaped within 7.5 s (15 decisions)"
+            in check["claim"])  # fmt: skip
+    # an interval per condition, and one of the per-seed average over them
+    assert check["numbers"].count("[") == len(study.conditions) + 1
+    assert "averaged over the 5 conditions per seed" in check["numbers"]
+    assert "not independent evidence" in data["summary"][1]
     assert outcome.checks[0].holds == check["holds"]
-    assert "| claim | verdict |" in (out / "study.md").read_text()
+    md = (out / "study.md").read_text()
+    assert "| claim | verdict |" in md and "| escaped within the cap | time-out share |" in md
     stored = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.npz")}
     assert len(stored) == study.n_runs + 4  # and the 2 arms x 2 seeds pretraining runs
     run_study(study, out, workers=2, progress=False)  # resumes: nothing recomputed
     assert {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.npz")} == stored
     with gzip.open(out / "study_episodes.csv.gz", "rt") as fh:
         assert fh.readline().startswith(
-            "study,map,arm,condition,pose_position,slip,latency,seed,phase"
+            "study,map,arm,condition,pose_position,slip,latency_s,seed,phase"
         )
 
 
@@ -264,7 +279,7 @@ def test_the_docs_study_example_is_a_valid_study(tmp_path: Path) -> None:
     text = re.sub(r'tables = "[^"]*"', "", block.group(1))  # no such file here
     study = load_study(write(tmp_path, text))
     assert study.maps == ("paper", "forest") and len(study.arms) == 2
-    assert study.noise.base.latency == 1 and study.n_runs == 2 * 2 * 10 * len(study.conditions)
+    assert study.noise.base.latency_s == 0.1 and study.n_runs == 2 * 2 * 10 * len(study.conditions)
 
 
 def test_a_killed_study_resumes_without_repeating_finished_runs(tmp_path: Path) -> None:

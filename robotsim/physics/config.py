@@ -6,15 +6,43 @@ from TOML by :func:`robotsim.config.from_mapping` like every other config.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields
+from typing import ClassVar, Literal
 
-from robotsim.config import ConfigError, check_nested, check_range
+from robotsim.config import ConfigError, check_choice, check_nested, check_range
 from robotsim.physics.drive import HeadingControl, RobotConfig
+
+Robots = Literal["prey", "predator", "both"]
+ROBOTS = ("prey", "predator", "both")
+
+
+def _periods(seconds: float, ctrl_dt: float, name: str) -> int:
+    """``seconds`` as a whole number of control periods (within 1% of a period: 0.0667 s
+    is 2 periods of 1/30 s), or a :class:`ConfigError` naming ``PhysicsConfig.name``."""
+    periods = seconds / ctrl_dt
+    n = round(periods)
+    if abs(periods - n) > 0.01:
+        raise ConfigError(
+            f"PhysicsConfig.{name} ({seconds:g} s) must be a whole number of control periods "
+            f"(ctrl_dt = {ctrl_dt:g} s), e.g. {math.floor(periods) * ctrl_dt:.4g} or "
+            f"{math.ceil(periods) * ctrl_dt:.4g} s; it is {periods:.4g} periods"
+        )
+    return n
 
 
 @dataclass(frozen=True)
 class NoiseConfig:
-    """Seeded disturbances, all zero by default. They act on top of the waypoint control."""
+    """Seeded disturbances, all zero by default. They act on top of the waypoint control.
+
+    The ``*_on`` keys say which robot a source acts on; a per-period draw is drawn every
+    control period (``PhysicsConfig.ctrl_dt``), so its effect depends on that period."""
+
+    RENAMED: ClassVar[dict[str, str]] = {
+        "latency": "latency_s: the latency is now given in seconds (a whole number of "
+        "control periods of PhysicsConfig.ctrl_dt), e.g. latency = 2 at the default "
+        "ctrl_dt of 1/30 s is latency_s = 0.0667"
+    }
 
     wheel_speed: float = 0.0
     """Std of multiplicative wheel-speed noise, per wheel per control period."""
@@ -26,12 +54,25 @@ class NoiseConfig:
     """Std (m) of the sensed x and y, applied before discretisation."""
     pose_heading: float = 0.0
     """Std (rad) of the sensed heading."""
-    latency: int = 0
-    """Actuation latency: wheel commands take effect this many control periods later."""
+    latency_s: float = 0.0
+    """Actuation latency (s) of the prey: its wheel commands take effect this long later;
+    a whole number of control periods."""
     predator_speed: float = 0.0
     """Predator top speed x (1 + U[-this, this]), drawn per episode."""
     range_sensor: float = 0.0
     """Std (m) of the range sensor's readings (the env's ``vector`` observation)."""
+    wheel_speed_on: Robots = "both"
+    """Whose wheels the wheel-speed noise acts on: "prey", "predator" or "both"."""
+    slip_on: Robots = "both"
+    """Whose wheels slip: "prey", "predator" or "both"."""
+    pose_on: Robots = "prey"
+    """Whose sensing the pose noise acts on: "prey" (the poses of both robots the prey's
+    brain perceives, and its controller's pose fix in ``HeadingControl.pose =
+    "odometry"``), "predator" (the poses its chase is planned from) or "both"."""
+    predator_speed_paces: bool = False
+    """The predator-speed draw also scales the predator's pace (the speed at which it
+    covers its chase path in one decision), not only its top speed: the predator is
+    paced to arrive as the decision ends, so its top speed alone rarely binds."""
 
     def __post_init__(self) -> None:
         for name in (
@@ -44,12 +85,14 @@ class NoiseConfig:
             check_range(self, name, 0.0, 10.0)
         check_range(self, "slip_longitudinal", 0.0, 1.0)
         check_range(self, "predator_speed", 0.0, 0.99)
-        check_range(self, "latency", 0, 1000)
+        check_range(self, "latency_s", 0.0, 600.0)
+        for name in ("wheel_speed_on", "slip_on", "pose_on"):
+            check_choice(self, name, ROBOTS)
 
     @property
     def any(self) -> bool:
         """Whether any noise source is on."""
-        return any(getattr(self, f.name) for f in fields(self))
+        return any(getattr(self, f.name) for f in fields(self) if f.type in ("float", float))
 
 
 @dataclass(frozen=True)
@@ -88,6 +131,11 @@ class PhysicsConfig:
     control: HeadingControl = field(default_factory=HeadingControl)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     sensor: RangeSensorConfig = field(default_factory=RangeSensorConfig)
+    predator_chases: Literal["start", "destination"] = "start"
+    """The prey tile the predator's chase is planned toward at each decision: "start", the
+    tile the prey is on as the decision starts; "destination", the tile the prey's move
+    ends on, as the hex world's predator chases the prey's new tile (a direct wheel
+    command has no destination: there, the start)."""
     standoff: float | None = None
     """Centre-to-centre distance (m) at which the predator stops short of the prey (the
     hex world's "never onto the prey"); ``None``: one tile spacing plus both radii."""
@@ -107,6 +155,7 @@ class PhysicsConfig:
         check_range(self, "ctrl_dt", 0.0, 10.0, low_open=True)
         check_range(self, "decision_dt", 0.0, 600.0, low_open=True)
         check_range(self, "iterations", 1, 1000)
+        check_choice(self, "predator_chases", ("start", "destination"))
         check_range(self, "clearance_margin", 0.0, 1.0)
         check_range(self, "collision_slop", 0.0, 0.1)
         check_range(self, "penetration_tolerance", 0.0, 1.0, low_open=True)
@@ -127,6 +176,9 @@ class PhysicsConfig:
                 raise ConfigError(
                     f"PhysicsConfig.{outer} ({a}) must be a whole multiple of {inner} ({b}); ratio {ratio:.6g}"
                 )
+        _periods(self.noise.latency_s, self.ctrl_dt, "noise.latency_s")
+        if self.control.assumed_latency_s is not None:
+            _periods(self.control.assumed_latency_s, self.ctrl_dt, "control.assumed_latency_s")
         if self.substeps * self.ticks > 10**6:
             raise ConfigError(
                 f"PhysicsConfig: {self.substeps * self.ticks} physics steps per decision "
@@ -142,6 +194,22 @@ class PhysicsConfig:
     def ticks(self) -> int:
         """Control periods per decision."""
         return round(self.decision_dt / self.ctrl_dt)
+
+    @property
+    def latency_periods(self) -> int:
+        """The actuation latency in control periods."""
+        return _periods(self.noise.latency_s, self.ctrl_dt, "noise.latency_s")
+
+    @property
+    def assumed_latency_periods(self) -> int:
+        """The latency (control periods) the prey's controller predicts over: the true one
+        unless ``control.assumed_latency_s`` says otherwise; 0 without ``predict_latency``."""
+        if not self.control.predict_latency:
+            return 0
+        assumed = self.control.assumed_latency_s
+        if assumed is None:
+            return self.latency_periods
+        return _periods(assumed, self.ctrl_dt, "control.assumed_latency_s")
 
     def standoff_for(self, tile_spacing: float) -> float:
         """The predator's standoff distance (m) on a grid with this tile spacing."""

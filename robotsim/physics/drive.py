@@ -19,11 +19,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numba
 import numpy as np
 
-from robotsim.config import check_range
+from robotsim.config import check_choice, check_range
 
 
 @dataclass(frozen=True)
@@ -70,6 +71,11 @@ class RobotConfig:
         """Turn rate on the spot with the wheels at the limit (rad/s)."""
         return 2.0 * self.top_speed / self.wheel_base
 
+    @property
+    def turn_accel(self) -> float:
+        """Turning acceleration (rad/s^2) of the wheels' limit: ``2 max_wheel_accel r / b``."""
+        return 2.0 * self.max_wheel_accel * self.wheel_radius / self.wheel_base
+
 
 @dataclass(frozen=True)
 class HeadingControl:
@@ -93,6 +99,20 @@ class HeadingControl:
     brake_gap: float = 0.05
     """The prey does not drive toward the predator once the gap between the bodies is
     below this (m); 0 turns the brake off."""
+    assumed_latency_s: float | None = None
+    """The actuation latency (s) the prey's controller predicts over (with
+    ``predict_latency``); ``None``: the true one (``NoiseConfig.latency_s``), a best case.
+    A whole number of control periods."""
+    pose: Literal["true", "odometry"] = "true"
+    """The pose the prey's waypoint follower steers from: "true", the body's pose;
+    "odometry", dead reckoning from its wheels' speeds (wheel noise included, slip
+    unseen), fixed at each decision to the pose the prey senses (pose noise included)."""
+    turn_braking: bool = True
+    """Turn no faster than the heading error can be stopped within at the robot's turning
+    acceleration (``RobotConfig.turn_accel``), so that a turn does not overshoot; off,
+    the turn rate is the gain times the error and overshoots once the gain or a low
+    acceleration limit asks for more than the wheels can brake (gain 30: 53 degrees on
+    a 90 degree turn). At the default gain and acceleration it never binds."""
 
     def __post_init__(self) -> None:
         check_range(self, "turn_in_place", 0.0, math.pi, low_open=True)
@@ -100,6 +120,9 @@ class HeadingControl:
         check_range(self, "reach", 0.0, 100.0, low_open=True)
         check_range(self, "arrive", 0.0, 100.0, low_open=True)
         check_range(self, "brake_gap", 0.0, 100.0)
+        if self.assumed_latency_s is not None:
+            check_range(self, "assumed_latency_s", 0.0, 600.0)
+        check_choice(self, "pose", ("true", "odometry"))
 
 
 @numba.njit(cache=True)
@@ -183,6 +206,8 @@ def follow(
     reach: float,
     arrive: float,
     reverse: bool,
+    turn_accel: float = 0.0,
+    dt: float = 0.0,
 ) -> tuple[float, float, int]:
     """The twist (v, omega) that drives a robot through ``waypoints[index:n_waypoints]``.
 
@@ -190,6 +215,9 @@ def follow(
     ``arrive``); aims at it, turning on the spot above ``turn_in_place`` of heading
     error (measured from the back when ``reverse`` and the waypoint lies behind);
     drives at most at the speed that covers the remaining path in ``time_left``.
+    With ``turn_accel`` > 0 (rad/s^2) the turn rate is at most the one that can still be
+    braked to zero within the heading error at that deceleration, in steps of ``dt``
+    (the control period): ``sqrt(2 a |err| + (a dt / 2)^2) - a dt / 2``.
     Returns the twist and the index of the waypoint now aimed at.
     """
     last = n_waypoints - 1
@@ -212,6 +240,10 @@ def follow(
         err = wrap_angle(err + math.pi)
         sign = -1.0
     omega = max(-top_turn, min(top_turn, gain * err))
+    if turn_accel > 0.0:
+        half = 0.5 * turn_accel * dt
+        stop = math.sqrt(2.0 * turn_accel * abs(err) + half * half) - half
+        omega = max(-stop, min(stop, omega))
     v = 0.0
     if abs(err) <= turn_in_place:
         # the turn comes first: forward speed only from what the wheels have left

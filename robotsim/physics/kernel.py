@@ -72,12 +72,26 @@ class Params(NamedTuple):
     slip_long: float
     slip_lat: float
     latency: int
+    # what the noise acts on, and the controller's own model
+    wheel_noise_prey: bool
+    wheel_noise_predator: bool
+    slip_prey: bool
+    slip_predator: bool
+    assumed_latency: int
+    """Control periods the prey's controller predicts over (0: no prediction)."""
+    odometry: bool
+    """The prey's controller steers from dead reckoning (``KernelState.estimate``)."""
+    turn_accel0: float
+    """Turning deceleration (rad/s^2) the heading loops brake with; 0: they do not."""
+    turn_accel1: float
+    pace1: float
+    """The predator's pace: it covers its chase path in the decision's time / this."""
 
 
 class KernelState:
     """The arrays the kernel updates: wheel speeds, waypoints, latency queue, tallies."""
 
-    def __init__(self, latency: int) -> None:
+    def __init__(self, latency: int, assumed_latency: int = -1) -> None:
         self.wheels = np.zeros((2, 2))
         """Current wheel speeds (rad/s) of [prey, predator] x [left, right]."""
         self.waypoints = np.zeros((2, 3, 2))
@@ -85,8 +99,10 @@ class KernelState:
         self.n_waypoints = np.ones(2, dtype=np.int64)
         self.index = np.zeros(2, dtype=np.int64)
         """The waypoint each robot is heading for."""
-        self.queue = np.zeros((max(latency, 1), 2))
-        """Prey wheel commands waiting out the actuation latency (a ring)."""
+        assumed = latency if assumed_latency < 0 else assumed_latency
+        self.queue = np.zeros((max(latency, assumed, 1), 2))
+        """The prey's last wheel commands (a ring): the latency's wait and the prediction's
+        history."""
         self.queue_pos = np.zeros(1, dtype=np.int64)
         self.acc = np.zeros(5)
         """Per episode: seconds of prey contact with walls/obstacles, seconds of prey
@@ -95,6 +111,8 @@ class KernelState:
         came into contact with one."""
         self.command = np.zeros(2)
         """A direct wheel command for the prey (rad/s), used instead of its waypoints."""
+        self.estimate = np.zeros(3)
+        """The prey controller's dead-reckoned pose (x, y, heading) in odometry mode."""
 
     def reset(self, x_prey: float, y_prey: float, x_pred: float, y_pred: float) -> None:
         """Clear the wheel speeds, waypoints and latency queue and park both robots at
@@ -108,6 +126,7 @@ class KernelState:
         self.queue_pos[0] = 0
         self.acc[:] = 0.0
         self.acc[ACC_MIN_GAP] = math.inf
+        self.estimate[:] = 0.0
 
 
 @numba.njit(cache=True)
@@ -147,6 +166,7 @@ def tick(
     use_command: bool,
     edges: np.ndarray,
     rng: np.random.Generator,
+    estimate: np.ndarray,
 ) -> tuple[float, float, float, float, float, float]:
     """One control period: the two control bodies' (vx, vy, omega) from the two poses."""
     gx, gy = qx - px, qy - py
@@ -171,20 +191,23 @@ def tick(
         wl, wr = command[0], command[1]
     else:
         # With actuation latency the controller acts on the pose it will have when this
-        # command takes effect: its own commands still in the queue, integrated from
-        # the current pose (a Smith predictor; the queue is known, the latency fixed).
-        ex, ey, eh = px, py, ph
-        if p.predict_latency:
-            for j in range(p.latency):
-                k = (queue_pos[0] + j) % p.latency
-                qv, qw = wheels_to_twist(queue[k, 0], queue[k, 1], p.wheel_r0, p.base0)
-                mid = eh + 0.5 * qw * p.ctrl_dt
-                ex += qv * p.ctrl_dt * math.cos(mid)
-                ey += qv * p.ctrl_dt * math.sin(mid)
-                eh += qw * p.ctrl_dt
+        # command takes effect: its own last commands (as many as the latency it
+        # assumes), integrated from the current pose (a Smith predictor).
+        if p.odometry:
+            ex, ey, eh = estimate[0], estimate[1], estimate[2]
+        else:
+            ex, ey, eh = px, py, ph
+        size = queue.shape[0]
+        for j in range(p.assumed_latency):
+            k = (queue_pos[0] + size - p.assumed_latency + j) % size
+            qv, qw = wheels_to_twist(queue[k, 0], queue[k, 1], p.wheel_r0, p.base0)
+            mid = eh + 0.5 * qw * p.ctrl_dt
+            ex += qv * p.ctrl_dt * math.cos(mid)
+            ey += qv * p.ctrl_dt * math.sin(mid)
+            eh += qw * p.ctrl_dt
         v, om, i = follow(
             ex, ey, eh, waypoints[0], n_waypoints[0], index[0], time_left, p.top0, p.turn0,
-            p.gain, p.turn_in_place, p.reach, p.arrive, p.reverse,
+            p.gain, p.turn_in_place, p.reach, p.arrive, p.reverse, p.turn_accel0, p.ctrl_dt,
         )  # fmt: skip
         index[0] = i
         # The brake: moving toward the predator (along the heading at either end of the
@@ -206,17 +229,21 @@ def tick(
             if abs(v) > room:
                 v = math.copysign(room, v)
         wl, wr = twist_wheels(v, om, p.wheel_r0, p.base0, p.wmax0)
-    if p.latency > 0:
+    if p.latency > 0 or p.assumed_latency > 0:
+        size = queue.shape[0]
         k = queue_pos[0]
-        old_l, old_r = queue[k, 0], queue[k, 1]
+        old_l, old_r = wl, wr
+        if p.latency > 0:  # the command given ``latency`` periods ago takes effect now
+            j = (k + size - p.latency) % size
+            old_l, old_r = queue[j, 0], queue[j, 1]
         queue[k, 0], queue[k, 1] = wl, wr
-        queue_pos[0] = (k + 1) % p.latency
+        queue_pos[0] = (k + 1) % size
         wl, wr = old_l, old_r
 
     # the predator: its chase waypoint, stopping at the standoff distance
     v, om, i = follow(
-        qx, qy, qh, waypoints[1], n_waypoints[1], index[1], time_left, p.top1, p.turn1,
-        p.gain, p.turn_in_place, p.reach, p.arrive, False,
+        qx, qy, qh, waypoints[1], n_waypoints[1], index[1], time_left / p.pace1, p.top1,
+        p.turn1, p.gain, p.turn_in_place, p.reach, p.arrive, False, p.turn_accel1, p.ctrl_dt,
     )  # fmt: skip
     index[1] = i
     free = max(0.0, d - p.standoff)
@@ -226,16 +253,22 @@ def tick(
     # noise on the commands (prey, then predator), then the wheels' own limits
     s0l = s0t = s1l = s1t = 0.0
     if p.wheel_noise > 0.0:
-        wl *= rng.normal(1.0, p.wheel_noise)
-        wr *= rng.normal(1.0, p.wheel_noise)
-        ql *= rng.normal(1.0, p.wheel_noise)
-        qr *= rng.normal(1.0, p.wheel_noise)
+        if p.wheel_noise_prey:
+            wl *= rng.normal(1.0, p.wheel_noise)
+            wr *= rng.normal(1.0, p.wheel_noise)
+        if p.wheel_noise_predator:
+            ql *= rng.normal(1.0, p.wheel_noise)
+            qr *= rng.normal(1.0, p.wheel_noise)
     if p.slip_long > 0.0:
-        s0l = rng.uniform(0.0, p.slip_long)
-        s1l = rng.uniform(0.0, p.slip_long)
+        if p.slip_prey:
+            s0l = rng.uniform(0.0, p.slip_long)
+        if p.slip_predator:
+            s1l = rng.uniform(0.0, p.slip_long)
     if p.slip_lat > 0.0:
-        s0t = rng.normal(0.0, p.slip_lat)
-        s1t = rng.normal(0.0, p.slip_lat)
+        if p.slip_prey:
+            s0t = rng.normal(0.0, p.slip_lat)
+        if p.slip_predator:
+            s1t = rng.normal(0.0, p.slip_lat)
     wheels[0, 0], wheels[0, 1] = limit_twist(
         wl, wr, wheels[0, 0], wheels[0, 1], p.wheel_r0, p.base0, p.wmax0, p.accel0, p.ctrl_dt
     )
@@ -244,6 +277,12 @@ def tick(
     )
     v0, om0 = wheels_to_twist(wheels[0, 0], wheels[0, 1], p.wheel_r0, p.base0)
     v1, om1 = wheels_to_twist(wheels[1, 0], wheels[1, 1], p.wheel_r1, p.base1)
+    if p.odometry:
+        # dead reckoning: the encoders see the wheels turn, not the slip; the velocity is
+        # held along the period's first heading, as the drive below holds it
+        estimate[0] += v0 * p.ctrl_dt * math.cos(estimate[2])
+        estimate[1] += v0 * p.ctrl_dt * math.sin(estimate[2])
+        estimate[2] += om0 * p.ctrl_dt
     c0, n0, c1, n1 = math.cos(ph), math.sin(ph), math.cos(qh), math.sin(qh)
     f0, t0 = v0 * (1.0 - s0l), s0t * v0
     f1, t1 = v1 * (1.0 - s1l), s1t * v1
@@ -268,6 +307,7 @@ def run_ticks(
     use_command: bool,
     edges: np.ndarray,
     rng: np.random.Generator,
+    estimate: np.ndarray,
 ) -> None:
     """Control periods ``first .. first + n - 1`` of a decision, Chipmunk called directly.
 
@@ -292,7 +332,7 @@ def run_ticks(
         qh = C.call_get_double(f_angle, pred)
         vx0, vy0, om0, vx1, vy1, om1 = tick(
             px, py, ph, pvx, pvy, qx, qy, qh, (p.ticks - t) * p.ctrl_dt, p, wheels, waypoints,
-            n_waypoints, index, queue, queue_pos, acc, command, use_command, edges, rng,
+            n_waypoints, index, queue, queue_pos, acc, command, use_command, edges, rng, estimate,
         )  # fmt: skip
         C.call_set_vec(f_vel, prey_ctl, vx0, vy0)
         C.call_set_double(f_omega, prey_ctl, om0)
@@ -335,7 +375,7 @@ def run_ticks_python(
         vx0, vy0, om0, vx1, vy1, om1 = tick(
             px, py, ph, pvx, pvy, qx, qy, qh, (p.ticks - t) * p.ctrl_dt, p, s.wheels, s.waypoints,
             s.n_waypoints, s.index, s.queue, s.queue_pos, s.acc, s.command, use_command,
-            edges, rng,
+            edges, rng, s.estimate,
         )  # fmt: skip
         prey.control.velocity = (vx0, vy0)
         prey.control.angular_velocity = om0

@@ -121,9 +121,13 @@ class PhysicsWorld:
         self.reason = Termination.NONE
         self.target = (0.0, 0.0)
         self.percept: Percept | None = None
-        self.state = K.KernelState(physics.noise.latency)
+        self.state = K.KernelState(physics.latency_periods, physics.assumed_latency_periods)
         self._params: K.Params | None = None
         self._tick = 0
+        self._destination = -1
+        """The tile the prey's current move ends on (-1: a direct wheel command)."""
+        self._sensed_prey = (0.0, 0.0, 0.0)
+        """The prey's pose as it sensed it at the last percept (its odometry's fix)."""
         self.on_tick: Callable[[PhysicsWorld], None] | None = None
         """Called after every control period (e.g. to record video frames); must not
         change the world."""
@@ -268,6 +272,8 @@ class PhysicsWorld:
                 n += 1
         s.n_waypoints[0] = n
         s.index[0] = 0
+        s.estimate[:] = self._sensed_prey
+        self._destination = int(path[-1])
         self._tick = 0
         return self._run(self.physics.ticks, use_command=False)
 
@@ -289,6 +295,7 @@ class PhysicsWorld:
             )
         self._check_running()
         self.state.command[:] = float(w_left), float(w_right)
+        self._destination = -1
         return self._run(int(n), use_command=True)
 
     # -- internals -------------------------------------------------------------------------------
@@ -311,7 +318,12 @@ class PhysicsWorld:
             c.gain, c.turn_in_place, c.reach, c.arrive, c.reverse, c.predict_latency,
             c.brake_gap,
             self._standoff,
-            noise.wheel_speed, noise.slip_longitudinal, noise.slip_lateral, noise.latency,
+            noise.wheel_speed, noise.slip_longitudinal, noise.slip_lateral, ph.latency_periods,
+            noise.wheel_speed_on != "predator", noise.wheel_speed_on != "prey",
+            noise.slip_on != "predator", noise.slip_on != "prey",
+            ph.assumed_latency_periods, c.pose == "odometry",
+            a.turn_accel if c.turn_braking else 0.0, b.turn_accel if c.turn_braking else 0.0,
+            predator_scale if noise.predator_speed_paces else 1.0,
         )  # fmt: skip
 
     def _bind(self) -> None:
@@ -333,8 +345,17 @@ class PhysicsWorld:
         if self.config.schedule == "alternating" and not self.steps & 1:
             s.waypoints[1, 0] = qx, qy  # the predator moves every second decision
             return
-        px, py, _ = self.prey.pose()
-        q, p = self.grid.pose_to_tile(qx, qy), self.grid.pose_to_tile(px, py)
+        if self.physics.noise.pose_on == "prey":
+            px, py, _ = self.prey.pose()
+            sqx, sqy = qx, qy
+        else:  # the predator plans from the poses it senses
+            px, py, _ = self.sensed_pose(self.prey)
+            sqx, sqy, _ = self.sensed_pose(self.predator)
+        q = self.grid.pose_to_tile(sqx, sqy)
+        if self.physics.predator_chases == "destination" and self._destination >= 0:
+            p = self._destination
+        else:
+            p = self.grid.pose_to_tile(px, py)
         nxt = int(self.tables.py_chase[q * self.grid.n_tiles + p])
         s.waypoints[1, 0] = (qx, qy) if nxt == q else self.predator_geometry.aim[nxt]
 
@@ -357,7 +378,7 @@ class PhysicsWorld:
                     K.run_ticks(
                         self._handles, K.FUNCTIONS, self._tick, chunk, p, s.wheels, s.waypoints,
                         s.n_waypoints, s.index, s.queue, s.queue_pos, s.acc, s.command,
-                        use_command, self.geometry.edges, self.noise_rng,
+                        use_command, self.geometry.edges, self.noise_rng, s.estimate,
                     )  # fmt: skip
             self._tick = (self._tick + chunk) % p.ticks
             n -= chunk
@@ -446,10 +467,12 @@ class PhysicsWorld:
         )
         return hit is None
 
-    def sensed_pose(self, robot: Robot) -> tuple[float, float, float]:
-        """The pose the brain perceives (pose-sensing noise added)."""
+    def sensed_pose(self, robot: Robot, noisy: bool = True) -> tuple[float, float, float]:
+        """The pose as sensed (pose-sensing noise added unless not ``noisy``)."""
         x, y, h = robot.pose()
         n = self.physics.noise
+        if not noisy:
+            return x, y, h
         if n.pose_position:
             dx, dy = self.noise_rng.normal(0.0, n.pose_position, 2)
             x, y = x + float(dx), y + float(dy)
@@ -471,8 +494,10 @@ class PhysicsWorld:
             elif self.steps == self.config.max_steps:
                 reason = Termination.TIMEOUT
             self.reason = reason
-        sx, sy, _ = self.sensed_pose(self.prey)
-        sqx, sqy, _ = self.sensed_pose(self.predator)
+        noisy = self.physics.noise.pose_on != "predator"
+        self._sensed_prey = self.sensed_pose(self.prey, noisy)
+        sx, sy = self._sensed_prey[0], self._sensed_prey[1]
+        sqx, sqy, _ = self.sensed_pose(self.predator, noisy)
         prey_tile = self.grid.pose_to_tile(sx, sy)
         pred_tile = self.grid.pose_to_tile(sqx, sqy)
         return self.tables.percept(
@@ -485,6 +510,11 @@ class PhysicsWorld:
     def prey_moves(self) -> int:
         """Single-tile moves of the prey per decision (2 on the paper's schedule)."""
         return self._prey_moves
+
+    @property
+    def sensed_prey(self) -> tuple[float, float, float]:
+        """The prey's pose (x, y, heading) as it sensed it at the last percept."""
+        return self._sensed_prey
 
     @property
     def escape_radius(self) -> float:

@@ -32,6 +32,30 @@ def t95(n: int) -> float:
     return 1.96
 
 
+def t80(n: int) -> float:
+    """One-sided 80% Student-t quantile for n - 1 degrees of freedom (power 0.8)."""
+    table = {1: 1.376, 2: 1.061, 3: 0.978, 4: 0.941, 5: 0.920, 6: 0.906, 7: 0.896, 8: 0.889,
+             9: 0.883, 10: 0.879, 15: 0.866, 20: 0.860, 30: 0.854}  # fmt: skip
+    df = max(1, n - 1)
+    if df in table:
+        return table[df]
+    keys = sorted(table)
+    for lo, hi in itertools.pairwise(keys):
+        if lo < df < hi:
+            return table[lo] + (table[hi] - table[lo]) * (df - lo) / (hi - lo)
+    return 0.842
+
+
+def min_detectable(d: Sequence[float] | np.ndarray) -> float:
+    """The smallest mean of seed-paired differences ``d`` that a two-sided 5% t test
+    would detect with 80% power, at their spread: (t_0.975 + t_0.8) sd / sqrt(n)
+    (NaN below two values)."""
+    v = np.asarray(d, dtype=np.float64)
+    if len(v) < 2:
+        return math.nan
+    return (t95(len(v)) + t80(len(v))) * float(v.std(ddof=1)) / math.sqrt(len(v))
+
+
 def mean_ci(values: Sequence[float] | np.ndarray) -> tuple[float, float, float]:
     """Mean and 95% confidence interval (t) of independent values."""
     v = np.asarray(values, dtype=np.float64)

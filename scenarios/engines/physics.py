@@ -57,14 +57,14 @@ def _pose_to_tile(x, y, grid, index_of, centres):
 
 
 @numba.njit(cache=True, inline="always")
-def _sensed(x, y, pos_sd, head_sd, rng):
-    """The sensed position, drawing as ``PhysicsWorld.sensed_pose`` does."""
+def _sensed(x, y, h, pos_sd, head_sd, rng):
+    """The sensed pose, drawing as ``PhysicsWorld.sensed_pose`` does."""
     if pos_sd:
         x += rng.normal(0.0, pos_sd)
         y += rng.normal(0.0, pos_sd)
     if head_sd:
-        rng.normal(0.0, head_sd)  # the heading's noise (the percept has no heading)
-    return x, y
+        h += rng.normal(0.0, head_sd)
+    return x, y, h
 
 
 @numba.njit(cache=True)
@@ -72,6 +72,7 @@ def _episode(
     handles, fns, p, wheels, waypoints, n_waypoints, index, queue, queue_pos, acc, command,
     edges, rng, seg_fn, shapes, aim0, aim1, grid, index_of, centres, tiles, pairs, target,
     levels, side, escape, max_steps, prey_moves, alternating, pos_sd, head_sd,
+    pose_prey, pose_predator, chase_destination, estimate,
     prey_tile, pred_tile, last_r,
     flags, learning, ac_rng, mb_state, ac_params, mb_params, mb_eps, kappas, filters,
     rel_state, rel_params, v, pref, mem_next, mem_r, mem_n, mem_head, mem_mean, pav_table,
@@ -79,7 +80,8 @@ def _episode(
     log_reward, log_same, t, out,
 ):  # fmt: skip
     """One episode from its reset percept (tiles, last reward): returns the log position.
-    ``out`` gets the final (prey tile, predator tile, termination code, distance)."""
+    ``out`` gets the final (prey tile, predator tile, termination code, distance).
+    ``estimate`` holds the prey's sensed pose at the reset (its odometry's first fix)."""
     log_steps = flags[5]
     d_pos, d_neg = filters[0], filters[1]
     values = np.zeros(9)
@@ -88,6 +90,8 @@ def _episode(
     total = 0.0
     code = 0
     distance = 0.0
+    odometry = p.odometry
+    fx, fy, fh = estimate[0], estimate[1], estimate[2]
     while code == 0:
         pav_index = tiles[prey_tile, 0] * A.N_AREAS + tiles[pred_tile, 0]
         system, a = brain_act(
@@ -116,7 +120,9 @@ def _episode(
             cur = nxt
         n_waypoints[0] = k
         index[0] = 0
-        # the predator's waypoint: the chase tile from the true poses
+        if odometry:
+            estimate[0], estimate[1], estimate[2] = fx, fy, fh
+        # the predator's waypoint: the chase tile (PhysicsWorld._plan_predator)
         qx, qy = C.call_get_vec(fns[1], handles[3])
         index[1] = 0
         n_waypoints[1] = 1
@@ -124,8 +130,12 @@ def _episode(
             waypoints[1, 0, 0], waypoints[1, 0, 1] = qx, qy
         else:
             px, py = C.call_get_vec(fns[1], handles[1])
-            q = _pose_to_tile(qx, qy, grid, index_of, centres)
-            pp = _pose_to_tile(px, py, grid, index_of, centres)
+            sqx, sqy = qx, qy
+            if pose_predator:
+                px, py, _ = _sensed(px, py, 0.0, pos_sd, head_sd, rng)
+                sqx, sqy, _ = _sensed(qx, qy, 0.0, pos_sd, head_sd, rng)
+            q = _pose_to_tile(sqx, sqy, grid, index_of, centres)
+            pp = cur if chase_destination else _pose_to_tile(px, py, grid, index_of, centres)
             chase = pairs[q, pp] >> HK.CHASE_SHIFT
             if chase == q:
                 waypoints[1, 0, 0], waypoints[1, 0, 1] = qx, qy
@@ -133,7 +143,7 @@ def _episode(
                 waypoints[1, 0, 0], waypoints[1, 0, 1] = aim1[chase, 0], aim1[chase, 1]
         K.run_ticks(
             handles, fns, 0, p.ticks, p, wheels, waypoints, n_waypoints, index, queue, queue_pos,
-            acc, command, False, edges, rng,
+            acc, command, False, edges, rng, estimate,
         )  # fmt: skip
         steps += 1
         # observe (PhysicsWorld._observe): the escape tests on the true poses ...
@@ -150,8 +160,13 @@ def _episode(
             if code == 0 and steps == max_steps:
                 code = HK.TIMEOUT
         # ... the percept from the sensed poses
-        sx, sy = _sensed(x, y, pos_sd, head_sd, rng)
-        sqx, sqy = _sensed(qx, qy, pos_sd, head_sd, rng)
+        h = C.call_get_double(fns[2], handles[1]) if odometry else 0.0
+        if pose_prey:
+            sx, sy, fh = _sensed(x, y, h, pos_sd, head_sd, rng)
+            sqx, sqy, _ = _sensed(qx, qy, 0.0, pos_sd, head_sd, rng)
+        else:
+            sx, sy, fh, sqx, sqy = x, y, h, qx, qy
+        fx, fy = sx, sy
         prey_tile = _pose_to_tile(sx, sy, grid, index_of, centres)
         pred_tile = _pose_to_tile(sqx, sqy, grid, index_of, centres)
         band = 0
@@ -285,6 +300,7 @@ def run_physics(
         agent.episode_start()
         filters[0], filters[1] = arb.d_pos, arb.d_neg
         st, prm = world.state, world.kernel_params
+        st.estimate[:] = world.sensed_prey
         with critical:
             n = _episode(
                 world.kernel_handles, K.FUNCTIONS, prm, st.wheels, st.waypoints, st.n_waypoints, st.index,
@@ -293,7 +309,9 @@ def run_physics(
                 static.index_of, static.centres, static.tiles, static.pairs, static.target,
                 static.levels, float(world.side), world.escape_radius, int(cfg.max_steps),
                 world.prey_moves, cfg.schedule == "alternating", float(noise.pose_position),
-                float(noise.pose_heading), percept.prey_tile, percept.predator_tile, percept.reward,
+                float(noise.pose_heading), noise.pose_on != "predator", noise.pose_on != "prey",
+                world.physics.predator_chases == "destination", st.estimate,
+                percept.prey_tile, percept.predator_tile, percept.reward,
                 flags, agent.learning, ac.rng, mb_state, ac_params, mb_params, mb_eps, kappas,
                 filters, rel_state, rel_params, ac.v, ac.pref, *mem, table, e, ep_steps,
                 ep_reward, ep_system, *logs, 0, out,

@@ -62,7 +62,7 @@ DEFAULT_NOISE = NoiseConfig(
     slip_lateral=0.02,
     pose_position=0.02,
     pose_heading=0.02,
-    latency=1,
+    latency_s=1 / 30,
     predator_speed=0.1,
 )
 

@@ -124,7 +124,7 @@ MIDDLE_NOISE: dict[str, NoiseConfig] = {
     "lateral slip 0.15": NoiseConfig(slip_lateral=0.15),
     "pose position 0.1 m": NoiseConfig(pose_position=0.1),
     "pose heading 0.15 rad": NoiseConfig(pose_heading=0.15),
-    "latency 2 periods": NoiseConfig(latency=2),
+    "latency 67 ms (2 control periods)": NoiseConfig(latency_s=2 / 30),
     "predator speed +-25%": NoiseConfig(predator_speed=0.25),
 }
 

@@ -18,18 +18,21 @@ import numpy as np
 from robotsim.files import atomic_path, write_text_atomic
 from robotsim.percept import Termination
 from scenarios.analysis.figures import pyplot, save_figure
-from scenarios.analysis.stats import better, fmt_ci, mean_ci, t95, tied
+from scenarios.analysis.stats import better, fmt_ci, mean_ci, min_detectable, t95, tied
 from scenarios.analysis.verdict import Check, Outcome
 from scenarios.runs.store import RunStore
 from scenarios.studies.config import (
-    INTEGER_SOURCES,
     METRICS,
     SOURCES,
     Comparison,
     Condition,
     StudyConfig,
     axis_label,
+    condition_label,
     level_text,
+    metric_label,
+    null_control,
+    source_label,
 )
 from scenarios.studies.plan import StudyRuns
 
@@ -43,12 +46,21 @@ def measured(study: StudyConfig) -> slice:
 ESCAPES = (Termination.ESCAPED_DISTANCE, Termination.ESCAPED_HIDDEN)
 
 
+#: The metrics drawn in the degradation figure (the time-out share is one minus the
+#: escape rate: its numbers are in the tables).
+FIGURE_METRICS = tuple(m for m in METRICS if m != "timeout_share")
+
+
 def run_metrics(res: dict[str, np.ndarray], part: slice, decision_dt: float) -> dict[str, float]:
-    """The four metrics of one run over its episodes ``part``."""
+    """The metrics of one run (:data:`~scenarios.studies.config.METRICS`) over its
+    episodes ``part``."""
     steps, reason = res["steps"][part], res["reason"][part]
     esc = np.isin(reason, ESCAPES)
     return {
         "escape_rate": float(esc.mean()),
+        "timeout_share": float(np.mean(reason == Termination.TIMEOUT)),
+        # every episode ends by an escape or at the cap: min(time to escape, cap) is its steps
+        "rmst": float(steps.mean() * decision_dt),
         "mean_fear": float(np.mean(res["reward_sum"][part] / np.maximum(steps, 1))),
         "time_to_escape": float(steps[esc].mean() * decision_dt) if esc.any() else math.nan,
         "contacts": float(np.mean(res["contacts"][part])),
@@ -80,6 +92,9 @@ def analyse(study: StudyConfig, store: RunStore, plan: StudyRuns, out: Path) -> 
     values: dict[str, dict[str, dict[str, dict[str, np.ndarray]]]] = {}
     varied = sorted({s for c in conditions for s, _ in c.levels}, key=list(SOURCES).index)
     run_rows: list[list[Any]] = []
+    # ends[map][arm][condition] -> the measured episodes' decisions, escaped or not (all seeds)
+    drawn = {c.name for c in _curve_conditions(study)}
+    ends: dict[str, dict[str, dict[str, list[np.ndarray]]]] = {}
     with atomic_path(out / "study_episodes.csv.gz") as tmp:
         with gzip.open(tmp, "wt", newline="") as fh:
             w = csv.writer(fh)
@@ -93,6 +108,10 @@ def analyse(study: StudyConfig, store: RunStore, plan: StudyRuns, out: Path) -> 
                         for seed in range(study.seeds):
                             res = store.load(plan.runs[(map_name, arm.name, c.name, seed)])
                             met = run_metrics(res, part, decision_dt)
+                            if c.name in drawn:
+                                ends.setdefault(map_name, {}).setdefault(arm.name, {}).setdefault(
+                                    c.name, []
+                                ).append(np.stack([res["steps"][part], np.isin(res["reason"][part], ESCAPES)]))
                             for m, v in met.items():
                                 per[m][seed] = v
                             levels = [level_text(s, c.level(s)) for s in varied]
@@ -121,6 +140,10 @@ def analyse(study: StudyConfig, store: RunStore, plan: StudyRuns, out: Path) -> 
         if study.noise.grid is not None:
             figures.append(
                 _grid_figure(study, values[map_name], out / f"grid{suffix}.png", map_name)
+            )
+        if study.world.max_steps:
+            figures.append(
+                _escape_curves_figure(study, ends[map_name], out / f"escape_curves{suffix}.png", map_name)
             )
     o.figure = figures[0] if figures else ""
     o.notes = [f"figure: {f}" for f in figures[1:]]
@@ -166,6 +189,64 @@ def _episode_rows(
         ]  # fmt: skip
 
 
+def _curve_conditions(study: StudyConfig) -> list[Condition]:
+    """The conditions whose escape curves are drawn: the baseline and each varied
+    source at its highest level (the grid's far corner too)."""
+    lv = study.noise.levels
+    out = [Condition(())]
+    if study.noise.one_at_a_time:
+        out += [Condition(((src, lv.of(src)[-1]),)) for src in lv.varied]
+    if study.noise.grid is not None:
+        a, b = study.noise.grid
+        out.append(Condition(((a, lv.of(a)[-1]), (b, lv.of(b)[-1]))))
+    return [c for c in out if any(c.name == x.name for x in study.conditions)]
+
+
+def escape_curve(ends: list[np.ndarray], cap: int) -> np.ndarray:
+    """The Kaplan-Meier curve of "not yet escaped" after 0..cap decisions, from episodes'
+    (decisions, escaped) pairs: every censored episode is censored at the cap, so it is
+    the share of episodes not escaped by each decision."""
+    steps, escaped = np.concatenate(ends, axis=1)
+    at = np.bincount(steps[escaped.astype(bool)].astype(np.int64), minlength=cap + 1)[: cap + 1]
+    return 1.0 - np.cumsum(at) / max(len(steps), 1)
+
+
+def _escape_curves_figure(study: StudyConfig, ends: dict[str, dict[str, list[np.ndarray]]],
+                          path: Path, map_name: str) -> str:  # fmt: skip
+    """A panel per drawn condition, a Kaplan-Meier curve per arm (all seeds pooled), its
+    restricted mean time to escape in the legend."""
+    plt = pyplot()
+    cap, dt = study.world.max_steps, study.robot.decision_dt
+    conds = _curve_conditions(study)
+    cols = min(4, len(conds))
+    rows = math.ceil(len(conds) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.3 * cols, 2.6 * rows), squeeze=False,
+                             sharex=True, sharey=True)  # fmt: skip
+    t = np.arange(cap + 1) * dt
+    for i, c in enumerate(conds):
+        ax = axes[i // cols, i % cols]
+        for k, arm in enumerate(study.arms):
+            curve = escape_curve(ends[arm.name][c.name], cap)
+            rmst = float(np.sum(curve[:-1]) * dt)  # the area under the step curve
+            ax.step(t, curve, where="post", color=ARM_COLOURS[k % len(ARM_COLOURS)], lw=1.2,
+                    ls=("-", "--", ":", "-.")[k % 4], label=f"{arm.name} ({rmst:.1f} s)")  # fmt: skip
+        ax.set_title(condition_label(c), fontsize=8)
+        ax.set_ylim(0, 1.02)
+        ax.legend(fontsize=6, title="restricted mean", title_fontsize=6)
+        ax.tick_params(labelsize=7)
+        if i % cols == 0:
+            ax.set_ylabel("not yet escaped\n(share of episodes)", fontsize=8)
+        if i // cols == rows - 1:
+            ax.set_xlabel(f"simulated s (cap {cap * dt:g} s)", fontsize=8)
+    for j in range(len(conds), rows * cols):
+        axes[j // cols, j % cols].set_visible(False)
+    title = (f"{study.name}: {Path(map_name).stem} map, Kaplan-Meier curves of escape "
+             f"({study.seeds} seeds pooled; censored at the cap)")  # fmt: skip
+    fig.suptitle(textwrap.fill(title, int(fig.get_figwidth() * 11)), fontsize=9)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
 ARM_COLOURS = ("#2171b5", "#e6550d", "#31a354", "#756bb1", "#636363", "#d6616b")
 
 
@@ -175,16 +256,17 @@ ARM_STYLES = ("o-", "s--", "^:", "D-.")
 def _degradation_figure(study: StudyConfig, values: dict[str, dict[str, dict[str, np.ndarray]]],
                         path: Path, map_name: str) -> str:  # fmt: skip
     """One column per varied source, one row per metric, a line per arm with its 95% band."""
-    from matplotlib.ticker import MaxNLocator  # matplotlib: only when a figure is drawn
 
     plt = pyplot()
     sources = study.noise.levels.varied
-    fig, axes = plt.subplots(len(METRICS), len(sources), figsize=(2.9 * len(sources) + 0.6, 2.2 * len(METRICS)),
+    rows = FIGURE_METRICS
+    fig, axes = plt.subplots(len(rows), len(sources), figsize=(2.9 * len(sources) + 0.6, 2.2 * len(rows)),
                              squeeze=False, sharex="col")  # fmt: skip
     for col, source in enumerate(sources):
         levels = (0.0, *study.noise.levels.of(source))
         names = [Condition(((source, v),) if v else ()).name for v in levels]
-        for row, (metric, meta) in enumerate(METRICS.items()):
+        for row, metric in enumerate(rows):
+            meta = METRICS[metric]
             ax = axes[row, col]
             for k, arm in enumerate(study.arms):
                 colour = ARM_COLOURS[k % len(ARM_COLOURS)]
@@ -201,12 +283,11 @@ def _degradation_figure(study: StudyConfig, values: dict[str, dict[str, dict[str
                 ax.fill_between(levels, lo, hi, color=colour, alpha=0.15, lw=0)
             if row == 0 and SOURCES[source].note:
                 ax.set_title(SOURCES[source].note, fontsize=7)
-            if source in INTEGER_SOURCES:
-                ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-            if row == len(METRICS) - 1:
+            if row == len(rows) - 1:
                 ax.set_xlabel(axis_label(source))
             if col == 0:
-                ax.set_ylabel(f"{meta.label}\n({meta.unit})", fontsize=8)
+                ax.set_ylabel(textwrap.fill(metric_label(study, metric), 24) + f"\n({meta.unit})",
+                              fontsize=7)  # fmt: skip
             ax.tick_params(labelsize=7)
     axes[0, 0].legend(fontsize=7, loc="best")
     phase = (
@@ -229,9 +310,10 @@ def _grid_figure(study: StudyConfig, values: dict[str, dict[str, dict[str, np.nd
     la, lb = (0.0, *study.noise.levels.of(a)), (0.0, *study.noise.levels.of(b))
     arms = study.arms
     fig, axes = plt.subplots(
-        len(arms), len(METRICS), figsize=(3.2 * len(METRICS), 2.7 * len(arms)), squeeze=False
+        len(arms), len(FIGURE_METRICS), figsize=(3.2 * len(FIGURE_METRICS), 2.7 * len(arms)), squeeze=False
     )
-    for col, (metric, meta) in enumerate(METRICS.items()):
+    for col, metric in enumerate(FIGURE_METRICS):
+        meta = METRICS[metric]
         grids = {}
         for arm in arms:
             g = np.full((len(lb), len(la)), math.nan)
@@ -259,9 +341,9 @@ def _grid_figure(study: StudyConfig, values: dict[str, dict[str, dict[str, np.nd
             ax.set_yticks(range(len(lb)), [f"{v:g}" for v in lb], fontsize=7)
             ax.set_xlabel(axis_label(a), fontsize=8)
             ax.set_ylabel(axis_label(b), fontsize=8)
-            ax.set_title(f"{arm.name}: {meta.label}", fontsize=8)
+            ax.set_title(f"{arm.name}: {metric_label(study, metric)}", fontsize=8)
             fig.colorbar(im, ax=ax, label=meta.unit, shrink=0.85)
-    title = (f"{study.name}: {Path(map_name).stem} map, {a.replace('_', ' ')} x {b.replace('_', ' ')} "
+    title = (f"{study.name}: {Path(map_name).stem} map, {source_label(a)} x {source_label(b)} "
              f"(mean of {study.seeds} seeds)")  # fmt: skip
     fig.suptitle(textwrap.fill(title, int(fig.get_figwidth() * 11)), fontsize=9)
     fig.tight_layout()
@@ -271,32 +353,53 @@ def _grid_figure(study: StudyConfig, values: dict[str, dict[str, dict[str, np.nd
 def _judge(study: StudyConfig, comp: Comparison, values: dict[str, dict[str, dict[str, np.ndarray]]],
            map_name: str, index: int) -> tuple[Check, dict[str, Any]]:  # fmt: skip
     """``a`` better than ``b`` on the metric (paired by seed; 95% interval of the difference
-    on the better side of 0) at every judged condition."""
+    on the better side of 0) at every judged condition. Null controls
+    (:func:`~scenarios.studies.config.null_control`) are reported, not judged; where the
+    interval holds 0, the smallest difference the seeds could detect is given beside it;
+    and since the conditions share brains and seeds, the count of conditions comes with
+    the per-seed difference averaged over the judged conditions, one interval."""
     meta = METRICS[comp.metric]
     sign = 1.0 if meta.higher_is_better else -1.0
-    judged = study.conditions if comp.where == "every" else study.conditions[:1]
-    parts, wins = [], 0
+    label = metric_label(study, comp.metric)
+    candidates = study.conditions if comp.where == "every" else study.conditions[:1]
+    judged = [c for c in candidates if not null_control(study, c)]
+    nulls = [c.name for c in candidates if null_control(study, c)]
+    parts, wins, per_seed = [], 0, []
     for c in judged:
-        d = values[comp.a][c.name][comp.metric] - values[comp.b][c.name][comp.metric]
-        d = d[np.isfinite(d)]
+        raw = values[comp.a][c.name][comp.metric] - values[comp.b][c.name][comp.metric]
+        d = raw[np.isfinite(raw)]
         if len(d) < 2:
             parts.append(f"{c.name}: {len(d)} seeds with a value (needs 2)")
             continue
+        per_seed.append(raw)
         m, lo, hi = mean_ci(d)
         won = better(d, sign)
         wins += won
         tie = " (all seeds equal)" if tied(d) else ""
-        parts.append(f"{c.name}: {fmt_ci(m, lo, hi)}{tie}")
+        mde = "" if tied(d) or not lo <= 0.0 <= hi else f", detectable {min_detectable(d):.3f}"
+        parts.append(f"{c.name}: {fmt_ci(m, lo, hi)}{tie}{mde}")
     where = "at every condition" if comp.where == "every" else "at the baseline"
-    claim = (f"compare[{index}]: {comp.a} does better than {comp.b} on {meta.label} "
+    claim = (f"compare[{index}]: {comp.a} does better than {comp.b} on {label} "
              f"({'higher' if sign > 0 else 'lower'} is better) {where}"
              + (f", {Path(map_name).stem} map" if len(study.maps) > 1 else ""))  # fmt: skip
     numbers = (f"{comp.a} minus {comp.b} ({meta.unit}), paired by seed, {study.seeds} seeds: "
                + "; ".join(parts) + f" -> better at {wins} of {len(judged)}")  # fmt: skip
+    if nulls:
+        numbers += f"; null controls, not judged: {', '.join(nulls)}"
     base = values[comp.a]["baseline"][comp.metric] - values[comp.b]["baseline"][comp.metric]
     base = base[np.isfinite(base)]
+    average = None
+    if len(per_seed) > 1:  # per seed, the mean difference over the judged conditions
+        avg = np.nanmean(np.stack(per_seed), axis=0)
+        avg = avg[np.isfinite(avg)]
+        if len(avg) >= 2:
+            average = (*mean_ci(avg), min_detectable(avg))
+            numbers += (f"; averaged over the {len(per_seed)} conditions per seed "
+                        f"{fmt_ci(*average[:3])}")  # fmt: skip
     key = {"label": claim, "baseline": mean_ci(base) if len(base) >= 2 else None,
-           "better_at": wins, "judged": len(judged)}  # fmt: skip
+           "baseline_detectable": min_detectable(base) if len(base) >= 2 else None,
+           "better_at": wins, "judged": len(judged), "null_controls": nulls,
+           "average": average}  # fmt: skip
     return Check(claim, wins == len(judged), numbers), key
 
 
@@ -306,44 +409,77 @@ def plural(n: int, word: str) -> str:
 
 
 def _degradation_sentence(study: StudyConfig, vals: dict[str, dict[str, dict[str, np.ndarray]]]) -> str:
-    """How the escape rate (averaged over the arms) moves on one map."""
+    """How the escape rate within the cap and the restricted mean time to escape
+    (averaged over the arms) move on one map."""
     arms = [a.name for a in study.arms]
 
-    def rate(name: str) -> float:
-        return float(np.mean([np.nanmean(vals[a][name]["escape_rate"]) for a in arms]))
+    def avg(name: str, metric: str = "escape_rate") -> float:
+        return float(np.mean([np.nanmean(vals[a][name][metric]) for a in arms]))
 
-    base = rate("baseline")
+    cap = study.world.max_steps
+    what = (f"the share of episodes escaped within the cap of {cap * study.robot.decision_dt:g} s"
+            if cap else "the escape rate")  # fmt: skip
+    base = avg("baseline")
+    rm = f", restricted mean time to escape {avg('baseline', 'rmst'):.1f} s" if cap else ""
     lv = study.noise.levels
     if study.noise.one_at_a_time and lv.varied:
-        moves = sorted((rate(Condition(((src, lv.of(src)[-1]),)).name) - base, src) for src in lv.varied)
+        moves = sorted((avg(Condition(((src, lv.of(src)[-1]),)).name) - base, src) for src in lv.varied)
         worst, mild = moves[0], moves[-1]
 
-        def said(move: tuple[float, str]) -> str:
+        def said(move: tuple[float, str], times: bool = False) -> str:
             src = move[1]
             verb = "falls to" if move[0] < 0 else ("rises to" if move[0] > 0 else "stays at")
-            return (f"{verb} {base + move[0]:.2f} at {src.replace('_', ' ')} {lv.of(src)[-1]:g} "
+            at = Condition(((src, lv.of(src)[-1]),)).name
+            rmst = f" ({avg(at, 'rmst'):.1f} s)" if times and cap else ""
+            return (f"{verb} {base + move[0]:.2f}{rmst} at {source_label(src)} {lv.of(src)[-1]:g} "
                     f"({SOURCES[src].unit})")  # fmt: skip
 
+        head = f"{what}, {base:.2f} with no varied noise{rm}, "
         if len(moves) == 1:
-            return f"the escape rate, {base:.2f} with no varied noise, {said(worst)}"
-        return (f"the escape rate, {base:.2f} with no varied noise, {said(worst)}, the most harmful "
-                f"of the {len(moves)} sources at their highest levels, and {said(mild)}, the least")  # fmt: skip
+            return head + said(worst, True)
+        return (head + f"{said(worst, True)}, the most harmful of the {len(moves)} sources at "
+                f"their highest levels, and {said(mild, True)}, the least")  # fmt: skip
     if study.noise.grid is not None:
         a, b = study.noise.grid
         corner = Condition(((a, lv.of(a)[-1]), (b, lv.of(b)[-1])))
-        return (f"the escape rate goes from {base:.2f} with no varied noise to {rate(corner.name):.2f} "
-                f"with both {a.replace('_', ' ')} = {lv.of(a)[-1]:g} {SOURCES[a].unit} and "
-                f"{b.replace('_', ' ')} = {lv.of(b)[-1]:g} {SOURCES[b].unit}")  # fmt: skip
+        return (f"{what} goes from {base:.2f} with no varied noise to {avg(corner.name):.2f} "
+                f"with both {source_label(a)} = {lv.of(a)[-1]:g} {SOURCES[a].unit} and "
+                f"{source_label(b)} = {lv.of(b)[-1]:g} {SOURCES[b].unit}")  # fmt: skip
     best = max(arms, key=lambda x: float(np.nanmean(vals[x]["baseline"]["escape_rate"])))
     return f"{best} escapes most often ({np.nanmean(vals[best]['baseline']['escape_rate']):.2f} of episodes)"
+
+
+def _comparison_sentence(study: StudyConfig, comp: Comparison, key: dict[str, Any], unit: str) -> str:
+    """One comparison, as the data support it: the baseline difference (with what the
+    seeds could detect where it holds 0), the count of conditions, the per-seed average."""
+    label = metric_label(study, comp.metric)
+    sign = 1.0 if METRICS[comp.metric].higher_is_better else -1.0
+    text = f"{comp.a} minus {comp.b} on {label}"
+    if key["baseline"] is not None:
+        m, lo, hi = key["baseline"]
+        text += f" at the baseline {fmt_ci(m, lo, hi)}"
+        if lo < hi and lo <= 0.0 <= hi and key["baseline_detectable"]:
+            text += (f" (no difference detected; the seeds could detect about "
+                     f"{key['baseline_detectable']:.3f})")  # fmt: skip
+    text += (f"; {'better' if sign > 0 else 'better (lower)'} at {key['better_at']} of "
+             f"{key['judged']} {unit}{'s' if key['judged'] != 1 else ''}")  # fmt: skip
+    if key["null_controls"]:
+        text += f" ({len(key['null_controls'])} null controls left out)"
+    if key["average"] is not None:
+        m, lo, hi, mde = key["average"]
+        text += f", averaged over them per seed {fmt_ci(m, lo, hi)}"
+        if lo < hi and lo <= 0.0 <= hi:
+            text += f" (detectable about {mde:.3f})"
+    return text
 
 
 def summary_sentences(study: StudyConfig, values: dict[str, dict[str, dict[str, dict[str, np.ndarray]]]],
                       judged: list[dict[str, Any]]) -> list[str]:  # fmt: skip
     """What the data say, in two sentences computed from the runs: how the escape rate
-    moves (averaged over the arms: the most and the least harmful varied source, or the
-    grid's far corner; per map) and how the comparisons came out (``judged``: what
-    the comparisons' judgement found, per comparison and map, in that order)."""
+    within the cap and the restricted mean time to escape move (averaged over the arms:
+    the most and the least harmful varied source, or the grid's far corner; per map) and
+    how the comparisons came out (``judged``: what the comparisons' judgement found, per
+    comparison and map, in that order)."""
     if len(study.maps) == 1:
         first = "Averaged over the arms, " + _degradation_sentence(study, values[study.maps[0]]) + "."
     else:
@@ -354,15 +490,33 @@ def summary_sentences(study: StudyConfig, values: dict[str, dict[str, dict[str, 
         return [first, "The study names no comparisons to judge."]
     said = []
     per = len(study.maps)
+    unit = "condition" if per == 1 else "(map, condition) pair"
     for i, comp in enumerate(study.compare):
-        keys = judged[i * per : (i + 1) * per]
-        wins, total = sum(k["better_at"] for k in keys), sum(k["judged"] for k in keys)
-        unit = "condition" if per == 1 else "(map, condition) pair"
-        said.append(
-            f"{comp.a} does better than {comp.b} on {METRICS[comp.metric].label} at {wins} of "
-            f"{total} {unit}" + ("s" if total != 1 else "")
-        )
-    return [first, "Of the comparisons (95% intervals of the seed-paired differences): " + "; ".join(said) + "."]
+        for k, key in enumerate(judged[i * per : (i + 1) * per]):
+            where = f"on the {Path(study.maps[k]).stem} map, " if per > 1 else ""
+            said.append(where + _comparison_sentence(study, comp, key, unit))
+    return [first, "Of the comparisons (seed-paired differences with 95% intervals; the conditions "
+                   "share brains and seeds, so a count of conditions is not independent evidence): "
+            + "; ".join(said) + "."]  # fmt: skip
+
+
+def _timeout_table(study: StudyConfig, table: list[dict[str, Any]]) -> str:
+    """Per map, arm and condition: the time-out share beside the escape rate and the
+    restricted mean time to escape (means over the seeds)."""
+
+    def num(cell: dict[str, Any], digits: int) -> str:
+        return "-" if cell["mean"] is None else f"{cell['mean']:.{digits}f}"
+
+    maps = len(study.maps) > 1
+    head = ["map"] if maps else []
+    rows = ["| " + " | ".join([*head, "arm", "condition", "escaped within the cap",
+                              "time-out share", "restricted mean time to escape (s)"]) + " |",
+            "|" + "---|" * (len(head) + 5)]  # fmt: skip
+    for r in table:
+        cells = [Path(r["map"]).stem] if maps else []
+        rows.append("| " + " | ".join([*cells, r["arm"], r["condition"], num(r["escape_rate"], 3),
+                                      num(r["timeout_share"], 3), num(r["rmst"], 2)]) + " |")  # fmt: skip
+    return "\n".join(rows) + "\n"
 
 
 def write_summary(study: StudyConfig, outcomes: list[Outcome], out: Path) -> None:
@@ -398,6 +552,8 @@ def write_summary(study: StudyConfig, outcomes: list[Outcome], out: Path) -> Non
             lines.append(f"| {c.claim} | {'yes' if c.holds else 'no'} | {at} | "
                          f"{k['better_at']} of {k['judged']} conditions |")  # fmt: skip
         lines.append("")
+    if o.table:  # what the cap does: time-outs beside escapes, and the survival measure
+        lines += [_timeout_table(study, o.table), ""]
     checks = [c for x in outcomes for c in x.checks]  # the transfer study's too
     if checks:
         lines += ["| claim | verdict | numbers |", "|---|---|---|"]

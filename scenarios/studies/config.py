@@ -80,7 +80,7 @@ SOURCES: dict[str, Source] = {
     "slip": Source("fraction", "slip: forward speed lost U[0, s], sideways N(0, s/2)"),
     "slip_longitudinal": Source("fraction", "forward speed lost to slip, U[0, s]"),
     "slip_lateral": Source("fraction", "sideways slip, N(0, s) x forward speed"),
-    "latency": Source("control periods", "actuation latency"),
+    "latency_s": Source("s", "actuation latency of the prey (a whole number of control periods)"),
     "predator_speed": Source("x predator speed", "predator top speed x (1 + U[-s, s]) per episode"),
 }
 
@@ -97,16 +97,28 @@ class Metric:
 
 
 METRICS: dict[str, Metric] = {
-    "escape_rate": Metric("escape rate", "fraction of episodes", True, (0.0, 1.0)),
+    "escape_rate": Metric("escape rate", "fraction of episodes escaped before the cap", True, (0.0, 1.0)),
+    "timeout_share": Metric(
+        "time-out share", "fraction of episodes that reach the decision cap", False, (0.0, 1.0)
+    ),
+    "rmst": Metric(
+        "restricted mean time to escape", "simulated s, a time-out counted at the cap", False,
+        (0.0, math.inf),
+    ),
     "mean_fear": Metric(
         "mean fear per step", "reward per decision, 0 best", True, (-math.inf, 0.0)
     ),
-    "time_to_escape": Metric("time to escape", "simulated s", False, (0.0, math.inf)),
+    "time_to_escape": Metric("time to escape", "simulated s, escapes only", False, (0.0, math.inf)),
     "contacts": Metric("obstacle contacts", "per episode", False, (0.0, math.inf)),
 }
+"""Per run, over the measured episodes. Episodes end by an escape or at the decision cap
+(``[world] max_steps``), so ``escape_rate`` is one minus ``timeout_share`` and says
+"escaped within the cap"; ``rmst`` is the area under the Kaplan-Meier curve of "not
+yet escaped" up to the cap (every censored episode is censored at the cap, so it is the
+mean of min(time to escape, cap)), a measure of escape that the cap does not flatten."""
 
 
-MetricName = Literal["escape_rate", "mean_fear", "time_to_escape", "contacts"]
+MetricName = Literal["escape_rate", "timeout_share", "rmst", "mean_fear", "time_to_escape", "contacts"]
 
 
 # -- the schema --------------------------------------------------------------------------------
@@ -126,8 +138,8 @@ class NoiseLevels:
     """Fraction: forward speed lost to slip alone, U[0, s]."""
     slip_lateral: tuple[float, ...] = ()
     """Fraction: sideways slip alone, N(0, s) x forward speed."""
-    latency: tuple[int, ...] = ()
-    """Control periods of actuation latency (integers)."""
+    latency_s: tuple[float, ...] = ()
+    """s: actuation latency of the prey, each level a whole number of control periods."""
     predator_speed: tuple[float, ...] = ()
     """x predator speed: its top speed x (1 + U[-s, s]), drawn per episode (< 0.99)."""
 
@@ -256,7 +268,8 @@ class Comparison:
     b: str
     """Another arm's name."""
     metric: MetricName = "mean_fear"
-    """``escape_rate``, ``mean_fear``, ``time_to_escape`` or ``contacts``."""
+    """A key of ``METRICS``: ``escape_rate``, ``timeout_share``, ``rmst``, ``mean_fear``,
+    ``time_to_escape`` or ``contacts``."""
     where: Literal["every", "baseline"] = "every"
     """``every``: at every condition; ``baseline``: at the baseline only."""
 
@@ -430,8 +443,6 @@ def noise_with(base: NoiseConfig, levels: dict[str, float]) -> NoiseConfig:
     for name, level in levels.items():
         if name == "slip":
             kwargs.update(slip_longitudinal=level, slip_lateral=level / 2)
-        elif name == "latency":
-            kwargs["latency"] = round(level)
         else:
             kwargs[name] = level
     return dataclasses.replace(base, **kwargs)
@@ -497,18 +508,46 @@ def load_study(path: str | Path) -> StudyConfig:
     return study
 
 
-#: Sources whose levels are counts (written and ticked as integers).
-INTEGER_SOURCES = frozenset({"latency"})
-
-
 def level_text(source: str, level: float) -> str:
-    """A level as the CSVs write it (integers for counts)."""
-    return str(round(level)) if source in INTEGER_SOURCES else repr(float(level))
+    """A level as the CSVs write it."""
+    return repr(float(level))
+
+
+def metric_label(study: StudyConfig, name: str) -> str:
+    """A metric's label with the study's cap in it: what the number is."""
+    cap = study.world.max_steps
+    limit = f"{cap * study.robot.decision_dt:g} s"
+    if name == "escape_rate" and cap:
+        return f"share escaped within {limit} ({cap} decisions)"
+    if name == "rmst" and cap:
+        return f"restricted mean time to escape (to {limit})"
+    return METRICS[name].label
+
+
+def null_control(study: StudyConfig, c: Condition) -> bool:
+    """Whether condition ``c`` varies only sources that nothing in the study reads: the
+    pose heading's noise, unless the prey's controller takes its odometry fix from the
+    sensed pose (the percept and the predator's chase read positions only). Its
+    numbers equal the baseline's; comparisons leave it out of their counts."""
+    if not c.levels or any(src != "pose_heading" for src, _ in c.levels):
+        return False
+    physics = study.physics_of(c)
+    return not (physics.control.pose == "odometry" and physics.noise.pose_on != "predator")
 
 
 def axis_label(source: str) -> str:
     """A source's name with its unit, for an axis."""
-    return f"{source.replace('_', ' ')} ({SOURCES[source].unit})"
+    return f"{source_label(source)} ({SOURCES[source].unit})"
+
+
+def source_label(source: str) -> str:
+    """A source's name in words (``latency_s`` is "latency": its unit says seconds)."""
+    return source.removesuffix("_s").replace("_", " ")
+
+
+def condition_label(c: Condition) -> str:
+    """A condition in words with units: ``latency 0.8 s, slip 0.2 fraction``."""
+    return ", ".join(f"{source_label(s)} {v:g} {SOURCES[s].unit}" for s, v in c.levels) or "baseline"
 
 
 # -- the annotated example ------------------------------------------------------------------------
@@ -525,7 +564,7 @@ def example_study() -> str:
             Arm("model-free", ("mf",), pretrain=Pretrain("robots", 500)),
         ),
         noise=NoiseStudy(
-            levels=NoiseLevels(pose_position=(0.05, 0.1, 0.2), slip=(0.2, 0.4), latency=(2, 4)),
+            levels=NoiseLevels(pose_position=(0.05, 0.1, 0.2), slip=(0.2, 0.4), latency_s=(0.1, 0.2)),
             grid=("pose_position", "slip"),
         ),
         episodes=0,

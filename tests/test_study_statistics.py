@@ -1,0 +1,107 @@
+"""A study's statistics say what they measure: time-outs beside escapes, a survival
+measure the cap does not flatten, what "no difference" could have detected, null
+controls left out of the counts, and a count of conditions that is not sold as
+independent evidence."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from robotsim.percept import Termination
+from scenarios.analysis.stats import min_detectable, t95
+from scenarios.studies.analyse import _judge, escape_curve, run_metrics, summary_sentences
+from scenarios.studies.config import (
+    METRICS,
+    Comparison,
+    Condition,
+    load_study,
+    metric_label,
+    null_control,
+)
+
+STUDY = """
+name = "s"
+question = "q"
+episodes = 0
+eval_episodes = 4
+seeds = 10
+[world]
+max_steps = 10
+[[arms]]
+name = "a"
+systems = ["mf"]
+[[arms]]
+name = "b"
+systems = ["mf"]
+[noise.levels]
+pose_heading = [0.2]
+slip = [0.2]
+[[compare]]
+a = "a"
+b = "b"
+metric = "escape_rate"
+"""
+
+
+def _run(steps: list[int], cap: int) -> dict[str, np.ndarray]:
+    reason = [Termination.TIMEOUT if s == cap else Termination.ESCAPED_DISTANCE for s in steps]
+    n = len(steps)
+    return {"steps": np.array(steps), "reason": np.array(reason, dtype=np.int64),
+            "reward_sum": -np.ones(n), "contacts": np.zeros(n)}  # fmt: skip
+
+
+def test_time_outs_and_the_restricted_mean_come_from_the_same_episodes() -> None:
+    res = _run([2, 4, 10, 10, 6], cap=10)
+    m = run_metrics(res, slice(0, None), 0.5)
+    assert m["escape_rate"] == pytest.approx(0.6) and m["timeout_share"] == pytest.approx(0.4)
+    assert m["rmst"] == pytest.approx(np.mean([2, 4, 10, 10, 6]) * 0.5)
+    assert m["time_to_escape"] == pytest.approx(np.mean([2, 4, 6]) * 0.5)  # escapes only
+    curve = escape_curve([np.stack([res["steps"], np.isin(res["reason"], (1, 2))])], 10)
+    assert curve[0] == 1.0 and curve[2] == pytest.approx(0.8) and curve[-1] == pytest.approx(0.4)
+    assert float(np.sum(curve[:-1]) * 0.5) == pytest.approx(m["rmst"])  # the area under it
+
+
+def test_a_later_escape_moves_the_restricted_mean_not_the_escape_rate() -> None:
+    quick, slow = _run([2, 2, 10], 10), _run([9, 9, 10], 10)
+    a, b = run_metrics(quick, slice(0, None), 0.5), run_metrics(slow, slice(0, None), 0.5)
+    assert a["escape_rate"] == b["escape_rate"] and a["rmst"] < b["rmst"]
+
+
+def test_the_smallest_detectable_difference_is_the_t_test_at_80_percent_power() -> None:
+    d = np.array([0.1, -0.05, 0.0, 0.2, 0.05, -0.1, 0.15, 0.0, 0.05, 0.1])
+    sd = d.std(ddof=1)
+    assert min_detectable(d) == pytest.approx((t95(10) + 0.883) * sd / np.sqrt(10))
+    assert np.isnan(min_detectable([0.1]))
+
+
+def test_pose_heading_is_a_null_control_unless_the_odometry_reads_it(tmp_path: Path) -> None:
+    path = tmp_path / "s.toml"
+    path.write_text(STUDY)
+    study = load_study(path)
+    heading = Condition((("pose_heading", 0.2),))
+    assert null_control(study, heading) and not null_control(study, Condition((("slip", 0.2),)))
+    assert not null_control(study, Condition(()))
+    path.write_text(STUDY + '[robot.control]\npose = "odometry"\n')
+    assert not null_control(load_study(path), heading)
+
+
+def test_comparisons_leave_null_controls_out_and_say_what_they_could_detect(tmp_path: Path) -> None:
+    path = tmp_path / "s.toml"
+    path.write_text(STUDY)
+    study = load_study(path)
+    rng = np.random.default_rng(0)
+    values = {arm: {c.name: {m: rng.uniform(0.4, 0.6, 10) for m in METRICS}
+                    for c in study.conditions} for arm in ("a", "b")}  # fmt: skip
+    check, key = _judge(study, Comparison("a", "b", "escape_rate"), values, "paper", 0)
+    assert key["judged"] == 2 and key["null_controls"] == ["pose_heading=0.2"]
+    assert "null controls, not judged: pose_heading=0.2" in check.numbers
+    assert "detectable" in check.numbers and key["average"] is not None
+    label = metric_label(study, "escape_rate")
+    assert label == "share escaped within 5 s (10 decisions)" and label in check.claim
+    sentences = summary_sentences(study, {"paper": values}, [key])
+    assert "no difference detected; the seeds could detect about" in sentences[1]
+    assert "1 null controls left out" in sentences[1] and "averaged over them per seed" in sentences[1]
+    assert "restricted mean time to escape" in sentences[0] and "within the cap of 5 s" in sentences[0]
