@@ -21,6 +21,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from numba.core import caching, config
+
 PACKAGES = ("robotsim", "controllers", "scenarios")
 _ROOT = Path(__file__).resolve().parents[1]
 _configured = False
@@ -63,10 +65,6 @@ def configure() -> None:
     if _configured:
         return
     _configured = True
-    try:
-        from numba.core import caching, config
-    except ImportError:  # pragma: no cover - numba is a dependency
-        return
     impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
     locators = getattr(impl, "_locator_classes", None)
     base = getattr(caching, "_SourceFileBackedLocatorMixin", None)

@@ -173,7 +173,8 @@ EXAMPLES: dict[str, str] = {
     "STUDY: a study TOML (docs/studies.md) or a shipped study's name:\n"
     "early_advantage (the default), degradation.",
     "agreement": "robotsim agreement --quick --out results/agreement\n"
-    "robotsim agreement --map forest --seed 1 --out results/agreement-forest",
+    "robotsim agreement --map forest --seed 1 --out results/agreement-forest\n"
+    "robotsim agreement --pace --out results/pace",
     "demo": "robotsim demo --episodes 200 --out results/demo",
     "sweep": "robotsim sweep --param kappa_modb_pos --values 1,2,3,5,10,30 --out results/sweep-kappa\n"
     "robotsim sweep --arbitrator reliability --param b_alpha --values 2,5,10,20 --out results/sweep-b\n"
@@ -417,6 +418,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_agree.add_argument("--seed", type=_SEED, default=0, help="random seed (default: 0)")
     p_agree.add_argument("--quick", action="store_true", help="a 10x smaller smoke version")
+    p_agree.add_argument(
+        "--pace", action="store_true",
+        help="instead: the pace sweep (decision period x acceleration: does a moving prey reach "
+        "the hex move's tile?) into pace.json, pace.md and pace.png",
+    )
     p_agree.add_argument(
         "--out", default="results/agreement", help="output folder (default: results/agreement)"
     )

@@ -44,6 +44,7 @@ from scenarios.runs.backends import check_ray_address
 from scenarios.studies.agreement import report
 from scenarios.studies.analyse import plural
 from scenarios.studies.config import DEFAULT_STUDY, load_study
+from scenarios.studies.pace import report as pace_report
 from scenarios.studies.run import run_robustness
 from scenarios.studies.sweep import SweepConfig, resolve, run_sweep
 from scenarios.studies.sweep import check_value as check_sweep_value
@@ -430,6 +431,11 @@ def cmd_agreement(args: argparse.Namespace) -> int:
 
     load_map(args.map)  # a bad map name is reported before any work
     out = Path(args.out)
+    if args.pace:
+        check_writable(out / "pace.json")
+        print(pace_report(out, args.map, quick=args.quick))
+        print(f"wrote {out / 'pace.md'}, {out / 'pace.json'} and {out / 'pace.png'}")
+        return 0
     check_writable(out / "agreement.json")
     print(report(out, args.map, args.seed, quick=args.quick))
     print(f"wrote {out / 'agreement.md'} and {out / 'agreement.json'}")

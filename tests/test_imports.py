@@ -15,6 +15,7 @@ HEAVY = ("torch", "matplotlib", "ray", "pygame", "controllers.pavlovian_net")
 #: Package -> the layer it is in; a module imports only its own layer's or lower ones'.
 LAYERS = {
     "robotsim": 0,
+    "scenarios": 0,  # the package itself: it keys numba's cache (robotsim.jitcache), nothing more
     "controllers": 1,
     "scenarios.engines": 2,
     "scenarios.runs": 3,

@@ -79,6 +79,15 @@ def test_the_study_writes_the_matrix_the_report_and_tidy_episodes(
     shares = df[["share_pavlovian", "share_model_free", "share_model_based"]].sum(axis=1)
     assert np.allclose(shares, 1.0, atol=2e-3)
     assert set(df["phase"]) == {"learning", "reversed"}
+    # how episodes end, from the same episodes: the time-outs are the episodes the cap cuts
+    ends = {(r["world"], r["systems"], r["kappa_modb_pos"], r["phase"]): r for r in matrix["episode_ends"]}
+    healthy = ends[("robots, no noise", "pav+mf+mb", 1.0, "after the reversal (cap 100)")]
+    rev = df[(df["world"] == "robots, no noise") & (df["phase"] == "reversed")
+             & (df["kappa_modb_pos"] == 1)]  # fmt: skip
+    assert healthy["timeout_share"][0] == pytest.approx((rev["termination"] == "timeout").mean())
+    assert healthy["escaped"][0] + healthy["timeout_share"][0] == pytest.approx(1.0)
+    assert healthy["rmst_s"][0] == pytest.approx(healthy["rmst_decisions"][0] * 0.5)
+    assert "| escaped within the cap | time-out share |" in (out / "physics.md").read_text()
     # a second invocation reuses every run and gives the same matrix
     again = pp.run_physics_paper(out, quick=True, progress=False)
     import json

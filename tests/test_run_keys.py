@@ -1,7 +1,9 @@
 """Stored runs stay reusable: the keys of every run that `make paper`, `make readings`,
 `robotsim paper --world physics` (both scales) and the shipped studies ask for are the
 keys they had when the layer was reorganised (issue 24). A change here orphans every
-stored run of users' result folders, so it must be on purpose (and say so)."""
+stored run of users' result folders, so it must be on purpose (and say so): the robot
+runs' keys changed in issue 31 (`NoiseConfig.latency` became `latency_s`, and the new
+noise-model keys joined the config), the hex runs' did not."""
 
 from __future__ import annotations
 
@@ -13,8 +15,12 @@ from scenarios.paper.readings import READINGS, study_configs
 from scenarios.studies.config import STUDIES, load_study
 from scenarios.studies.plan import study_runs
 
-#: 3724 run keys in 154 groups, at c1ce67b (before the reorganisation) and after it.
-DIGEST = "aefc01bfb7567a9fa4f8bbf2f575c66813f3117d240c88f58bed44c052c95a49"
+#: The hex runs (`paper/*`, `readings/*`): 1888 keys in 150 groups, unchanged since c1ce67b
+#: (before the reorganisation; 3724 keys in 154 groups with the robot runs).
+HEX_DIGEST = "3fa4c0d46464c76c4ba61684d7c37a58f3ed67ba57fb2aafacaf99d1293c91a4"
+#: The robot runs (`physics/*`, `study/*`): 1836 keys in 4 groups, since issue 31.
+ROBOT_DIGEST = "467d9dd92b4df37c6d10cdcb14cf8620f53495e7c45dc51ca8d79251bc0d0a18"
+HEX_GROUPS = ("paper/", "readings/")
 
 
 def every_key() -> dict[str, list[str]]:
@@ -39,7 +45,14 @@ def every_key() -> dict[str, list[str]]:
     return keys
 
 
+def _digest(keys: dict[str, list[str]]) -> str:
+    return hashlib.sha256(repr(sorted(keys.items())).encode()).hexdigest()
+
+
 def test_every_stored_run_keeps_its_key() -> None:
     keys = every_key()
     assert sum(len(v) for v in keys.values()) == 3724 and len(keys) == 154
-    assert hashlib.sha256(repr(sorted(keys.items())).encode()).hexdigest() == DIGEST
+    hexk = {n: v for n, v in keys.items() if n.startswith(HEX_GROUPS)}
+    robots = {n: v for n, v in keys.items() if not n.startswith(HEX_GROUPS)}
+    assert _digest(hexk) == HEX_DIGEST
+    assert _digest(robots) == ROBOT_DIGEST

@@ -24,6 +24,7 @@ import functools
 import gzip
 import html
 import json
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +45,7 @@ from scenarios.analysis.matrix import (
 )
 from scenarios.analysis.matrix import matrix_markdown as table
 from scenarios.analysis.report import STYLE
+from scenarios.analysis.stats import mean_ci
 from scenarios.paper.experiments import ExperimentConfig, experiment_specs, load_experiment
 from scenarios.paper.reproduce import (
     analyse_all,
@@ -232,8 +234,10 @@ def run_physics_paper(
             },
             "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         }
+        ends = episode_ends(store, scale)
+        matrix["episode_ends"] = ends
         write_text_atomic(out / "physics.json", json.dumps(matrix, indent=1, default=float))
-        write_text_atomic(out / "physics.md", markdown(matrix))
+        write_text_atomic(out / "physics.md", markdown(matrix) + "\n" + ends_markdown(ends))
         _write_matrix_csv(out / "physics.csv", matrix)
         plot(matrix, out / "physics.png")
         write_episodes(out / "physics_episodes.csv.gz", store, scale)
@@ -347,6 +351,69 @@ def _episode_rows(w: Any, cond: Condition, spec: RunSpec, r: dict[str, np.ndarra
             ]
         )
     return len(steps)
+
+
+def episode_ends(store: RunStore, scale: Scale) -> list[dict[str, Any]]:
+    """How episodes end, per world, brain and phase: the share escaped within the cap,
+    the time-out share (the episodes the cap cuts) and the restricted mean time to
+    escape (decisions; simulated seconds on the robots), each the mean over seeds with
+    a 95% interval. The phases: the last 10% of the learning episodes, and the
+    episodes after Fig. 8's reversal."""
+    groups: dict[tuple[str, str, float, str], list[tuple[float, float, float]]] = {}
+    dts: dict[str, float] = {}
+    for cond, spec in condition_specs(scale):
+        if not store.has(spec):
+            continue
+        r = store.load(spec)
+        steps, reason = r["steps"].astype(np.int64), r["reason"].astype(np.int64)
+        dts[cond.name] = cond.physics.decision_dt if cond.physics is not None else 0.0
+        parts = {"learning, last 10%": (slice(int(spec.episodes * 0.9), spec.episodes),
+                                        spec.world.max_steps)}  # fmt: skip
+        if len(steps) > spec.episodes and spec.reversal is not None:
+            parts["after the reversal"] = (slice(spec.episodes, None), spec.reversal.max_steps)
+        for phase, (part, cap) in parts.items():
+            st, why = steps[part], reason[part]
+            if not len(st):
+                continue
+            escaped = np.isin(why, (int(Termination.ESCAPED_DISTANCE), int(Termination.ESCAPED_HIDDEN)))
+            key = (cond.name, "+".join(spec.brain.systems), spec.brain.arbitrator.kappa_modb_pos,
+                   f"{phase} (cap {cap})")  # fmt: skip
+            groups.setdefault(key, []).append(
+                (float(escaped.mean()), float(np.mean(why == int(Termination.TIMEOUT))), float(st.mean()))
+            )
+    rows = []
+    for (world, systems, kappa, phase), per_seed in groups.items():
+        v = np.array(per_seed)
+        row: dict[str, Any] = {"world": world, "systems": systems, "kappa_modb_pos": kappa,
+                               "phase": phase, "seeds": len(v)}  # fmt: skip
+        for j, name in enumerate(("escaped", "timeout_share", "rmst_decisions")):
+            row[name] = mean_ci(v[:, j]) if len(v) > 1 else (float(v[0, j]), math.nan, math.nan)
+        dt = dts[world]
+        row["rmst_s"] = tuple(x * dt for x in row["rmst_decisions"]) if dt else None
+        rows.append(row)
+    return rows
+
+
+def ends_markdown(rows: list[dict[str, Any]]) -> str:
+    """:func:`episode_ends` as a Markdown table."""
+    lines = ["How episodes end (the cap in decisions; mean over seeds, 95% interval):", "",
+             "| world | brain | kappa_modb_pos | phase | escaped within the cap | time-out share "
+             "| restricted mean time to escape |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+    def share(v: tuple[float, float, float]) -> str:
+        m, lo, hi = v
+        return f"{m:.3f}" if math.isnan(lo) else f"{m:.3f} [{max(lo, 0.0):.3f}, {min(hi, 1.0):.3f}]"
+
+    def time(v: tuple[float, float, float], unit: str) -> str:
+        m, lo, hi = v
+        return f"{m:.1f} {unit}" if math.isnan(lo) else f"{m:.1f} [{max(lo, 0.0):.1f}, {hi:.1f}] {unit}"
+
+    for r in rows:
+        rm = time(r["rmst_decisions"], "decisions")
+        if r["rmst_s"] is not None:
+            rm += f" ({time(r['rmst_s'], 's')})"
+        lines.append(f"| {r['world']} | {r['systems']} | {r['kappa_modb_pos']:g} | {r['phase']} | "
+                     f"{share(r['escaped'])} | {share(r['timeout_share'])} | {rm} |")  # fmt: skip
+    return "\n".join(lines) + "\n"
 
 
 def write_html(out: Path, matrix: dict[str, Any]) -> Path:
