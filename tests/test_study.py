@@ -278,8 +278,9 @@ def test_the_docs_study_example_is_a_valid_study(tmp_path: Path) -> None:
     assert block is not None
     text = re.sub(r'tables = "[^"]*"', "", block.group(1))  # no such file here
     study = load_study(write(tmp_path, text))
-    assert study.maps == ("paper", "forest") and len(study.arms) == 2
-    assert study.noise.base.latency_s == 0.1 and study.n_runs == 2 * 2 * 10 * len(study.conditions)
+    assert study.maps == ("paper", "forest") and len(study.arms) == 3
+    assert study.noise.base.latency_s == 0.1 and study.n_runs == 2 * 3 * 10 * len(study.conditions)
+    assert study.arms[1].control is not None and study.arms[1].control.assumed_latency_s == 0.0
 
 
 def test_a_killed_study_resumes_without_repeating_finished_runs(tmp_path: Path) -> None:
@@ -328,7 +329,7 @@ def test_a_tie_across_all_seeds_needs_a_sign_test_to_count() -> None:
 
 
 def test_an_unknown_study_name_lists_the_shipped_ones() -> None:
-    with pytest.raises(ConfigError, match="shipped studies, by name: degradation, early_advantage"):
+    with pytest.raises(ConfigError, match="shipped studies, by name: compensator, degradation, early_advantage"):
         load_study("early_advantag")
 
 
@@ -343,3 +344,22 @@ def test_a_bad_study_leaves_no_folder(tmp_path: Path) -> None:
         capture_output=True, text=True, check=False,
     )  # fmt: skip
     assert done.returncode == 2 and "arms[0].tables" in done.stderr and not out.exists()
+
+
+def test_an_arm_steers_its_own_way_over_the_studys_control_and_shares_its_pretraining(
+    tmp_path: Path,
+) -> None:
+    text = TINY.replace("ctrl_dt = 0.1\n", "ctrl_dt = 0.1\n[robot.control]\ngain = 20.0\n").replace(
+        'pretrain = { world = "robots", episodes = 3 }\n',
+        'pretrain = { world = "robots", episodes = 3 }\ncontrol = { assumed_latency_s = 0.0 }\n',
+    )
+    study = load_study(write(tmp_path, text))
+    robots = next(a for a in study.arms if a.name == "robots")
+    assert robots.control is not None and robots.control.gain == 20.0  # the study's key kept
+    assert robots.control.assumed_latency_s == 0.0
+    lat = next(c for c in study.conditions if c.name == "latency_s=0.2")
+    assert study.physics_of(lat, robots).assumed_latency_periods == 0
+    assert study.physics_of(lat).assumed_latency_periods == study.physics_of(lat).latency_periods == 2
+    # the compensator study's three arms evaluate one learned brain per seed
+    comp = study_runs(load_study("compensator"))
+    assert len(comp.pretrain) == 30 and len({s.key for s in comp.pretrain.values()}) == 10

@@ -50,7 +50,7 @@ from robotsim.config import (
 )
 from robotsim.files import load_npz
 from robotsim.hexworld import WorldConfig
-from robotsim.physics import NoiseConfig, PhysicsConfig
+from robotsim.physics import HeadingControl, NoiseConfig, PhysicsConfig
 
 #: Where the shipped studies live (``robotsim robustness --config NAME`` finds them by name).
 STUDIES = Path(__file__).parent
@@ -239,6 +239,12 @@ class Arm:
     """A ``tables.npz`` from ``robotsim train`` to start from (path relative to the study
     file); its systems must be the arm's."""
     pretrain: Pretrain = Pretrain()
+    control: HeadingControl | None = None
+    """How this arm's prey steers in its measured runs (``[arms.control]``: any
+    ``HeadingControl`` key, over the study's ``[robot.control]``), e.g. what its latency
+    compensator assumes (``assumed_latency_s``) or ``pose = "odometry"``; ``None``: the
+    study's. Pretraining on the robots steers as the study's robots do, so arms that
+    differ only here evaluate the same learned brain (one pretraining run per seed)."""
 
     def __post_init__(self) -> None:
         if not self.name.strip():
@@ -393,11 +399,13 @@ class StudyConfig:
         """The task on one of the study's maps."""
         return dataclasses.replace(self.world, map=map_name)
 
-    def physics_of(self, condition: Condition) -> PhysicsConfig:
-        """The robots under one condition's noise (the base noise, the varied sources set)."""
-        return dataclasses.replace(
-            self.robot, noise=noise_with(self.noise.base, dict(condition.levels))
-        )
+    def physics_of(self, condition: Condition, arm: Arm | None = None) -> PhysicsConfig:
+        """The robots under one condition's noise (the base noise, the varied sources set),
+        steered as ``arm`` says (its ``control``, else the study's)."""
+        robot = self.robot
+        if arm is not None and arm.control is not None:
+            robot = dataclasses.replace(robot, control=arm.control)
+        return dataclasses.replace(robot, noise=noise_with(self.noise.base, dict(condition.levels)))
 
     def scaled(self, quick: bool) -> StudyConfig:
         """This study at the quick smoke scale (``quick``: 2 seeds, short runs, each source
@@ -494,7 +502,10 @@ def load_study(path: str | Path) -> StudyConfig:
         data["maps"] = [
             relative(m) if isinstance(m, str) and m.endswith(".toml") else m for m in data["maps"]
         ]
+    robot_control = data.get("robot", {}).get("control", {}) if isinstance(data.get("robot"), dict) else {}
     for arm in data.get("arms", []) if isinstance(data.get("arms"), list) else []:
+        if isinstance(arm, dict) and isinstance(arm.get("control"), dict) and isinstance(robot_control, dict):
+            arm["control"] = {**robot_control, **arm["control"]}  # the arm's keys over the study's
         if isinstance(arm, dict) and isinstance(arm.get("tables"), str) and arm["tables"]:
             q = Path(arm["tables"])
             arm["tables"] = str(q if q.is_absolute() else base / q)
@@ -531,8 +542,11 @@ def null_control(study: StudyConfig, c: Condition) -> bool:
     numbers equal the baseline's; comparisons leave it out of their counts."""
     if not c.levels or any(src != "pose_heading" for src, _ in c.levels):
         return False
-    physics = study.physics_of(c)
-    return not (physics.control.pose == "odometry" and physics.noise.pose_on != "predator")
+    for arm in (None, *study.arms):
+        physics = study.physics_of(c, arm)
+        if physics.control.pose == "odometry" and physics.noise.pose_on != "predator":
+            return False
+    return True
 
 
 def axis_label(source: str) -> str:

@@ -50,7 +50,7 @@ def study_runs(study: StudyConfig) -> StudyRuns:
                     initial = spec.key
                 for c in conditions:
                     runs[(map_name, arm.name, c.name, seed)] = RunSpec(
-                        arm.config, world, study.episodes, seed, physics=study.physics_of(c),
+                        arm.config, world, study.episodes, seed, physics=study.physics_of(c, arm),
                         eval_episodes=study.eval_episodes, evaluation=study.evaluation,
                         initial=initial, label=f"{study.name}/{map_name}/{arm.name}/{c.name}/{seed}",
                     )  # fmt: skip
