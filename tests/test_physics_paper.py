@@ -70,7 +70,12 @@ def test_the_study_writes_the_matrix_the_report_and_tidy_episodes(
 
     df = pd.read_csv(out / "physics_episodes.csv.gz")  # no options
     assert list(df.columns) == list(pp.EPISODE_FIELDS)
-    assert set(df["world"]) == set(names)
+    # the four worlds, and Fig. 8 with each noise source alone
+    assert set(df["world"]) == set(names) | {c.name for c in pp.FIG8_CONDITIONS}
+    assert set(matrix["fig8_breakdown"]) == {c.name for c in pp.FIG8_CONDITIONS}
+    only = df[df["world"] == "robots, latency only"]
+    assert set(only["kappa_modb_pos"]) == {1, 10} and len(only) == 2 * 2 * (4 + 3)  # arms x seeds x episodes
+    assert "one noise source at a time" in (out / "physics.md").read_text()
     robots = df[df["world"] != "hex grid"]
     escaped = robots[robots["escaped"]]
     # time to escape in simulated seconds: decisions x the decision period (0.5 s)

@@ -18,9 +18,9 @@ from scenarios.studies.plan import study_runs
 #: The hex runs (`paper/*`, `readings/*`): 1888 keys in 150 groups, unchanged since c1ce67b
 #: (before the reorganisation, when there were 3724 keys in 154 groups with the robot runs).
 HEX_DIGEST = "3fa4c0d46464c76c4ba61684d7c37a58f3ed67ba57fb2aafacaf99d1293c91a4"
-#: The robot runs (`physics/*`, `study/*`): 2016 keys in 5 groups, since issue 31 (the
-#: studies at the default timing, and the compensator study).
-ROBOT_DIGEST = "345466f87552a729dfccd416ccf243942fa795585de1c732d15fcd815ca82b49"
+#: The robot runs (`physics/*`, `study/*`): 2136 keys in 5 groups, since issue 31 (the
+#: studies at the default timing, the compensator study, Fig. 8 one noise source at a time).
+ROBOT_DIGEST = "3a1208db58b64380b9130a8b73d4cd23b5abf2d2d3007534ea89327accc679e2"
 HEX_GROUPS = ("paper/", "readings/")
 
 
@@ -52,7 +52,7 @@ def _digest(keys: dict[str, list[str]]) -> str:
 
 def test_every_stored_run_keeps_its_key() -> None:
     keys = every_key()
-    assert sum(len(v) for v in keys.values()) == 3904 and len(keys) == 155
+    assert sum(len(v) for v in keys.values()) == 4024 and len(keys) == 155
     hexk = {n: v for n, v in keys.items() if n.startswith(HEX_GROUPS)}
     robots = {n: v for n, v in keys.items() if not n.startswith(HEX_GROUPS)}
     assert _digest(hexk) == HEX_DIGEST

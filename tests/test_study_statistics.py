@@ -12,7 +12,13 @@ import pytest
 
 from robotsim.percept import Termination
 from scenarios.analysis.stats import min_detectable, t95
-from scenarios.studies.analyse import _judge, escape_curve, run_metrics, summary_sentences
+from scenarios.studies.analyse import (
+    _judge,
+    escape_curve,
+    run_metrics,
+    summary_sentences,
+    timing_text,
+)
 from scenarios.studies.config import (
     METRICS,
     Comparison,
@@ -105,3 +111,10 @@ def test_comparisons_leave_null_controls_out_and_say_what_they_could_detect(tmp_
     assert "no difference detected; the seeds could detect about" in sentences[1]
     assert "1 null controls left out" in sentences[1] and "averaged over them per seed" in sentences[1]
     assert "restricted mean time to escape" in sentences[0] and "within the cap of 5 s" in sentences[0]
+
+
+def test_a_study_says_what_a_control_period_and_the_cap_are_in_seconds(tmp_path: Path) -> None:
+    path = tmp_path / "s.toml"
+    path.write_text(STUDY + "[robot]\nctrl_dt = 0.1\nsim_dt = 0.05\n")
+    text = timing_text(load_study(path))
+    assert "wheel control every 0.1 s" in text and "at 10 decisions (5 s)" in text

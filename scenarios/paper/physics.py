@@ -38,6 +38,7 @@ from robotsim.physics import NoiseConfig, PhysicsConfig
 from scenarios.analysis.matrix import (
     KEY_MEANING,
     TITLES,
+    key_text,
     matrix_cell,
     matrix_table,
     plot_matrix,
@@ -163,15 +164,41 @@ CONDITIONS = (
 )
 
 
+#: Fig. 8 with one source of ``DEFAULT_NOISE`` at a time, learning from scratch on
+#: the robots: which source makes the healthy-vs-OCD difference hold "with noise".
+FIG8_SOURCES: dict[str, NoiseConfig] = {
+    "wheel speed": NoiseConfig(wheel_speed=DEFAULT_NOISE.wheel_speed),
+    "slip": NoiseConfig(
+        slip_longitudinal=DEFAULT_NOISE.slip_longitudinal, slip_lateral=DEFAULT_NOISE.slip_lateral
+    ),
+    "pose": NoiseConfig(
+        pose_position=DEFAULT_NOISE.pose_position, pose_heading=DEFAULT_NOISE.pose_heading
+    ),
+    "latency": NoiseConfig(latency_s=DEFAULT_NOISE.latency_s),
+    "predator speed": NoiseConfig(predator_speed=DEFAULT_NOISE.predator_speed),
+}
+FIG8_CONDITIONS = tuple(
+    Condition(
+        f"robots, {name} only",
+        f"pymunk robots with DEFAULT_NOISE's {name} alone, Fig. 8 only",
+        PhysicsConfig(noise=noise),
+    )
+    for name, noise in FIG8_SOURCES.items()
+)
+
+
 def condition_specs(scale: Scale) -> list[tuple[Condition, RunSpec]]:
     """Every run of the study with its condition, each once (a run several experiments
-    share is one run)."""
+    share is one run): every experiment in ``CONDITIONS``, Fig. 8 alone in
+    ``FIG8_CONDITIONS``."""
     found: dict[str, tuple[Condition, RunSpec]] = {}
-    for cond in CONDITIONS:
-        for cfg in scale.configs().values():
-            for spec in experiment_specs(cfg):
-                s = cond.apply(spec, scale)
-                found.setdefault(s.key, (cond, s))
+    configs = scale.configs()
+    for conds, stems in ((CONDITIONS, tuple(configs)), (FIG8_CONDITIONS, ("fig8",))):
+        for cond in conds:
+            for stem in stems:
+                for spec in experiment_specs(configs[stem]):
+                    s = cond.apply(spec, scale)
+                    found.setdefault(s.key, (cond, s))
     return list(found.values())
 
 
@@ -220,7 +247,12 @@ def run_physics_paper(
                 }
             )
             matrix["cells"][cond.name] = {o.name: matrix_cell(o) for o in outcomes}
-        seconds = {c.name: 0.0 for c in CONDITIONS}
+        matrix["fig8_breakdown"] = {}
+        for cond in FIG8_CONDITIONS:
+            (o,) = analyse_all({"fig8": configs["fig8"]}, ["fig8"], store, None, None,
+                               transform=functools.partial(cond.apply, scale=scale), quiet=True)  # fmt: skip
+            matrix["fig8_breakdown"][cond.name] = matrix_cell(o)
+        seconds = {c.name: 0.0 for c in (*CONDITIONS, *FIG8_CONDITIONS)}
         for cond, s in condition_specs(scale):
             if store.has(s):
                 seconds[cond.name] += float(store.load(s)["seconds"])
@@ -237,7 +269,8 @@ def run_physics_paper(
         ends = episode_ends(store, scale)
         matrix["episode_ends"] = ends
         write_text_atomic(out / "physics.json", json.dumps(matrix, indent=1, default=float))
-        write_text_atomic(out / "physics.md", markdown(matrix) + "\n" + ends_markdown(ends))
+        write_text_atomic(out / "physics.md", markdown(matrix) + "\n" + breakdown_markdown(matrix)
+                          + "\n" + ends_markdown(ends))  # fmt: skip
         _write_matrix_csv(out / "physics.csv", matrix)
         plot(matrix, out / "physics.png")
         write_episodes(out / "physics_episodes.csv.gz", store, scale)
@@ -392,6 +425,18 @@ def episode_ends(store: RunStore, scale: Scale) -> list[dict[str, Any]]:
         row["rmst_s"] = tuple(x * dt for x in row["rmst_decisions"]) if dt else None
         rows.append(row)
     return rows
+
+
+def breakdown_markdown(matrix: dict[str, Any]) -> str:
+    """Fig. 8 with each noise source alone beside the noiseless and the all-sources rows."""
+    lines = ["Fig. 8 (healthy prey stops avoiding sooner), one noise source at a time:", "",
+             "| world | holds | key number |", "|---|---|---|"]  # fmt: skip
+    cells = {**{n: matrix["cells"][n]["fig8"] for n in ("robots, no noise", "robots, default noise")
+                if "fig8" in matrix["cells"].get(n, {})}, **matrix["fig8_breakdown"]}  # fmt: skip
+    for name, cell in cells.items():
+        key = key_text(cell["keys"][0]) if cell["keys"] else "-"
+        lines.append(f"| {name} | {'yes' if cell['holds'] else 'no'} | {key} |")
+    return "\n".join(lines) + "\n"
 
 
 def ends_markdown(rows: list[dict[str, Any]]) -> str:

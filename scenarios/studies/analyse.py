@@ -519,6 +519,16 @@ def _timeout_table(study: StudyConfig, table: list[dict[str, Any]]) -> str:
     return "\n".join(rows) + "\n"
 
 
+def timing_text(study: StudyConfig) -> str:
+    """The robots' time steps and the cap in seconds: what a per-period level means."""
+    r, cap = study.robot, study.world.max_steps
+    end = (f"episodes end by an escape or at {cap} decisions ({cap * r.decision_dt:g} s)"
+           if cap else "episodes end by an escape")  # fmt: skip
+    return (f"Robots: physics every {r.sim_dt:.4g} s, wheel control every {r.ctrl_dt:.4g} s "
+            f"(latency levels are whole control periods; wheel-speed and slip noise are drawn "
+            f"once per control period), a decision every {r.decision_dt:g} s; {end}.")  # fmt: skip
+
+
 def write_summary(study: StudyConfig, outcomes: list[Outcome], out: Path) -> None:
     """``study.json`` (read by the report) and ``study.md`` (to paste into a page)."""
     o = outcomes[0]
@@ -528,6 +538,7 @@ def write_summary(study: StudyConfig, outcomes: list[Outcome], out: Path) -> Non
         "question": study.question,
         "runs": study.n_runs,
         "conditions": [c.name for c in study.conditions],
+        "timing": timing_text(study),
         "summary": o.mechanism_notes,
         "outcomes": {
             x.name: {"title": x.title, "holds": x.holds, "checks": [c.__dict__ for c in x.checks],
@@ -540,6 +551,8 @@ def write_summary(study: StudyConfig, outcomes: list[Outcome], out: Path) -> Non
     write_text_atomic(out / "study.json", json.dumps(data, indent=1, default=float))
     lines = [
         f"**{study.name}** ({study.n_runs} runs). {study.question}",
+        "",
+        timing_text(study),
         "",
         " ".join(o.mechanism_notes),
         "",
