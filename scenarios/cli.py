@@ -171,7 +171,7 @@ EXAMPLES: dict[str, str] = {
     "robotsim robustness --config study.toml --out results/study\n"
     "robotsim robustness --config degradation --backend ray --address auto --out results/deg\n"
     "STUDY: a study TOML (docs/studies.md) or a shipped study's name:\n"
-    "early_advantage (the default), degradation.",
+    "early_advantage (the default), degradation, compensator.",
     "agreement": "robotsim agreement --quick --out results/agreement\n"
     "robotsim agreement --map forest --seed 1 --out results/agreement-forest\n"
     "robotsim agreement --pace --out results/pace",

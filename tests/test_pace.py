@@ -44,4 +44,5 @@ def test_the_command_writes_the_sweep(tmp_path: Path) -> None:
     assert p.returncode == 0, p.stderr
     data = json.loads((out / "pace.json").read_text())
     assert len(data["cells"]) == 4 and data["cited_accel"] == 2.5
+    assert {c["decision_dt"] for c in data["cells"]} == {0.5, 1.5}  # the chosen pace is in it
     assert (out / "pace.png").stat().st_size > 10_000 and "pace.md" in p.stdout

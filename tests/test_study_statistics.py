@@ -118,3 +118,20 @@ def test_a_study_says_what_a_control_period_and_the_cap_are_in_seconds(tmp_path:
     path.write_text(STUDY + "[robot]\nctrl_dt = 0.1\nsim_dt = 0.05\n")
     text = timing_text(load_study(path))
     assert "wheel control every 0.1 s" in text and "at 10 decisions (5 s)" in text
+
+
+def test_conditions_where_the_arms_run_identically_are_not_judged(tmp_path: Path) -> None:
+    path = tmp_path / "s.toml"
+    path.write_text(STUDY)
+    study = load_study(path)
+    rng = np.random.default_rng(1)
+    values = {arm: {c.name: {m: rng.uniform(0.4, 0.6, 10) for m in METRICS}
+                    for c in study.conditions} for arm in ("a", "b")}  # fmt: skip
+    values["b"]["baseline"] = {m: v.copy() for m, v in values["a"]["baseline"].items()}
+    check, key = _judge(study, Comparison("a", "b", "rmst"), values, "paper", 0)
+    assert key["identical"] == ["baseline"] and key["judged"] == 1
+    assert "identical runs (the arms do not differ there), not judged: baseline" in check.numbers
+    for c in study.conditions:  # the arms never differ: nothing to judge, so no verdict holds
+        values["b"][c.name] = {m: v.copy() for m, v in values["a"][c.name].items()}
+    check, key = _judge(study, Comparison("a", "b", "rmst"), values, "paper", 0)
+    assert key["judged"] == 0 and not check.holds

@@ -18,7 +18,15 @@ import numpy as np
 from robotsim.files import atomic_path, write_text_atomic
 from robotsim.percept import Termination
 from scenarios.analysis.figures import pyplot, save_figure
-from scenarios.analysis.stats import better, fmt_ci, mean_ci, min_detectable, t95, tied
+from scenarios.analysis.stats import (
+    SIGN_TEST_SEEDS,
+    better,
+    fmt_ci,
+    mean_ci,
+    min_detectable,
+    t95,
+    tied,
+)
 from scenarios.analysis.verdict import Check, Outcome
 from scenarios.runs.store import RunStore
 from scenarios.studies.config import (
@@ -29,10 +37,12 @@ from scenarios.studies.config import (
     StudyConfig,
     axis_label,
     condition_label,
+    effective_level,
     level_text,
     metric_label,
     null_control,
     source_label,
+    unit_text,
 )
 from scenarios.studies.plan import StudyRuns
 
@@ -114,7 +124,7 @@ def analyse(study: StudyConfig, store: RunStore, plan: StudyRuns, out: Path) -> 
                                 ).append(np.stack([res["steps"][part], np.isin(res["reason"][part], ESCAPES)]))
                             for m, v in met.items():
                                 per[m][seed] = v
-                            levels = [level_text(s, c.level(s)) for s in varied]
+                            levels = [level_text(s, effective_level(study, c, s)) for s in varied]
                             run_rows.append([study.name, map_name, arm.name, c.name, *levels, seed,
                                              *(met[m] for m in METRICS)])  # fmt: skip
                             for row in _episode_rows(res, study, decision_dt):
@@ -350,20 +360,30 @@ def _grid_figure(study: StudyConfig, values: dict[str, dict[str, dict[str, np.nd
     return save_figure(fig, path)
 
 
+def _identical(values: dict[str, dict[str, dict[str, np.ndarray]]], a: str, b: str, c: str) -> bool:
+    """Whether two arms' runs at condition ``c`` gave the same numbers, seed by seed, in
+    every metric: the arms do not differ there (e.g. two compensators without latency)."""
+    return all(np.array_equal(values[a][c][m], values[b][c][m], equal_nan=True) for m in METRICS)
+
+
 def _judge(study: StudyConfig, comp: Comparison, values: dict[str, dict[str, dict[str, np.ndarray]]],
            map_name: str, index: int) -> tuple[Check, dict[str, Any]]:  # fmt: skip
     """``a`` better than ``b`` on the metric (paired by seed; 95% interval of the difference
     on the better side of 0) at every judged condition. Null controls
-    (:func:`~scenarios.studies.config.null_control`) are reported, not judged; where the
-    interval holds 0, the smallest difference the seeds could detect is given beside it;
-    and since the conditions share brains and seeds, the count of conditions comes with
-    the per-seed difference averaged over the judged conditions, one interval."""
+    (:func:`~scenarios.studies.config.null_control`) and conditions where the two arms'
+    runs are identical are reported, not judged (a comparison with none left does not
+    hold); where the interval holds 0, the smallest difference the seeds could detect is
+    given beside it; and since the conditions share brains and seeds, the count of
+    conditions comes with the per-seed difference averaged over the judged conditions,
+    one interval."""
     meta = METRICS[comp.metric]
     sign = 1.0 if meta.higher_is_better else -1.0
     label = metric_label(study, comp.metric)
     candidates = study.conditions if comp.where == "every" else study.conditions[:1]
-    judged = [c for c in candidates if not null_control(study, c)]
     nulls = [c.name for c in candidates if null_control(study, c)]
+    same = [c.name for c in candidates
+            if c.name not in nulls and _identical(values, comp.a, comp.b, c.name)]  # fmt: skip
+    judged = [c for c in candidates if c.name not in nulls and c.name not in same]
     parts, wins, per_seed = [], 0, []
     for c in judged:
         raw = values[comp.a][c.name][comp.metric] - values[comp.b][c.name][comp.metric]
@@ -375,17 +395,23 @@ def _judge(study: StudyConfig, comp: Comparison, values: dict[str, dict[str, dic
         m, lo, hi = mean_ci(d)
         won = better(d, sign)
         wins += won
-        tie = " (all seeds equal)" if tied(d) else ""
-        mde = "" if tied(d) or not lo <= 0.0 <= hi else f", detectable {min_detectable(d):.3f}"
+        tie = ""
+        if tied(d):
+            tie = (" (all seeds equal)" if len(d) >= SIGN_TEST_SEEDS else
+                   f" (all seeds equal: a sign test needs at least {SIGN_TEST_SEEDS} seeds)")  # fmt: skip
+        mde = ("" if tied(d) or not lo <= 0.0 <= hi
+               else f", detectable {min_detectable(d):.3g} {meta.short or meta.unit}")  # fmt: skip
         parts.append(f"{c.name}: {fmt_ci(m, lo, hi)}{tie}{mde}")
     where = "at every condition" if comp.where == "every" else "at the baseline"
-    claim = (f"compare[{index}]: {comp.a} does better than {comp.b} on {label} "
+    claim = (f"compare[{index}]: {comp.a} does better than {comp.b} on the {label} "
              f"({'higher' if sign > 0 else 'lower'} is better) {where}"
              + (f", {Path(map_name).stem} map" if len(study.maps) > 1 else ""))  # fmt: skip
     numbers = (f"{comp.a} minus {comp.b} ({meta.unit}), paired by seed, {study.seeds} seeds: "
                + "; ".join(parts) + f" -> better at {wins} of {len(judged)}")  # fmt: skip
     if nulls:
         numbers += f"; null controls, not judged: {', '.join(nulls)}"
+    if same:
+        numbers += f"; identical runs (the arms do not differ there), not judged: {', '.join(same)}"
     base = values[comp.a]["baseline"][comp.metric] - values[comp.b]["baseline"][comp.metric]
     base = base[np.isfinite(base)]
     average = None
@@ -399,8 +425,8 @@ def _judge(study: StudyConfig, comp: Comparison, values: dict[str, dict[str, dic
     key = {"label": claim, "baseline": mean_ci(base) if len(base) >= 2 else None,
            "baseline_detectable": min_detectable(base) if len(base) >= 2 else None,
            "better_at": wins, "judged": len(judged), "null_controls": nulls,
-           "average": average}  # fmt: skip
-    return Check(claim, wins == len(judged), numbers), key
+           "identical": same, "average": average, "unit": meta.short or meta.unit}  # fmt: skip
+    return Check(claim, bool(judged) and wins == len(judged), numbers), key
 
 
 def plural(n: int, word: str) -> str:
@@ -420,25 +446,24 @@ def _degradation_sentence(study: StudyConfig, vals: dict[str, dict[str, dict[str
     what = (f"the share of episodes escaped within the cap of {cap * study.robot.decision_dt:g} s"
             if cap else "the escape rate")  # fmt: skip
     base = avg("baseline")
-    rm = f", restricted mean time to escape {avg('baseline', 'rmst'):.1f} s" if cap else ""
+    rm = f" (restricted mean time to escape {avg('baseline', 'rmst'):.1f} s)" if cap else ""
     lv = study.noise.levels
     if study.noise.one_at_a_time and lv.varied:
         moves = sorted((avg(Condition(((src, lv.of(src)[-1]),)).name) - base, src) for src in lv.varied)
         worst, mild = moves[0], moves[-1]
 
-        def said(move: tuple[float, str], times: bool = False) -> str:
+        def said(move: tuple[float, str]) -> str:
             src = move[1]
             verb = "falls to" if move[0] < 0 else ("rises to" if move[0] > 0 else "stays at")
             at = Condition(((src, lv.of(src)[-1]),)).name
-            rmst = f" ({avg(at, 'rmst'):.1f} s)" if times and cap else ""
-            return (f"{verb} {base + move[0]:.2f}{rmst} at {source_label(src)} {lv.of(src)[-1]:g} "
-                    f"({SOURCES[src].unit})")  # fmt: skip
+            rmst = f" (restricted mean {avg(at, 'rmst'):.1f} s)" if cap else ""
+            return f"{verb} {base + move[0]:.2f} at {source_label(src)} {unit_text(src, lv.of(src)[-1])}{rmst}"
 
         head = f"{what}, {base:.2f} with no varied noise{rm}, "
         if len(moves) == 1:
-            return head + said(worst, True)
-        return (head + f"{said(worst, True)}, the most harmful of the {len(moves)} sources at "
-                f"their highest levels, and {said(mild, True)}, the least")  # fmt: skip
+            return head + said(worst)
+        return (head + f"{said(worst)}, the most harmful of the {len(moves)} sources at "
+                f"their highest levels, and {said(mild)}, the least")  # fmt: skip
     if study.noise.grid is not None:
         a, b = study.noise.grid
         corner = Condition(((a, lv.of(a)[-1]), (b, lv.of(b)[-1])))
@@ -454,22 +479,24 @@ def _comparison_sentence(study: StudyConfig, comp: Comparison, key: dict[str, An
     seeds could detect where it holds 0), the count of conditions, the per-seed average."""
     label = metric_label(study, comp.metric)
     sign = 1.0 if METRICS[comp.metric].higher_is_better else -1.0
-    text = f"{comp.a} minus {comp.b} on {label}"
+    text = f"{comp.a} minus {comp.b} on the {label}"
     if key["baseline"] is not None:
         m, lo, hi = key["baseline"]
         text += f" at the baseline {fmt_ci(m, lo, hi)}"
         if lo < hi and lo <= 0.0 <= hi and key["baseline_detectable"]:
             text += (f" (no difference detected; the seeds could detect about "
-                     f"{key['baseline_detectable']:.3f})")  # fmt: skip
+                     f"{key['baseline_detectable']:.3g} {key['unit']})")  # fmt: skip
     text += (f"; {'better' if sign > 0 else 'better (lower)'} at {key['better_at']} of "
              f"{key['judged']} {unit}{'s' if key['judged'] != 1 else ''}")  # fmt: skip
     if key["null_controls"]:
         text += f" ({len(key['null_controls'])} null controls left out)"
+    if key["identical"]:
+        text += f" ({len(key['identical'])} where the arms' runs are identical left out)"
     if key["average"] is not None:
         m, lo, hi, mde = key["average"]
         text += f", averaged over them per seed {fmt_ci(m, lo, hi)}"
         if lo < hi and lo <= 0.0 <= hi:
-            text += f" (detectable about {mde:.3f})"
+            text += f" (detectable about {mde:.3g} {key['unit']})"
     return text
 
 

@@ -94,21 +94,30 @@ class Metric:
     higher_is_better: bool
     bounds: tuple[float, float]
     """The values it can take (a 95% band is drawn clipped to them)."""
+    short: str = ""
+    """The unit in a sentence, after a number (``""``: ``unit``)."""
 
 
 METRICS: dict[str, Metric] = {
-    "escape_rate": Metric("escape rate", "fraction of episodes escaped before the cap", True, (0.0, 1.0)),
+    "escape_rate": Metric(
+        "escape rate", "fraction of episodes escaped before the cap", True, (0.0, 1.0),
+        "of the episodes",
+    ),
     "timeout_share": Metric(
-        "time-out share", "fraction of episodes that reach the decision cap", False, (0.0, 1.0)
+        "time-out share", "fraction of episodes that reach the decision cap", False, (0.0, 1.0),
+        "of the episodes",
     ),
     "rmst": Metric(
         "restricted mean time to escape", "simulated s, a time-out counted at the cap", False,
-        (0.0, math.inf),
+        (0.0, math.inf), "s",
     ),
     "mean_fear": Metric(
-        "mean fear per step", "reward per decision, 0 best", True, (-math.inf, 0.0)
+        "mean fear per step", "reward per decision, 0 best", True, (-math.inf, 0.0),
+        "per decision",
     ),
-    "time_to_escape": Metric("time to escape", "simulated s, escapes only", False, (0.0, math.inf)),
+    "time_to_escape": Metric(
+        "time to escape", "simulated s, escapes only", False, (0.0, math.inf), "s"
+    ),
     "contacts": Metric("obstacle contacts", "per episode", False, (0.0, math.inf)),
 }
 """Per run, over the measured episodes. Episodes end by an escape or at the decision cap
@@ -443,6 +452,21 @@ class Condition:
     def level(self, source: str) -> float:
         """The level of ``source`` here (0 when the condition does not vary it)."""
         return dict(self.levels).get(source, 0.0)
+
+
+def effective_level(study: StudyConfig, c: Condition, source: str) -> float:
+    """The level of ``source`` the runs of condition ``c`` had: the varied level, else
+    the study's base noise (``[noise.base]``), not 0."""
+    if source in dict(c.levels):
+        return c.level(source)
+    field_name = "slip_longitudinal" if source == "slip" else source
+    return float(getattr(study.noise.base, field_name))
+
+
+def unit_text(source: str, value: float) -> str:
+    """A level with its unit: ``0.2 s``, ``0.1 m``, ``0.6 (fraction)``."""
+    unit = SOURCES[source].unit
+    return f"{value:g} {unit}" if unit in ("s", "m", "rad") else f"{value:g} ({unit})"
 
 
 def noise_with(base: NoiseConfig, levels: dict[str, float]) -> NoiseConfig:

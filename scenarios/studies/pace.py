@@ -223,25 +223,32 @@ def sweep(
 def markdown(data: dict[str, Any]) -> str:
     """The sweep as Markdown: one row per cell."""
     h = data["hex"]
+    brains = f"{data['seeds']} brain{'s' if data['seeds'] != 1 else ''}"
     lines = [
-        f"Pace sweep on the {data['map']} map: {data['seeds']} brains (all three systems, "
+        f"Pace sweep on the {data['map']} map: {brains} (all three systems, "
         f"{data['train_episodes']} hex episodes each), frozen, {data['starts']} held-out starts "
         f"each, noise off, predator chasing the prey's {data['predator_chases']} tile, cap "
-        f"{data['cap']} decisions. The hex grid with the same brains and starts: "
-        f"{h['decisions']:.1f} decisions per episode, escaped {h['escape_rate']:.3f}.",
+        f"{data['cap']} decisions (in seconds: the cap x the decision period, per row). The hex "
+        f"grid with the same brains and starts: {h['decisions']:.1f} decisions per episode, "
+        f"escaped {h['escape_rate']:.3f}.",
+        "",
+        "Counted: every decision after the first of an episode (the robot already moving) "
+        "whose destination is clear of the predator (farther from it than its standoff plus "
+        "the prey's brake gap, where the robots cannot go by design); \"on it or a "
+        "neighbour\": within one tile of it. The acceleration is at the wheels' rim "
+        "(max_wheel_accel = a / wheel radius), for both robots.",
         "",
         "| decision period (s) | acceleration (m/s^2) | lands on the hex move's tile (95% interval "
-        "over the brains) "
-        "| on it or a neighbour | decisions per episode | escaped within the cap | time-out share "
-        "| restricted mean time to escape (s) |",
-        "|---|---|---|---|---|---|---|---|",
+        "over the brains) | on it or a neighbour | decisions per episode | cap (s) "
+        "| escaped within the cap | time-out share | restricted mean time to escape (s) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for c in data["cells"]:
         lo, hi = c["landing_ci"]
         ci = "" if lo is None else f" [{lo:.3f}, {hi:.3f}]"
         lines.append(f"| {c['decision_dt']:g} | {c['accel']:g} | {c['landing']:.3f}{ci} | "
-                     f"{c['near']:.3f} | {c['decisions']:.1f} | {c['escape_rate']:.3f} | "
-                     f"{c['timeout_share']:.3f} | {c['rmst']:.1f} |")  # fmt: skip
+                     f"{c['near']:.3f} | {c['decisions']:.1f} | {data['cap'] * c['decision_dt']:g} | "
+                     f"{c['escape_rate']:.3f} | {c['timeout_share']:.3f} | {c['rmst']:.1f} |")  # fmt: skip
     chosen = data["chosen"]
     lines += ["", (f"The shortest decision period at which the prey lands on the hex move's tile in "
                    f"at least {data['landing_goal']:.0%} of mid-episode decisions at "
@@ -275,8 +282,10 @@ def figure(data: dict[str, Any], path: Path) -> str:
         ax.set_ylabel("decision period (s)", fontsize=8)
         ax.set_title(title, fontsize=8)
         ax.grid(False)
-    fig.suptitle(f"pace sweep, {data['map']} map (hex grid: {data['hex']['decisions']:.1f} decisions "
-                 f"per episode, escaped {data['hex']['escape_rate']:.2f})", fontsize=9)  # fmt: skip
+        fig.colorbar(im, ax=ax, shrink=0.8)
+    fig.suptitle(f"pace sweep, {data['map']} map (brighter is better in every panel; hex grid: "
+                 f"{data['hex']['decisions']:.1f} decisions per episode, escaped "
+                 f"{data['hex']['escape_rate']:.2f})", fontsize=9)  # fmt: skip
     fig.tight_layout()
     return save_figure(fig, path)
 
@@ -284,7 +293,8 @@ def figure(data: dict[str, Any], path: Path) -> str:
 def report(out: Path, map_name: str = "paper", quick: bool = False, progress: bool = True,
            base: PhysicsConfig | None = None) -> str:  # fmt: skip
     """The sweep into ``out/pace.json``, ``pace.md`` and ``pace.png``; returns the Markdown."""
-    kw: dict[str, Any] = dict(seeds=1, train_episodes=300, starts=20, decision_dts=(0.5, 1.0),
+    # quick: 1 brain of 300 hex episodes, 20 starts, today's and the chosen pace's corners
+    kw: dict[str, Any] = dict(seeds=1, train_episodes=300, starts=20, decision_dts=(0.5, 1.5),
                               accels=(9.0, 2.5)) if quick else {}  # fmt: skip
     data = sweep(WorldConfig(map=map_name), base, progress=progress, **kw)
     out.mkdir(parents=True, exist_ok=True)
