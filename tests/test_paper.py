@@ -297,7 +297,7 @@ def test_a_study_beside_a_reproduction_joins_its_report(quick_report: Path, tmp_
     html = refresh_report(quick_report).read_text()
     assert "Beyond the paper" in html and "robustness/degradation.png" in html
     assert "Does it hold?" in html and "What the data say" in html and "Transfer of the Pavlovian net" in html
-    assert "all three does better than model-free on mean fear per step" in html
+    assert "all three does better than model-free on the mean fear per step" in html
 
 
 def test_robustness_bad_config(tmp_path: Path) -> None:
