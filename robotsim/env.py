@@ -379,8 +379,9 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
 
         w = self._world
         prey, pred = w.prey.body, w.predator.body
-        x, y, h = w.sensed_pose(w.prey)
-        qx, qy, _ = w.sensed_pose(w.predator)
+        noisy = w.physics.noise.pose_on != "predator"  # the prey's own sensing
+        x, y, h = w.sensed_pose(w.prey, noisy)
+        qx, qy, _ = w.sensed_pose(w.predator, noisy)
         c, s = math.cos(h), math.sin(h)
         vx, vy = prey.velocity
         ux, uy = pred.velocity

@@ -282,3 +282,19 @@ def test_choices_are_checked_by_name() -> None:
         PhysicsConfig(predator_chases="prey")  # type: ignore[arg-type]
     assert not NoiseConfig(slip_on="prey", predator_speed_paces=True).any
     assert dataclasses.replace(NoiseConfig(), latency_s=0.1).any
+
+
+def test_the_envs_vector_observation_senses_as_the_prey_does() -> None:
+    """Pose noise on the predator alone leaves the prey's own observation exact."""
+    import gymnasium as gym
+
+    def first(pose_on: str | None) -> np.ndarray:
+        noise = {"pose_position": 0.3, "pose_on": pose_on} if pose_on else {}
+        env = gym.make("robotsim/PredatorAvoidance-v0", backend="physics", observation="vector",
+                       physics={"noise": noise})  # fmt: skip
+        obs, _ = env.reset(seed=3)
+        env.close()
+        return np.asarray(obs)
+
+    assert np.array_equal(first("predator"), first(None))
+    assert not np.array_equal(first("prey"), first(None))
