@@ -18,32 +18,31 @@ def moving_average(x: np.ndarray, w: int) -> np.ndarray:
     return (c[w:] - c[:-w]) / w
 
 
-def t95(n: int) -> float:
-    """Two-sided 95% Student-t quantile for n - 1 degrees of freedom."""
-    table = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262,
-             10: 2.228, 15: 2.131, 20: 2.086, 30: 2.042}  # fmt: skip
+#: Student-t quantiles by degrees of freedom (linear in between; the normal's beyond 30).
+_T95 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262,
+        10: 2.228, 15: 2.131, 20: 2.086, 30: 2.042}  # fmt: skip
+_T80 = {1: 1.376, 2: 1.061, 3: 0.978, 4: 0.941, 5: 0.920, 6: 0.906, 7: 0.896, 8: 0.889,
+        9: 0.883, 10: 0.879, 15: 0.866, 20: 0.860, 30: 0.854}  # fmt: skip
+
+
+def _t_quantile(table: dict[int, float], n: int, normal: float) -> float:
     df = max(1, n - 1)
     if df in table:
         return table[df]
-    keys = sorted(table)
-    for lo, hi in itertools.pairwise(keys):
+    for lo, hi in itertools.pairwise(sorted(table)):
         if lo < df < hi:
             return table[lo] + (table[hi] - table[lo]) * (df - lo) / (hi - lo)
-    return 1.96
+    return normal
+
+
+def t95(n: int) -> float:
+    """Two-sided 95% Student-t quantile for n - 1 degrees of freedom."""
+    return _t_quantile(_T95, n, 1.96)
 
 
 def t80(n: int) -> float:
     """One-sided 80% Student-t quantile for n - 1 degrees of freedom (power 0.8)."""
-    table = {1: 1.376, 2: 1.061, 3: 0.978, 4: 0.941, 5: 0.920, 6: 0.906, 7: 0.896, 8: 0.889,
-             9: 0.883, 10: 0.879, 15: 0.866, 20: 0.860, 30: 0.854}  # fmt: skip
-    df = max(1, n - 1)
-    if df in table:
-        return table[df]
-    keys = sorted(table)
-    for lo, hi in itertools.pairwise(keys):
-        if lo < df < hi:
-            return table[lo] + (table[hi] - table[lo]) * (df - lo) / (hi - lo)
-    return 0.842
+    return _t_quantile(_T80, n, 0.842)
 
 
 def min_detectable(d: Sequence[float] | np.ndarray) -> float:
