@@ -6,6 +6,7 @@ independent evidence."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -94,13 +95,19 @@ def test_pose_heading_is_a_null_control_unless_the_odometry_reads_it(tmp_path: P
     assert not null_control(load_study(path), heading)
 
 
-def test_comparisons_leave_null_controls_out_and_say_what_they_could_detect(tmp_path: Path) -> None:
+def _random_study(tmp_path: Path, seed: int) -> tuple[Any, dict[str, Any]]:
+    """:data:`STUDY` and random per-seed values of every metric for its two arms."""
     path = tmp_path / "s.toml"
     path.write_text(STUDY)
     study = load_study(path)
-    rng = np.random.default_rng(0)
+    rng = np.random.default_rng(seed)
     values = {arm: {c.name: {m: rng.uniform(0.4, 0.6, 10) for m in METRICS}
                     for c in study.conditions} for arm in ("a", "b")}  # fmt: skip
+    return study, values
+
+
+def test_comparisons_leave_null_controls_out_and_say_what_they_could_detect(tmp_path: Path) -> None:
+    study, values = _random_study(tmp_path, seed=0)
     check, key = _judge(study, Comparison("a", "b", "escape_rate"), values, "paper", 0)
     assert key["judged"] == 2 and key["null_controls"] == ["pose_heading=0.2"]
     assert "null controls, not judged: pose_heading=0.2" in check.numbers
@@ -121,12 +128,7 @@ def test_a_study_says_what_a_control_period_and_the_cap_are_in_seconds(tmp_path:
 
 
 def test_conditions_where_the_arms_run_identically_are_not_judged(tmp_path: Path) -> None:
-    path = tmp_path / "s.toml"
-    path.write_text(STUDY)
-    study = load_study(path)
-    rng = np.random.default_rng(1)
-    values = {arm: {c.name: {m: rng.uniform(0.4, 0.6, 10) for m in METRICS}
-                    for c in study.conditions} for arm in ("a", "b")}  # fmt: skip
+    study, values = _random_study(tmp_path, seed=1)
     values["b"]["baseline"] = {m: v.copy() for m, v in values["a"]["baseline"].items()}
     check, key = _judge(study, Comparison("a", "b", "rmst"), values, "paper", 0)
     assert key["identical"] == ["baseline"] and key["judged"] == 1
