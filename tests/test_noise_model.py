@@ -6,6 +6,7 @@ the prey's destination, and a heading loop that brakes its turns."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 
 import numpy as np
@@ -87,10 +88,13 @@ def test_a_source_acts_on_the_robots_it_names(source: str) -> None:
     assert poses["both"][0] != poses[None][0] and poses["both"][1] != poses[None][1]
 
 
-def test_pose_noise_on_the_predator_moves_its_chase_not_the_prey_percept() -> None:
+def _percepts_and_chases(chases_toward: str) -> tuple[dict, dict]:
+    """Over 30 one-decision episodes, the prey's percept and the predator's chase waypoint
+    without pose noise and with it on the prey alone and on the predator alone."""
     noise = dict(pose_position=0.3)
     clean, prey_only, pred_only = (
-        world(PhysicsConfig(noise=NoiseConfig(**noise, pose_on=on) if on else NoiseConfig()), seed=3)
+        world(PhysicsConfig(noise=NoiseConfig(**noise, pose_on=on) if on else NoiseConfig(),
+                            predator_chases=chases_toward), seed=3)
         for on in (None, "prey", "predator")
     )  # fmt: skip
     percepts, chases = {}, {}
@@ -102,20 +106,38 @@ def test_pose_noise_on_the_predator_moves_its_chase_not_the_prey_percept() -> No
             got_p.append((p.prey_tile, p.predator_tile))
             got_c.append(tuple(w.state.waypoints[1, 0]))
         percepts[name], chases[name] = got_p, got_c
+    return percepts, chases
+
+
+def test_pose_noise_on_the_predator_moves_its_chase_not_the_prey_percept() -> None:
+    # chasing the prey's start tile, the chase depends on the predator's sensing alone
+    percepts, chases = _percepts_and_chases("start")
     assert percepts["predator"] == percepts["clean"] != percepts["prey"]
     assert chases["prey"] == chases["clean"] != chases["predator"]
+
+
+def test_chasing_the_destination_the_prey_sensing_moves_the_chase_too() -> None:
+    # the prey's move starts from the tile it senses, so the destination the predator
+    # chases moves with the prey's pose noise too
+    percepts, chases = _percepts_and_chases("destination")
+    assert percepts["predator"] == percepts["clean"] != percepts["prey"]
+    assert chases["prey"] != chases["clean"] != chases["predator"]
 
 
 # -- the latency compensator's own assumption -------------------------------------------------------
 
 
-def _trajectory(physics: PhysicsConfig, decisions: int = 12) -> list[tuple]:
+def _trajectory(physics: PhysicsConfig, decisions: int = 6) -> list[tuple]:
+    """The robots' states after each of up to ``decisions`` random decisions (fewer if the
+    episode ends)."""
     w = world(physics, seed=2, cfg=WorldConfig(map="forest", max_steps=0))
     rng = np.random.default_rng(0)
-    w.reset()
+    p = w.reset()
     out = []
     for _ in range(decisions):
-        w.step(int(rng.integers(9)))
+        if p.done:
+            break
+        p = w.step(int(rng.integers(9)))
         out.append(w.robot_states())
     return out
 
@@ -181,7 +203,7 @@ def test_odometry_is_fixed_at_each_decision_to_the_sensed_pose() -> None:
 
 def test_the_predator_speed_draw_changes_its_pace_when_asked() -> None:
     """Paced to arrive as the decision ends, a predator drawn faster arrives no sooner
-    unless the draw scales its pace too; then it arrives in the decision / the draw."""
+    unless the draw scales its pace too; then it arrives sooner."""
 
     def arrivals(paces: bool) -> list[tuple[float, int]]:
         noise = NoiseConfig(predator_speed=0.6, predator_speed_paces=paces)
@@ -203,12 +225,15 @@ def test_the_predator_speed_draw_changes_its_pace_when_asked() -> None:
             out.append((scale, next(i for i, g in enumerate(gaps) if g < 0.03 or i == len(gaps) - 1)))
         return out
 
-    ticks = PhysicsConfig().ticks
     topped, paced = arrivals(False), arrivals(True)
+    nominal = float(np.median([t for _, t in topped]))  # the arrival of the undrawn pace
     fast = [(s, t) for s, t in topped if s > 1.2]
-    assert fast and all(t >= ticks - 2 for _, t in fast)  # its top speed alone does not act
-    fast = [(s, t) for s, t in paced if s > 1.2]
-    assert fast and all(t <= ticks / s + 2 for s, t in fast)
+    assert fast and all(abs(t - nominal) <= 1 for _, t in fast)  # its top speed alone does not act
+    # paced, it arrives sooner, the sooner the faster it is drawn (not in exactly the
+    # decision / the draw: its acceleration limit shapes the start and the stop)
+    fast = sorted((s, t) for s, t in paced if s > 1.2)
+    assert fast and all(t <= nominal - 3 for _, t in fast)
+    assert all(a[1] >= b[1] for a, b in itertools.pairwise(fast))
 
 
 def test_the_predator_chases_the_prey_destination_as_on_the_hex_grid() -> None:
@@ -250,17 +275,20 @@ def _turn_overshoot(gain: float, braking: bool, degrees: float = 90.0, accel: fl
     return peak
 
 
-@pytest.mark.parametrize("accel", [300.0, 100.0])
+@pytest.mark.parametrize("accel", [300.0, 100.0, RobotConfig().max_wheel_accel])
 @pytest.mark.parametrize("gain", [10.0, 30.0])
 def test_a_90_degree_turn_overshoots_by_at_most_5_degrees(gain: float, accel: float) -> None:
     assert _turn_overshoot(gain, True, accel=accel) <= 5.0
 
 
-def test_without_turn_braking_a_high_gain_overshoots() -> None:
-    assert _turn_overshoot(30.0, False) > 20.0  # what the test above guards against
+def test_without_turn_braking_a_high_gain_or_a_small_robot_overshoots() -> None:
+    # what the test above guards against: gain 30 at 9 m/s^2 at the rim, and the default
+    # gain at the default 2.5 m/s^2
+    assert _turn_overshoot(30.0, False) > 20.0
+    assert _turn_overshoot(10.0, False, accel=RobotConfig().max_wheel_accel) > 8.0
 
 
-def test_turn_braking_reaches_the_kernel_and_never_binds_at_the_defaults() -> None:
+def test_turn_braking_reaches_the_kernel_and_binds_at_the_defaults_only() -> None:
     w = world(PhysicsConfig())
     w.reset(start(w))
     p = w.kernel_params
@@ -268,9 +296,13 @@ def test_turn_braking_reaches_the_kernel_and_never_binds_at_the_defaults() -> No
     off = world(PhysicsConfig(control=HeadingControl(turn_braking=False)))
     off.reset(start(off))
     assert off.kernel_params.turn_accel0 == 0.0
-    assert _trajectory(PhysicsConfig()) == _trajectory(
-        PhysicsConfig(control=HeadingControl(turn_braking=False))
-    )
+    brake = HeadingControl(turn_braking=False)
+    assert _trajectory(PhysicsConfig()) != _trajectory(PhysicsConfig(control=brake))
+    # at the old default of 9 m/s^2 (300 rad/s^2) and 0.5 s, the default gain never asks
+    # for more than the wheels can brake
+    old = dict(decision_dt=0.5, prey=RobotConfig(max_wheel_accel=300.0),
+               predator=RobotConfig(max_wheel_speed=25.0, max_wheel_accel=300.0))  # fmt: skip
+    assert _trajectory(PhysicsConfig(**old), 12) == _trajectory(PhysicsConfig(**old, control=brake), 12)
 
 
 def test_choices_are_checked_by_name() -> None:

@@ -78,21 +78,28 @@ def test_the_study_writes_the_matrix_the_report_and_tidy_episodes(
     assert "one noise source at a time" in (out / "physics.md").read_text()
     robots = df[df["world"] != "hex grid"]
     escaped = robots[robots["escaped"]]
-    # time to escape in simulated seconds: decisions x the decision period (0.5 s)
-    assert np.allclose(escaped["time_to_escape_s"], escaped["decisions"] * 0.5)
+    # time to escape in simulated seconds: decisions x the decision period
+    dt = PhysicsConfig().decision_dt
+    assert np.allclose(escaped["time_to_escape_s"], escaped["decisions"] * dt)
     assert robots.loc[~robots["escaped"], "time_to_escape_s"].isna().all()
     shares = df[["share_pavlovian", "share_model_free", "share_model_based"]].sum(axis=1)
     assert np.allclose(shares, 1.0, atol=2e-3)
     assert set(df["phase"]) == {"learning", "reversed"}
     # how episodes end, from the same episodes: the time-outs are the episodes the cap cuts
-    ends = {(r["world"], r["systems"], r["kappa_modb_pos"], r["phase"]): r for r in matrix["episode_ends"]}
-    healthy = ends[("robots, no noise", "pav+mf+mb", 1.0, "after the reversal (cap 100)")]
+    ends = {(r["world"], r["experiment"], r["systems"], r["kappa_modb_pos"], r["phase"]): r
+            for r in matrix["episode_ends"]}  # fmt: skip
+    healthy = ends[("robots, no noise", "Fig. 8", "pav+mf+mb", 1.0, "after the reversal (cap 100)")]
     rev = df[(df["world"] == "robots, no noise") & (df["phase"] == "reversed")
              & (df["kappa_modb_pos"] == 1)]  # fmt: skip
     assert healthy["timeout_share"][0] == pytest.approx((rev["termination"] == "timeout").mean())
     assert healthy["escaped"][0] + healthy["timeout_share"][0] == pytest.approx(1.0)
-    assert healthy["rmst_s"][0] == pytest.approx(healthy["rmst_decisions"][0] * 0.5)
-    assert "| escaped within the cap | time-out share |" in (out / "physics.md").read_text()
+    assert healthy["rmst_s"][0] == pytest.approx(healthy["rmst_decisions"][0] * dt)
+    md = (out / "physics.md").read_text()
+    assert "| escaped within the cap | time-out share |" in md
+    # Fig. 8's learning episodes, apart from the other experiments', give the length ratio
+    fig8 = [r for r in matrix["episode_ends"] if r["experiment"] == "Fig. 8"
+            and r["world"] == "hex grid" and r["phase"].startswith("learning")]  # fmt: skip
+    assert len(fig8) == 2 and f"takes {np.mean([r['rmst_decisions'][0] for r in fig8]):.1f} decisions" in md
     # a second invocation reuses every run and gives the same matrix
     again = pp.run_physics_paper(out, quick=True, progress=False)
     import json

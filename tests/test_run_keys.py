@@ -2,8 +2,9 @@
 `robotsim paper --world physics` (both scales) and the shipped studies ask for are the
 keys they had when the layer was reorganised (issue 24). A change here orphans every
 stored run of users' result folders, so it must be on purpose (and say so): the robot
-runs' keys changed in issue 31 (`NoiseConfig.latency` became `latency_s`, and the new
-noise-model keys joined the config), the hex runs' did not."""
+runs' keys changed in issue 31 (`NoiseConfig.latency` became `latency_s`, the new
+noise-model keys joined the config, and the robots' default pace moved to 1.5 s
+decisions at 2.5 m/s^2), the hex runs' did not."""
 
 from __future__ import annotations
 
@@ -19,8 +20,9 @@ from scenarios.studies.plan import study_runs
 #: (before the reorganisation, when there were 3724 keys in 154 groups with the robot runs).
 HEX_DIGEST = "3fa4c0d46464c76c4ba61684d7c37a58f3ed67ba57fb2aafacaf99d1293c91a4"
 #: The robot runs (`physics/*`, `study/*`): 2136 keys in 5 groups, since issue 31 (the
-#: studies at the default timing, the compensator study, Fig. 8 one noise source at a time).
-ROBOT_DIGEST = "3a1208db58b64380b9130a8b73d4cd23b5abf2d2d3007534ea89327accc679e2"
+#: studies at the default timing, the compensator study, Fig. 8 one noise source at a time,
+#: the default pace of 1.5 s at 2.5 m/s^2 with the predator chasing the prey's destination).
+ROBOT_DIGEST = "f24e8470636ddc21c45cf036f99e5fde6dacc58ed2ec5e93889e725806014ced"
 HEX_GROUPS = ("paper/", "readings/")
 
 

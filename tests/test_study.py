@@ -233,7 +233,7 @@ def test_a_study_writes_its_figures_tidy_rows_and_verdicts_and_resumes(tmp_path:
     data = json.loads((out / "study.json").read_text())
     assert data["runs"] == study.n_runs and len(data["summary"]) == 2
     (check,) = data["outcomes"]["study"]["checks"]
-    assert ("robots does better than hex-trained on the share escaped within 7.5 s (15 decisions)"
+    assert ("robots does better than hex-trained on the share escaped within 22.5 s (15 decisions)"
             in check["claim"])  # fmt: skip
     # an interval per condition, and one of the per-seed average over them
     assert check["numbers"].count("[") == len(study.conditions) + 1

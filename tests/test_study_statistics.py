@@ -113,18 +113,18 @@ def test_comparisons_leave_null_controls_out_and_say_what_they_could_detect(tmp_
     assert "null controls, not judged: pose_heading=0.2" in check.numbers
     assert "detectable" in check.numbers and key["average"] is not None
     label = metric_label(study, "escape_rate")
-    assert label == "share escaped within 5 s (10 decisions)" and label in check.claim
+    assert label == "share escaped within 15 s (10 decisions)" and label in check.claim
     sentences = summary_sentences(study, {"paper": values}, [key])
     assert "no difference detected; the seeds could detect about" in sentences[1]
     assert "1 null controls left out" in sentences[1] and "averaged over them per seed" in sentences[1]
-    assert "restricted mean time to escape" in sentences[0] and "within the cap of 5 s" in sentences[0]
+    assert "restricted mean time to escape" in sentences[0] and "within the cap of 15 s" in sentences[0]
 
 
 def test_a_study_says_what_a_control_period_and_the_cap_are_in_seconds(tmp_path: Path) -> None:
     path = tmp_path / "s.toml"
     path.write_text(STUDY + "[robot]\nctrl_dt = 0.1\nsim_dt = 0.05\n")
     text = timing_text(load_study(path))
-    assert "wheel control every 0.1 s" in text and "at 10 decisions (5 s)" in text
+    assert "wheel control every 0.1 s" in text and "at 10 decisions (15 s)" in text
 
 
 def test_conditions_where_the_arms_run_identically_are_not_judged(tmp_path: Path) -> None:

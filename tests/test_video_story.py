@@ -298,7 +298,7 @@ def test_outcome_cards_say_how_and_when() -> None:
 
     phys, hexw = _cfg(world="physics"), _cfg(world="hex")
     assert outcome_card(Termination.ESCAPED_HIDDEN, 1, phys) == (
-        "escaped: hid behind an obstacle", "after 0.5 s, 1 decision")  # fmt: skip
+        "escaped: hid behind an obstacle", "after 1.5 s, 1 decision")  # fmt: skip
     assert outcome_card(Termination.TIMEOUT, 12, hexw) == (
         "time-out: still within reach", "after 12 decisions")  # fmt: skip
     rev = dataclasses.replace(phys, reversal=True)

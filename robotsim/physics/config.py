@@ -69,10 +69,11 @@ class NoiseConfig:
     """Whose sensing the pose noise acts on: "prey" (the poses of both robots the prey's
     brain perceives, and its controller's pose fix in ``HeadingControl.pose =
     "odometry"``), "predator" (the poses its chase is planned from) or "both"."""
-    predator_speed_paces: bool = False
+    predator_speed_paces: bool = True
     """The predator-speed draw also scales the predator's pace (the speed at which it
     covers its chase path in one decision), not only its top speed: the predator is
-    paced to arrive as the decision ends, so its top speed alone rarely binds."""
+    paced to arrive as the decision ends, so its top speed alone rarely binds (False,
+    the default until issue 31, scales the top speed only)."""
 
     def __post_init__(self) -> None:
         for name in (
@@ -115,27 +116,33 @@ class PhysicsConfig:
 
     The defaults make one decision mean what it means on the hex grid: the prey
     drives through the (up to) two tiles of the hex world's move, the predator
-    through its one chase tile, each paced to arrive as the decision ends; the top
-    speeds (prey 1.5 m/s, predator half of that) leave room for turning.
+    through its one chase tile (the tile the prey's move ends on, as on the grid), each
+    paced to arrive as the decision ends. A decision of 1.5 s at a rim acceleration of
+    2.5 m/s^2 (a small robot's) gives a moving prey time to turn and brake; the top
+    speeds (prey 1.5 m/s, predator half of that) rarely bind.
     """
 
     sim_dt: float = 1.0 / 120.0
     """Physics time step (s)."""
     ctrl_dt: float = 1.0 / 30.0
     """Wheel-control period (s): a multiple of ``sim_dt``."""
-    decision_dt: float = 0.5
-    """Brain decision period (s): a multiple of ``ctrl_dt``."""
+    decision_dt: float = 1.5
+    """Brain decision period (s): a multiple of ``ctrl_dt``. 1.5 s is the shortest period
+    of the pace sweep at which a moving prey lands on the hex move's tile in at least 90%
+    of decisions at the default 2.5 m/s^2 (docs/physics.md, "A pace the robots can
+    follow"); 0.5 s until issue 31."""
     prey: RobotConfig = field(default_factory=RobotConfig)
     predator: RobotConfig = field(default_factory=lambda: RobotConfig(max_wheel_speed=25.0))
     """Half the prey's top speed by default (the paper's prey moves twice as often)."""
     control: HeadingControl = field(default_factory=HeadingControl)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     sensor: RangeSensorConfig = field(default_factory=RangeSensorConfig)
-    predator_chases: Literal["start", "destination"] = "start"
+    predator_chases: Literal["start", "destination"] = "destination"
     """The prey tile the predator's chase is planned toward at each decision: "start", the
     tile the prey is on as the decision starts; "destination", the tile the prey's move
     ends on, as the hex world's predator chases the prey's new tile (a direct wheel
-    command has no destination: there, the start)."""
+    command has no destination: there, the start). "start" was the default until
+    issue 31."""
     standoff: float | None = None
     """Centre-to-centre distance (m) at which the predator stops short of the prey (the
     hex world's "never onto the prey"); ``None``: one tile spacing plus both radii."""

@@ -43,8 +43,12 @@ class RobotConfig:
     max_wheel_speed: float = 50.0
     """Wheel speed limit (rad/s); the prey's default 50 rad/s x 0.03 m = 1.5 m/s top speed
     (the predator's default: half of it)."""
-    max_wheel_accel: float = 300.0
-    """Wheel acceleration limit (rad/s^2): 9 m/s^2 at the rim."""
+    max_wheel_accel: float = 2.5 / 0.03
+    """Wheel acceleration limit (rad/s^2): 83.3 rad/s^2 is 2.5 m/s^2 at the rim of the
+    default 0.03 m wheel, what TurtleBot3 Burger's navigation stack plans with
+    (``acc_lim_x``); set it as ``a / wheel_radius`` for a rim acceleration ``a``. Until
+    issue 31 the default was 300 (9 m/s^2, more than a small robot has; docs/physics.md,
+    "A pace the robots can follow")."""
     friction_force: float = 40.0
     """Maximum force of the ground on the body (N): the pivot joint's max_force."""
     friction_torque: float = 4.0

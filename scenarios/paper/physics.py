@@ -390,9 +390,10 @@ def episode_ends(store: RunStore, scale: Scale) -> list[dict[str, Any]]:
     """How episodes end, per world, brain and phase: the share escaped within the cap,
     the time-out share (the episodes the cap cuts) and the restricted mean time to
     escape (decisions; simulated seconds on the robots), each the mean over seeds with
-    a 95% interval. The phases: the last 10% of the learning episodes, and the
+    a 95% interval. The experiments: Fig. 8 (close starts, a reward reversal) and the
+    others (Figs. 3-7); the phases: the last 10% of the learning episodes, and the
     episodes after Fig. 8's reversal."""
-    groups: dict[tuple[str, str, float, str], list[tuple[float, float, float]]] = {}
+    groups: dict[tuple[str, str, str, float, str], list[tuple[float, float, float]]] = {}
     dts: dict[str, float] = {}
     for cond, spec in condition_specs(scale):
         if not store.has(spec):
@@ -409,16 +410,17 @@ def episode_ends(store: RunStore, scale: Scale) -> list[dict[str, Any]]:
             if not len(st):
                 continue
             escaped = np.isin(why, (int(Termination.ESCAPED_DISTANCE), int(Termination.ESCAPED_HIDDEN)))
-            key = (cond.name, "+".join(spec.brain.systems), spec.brain.arbitrator.kappa_modb_pos,
+            key = (cond.name, "Fig. 8" if spec.reversal is not None else "Figs. 3-7",
+                   "+".join(spec.brain.systems), spec.brain.arbitrator.kappa_modb_pos,
                    f"{phase} (cap {cap})")  # fmt: skip
             groups.setdefault(key, []).append(
                 (float(escaped.mean()), float(np.mean(why == int(Termination.TIMEOUT))), float(st.mean()))
             )
     rows = []
-    for (world, systems, kappa, phase), per_seed in groups.items():
+    for (world, experiment, systems, kappa, phase), per_seed in groups.items():
         v = np.array(per_seed)
-        row: dict[str, Any] = {"world": world, "systems": systems, "kappa_modb_pos": kappa,
-                               "phase": phase, "seeds": len(v)}  # fmt: skip
+        row: dict[str, Any] = {"world": world, "experiment": experiment, "systems": systems,
+                               "kappa_modb_pos": kappa, "phase": phase, "seeds": len(v)}  # fmt: skip
         for j, name in enumerate(("escaped", "timeout_share", "rmst_decisions")):
             row[name] = mean_ci(v[:, j]) if len(v) > 1 else (float(v[0, j]), math.nan, math.nan)
         dt = dts[world]
@@ -442,8 +444,9 @@ def breakdown_markdown(matrix: dict[str, Any]) -> str:
 def ends_markdown(rows: list[dict[str, Any]]) -> str:
     """:func:`episode_ends` as a Markdown table."""
     lines = ["How episodes end (the cap in decisions; mean over seeds, 95% interval):", "",
-             "| world | brain | kappa_modb_pos | phase | escaped within the cap | time-out share "
-             "| restricted mean time to escape |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+             "| world | experiment | brain | kappa_modb_pos | phase | escaped within the cap "
+             "| time-out share | restricted mean time to escape |",
+             "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     def share(v: tuple[float, float, float]) -> str:
         m, lo, hi = v
         return f"{m:.3f}" if math.isnan(lo) else f"{m:.3f} [{max(lo, 0.0):.3f}, {min(hi, 1.0):.3f}]"
@@ -456,9 +459,30 @@ def ends_markdown(rows: list[dict[str, Any]]) -> str:
         rm = time(r["rmst_decisions"], "decisions")
         if r["rmst_s"] is not None:
             rm += f" ({time(r['rmst_s'], 's')})"
-        lines.append(f"| {r['world']} | {r['systems']} | {r['kappa_modb_pos']:g} | {r['phase']} | "
-                     f"{share(r['escaped'])} | {share(r['timeout_share'])} | {rm} |")  # fmt: skip
-    return "\n".join(lines) + "\n"
+        lines.append(f"| {r['world']} | {r['experiment']} | {r['systems']} | {r['kappa_modb_pos']:g} "
+                     f"| {r['phase']} | {share(r['escaped'])} | {share(r['timeout_share'])} | {rm} |")  # fmt: skip
+    return "\n".join(lines) + "\n" + reversal_scale_text(rows)
+
+
+def reversal_scale_text(rows: list[dict[str, Any]]) -> str:
+    """Whether Fig. 8's reversal cap (the paper's 100 decisions, the same in every world)
+    is scaled to each world's episode length: per world, the decisions per episode of
+    Fig. 8's last 10% of learning (both arms) against the hex grid's."""
+    length: dict[str, list[float]] = {}
+    for r in rows:
+        if r["experiment"] == "Fig. 8" and r["phase"].startswith("learning"):
+            length.setdefault(r["world"], []).append(r["rmst_decisions"][0])
+    if "hex grid" not in length:
+        return ""
+    hex_len = float(np.mean(length["hex grid"]))
+    parts = [f"{w} {float(np.mean(v)):.1f} ({float(np.mean(v)) / hex_len:.2f}x)"
+             for w, v in length.items() if w != "hex grid"]  # fmt: skip
+    return (
+        f"\nFig. 8's reversal cap against episode length: in the last 10% of learning before "
+        f"the reversal (both arms), an episode takes {hex_len:.1f} decisions on the hex grid; "
+        + "; ".join(parts)
+        + ". The cap after the reversal is the hex grid's in every world.\n"
+    )
 
 
 def write_html(out: Path, matrix: dict[str, Any]) -> Path:

@@ -44,7 +44,7 @@ from scenarios.studies.agreement import held_out_starts
 
 #: Decision periods (s) of the sweep.
 DECISION_DTS = (0.5, 0.7, 1.0, 1.5, 2.0)
-#: Accelerations (m/s^2 at the wheels' rim) of the sweep: today's 9, and down to 1.
+#: Accelerations (m/s^2 at the wheels' rim) of the sweep: the old default 9, and down to 1.
 ACCELS = (9.0, 5.0, 2.5, 1.0)
 #: TurtleBot3 Burger's navigation configuration plans with acc_lim_x = 2.5 m/s^2
 #: (ROBOTIS-GIT/turtlebot3, turtlebot3_navigation/param/dwa_local_planner_params_burger.yaml;
@@ -293,7 +293,7 @@ def figure(data: dict[str, Any], path: Path) -> str:
 def report(out: Path, map_name: str = "paper", quick: bool = False, progress: bool = True,
            base: PhysicsConfig | None = None) -> str:  # fmt: skip
     """The sweep into ``out/pace.json``, ``pace.md`` and ``pace.png``; returns the Markdown."""
-    # quick: 1 brain of 300 hex episodes, 20 starts, today's and the chosen pace's corners
+    # quick: 1 brain of 300 hex episodes, 20 starts, the old and the chosen pace's corners
     kw: dict[str, Any] = dict(seeds=1, train_episodes=300, starts=20, decision_dts=(0.5, 1.5),
                               accels=(9.0, 2.5)) if quick else {}  # fmt: skip
     data = sweep(WorldConfig(map=map_name), base, progress=progress, **kw)
