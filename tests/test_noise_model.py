@@ -330,3 +330,24 @@ def test_the_envs_vector_observation_senses_as_the_prey_does() -> None:
 
     assert np.array_equal(first("predator"), first(None))
     assert not np.array_equal(first("prey"), first(None))
+
+
+def _touching_episodes(control: HeadingControl, episodes: int = 60) -> int:
+    """Episodes of a random prey, pose noise on its sensing, in which the predator touches it."""
+    noise = NoiseConfig(pose_position=0.2, pose_heading=0.2)
+    w = world(PhysicsConfig(noise=noise, control=control), seed=6, cfg=WorldConfig(max_steps=40))
+    rng = np.random.default_rng(1)
+    touched = 0
+    for _ in range(episodes):
+        p = w.reset()
+        while not p.done:
+            p = w.step(int(rng.integers(9)))
+        touched += w.touch_time > 0.0
+    return touched
+
+
+def test_on_odometry_the_brake_reads_the_predator_relative_to_the_body() -> None:
+    # the prey steers from a belief that pose noise has moved; its brake, a proximity
+    # reflex, still stops it short of the predator, as on the true pose
+    assert _touching_episodes(HeadingControl()) == 0
+    assert _touching_episodes(HeadingControl(pose="true")) == 0

@@ -560,10 +560,11 @@ def test_hidden_share_measures_how_much_of_the_prey_an_obstacle_hides() -> None:
     assert open_world.hidden_share() == 0.0 == open_world.hidden_share(from_body=True)
 
 
-def _episode(noise: NoiseConfig, seed: int, episodes: int = 3) -> list[tuple[Any, ...]]:
-    """Starts and the end of a few episodes of a fixed action sequence."""
-    world = PhysicsWorld(WorldConfig(max_steps=8), PhysicsConfig(noise=noise),
-                         np.random.default_rng(seed))  # fmt: skip
+def _episode(noise: NoiseConfig, seed: int, episodes: int = 3, pose: str = "odometry") -> list[tuple[Any, ...]]:
+    """Starts and the end of a few episodes of a fixed action sequence (the prey's
+    controller steering from ``pose``)."""
+    physics = PhysicsConfig(noise=noise, control=HeadingControl(pose=pose))  # type: ignore[arg-type]
+    world = PhysicsWorld(WorldConfig(max_steps=8), physics, np.random.default_rng(seed))
     out = []
     for _ in range(episodes):
         p = world.reset()
@@ -586,9 +587,13 @@ def test_noise_draws_from_its_own_generator_so_starts_are_common() -> None:
         noisy = _episode(noise, 5)
         assert [e[0] for e in noisy] == [e[0] for e in quiet], noise
         assert [e[1:] for e in noisy] != [e[1:] for e in quiet], noise  # the noise acts
-    # the heading's noise is a null control: the percept uses positions only, so the runs
-    # are identical to the noiseless ones, step for step
-    assert _episode(NoiseConfig(pose_heading=0.5), 5) == quiet
+    # steering from the true pose, the heading's noise is a null control: the percept uses
+    # positions only, so the runs are identical to the noiseless ones, step for step; the
+    # default controller's odometry is fixed to the sensed pose, heading included
+    heading = NoiseConfig(pose_heading=0.5)
+    assert _episode(heading, 5, pose="true") == _episode(NoiseConfig(), 5, pose="true")
+    assert [e[0] for e in _episode(heading, 5)] == [e[0] for e in quiet]
+    assert _episode(heading, 5) != quiet
 
 
 def test_a_reseeded_env_repeats_its_noisy_episodes() -> None:

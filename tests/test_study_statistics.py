@@ -51,6 +51,9 @@ a = "a"
 b = "b"
 metric = "escape_rate"
 """
+#: The controller that steers from the true pose: pose heading noise then reaches nothing
+#: (the percept and the chase read positions only), a null control.
+TRUE_POSE = '[robot.control]\npose = "true"\n'
 
 
 def _run(steps: list[int], cap: int) -> dict[str, np.ndarray]:
@@ -86,19 +89,20 @@ def test_the_smallest_detectable_difference_is_the_t_test_at_80_percent_power() 
 
 def test_pose_heading_is_a_null_control_unless_the_odometry_reads_it(tmp_path: Path) -> None:
     path = tmp_path / "s.toml"
-    path.write_text(STUDY)
+    path.write_text(STUDY + TRUE_POSE)
     study = load_study(path)
     heading = Condition((("pose_heading", 0.2),))
     assert null_control(study, heading) and not null_control(study, Condition((("slip", 0.2),)))
     assert not null_control(study, Condition(()))
-    path.write_text(STUDY + '[robot.control]\npose = "odometry"\n')
+    path.write_text(STUDY)  # the default controller steers from odometry fixed to the sensed pose
     assert not null_control(load_study(path), heading)
 
 
 def _random_study(tmp_path: Path, seed: int) -> tuple[Any, dict[str, Any]]:
-    """:data:`STUDY` and random per-seed values of every metric for its two arms."""
+    """:data:`STUDY` (steering from the true pose) and random per-seed values of every
+    metric for its two arms."""
     path = tmp_path / "s.toml"
-    path.write_text(STUDY)
+    path.write_text(STUDY + TRUE_POSE)
     study = load_study(path)
     rng = np.random.default_rng(seed)
     values = {arm: {c.name: {m: rng.uniform(0.4, 0.6, 10) for m in METRICS}

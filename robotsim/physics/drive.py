@@ -107,16 +107,20 @@ class HeadingControl:
     """The actuation latency (s) the prey's controller predicts over (with
     ``predict_latency``); ``None``: the true one (``NoiseConfig.latency_s``), a best case.
     A whole number of control periods."""
-    pose: Literal["true", "odometry"] = "true"
-    """The pose the prey's waypoint follower steers from: "true", the body's pose;
-    "odometry", dead reckoning from its wheels' speeds (wheel noise included, slip
-    unseen), fixed at each decision to the pose the prey senses (pose noise included)."""
+    pose: Literal["true", "odometry"] = "odometry"
+    """The pose the prey's waypoint follower steers from: "odometry", dead reckoning from
+    its wheels' speeds (wheel noise included, slip unseen), fixed at each decision to the
+    pose the prey senses (pose noise included), so that it plans and steers from one
+    belief, as a robot does; "true", the body's pose, an idealised controller that sees
+    where it is while its brain does not (the default until issue 31: with pose noise it
+    drives from its true position to a destination planned from its sensed one, farther
+    than a hex move, and a random prey's escapes rose from 0.35 to 0.83 at 0.5 m)."""
     turn_braking: bool = True
     """Turn no faster than the heading error can be stopped within at the robot's turning
     acceleration (``RobotConfig.turn_accel``), so that a turn does not overshoot; off,
     the turn rate is the gain times the error and overshoots once the gain or a low
-    acceleration limit asks for more than the wheels can brake (gain 30: 53 degrees on
-    a 90 degree turn). At the default gain and acceleration it never binds."""
+    acceleration limit asks for more than the wheels can brake (the default gain at the
+    default 2.5 m/s^2: 11.8 degrees past a 90 degree turn, 0.04 with it)."""
 
     def __post_init__(self) -> None:
         check_range(self, "turn_in_place", 0.0, math.pi, low_open=True)

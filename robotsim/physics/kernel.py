@@ -197,6 +197,7 @@ def tick(
             ex, ey, eh = estimate[0], estimate[1], estimate[2]
         else:
             ex, ey, eh = px, py, ph
+        sx0, sy0, sh0 = ex, ey, eh
         size = queue.shape[0]
         for j in range(p.assumed_latency):
             k = (queue_pos[0] + size - p.assumed_latency + j) % size
@@ -212,7 +213,16 @@ def tick(
         index[0] = i
         # The brake: moving toward the predator (along the heading at either end of the
         # period, as the robot turns in it, or as the body actually moves), the prey must
-        # be able to stop brake_gap short.
+        # be able to stop brake_gap short. A proximity reflex: on odometry it reads where
+        # the predator is relative to the body (as a range sensor does), not the pose
+        # estimate; the motion the latency predicts is carried over, turned into the
+        # body's frame.
+        if p.odometry:
+            dh = ph - sh0
+            mx, my = ex - sx0, ey - sy0
+            ex = px + mx * math.cos(dh) - my * math.sin(dh)
+            ey = py + mx * math.sin(dh) + my * math.cos(dh)
+            eh = ph + (eh - sh0)
         fx, fy = qx - ex, qy - ey
         fd = math.sqrt(fx * fx + fy * fy)
         he = eh + om * p.ctrl_dt
