@@ -291,13 +291,14 @@ def _degradation_figure(study: StudyConfig, values: dict[str, dict[str, dict[str
                 style = ARM_STYLES[k % len(ARM_STYLES)]  # identical arms stay visible
                 ax.plot(levels, m, style, color=colour, lw=1.2, ms=3, label=arm.name)
                 ax.fill_between(levels, lo, hi, color=colour, alpha=0.15, lw=0)
-            if row == 0 and SOURCES[source].note:
-                ax.set_title(SOURCES[source].note, fontsize=7)
+            null = all(null_control(study, Condition(((source, v),))) for v in levels[1:])
+            if row == 0 and SOURCES[source].note and null:  # the note says why it is null
+                ax.set_title(textwrap.fill(SOURCES[source].note, 40), fontsize=7)
             if row == len(rows) - 1:
                 ax.set_xlabel(axis_label(source))
             if col == 0:
-                ax.set_ylabel(textwrap.fill(metric_label(study, metric), 24) + f"\n({meta.unit})",
-                              fontsize=7)  # fmt: skip
+                ax.set_ylabel(textwrap.fill(metric_label(study, metric), 24) + "\n"
+                              + textwrap.fill(f"({meta.unit})", 28), fontsize=7)  # fmt: skip
             ax.tick_params(labelsize=7)
     axes[0, 0].legend(fontsize=7, loc="best")
     phase = (
@@ -320,7 +321,7 @@ def _grid_figure(study: StudyConfig, values: dict[str, dict[str, dict[str, np.nd
     la, lb = (0.0, *study.noise.levels.of(a)), (0.0, *study.noise.levels.of(b))
     arms = study.arms
     fig, axes = plt.subplots(
-        len(arms), len(FIGURE_METRICS), figsize=(3.2 * len(FIGURE_METRICS), 2.7 * len(arms)), squeeze=False
+        len(arms), len(FIGURE_METRICS), figsize=(3.4 * len(FIGURE_METRICS), 2.9 * len(arms)), squeeze=False
     )
     for col, metric in enumerate(FIGURE_METRICS):
         meta = METRICS[metric]
@@ -351,8 +352,9 @@ def _grid_figure(study: StudyConfig, values: dict[str, dict[str, dict[str, np.nd
             ax.set_yticks(range(len(lb)), [f"{v:g}" for v in lb], fontsize=7)
             ax.set_xlabel(axis_label(a), fontsize=8)
             ax.set_ylabel(axis_label(b), fontsize=8)
-            ax.set_title(f"{arm.name}: {metric_label(study, metric)}", fontsize=8)
-            fig.colorbar(im, ax=ax, label=meta.unit, shrink=0.85)
+            # wrapped, so that a long arm name or label stays over its own panel
+            ax.set_title(f"{arm.name}:\n" + textwrap.fill(metric_label(study, metric), 40), fontsize=8)
+            fig.colorbar(im, ax=ax, shrink=0.85).set_label(textwrap.fill(meta.unit, 30), fontsize=7)
     title = (f"{study.name}: {Path(map_name).stem} map, {source_label(a)} x {source_label(b)} "
              f"(mean of {study.seeds} seeds)")  # fmt: skip
     fig.suptitle(textwrap.fill(title, int(fig.get_figwidth() * 11)), fontsize=9)

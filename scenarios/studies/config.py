@@ -74,7 +74,8 @@ class Source:
 SOURCES: dict[str, Source] = {
     "pose_position": Source("m", "std of the sensed x and y"),
     "pose_heading": Source(
-        "rad", "std of the sensed heading", "a null control: the brain perceives positions only"
+        "rad", "std of the sensed heading",
+        "a null control: the brain perceives positions only, the controller its true pose",
     ),
     "wheel_speed": Source("fraction", "std of multiplicative wheel-speed noise"),
     "slip": Source("fraction", "slip: forward speed lost U[0, s], sideways N(0, s/2)"),
