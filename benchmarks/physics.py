@@ -1,7 +1,7 @@
 """Physics-world throughput in simulated seconds per wall-clock second, in one run.
 
 The worlds step time differently (ours: 1/120 s physics steps, 1/30 s control
-periods, 0.5 s decisions; MPE: 0.1 s steps), so every figure is given as a
+periods, 1.5 s decisions by default; MPE: 0.1 s steps), so every figure is given as a
 real-time factor: simulated seconds per wall-clock second.
 
 * raw pymunk: the same space (map, walls, both robots with their pivot and gear

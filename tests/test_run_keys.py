@@ -3,8 +3,8 @@
 keys they had when the layer was reorganised (issue 24). A change here orphans every
 stored run of users' result folders, so it must be on purpose (and say so): the robot
 runs' keys changed in issue 31 (`NoiseConfig.latency` became `latency_s`, the new
-noise-model keys joined the config, and the robots' default pace moved to 1.5 s
-decisions at 2.5 m/s^2), the hex runs' did not."""
+noise-model keys joined the config, the robots' default pace moved to 1.5 s
+decisions at 2.5 m/s^2 and their controller to odometry), the hex runs' did not."""
 
 from __future__ import annotations
 
@@ -21,8 +21,9 @@ from scenarios.studies.plan import study_runs
 HEX_DIGEST = "3fa4c0d46464c76c4ba61684d7c37a58f3ed67ba57fb2aafacaf99d1293c91a4"
 #: The robot runs (`physics/*`, `study/*`): 2136 keys in 5 groups, since issue 31 (the
 #: studies at the default timing, the compensator study, Fig. 8 one noise source at a time,
-#: the default pace of 1.5 s at 2.5 m/s^2 with the predator chasing the prey's destination).
-ROBOT_DIGEST = "f24e8470636ddc21c45cf036f99e5fde6dacc58ed2ec5e93889e725806014ced"
+#: the default pace of 1.5 s at 2.5 m/s^2 with the predator chasing the prey's destination,
+#: the prey's controller on odometry).
+ROBOT_DIGEST = "e0baf628aa07cf4883d8cc64101da52e1d0fa8eca4cd32ce3fe48ead6ca4afeb"
 HEX_GROUPS = ("paper/", "readings/")
 
 
