@@ -137,6 +137,8 @@ def test_conditions_where_the_arms_run_identically_are_not_judged(tmp_path: Path
     check, key = _judge(study, Comparison("a", "b", "rmst"), values, "paper", 0)
     assert key["identical"] == ["baseline"] and key["judged"] == 1
     assert "identical runs (the arms do not differ there), not judged: baseline" in check.numbers
+    sentence = summary_sentences(study, {"paper": values}, [key])[1]
+    assert "at the baseline: the same runs (not judged)" in sentence and "+0.000 [+0.000" not in sentence
     for c in study.conditions:  # the arms never differ: nothing to judge, so no verdict holds
         values["b"][c.name] = {m: v.copy() for m, v in values["a"][c.name].items()}
     check, key = _judge(study, Comparison("a", "b", "rmst"), values, "paper", 0)

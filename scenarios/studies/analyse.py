@@ -482,7 +482,9 @@ def _comparison_sentence(study: StudyConfig, comp: Comparison, key: dict[str, An
     label = metric_label(study, comp.metric)
     sign = 1.0 if METRICS[comp.metric].higher_is_better else -1.0
     text = f"{comp.a} minus {comp.b} on the {label}"
-    if key["baseline"] is not None:
+    if "baseline" in key["identical"]:
+        text += " at the baseline: the same runs (not judged)"
+    elif key["baseline"] is not None:
         m, lo, hi = key["baseline"]
         text += f" at the baseline {fmt_ci(m, lo, hi)}"
         if lo < hi and lo <= 0.0 <= hi and key["baseline_detectable"]:
@@ -590,7 +592,8 @@ def write_summary(study: StudyConfig, outcomes: list[Outcome], out: Path) -> Non
         lines += ["| comparison | holds | difference at the baseline (95% interval) | better at |",
                   "|---|---|---|---|"]  # fmt: skip
         for c, k in zip(o.checks, o.keys, strict=True):
-            at = fmt_ci(*k["baseline"]) if k["baseline"] else "too few seeds"
+            at = ("the same runs (not judged)" if "baseline" in k["identical"]
+                  else fmt_ci(*k["baseline"]) if k["baseline"] else "too few seeds")  # fmt: skip
             lines.append(f"| {c.claim} | {'yes' if c.holds else 'no'} | {at} | "
                          f"{k['better_at']} of {k['judged']} conditions |")  # fmt: skip
         lines.append("")
