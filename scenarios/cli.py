@@ -411,7 +411,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="One decision from 1000 (start, action) pairs in both worlds (same 7x7 area?), "
         "1000 random-prey episodes on the robots (wall contact, predator touches), and a brain "
         "trained for 20000 hex episodes played in both worlds with each noise source. About "
-        "1.5 minutes. Example: robotsim agreement --map paper --out results/agreement",
+        "3 minutes here. Example: robotsim agreement --map paper --out results/agreement",
     )
     p_agree.add_argument(
         "--map", default="paper", help="built-in map name or TOML path (default: paper)"
