@@ -131,6 +131,14 @@ def test_a_study_says_what_a_control_period_and_the_cap_are_in_seconds(tmp_path:
     assert "wheel control every 0.1 s" in text and "at 10 decisions (15 s)" in text
 
 
+def test_a_baseline_where_every_seed_differs_alike_says_so(tmp_path: Path) -> None:
+    study, values = _random_study(tmp_path, seed=2)
+    values["b"]["baseline"] = {m: v - 0.05 for m, v in values["a"]["baseline"].items()}
+    _, key = _judge(study, Comparison("a", "b", "escape_rate"), values, "paper", 0)
+    sentence = summary_sentences(study, {"paper": values}, [key])[1]
+    assert "at the baseline +0.050 [+0.050, +0.050] (all seeds equal)" in sentence
+
+
 def test_conditions_where_the_arms_run_identically_are_not_judged(tmp_path: Path) -> None:
     study, values = _random_study(tmp_path, seed=1)
     values["b"]["baseline"] = {m: v.copy() for m, v in values["a"]["baseline"].items()}

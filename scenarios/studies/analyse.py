@@ -426,6 +426,7 @@ def _judge(study: StudyConfig, comp: Comparison, values: dict[str, dict[str, dic
                         f"{fmt_ci(*average[:3])}")  # fmt: skip
     key = {"label": claim, "baseline": mean_ci(base) if len(base) >= 2 else None,
            "baseline_detectable": min_detectable(base) if len(base) >= 2 else None,
+           "baseline_tied": len(base) >= 2 and tied(base),
            "better_at": wins, "judged": len(judged), "null_controls": nulls,
            "identical": same, "average": average, "unit": meta.short or meta.unit}  # fmt: skip
     return Check(claim, bool(judged) and wins == len(judged), numbers), key
@@ -487,7 +488,10 @@ def _comparison_sentence(study: StudyConfig, comp: Comparison, key: dict[str, An
     elif key["baseline"] is not None:
         m, lo, hi = key["baseline"]
         text += f" at the baseline {fmt_ci(m, lo, hi)}"
-        if lo < hi and lo <= 0.0 <= hi and key["baseline_detectable"]:
+        if key.get("baseline_tied"):  # a zero-width interval is no detection
+            text += (" (all seeds equal)" if study.seeds >= SIGN_TEST_SEEDS
+                     else f" (all seeds equal: a sign test needs at least {SIGN_TEST_SEEDS} seeds)")
+        elif lo < hi and lo <= 0.0 <= hi and key["baseline_detectable"]:
             text += (f" (no difference detected; the seeds could detect about "
                      f"{key['baseline_detectable']:.3g} {key['unit']})")  # fmt: skip
     text += (f"; {'better' if sign > 0 else 'better (lower)'} at {key['better_at']} of "
