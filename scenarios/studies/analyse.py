@@ -284,10 +284,10 @@ def _degradation_figure(study: StudyConfig, values: dict[str, dict[str, dict[str
                     [values[arm.name][n][metric] for n in names], axis=1
                 )  # (seeds, levels)
                 m, lo, hi = _band(v)
-                lo, hi = (
-                    np.clip(lo, *meta.bounds),
-                    np.clip(hi, *meta.bounds),
-                )  # a rate stays in [0, 1]
+                low, high = meta.bounds
+                if metric in ("rmst", "time_to_escape") and study.world.max_steps:  # none past the cap
+                    high = min(high, study.world.max_steps * study.robot.decision_dt)
+                lo, hi = np.clip(lo, low, high), np.clip(hi, low, high)  # a rate stays in [0, 1]
                 style = ARM_STYLES[k % len(ARM_STYLES)]  # identical arms stay visible
                 ax.plot(levels, m, style, color=colour, lw=1.2, ms=3, label=arm.name)
                 ax.fill_between(levels, lo, hi, color=colour, alpha=0.15, lw=0)
