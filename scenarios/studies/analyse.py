@@ -362,6 +362,13 @@ def _grid_figure(study: StudyConfig, values: dict[str, dict[str, dict[str, np.nd
     return save_figure(fig, path)
 
 
+def _tie_text(seeds: int) -> str:
+    """What a difference every one of ``seeds`` seeds shares means for the verdict."""
+    if seeds >= SIGN_TEST_SEEDS:
+        return " (all seeds equal)"
+    return f" (all seeds equal: a sign test needs at least {SIGN_TEST_SEEDS} seeds)"
+
+
 def _identical(values: dict[str, dict[str, dict[str, np.ndarray]]], a: str, b: str, c: str) -> bool:
     """Whether two arms' runs at condition ``c`` gave the same numbers, seed by seed, in
     every metric: the arms do not differ there (e.g. two compensators without latency)."""
@@ -397,10 +404,7 @@ def _judge(study: StudyConfig, comp: Comparison, values: dict[str, dict[str, dic
         m, lo, hi = mean_ci(d)
         won = better(d, sign)
         wins += won
-        tie = ""
-        if tied(d):
-            tie = (" (all seeds equal)" if len(d) >= SIGN_TEST_SEEDS else
-                   f" (all seeds equal: a sign test needs at least {SIGN_TEST_SEEDS} seeds)")  # fmt: skip
+        tie = _tie_text(len(d)) if tied(d) else ""
         mde = ("" if tied(d) or not lo <= 0.0 <= hi
                else f", detectable {min_detectable(d):.3g} {meta.short or meta.unit}")  # fmt: skip
         parts.append(f"{c.name}: {fmt_ci(m, lo, hi)}{tie}{mde}")
@@ -489,8 +493,7 @@ def _comparison_sentence(study: StudyConfig, comp: Comparison, key: dict[str, An
         m, lo, hi = key["baseline"]
         text += f" at the baseline {fmt_ci(m, lo, hi)}"
         if key.get("baseline_tied"):  # a zero-width interval is no detection
-            text += (" (all seeds equal)" if study.seeds >= SIGN_TEST_SEEDS
-                     else f" (all seeds equal: a sign test needs at least {SIGN_TEST_SEEDS} seeds)")
+            text += _tie_text(study.seeds)
         elif lo < hi and lo <= 0.0 <= hi and key["baseline_detectable"]:
             text += (f" (no difference detected; the seeds could detect about "
                      f"{key['baseline_detectable']:.3g} {key['unit']})")  # fmt: skip
