@@ -417,7 +417,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--map", default="paper", help="built-in map name or TOML path (default: paper)"
     )
     p_agree.add_argument("--seed", type=_SEED, default=0, help="random seed (default: 0)")
-    p_agree.add_argument("--quick", action="store_true", help="a 10x smaller smoke version")
+    p_agree.add_argument(
+        "--quick", action="store_true",
+        help="a smoke version: 10x fewer pairs, episodes and starts and no noise rows; with "
+        "--pace, one brain of 300 hex episodes, 20 starts, the old and the chosen pace only",
+    )
     p_agree.add_argument(
         "--pace", action="store_true",
         help="instead: the pace sweep (decision period x acceleration: does a moving prey reach "

@@ -294,6 +294,9 @@ def test_a_study_beside_a_reproduction_joins_its_report(quick_report: Path, tmp_
     assert [o.name for o in outcomes] == ["study", "transfer"]
     assert all(c.numbers for o in outcomes for c in o.checks)
     assert len(list((out / "runs").glob("*.npz"))) == 3 * 2 * 2  # baseline + 2 levels, 2 arms, 2 seeds
+    # a smoke-scale report says it is one, in the page and the file a script reads
+    assert "tiny (--quick smoke scale)" in (out / "study.md").read_text()
+    assert json.loads((out / "study.json").read_text())["name"] == "tiny (--quick smoke scale)"
     html = refresh_report(quick_report).read_text()
     assert "Beyond the paper" in html and "robustness/degradation.png" in html
     assert "Does it hold?" in html and "What the data say" in html and "Transfer of the Pavlovian net" in html

@@ -233,12 +233,12 @@ def markdown(t: Transfer) -> str:
     hex_row = t.rows[0]
     lines = [
         "| brain, world | escape rate | mean fear per step (95% CI) | decisions per episode "
-        "| vs hex: escape, fear | prey touching walls | episodes the predator touched |",
+        "| minus the hex grid: escape, fear | prey touching walls | episodes the predator touched |",
         "|---|---|---|---|---|---|---|",
     ]
     for r in t.rows:
         rel = (
-            f"{r.escape_rate / hex_row.escape_rate - 1:+.1%}, {r.mean_fear / hex_row.mean_fear - 1:+.1%}"
+            f"{r.escape_rate - hex_row.escape_rate:+.3f}, {r.mean_fear - hex_row.mean_fear:+.3f}"
             if not r.name.startswith("random")
             else ""
         )
@@ -278,7 +278,11 @@ def report(
             f"the predator touching the prey: {c.touch_episodes}; smallest gap {c.min_gap:.3f} m.",
             "",
             f"Transfer: all three systems trained for {t.train_episodes} hex episodes, "
-            f"{t.starts} held-out starts:",
+            f"{t.starts} held-out starts. An episode ends by an escape or at the cap of "
+            f"{world.max_steps} decisions ({world.max_steps * physics.decision_dt:.0f} s on the "
+            "robots): the escape rate is the share escaped within it. \"Minus the hex grid\" is "
+            "each row's value less the hex grid row's; fear is a negative signal (0 is none), "
+            "so a + difference in fear is less fear.",
             "",
             markdown(t),
             "",

@@ -270,7 +270,8 @@ def _degradation_figure(study: StudyConfig, values: dict[str, dict[str, dict[str
     plt = pyplot()
     sources = study.noise.levels.varied
     rows = FIGURE_METRICS
-    fig, axes = plt.subplots(len(rows), len(sources), figsize=(2.9 * len(sources) + 0.6, 2.2 * len(rows)),
+    # one source alone gets room for its labels (tight_layout cannot make it in 3.5 in)
+    fig, axes = plt.subplots(len(rows), len(sources), figsize=(max(2.9 * len(sources) + 0.6, 4.6), 2.2 * len(rows)),
                              squeeze=False, sharex="col")  # fmt: skip
     for col, source in enumerate(sources):
         levels = (0.0, *study.noise.levels.of(source))

@@ -82,7 +82,7 @@ SOURCES: dict[str, Source] = {
     "slip_longitudinal": Source("fraction", "forward speed lost to slip, U[0, s]"),
     "slip_lateral": Source("fraction", "sideways slip, N(0, s) x forward speed"),
     "latency_s": Source("s", "actuation latency of the prey (a whole number of control periods)"),
-    "predator_speed": Source("x predator speed", "predator top speed x (1 + U[-s, s]) per episode"),
+    "predator_speed": Source("fraction", "predator top speed x (1 + U[-s, s]) per episode"),
 }
 
 
@@ -151,7 +151,8 @@ class NoiseLevels:
     latency_s: tuple[float, ...] = ()
     """s: actuation latency of the prey, each level a whole number of control periods."""
     predator_speed: tuple[float, ...] = ()
-    """x predator speed: its top speed x (1 + U[-s, s]), drawn per episode (< 0.99)."""
+    """Fraction of the predator's top speed: it becomes top speed x (1 + U[-s, s]), drawn per
+    episode (< 0.99)."""
 
     def __post_init__(self) -> None:
         for name in SOURCES:
@@ -419,7 +420,8 @@ class StudyConfig:
 
     def scaled(self, quick: bool) -> StudyConfig:
         """This study at the quick smoke scale (``quick``: 2 seeds, short runs, each source
-        at its highest level only), or unchanged."""
+        at its highest level only; its name says so, in every report and figure), or
+        unchanged."""
         if not quick:
             return self
         lv = self.noise.levels
@@ -434,7 +436,8 @@ class StudyConfig:
             steps=min(self.transfer.steps, 30),
         )  # fmt: skip
         return dataclasses.replace(
-            self, seeds=2, episodes=min(self.episodes, 60), eval_episodes=min(self.eval_episodes, 10),
+            self, name=f"{self.name} (--quick smoke scale)",
+            seeds=2, episodes=min(self.episodes, 60), eval_episodes=min(self.eval_episodes, 10),
             arms=arms, noise=dataclasses.replace(self.noise, levels=levels), transfer=transfer,
         )  # fmt: skip
 

@@ -238,8 +238,9 @@ def markdown(data: dict[str, Any]) -> str:
         "neighbour\": within one tile of it. The acceleration is at the wheels' rim "
         "(max_wheel_accel = a / wheel radius), for both robots.",
         "",
-        "| decision period (s) | acceleration (m/s^2) | lands on the hex move's tile (95% interval "
-        "over the brains) | on it or a neighbour | decisions per episode | cap (s) "
+        "| decision period (s) | acceleration (m/s^2) | lands on the hex move's tile "
+        + ("(95% interval over the brains)" if data["seeds"] > 1 else "(one brain: no interval)")
+        + " | on it or a neighbour | decisions per episode | cap (s) "
         "| escaped within the cap | time-out share | restricted mean time to escape (s) |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
@@ -264,8 +265,8 @@ def figure(data: dict[str, Any], path: Path) -> str:
     accels = sorted({c["accel"] for c in data["cells"]})
     panels = (("landing", "lands on the hex move's tile", "viridis", "{:.2f}"),
               ("decisions", "decisions per episode", "viridis_r", "{:.0f}"),
-              ("escape_rate", "escaped within the cap", "viridis", "{:.2f}"),
-              ("rmst", "restricted mean time to escape (s)", "viridis_r", "{:.0f}"))  # fmt: skip
+              ("escape_rate", f"escaped within the cap ({data['cap']} decisions)", "viridis", "{:.2f}"),
+              ("rmst", "restricted mean time to escape (s, to the cap)", "viridis_r", "{:.0f}"))  # fmt: skip
     fig, axes = plt.subplots(1, len(panels), figsize=(3.4 * len(panels), 3.0), squeeze=False)
     for ax, (key, title, cmap, fmt) in zip(axes[0], panels, strict=True):
         g = np.full((len(dts), len(accels)), math.nan)
@@ -285,7 +286,9 @@ def figure(data: dict[str, Any], path: Path) -> str:
         fig.colorbar(im, ax=ax, shrink=0.8)
     fig.suptitle(f"pace sweep, {data['map']} map (brighter is better in every panel; hex grid: "
                  f"{data['hex']['decisions']:.1f} decisions per episode, escaped "
-                 f"{data['hex']['escape_rate']:.2f})", fontsize=9)  # fmt: skip
+                 f"{data['hex']['escape_rate']:.2f})\nthe cap is {data['cap']} decisions, so in "
+                 "seconds it grows with the decision period: the rows of the two right panels "
+                 "have different time limits", fontsize=9)  # fmt: skip
     fig.tight_layout()
     return save_figure(fig, path)
 
