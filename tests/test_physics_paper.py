@@ -94,6 +94,12 @@ def test_the_study_writes_the_matrix_the_report_and_tidy_episodes(
     assert healthy["timeout_share"][0] == pytest.approx((rev["termination"] == "timeout").mean())
     assert healthy["escaped"][0] + healthy["timeout_share"][0] == pytest.approx(1.0)
     assert healthy["rmst_s"][0] == pytest.approx(healthy["rmst_decisions"][0] * dt)
+    # who was in control: the decision-weighted shares, per seed, then averaged
+    per_seed = rev.groupby("seed").apply(
+        lambda g: (g["share_model_free"] * g["decisions"]).sum() / g["decisions"].sum()
+    )
+    assert healthy["control"]["model_free"] == pytest.approx(per_seed.mean(), abs=1e-3)
+    assert sum(healthy["control"].values()) == pytest.approx(1.0)
     md = (out / "physics.md").read_text()
     assert "| escaped within the cap | time-out share |" in md
     # Fig. 8's learning episodes, apart from the other experiments', give the length ratio

@@ -390,16 +390,19 @@ def episode_ends(store: RunStore, scale: Scale) -> list[dict[str, Any]]:
     """How episodes end, per world, brain and phase: the share escaped within the cap,
     the time-out share (the episodes the cap cuts) and the restricted mean time to
     escape (decisions; simulated seconds on the robots), each the mean over seeds with
-    a 95% interval. The experiments: Fig. 8 (close starts, a reward reversal) and the
+    a 95% interval; and who was in control (``control``: the decision-weighted share of
+    the Pavlovian, model-free and model-based systems, mean over seeds), the
+    mechanism behind a difference in how they end. The experiments: Fig. 8 (close starts, a reward reversal) and the
     others (Figs. 3-7); the phases: the last 10% of the learning episodes, and the
     episodes after Fig. 8's reversal."""
-    groups: dict[tuple[str, str, str, float, str], list[tuple[float, float, float]]] = {}
+    groups: dict[tuple[str, str, str, float, str], list[tuple[float, ...]]] = {}
     dts: dict[str, float] = {}
     for cond, spec in condition_specs(scale):
         if not store.has(spec):
             continue
         r = store.load(spec)
         steps, reason = r["steps"].astype(np.int64), r["reason"].astype(np.int64)
+        control = r["system_steps"].astype(np.int64)
         dts[cond.name] = cond.physics.decision_dt if cond.physics is not None else 0.0
         parts = {"learning, last 10%": (slice(int(spec.episodes * 0.9), spec.episodes),
                                         spec.world.max_steps)}  # fmt: skip
@@ -413,9 +416,11 @@ def episode_ends(store: RunStore, scale: Scale) -> list[dict[str, Any]]:
             key = (cond.name, "Fig. 8" if spec.reversal is not None else "Figs. 3-7",
                    "+".join(spec.brain.systems), spec.brain.arbitrator.kappa_modb_pos,
                    f"{phase} (cap {cap})")  # fmt: skip
+            shares = control[part].sum(axis=0) / max(int(st.sum()), 1)
             groups.setdefault(key, []).append(
-                (float(escaped.mean()), float(np.mean(why == int(Termination.TIMEOUT))), float(st.mean()))
-            )
+                (float(escaped.mean()), float(np.mean(why == int(Termination.TIMEOUT))), float(st.mean()),
+                 *(float(x) for x in shares))
+            )  # fmt: skip
     rows = []
     for (world, experiment, systems, kappa, phase), per_seed in groups.items():
         v = np.array(per_seed)
@@ -423,6 +428,8 @@ def episode_ends(store: RunStore, scale: Scale) -> list[dict[str, Any]]:
                                "kappa_modb_pos": kappa, "phase": phase, "seeds": len(v)}  # fmt: skip
         for j, name in enumerate(("escaped", "timeout_share", "rmst_decisions")):
             row[name] = mean_ci(v[:, j]) if len(v) > 1 else (float(v[0, j]), math.nan, math.nan)
+        row["control"] = {name: float(v[:, 3 + j].mean())
+                          for j, name in enumerate(("pavlovian", "model_free", "model_based"))}  # fmt: skip
         dt = dts[world]
         row["rmst_s"] = tuple(x * dt for x in row["rmst_decisions"]) if dt else None
         rows.append(row)
@@ -443,10 +450,12 @@ def breakdown_markdown(matrix: dict[str, Any]) -> str:
 
 def ends_markdown(rows: list[dict[str, Any]]) -> str:
     """:func:`episode_ends` as a Markdown table."""
-    lines = ["How episodes end (the cap in decisions; mean over seeds, 95% interval):", "",
+    lines = ["How episodes end (the cap in decisions; mean over seeds, 95% interval; in control: "
+             "the share of the decisions each system made):", "",
              "| world | experiment | brain | kappa_modb_pos | phase | escaped within the cap "
-             "| time-out share | restricted mean time to escape |",
-             "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+             "| time-out share | restricted mean time to escape | in control: Pavlovian / "
+             "model-free / planner |",
+             "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     def share(v: tuple[float, float, float]) -> str:
         m, lo, hi = v
         return f"{m:.3f}" if math.isnan(lo) else f"{m:.3f} [{max(lo, 0.0):.3f}, {min(hi, 1.0):.3f}]"
@@ -460,7 +469,8 @@ def ends_markdown(rows: list[dict[str, Any]]) -> str:
         if r["rmst_s"] is not None:
             rm += f" ({time(r['rmst_s'], 's')})"
         lines.append(f"| {r['world']} | {r['experiment']} | {r['systems']} | {r['kappa_modb_pos']:g} "
-                     f"| {r['phase']} | {share(r['escaped'])} | {share(r['timeout_share'])} | {rm} |")  # fmt: skip
+                     f"| {r['phase']} | {share(r['escaped'])} | {share(r['timeout_share'])} | {rm} "
+                     f"| {' / '.join(f'{x:.0%}' for x in r['control'].values())} |")  # fmt: skip
     return "\n".join(lines) + "\n" + reversal_scale_text(rows)
 
 
