@@ -120,6 +120,15 @@ _EPISODES = _int_in(1, 10**7)  # robotsim.config.MAX_EPISODES
 _WORKERS = _int_in(1, 1024)
 
 
+_SEEDS = _int_in(2, 100)  # a 95% interval needs two
+
+
+def _WINDOWS(text: str) -> tuple[int, ...]:
+    """An argparse type: comma-separated decision counts, each in 1..100,000."""
+    one = _int_in(1, 100_000)
+    return tuple(one(part.strip()) for part in text.split(","))
+
+
 def version_text() -> str:
     """``robotsim 0.1.0`` plus ``(commit abc1234)`` when run from a git checkout."""
 
@@ -345,6 +354,17 @@ def build_parser() -> argparse.ArgumentParser:
         "default noise, a hex-trained brain; 10 runs per arm, 5000 episodes; about 31 min here), "
         "written to physics_report.html",
     )  # fmt: skip
+    p_paper.add_argument(
+        "--fig8-window", type=_WINDOWS, metavar="N[,N...]",
+        help="with --world physics, instead of the study: Fig. 8 alone at each of these "
+        "windows after the reversal (decisions; the study's is 100), in the hex grid and the "
+        "robots without noise, with the default noise and with its latency alone, into "
+        "fig8_window.md/.json (runs the study already has are reused)",
+    )  # fmt: skip
+    p_paper.add_argument(
+        "--seeds", type=_SEEDS, default=5,
+        help="with --fig8-window: runs per arm (default 5; the study has 10)",
+    )
     p_paper.add_argument(
         "--backend", choices=["local", "ray"], default="local", help="where runs execute"
     )

@@ -37,7 +37,7 @@ from scenarios.check import check
 from scenarios.config_examples import FOLDER
 from scenarios.demo import run_demo
 from scenarios.flags import given
-from scenarios.paper.physics import markdown, run_physics_paper
+from scenarios.paper.physics import fig8_window, markdown, run_physics_paper
 from scenarios.paper.readings import parse_only, run_readings
 from scenarios.paper.reproduce import refresh_report, reproduce
 from scenarios.runs.backends import check_ray_address
@@ -250,10 +250,18 @@ def cmd_paper(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     check_writable(out / "report.html")
+    if args.fig8_window and args.world != "physics":
+        raise ValueError("--fig8-window is a check of the robots' Fig. 8: add --world physics")
     if args.world == "physics":
         if args.only or args.evolve:
             raise ValueError("--world physics runs every experiment with the shipped net; "
                              "leave out --only and --evolve")  # fmt: skip
+        if args.fig8_window:
+            fig8_window(out, args.fig8_window, args.seeds, quick=args.quick, backend=args.backend,
+                        address=args.address, workers=args.workers)  # fmt: skip
+            print((out / "fig8_window.md").read_text())
+            print(f"wrote {out / 'fig8_window.md'} and {out / 'fig8_window.json'}")
+            return 0
 
         matrix = run_physics_paper(out, quick=args.quick, backend=args.backend,
                                    address=args.address, workers=args.workers)  # fmt: skip

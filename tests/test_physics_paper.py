@@ -3,6 +3,7 @@ the conditions x claims matrix from the verdict code, tidy per-episode rows."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -11,9 +12,11 @@ import pytest
 import scenarios.paper.physics as pp
 from controllers.agent import BrainConfig
 from robotsim.hexworld import WorldConfig
+from robotsim.percept import Termination
 from robotsim.physics import PhysicsConfig
 from scenarios.runs.execute import execute
 from scenarios.runs.spec import RunSpec
+from scenarios.runs.store import RunStore
 
 TINY = pp.Scale(episodes=6, fig8_episodes=4, fig8_reversal=3, pretrain_episodes=50, seeds=2)
 
@@ -125,3 +128,43 @@ def test_the_full_scale_is_what_the_readme_says() -> None:
     assert cfgs["fig8"].reversal_episodes == pp.FULL.fig8_reversal
     assert all(c.seeds == 10 and c.sweep == () for c in cfgs.values())
     assert PhysicsConfig(noise=pp.DEFAULT_NOISE).latency_periods == 1
+
+
+def test_fig8_window_reruns_fig8_at_each_window_and_reports_what_it_cuts(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(pp, "QUICK", TINY)
+    out = tmp_path / "physics"
+    rows = pp.fig8_window(out, (2, 6), seeds=2, conditions=("hex grid", "robots, no noise"),
+                          quick=True, progress=False)  # fmt: skip
+    assert [(r["world"], r["window"]) for r in rows] == [
+        ("hex grid", 2), ("hex grid", 6), ("robots, no noise", 2), ("robots, no noise", 6)
+    ]
+    assert rows[0]["window_s"] is None and rows[2]["window_s"] == 2 * PhysicsConfig().decision_dt
+    store = RunStore(out)
+    for r in rows:  # the time-out share is the stored runs' own, episode by episode
+        cfg = dataclasses.replace(TINY.configs()["fig8"], reversal_max_steps=r["window"], sweep=())
+        cond = next(c for c in pp.CONDITIONS if c.name == r["world"])
+        for arm in cfg.arms:
+            runs = [store.load(cond.apply(s, TINY)) for s in pp.experiment_specs(
+                dataclasses.replace(cfg, arms=(arm,)))]  # fmt: skip
+            after = [x["steps"][cfg.episodes:] for x in runs]
+            assert all(a.max() <= r["window"] for a in after)  # the window caps the episodes
+            share = np.mean([np.mean(x["reason"][cfg.episodes:] == int(Termination.TIMEOUT)) for x in runs])
+            assert r["timeout_share"][arm.name] == pytest.approx(share)
+    md = (out / "fig8_window.md").read_text()
+    assert "| robots, no noise | 6 (9 s) |" in md and "time-out share: healthy / OCD" in md
+    with pytest.raises(ValueError, match="unknown world"):
+        pp.fig8_window(out, (2,), conditions=("moon",), quick=True, progress=False)
+    with pytest.raises(ValueError, match="positive numbers"):
+        pp.fig8_window(out, (0,), quick=True, progress=False)
+
+
+def test_fig8_window_is_a_flag_of_the_robots_paper(capsys: pytest.CaptureFixture[str]) -> None:
+    from scenarios.cli import main
+
+    assert main(["paper", "--fig8-window", "300", "--out", "results/never"]) == 2
+    assert "add --world physics" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # argparse names the flag and the bad value
+        main(["paper", "--world", "physics", "--fig8-window", "100,0", "--out", "results/never"])
+    assert "--fig8-window: must be in 1..100,000, got 0" in capsys.readouterr().err

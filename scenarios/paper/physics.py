@@ -495,6 +495,88 @@ def reversal_scale_text(rows: list[dict[str, Any]]) -> str:
     )
 
 
+#: The worlds of the Fig. 8 window check by default: the hex grid, the robots without
+#: noise, with the default noise, and with its latency alone (which decides "with noise").
+WINDOW_CONDITIONS = ("hex grid", "robots, no noise", "robots, default noise", "robots, latency only")
+
+
+def fig8_window(
+    out: Path,
+    windows: tuple[int, ...] = (100, 300),
+    seeds: int = 5,
+    conditions: tuple[str, ...] = WINDOW_CONDITIONS,
+    quick: bool = False,
+    backend: str = "local",
+    address: str | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+) -> list[dict[str, Any]]:
+    """Does Fig. 8's verdict depend on its window? Fig. 8 alone at each reversal window
+    (``reversal_max_steps``, in decisions: time to escape is "theoretically infinite"
+    after the reversal, so the window is a choice, not the paper's) in each of
+    ``conditions``, ``seeds`` runs per arm at the full scale (``quick``: the smoke scale),
+    into the same content-hashed
+    store as the study (runs it already has are reused). Writes ``fig8_window.json`` and
+    ``.md``; returns one row per (world, window): the verdict, its key number and each
+    arm's time-out share in the verdict's episodes (the share the window cuts)."""
+    by_name = {c.name: c for c in (*CONDITIONS, *FIG8_CONDITIONS)}
+    unknown = [c for c in conditions if c not in by_name]
+    if unknown:
+        raise ValueError(f"fig8_window: unknown world(s) {unknown}; known: {list(by_name)}")
+    if not windows or min(windows) < 1:
+        raise ValueError(f"fig8_window: windows must be positive numbers of decisions, got {windows}")
+    scale = dataclasses.replace(QUICK if quick else FULL, seeds=seeds)
+    base = scale.configs()["fig8"]
+    cfgs = {w: dataclasses.replace(base, reversal_max_steps=w, sweep=()) for w in windows}
+    k = min(500, base.reversal_episodes)  # the verdict's episodes (analyse_ocd)
+    with folder_lock(out):
+        store = RunStore(out)
+        specs = [by_name[c].apply(sp, scale) for c in conditions for cfg in cfgs.values()
+                 for sp in experiment_specs(cfg)]  # fmt: skip
+        report = run_all(specs, store, backend=backend, address=address, workers=workers,
+                         progress=progress)  # fmt: skip
+        rows = []
+        for name in conditions:
+            cond = by_name[name]
+            for w, cfg in cfgs.items():
+                transform = functools.partial(cond.apply, scale=scale)
+                found = analyse_all({"fig8": cfg}, ["fig8"], store, None, None, transform=transform,
+                                    quiet=True)  # fmt: skip
+                if not found:
+                    continue
+                cell = matrix_cell(found[0])
+                timeouts = {}
+                for arm in cfg.arms:
+                    per_seed = []
+                    for sp in experiment_specs(dataclasses.replace(cfg, arms=(arm,))):
+                        why = store.load(transform(sp))["reason"][cfg.episodes : cfg.episodes + k]
+                        per_seed.append(float(np.mean(why == int(Termination.TIMEOUT))))
+                    timeouts[arm.name] = float(np.mean(per_seed))
+                dt = cond.physics.decision_dt if cond.physics is not None else None
+                rows.append({"world": name, "window": w, "window_s": w * dt if dt else None,
+                             "seeds": seeds, "holds": cell["holds"], "keys": cell["keys"],
+                             "timeout_share": timeouts})  # fmt: skip
+        lines = [
+            f"Fig. 8 against its window after the reversal ({seeds} runs per arm, the first {k} "
+            "reversed episodes; the time-out share is the share of those episodes the window "
+            "cuts):",
+            "",
+            "| world | window (decisions) | holds | healthy - OCD, steps (95% interval) "
+            "| time-out share: healthy / OCD |",
+            "|---|---|---|---|---|",
+        ]
+        for r in rows:
+            key = key_text(r["keys"][0], label=False) if r["keys"] else "-"
+            secs = f" ({r['window_s']:g} s)" if r["window_s"] else ""
+            t = " / ".join(f"{v:.3f}" for v in r["timeout_share"].values())
+            lines.append(f"| {r['world']} | {r['window']}{secs} | {'yes' if r['holds'] else 'no'} "
+                         f"| {key} | {t} |")  # fmt: skip
+        write_text_atomic(out / "fig8_window.json", json.dumps(rows, indent=1, default=float))
+        write_text_atomic(out / "fig8_window.md", "\n".join(lines) + "\n")
+    report.check()
+    return rows
+
+
 def write_html(out: Path, matrix: dict[str, Any]) -> Path:
     """``out/physics_report.html``: the scale, the worlds, the conditions x claims table
     (each cell's verdict and key numbers with their 95% intervals) and the matrix figure."""
