@@ -35,7 +35,9 @@ from robotsim.physics import CT_PREDATOR, CT_PREY, PhysicsConfig, PhysicsWorld, 
 
 MPE_QUOTED_STEPS = 5000.0  # steps/s of simple_tag 1v1 measured here on 2026-12-13
 MPE_DT = 0.1  # simulated seconds per MPE step
-RECORDED_DECISIONS = 3214.0  # PhysicsWorld decisions/s at 5a06333 (benchmarks/RESULTS.md)
+RECORDED_DECISIONS = 3214.0  # PhysicsWorld decisions/s at 5a06333 (benchmarks/RESULTS.md) ...
+RECORDED_DECISION_DT = 0.5  # ... of 0.5 s each: 1,607 simulated s per wall s
+RECORDED_SIM = RECORDED_DECISIONS * RECORDED_DECISION_DT  # decisions are 1.5 s now: compare time
 
 
 def best(fn: Callable[[], float], repeats: int) -> float:
@@ -59,9 +61,11 @@ def raw_rate(decisions: int) -> float:
     return ticks * ph.ctrl_dt / (time.perf_counter() - t0)
 
 
-def stepping_floor(decisions: int) -> float:
+def stepping_floor(decisions: int, moving: bool = True) -> float:
     """Chipmunk stepping alone, called from numba as the world's kernel calls it (the
-    velocities set once per control period, no control): the floor of any world on it."""
+    velocities set once per control period, no control); ``moving``: both robots driving
+    and turning back and forth, else both at rest (the cheapest a step of this space
+    gets: a floor of any world on it)."""
     import numba
 
     from robotsim.physics import chipmunk as C
@@ -70,23 +74,30 @@ def stepping_floor(decisions: int) -> float:
     space = build_space(cfg.arena, ph.iterations, ph.collision_slop)
     a = Robot(space, ph.prey, 3.0, 5.0, 0.0, CT_PREY)
     b = Robot(space, ph.predator, 6.0, 5.0, 3.14, CT_PREDATOR)
-    a.drive(0.8, 1.0)
-    b.drive(0.4, 0.5)
+    speed = 1.0 if moving else 0.0
+    a.drive(0.8 * speed, 1.0 * speed)
+    b.drive(0.4 * speed, 0.5 * speed)
     h = np.array([C.handle(o) for o in (space, a.control, b.control)], dtype=np.uintp)
 
     @numba.njit
-    def run(h: np.ndarray, ticks: int, n_sub: int, dt: float, f_step: int, f_omega: int) -> None:
+    def run(h: np.ndarray, ticks: int, n_sub: int, dt: float, f_step: int, f_omega: int,
+            speed: float) -> None:  # fmt: skip
         for k in range(ticks):
-            C.call_set_double(f_omega, h[1], 1.0 if k % 60 < 30 else -1.0)
-            C.call_set_double(f_omega, h[2], 0.5)
+            C.call_set_double(f_omega, h[1], speed if k % 60 < 30 else -speed)
+            C.call_set_double(f_omega, h[2], 0.5 * speed)
             for _ in range(n_sub):
                 C.call_set_double(f_step, h[0], dt)
 
-    run(h, 1, ph.substeps, ph.sim_dt, C.SPACE_STEP, C.BODY_SET_ANGULAR_VELOCITY)
+    run(h, 1, ph.substeps, ph.sim_dt, C.SPACE_STEP, C.BODY_SET_ANGULAR_VELOCITY, speed)
     ticks = decisions * ph.ticks
     t0 = time.perf_counter()
-    run(h, ticks, ph.substeps, ph.sim_dt, C.SPACE_STEP, C.BODY_SET_ANGULAR_VELOCITY)
+    run(h, ticks, ph.substeps, ph.sim_dt, C.SPACE_STEP, C.BODY_SET_ANGULAR_VELOCITY, speed)
     return ticks * ph.ctrl_dt / (time.perf_counter() - t0)
+
+
+def ph_dt() -> float:
+    """The physics step (s) at the defaults."""
+    return PhysicsConfig().sim_dt
 
 
 def world_rate(decisions: int, python_loop: bool = False) -> tuple[float, float]:
@@ -168,6 +179,7 @@ def main(argv: list[str] | None = None) -> dict[str, float | str]:
     world_rate(50)  # compile / load the kernel's cache outside the timings
     raw = best(lambda: raw_rate(n), k)
     floor = best(lambda: stepping_floor(n), k)
+    rest = best(lambda: stepping_floor(n, moving=False), k)
     world_sim, world_dec = max(world_rate(n) for _ in range(k))
     py_sim, py_dec = max(world_rate(n // 4, python_loop=True) for _ in range(k))
     learning_rate(3, True)  # compile / load the fused engine's cache
@@ -178,6 +190,7 @@ def main(argv: list[str] | None = None) -> dict[str, float | str]:
     res: dict[str, float | str] = {
         "raw_sim_s_per_s": raw,
         "stepping_floor_sim_s_per_s": floor,
+        "stepping_at_rest_sim_s_per_s": rest,
         "world_sim_s_per_s": world_sim,
         "world_decisions_per_s": world_dec,
         "world_python_loop_sim_s_per_s": py_sim,
@@ -188,7 +201,7 @@ def main(argv: list[str] | None = None) -> dict[str, float | str]:
         "raw_over_world": raw / world_sim,
         "floor_over_world": floor / world_sim,
         "env_over_mpe": env / mpe,
-        "decisions_over_recorded": world_dec / RECORDED_DECISIONS,
+        "sim_over_recorded": world_sim / RECORDED_SIM,
         "kernel_over_python_loop": world_sim / py_sim,
         "learning_fused_sim_s_per_s": fused_sim,
         "learning_fused_decisions_per_s": fused_dec,
@@ -202,6 +215,7 @@ def main(argv: list[str] | None = None) -> dict[str, float | str]:
     unit = "simulated s per wall s"
     print(f"{'raw pymunk, same bodies (API calls)':40s} {raw:10,.0f} {unit}")
     print(f"{'Chipmunk stepping alone, from numba':40s} {floor:10,.0f} {unit}")
+    print(f"{'the same, both robots at rest':40s} {rest:10,.0f} {unit}  ({rest / ph_dt():,.0f} steps/s)")
     print(
         f"{'PhysicsWorld (compiled kernel)':40s} {world_sim:10,.0f} {unit}  ({world_dec:,.0f} decisions/s)"
     )
@@ -216,7 +230,7 @@ def main(argv: list[str] | None = None) -> dict[str, float | str]:
     )
     print(f"{'env / MPE2':40s} {env / mpe:10.2f} x   (target >= 3)")
     print(
-        f"{'decisions/s / recorded 3,214 (5a06333)':40s} {world_dec / RECORDED_DECISIONS:10.2f} x   (target >= 2)"
+        f"{'simulated s / recorded 1,607 (5a06333)':40s} {world_sim / RECORDED_SIM:10.2f} x   (target >= 2)"
     )
     print(f"{'kernel / Python API loop':40s} {world_sim / py_sim:10.2f} x")
     print(

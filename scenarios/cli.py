@@ -351,7 +351,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_paper.add_argument(
         "--world", choices=["hex", "physics"], default="hex",
         help="physics: the experiments on the pymunk robots beside the hex grid (no noise, "
-        "default noise, a hex-trained brain; 10 runs per arm, 5000 episodes; about 31 min here), "
+        "default noise, a hex-trained brain; 10 runs per arm, 5000 episodes; about 2 h 15 min on 2 cores), "
         "written to physics_report.html",
     )  # fmt: skip
     p_paper.add_argument(

@@ -79,9 +79,10 @@ CLAIMS = ("fig3", "fig4", "fig5", "fig6", "table1", "fig7", "fig8")
 
 @dataclass(frozen=True)
 class Scale:
-    """How long the runs are: a decision on the robots costs ~50 us (Chipmunk's physics
-    steps bound it, in the fused physics engine) against 0.6-10 us on the hex grid, so
-    the paper's 20000 episodes per run do not fit the 45-minute budget."""
+    """How long the runs are: a decision on the robots costs ~370 us at the 1.5 s pace
+    (180 Chipmunk steps, half of it stepping, in the fused physics engine) against
+    0.6-10 us on the hex grid, so the paper's 20000 episodes per run are out of reach
+    (docs/results-physics.md, "Scale")."""
 
     episodes: int
     """Episodes per run of the 20000-episode experiments (Figs. 3-7)."""
@@ -114,9 +115,9 @@ class Scale:
         return out
 
 
-#: The study's scale (docs/results-physics.md, for its time on 2 cores): at
-#: 2500 episodes the model-free curve was still rising on the robots; 5000 is where it
-#: flattens on the hex grid, and the fused physics engine makes them fit.
+#: The study's scale (docs/results-physics.md, with its time on 2 cores): at
+#: 2500 episodes the model-free curve was still rising on the robots; at 5000 it is flat
+#: on the robots and the hex grid.
 FULL = Scale(episodes=5000, fig8_episodes=2000, fig8_reversal=1000, pretrain_episodes=5000)
 
 
