@@ -342,8 +342,9 @@ def build_parser() -> argparse.ArgumentParser:
     p_paper.add_argument(
         "--quick",
         action="store_true",
-        help="a smoke run (3 runs per arm, 2000 episodes; about 30 s): checks that everything "
-        "runs; its verdicts are not expected to match the paper's",
+        help="a smoke run (3 runs per arm, 2000 episodes; about 30 s; with --world physics 2 "
+        "runs per arm, 40 episodes, about 2 min): checks that everything runs; its verdicts "
+        "are not expected to match the paper's",
     )
     p_paper.add_argument(
         "--only", help="comma-separated experiments: fig3,fig4,fig5,fig6,table1,fig7,fig8"
@@ -351,7 +352,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_paper.add_argument(
         "--world", choices=["hex", "physics"], default="hex",
         help="physics: the experiments on the pymunk robots beside the hex grid (no noise, "
-        "default noise, a hex-trained brain; 10 runs per arm, 5000 episodes; about 2 h 15 min on 2 cores), "
+        "default noise, a hex-trained brain; 10 runs per arm, 5000 episodes; about 2 h 12 min on 2 cores), "
         "written to physics_report.html",
     )  # fmt: skip
     p_paper.add_argument(
@@ -359,11 +360,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --world physics, instead of the study: Fig. 8 alone at each of these "
         "windows after the reversal (decisions; the study's is 100), in the hex grid and the "
         "robots without noise, with the default noise and with its latency alone, into "
-        "fig8_window.md/.json (runs the study already has are reused)",
+        "fig8_window.md/.json (runs the study already has are reused; each 300-decision "
+        "window costs about 4 min per seed on 2 cores)",
     )  # fmt: skip
     p_paper.add_argument(
-        "--seeds", type=_SEEDS, default=5,
-        help="with --fig8-window: runs per arm (default 5; the study has 10)",
+        "--seeds", type=_SEEDS,
+        help="with --fig8-window: runs per arm (default 10, the study's; at 5 even the hex "
+        "grid's Fig. 8 does not hold)",
     )
     p_paper.add_argument(
         "--backend", choices=["local", "ray"], default="local", help="where runs execute"

@@ -252,12 +252,15 @@ def cmd_paper(args: argparse.Namespace) -> int:
     check_writable(out / "report.html")
     if args.fig8_window and args.world != "physics":
         raise ValueError("--fig8-window is a check of the robots' Fig. 8: add --world physics")
+    if args.seeds is not None and not args.fig8_window:
+        raise ValueError("--seeds sets the runs per arm of --fig8-window only (the study has "
+                         "10); add --fig8-window N or leave --seeds out")  # fmt: skip
     if args.world == "physics":
         if args.only or args.evolve:
             raise ValueError("--world physics runs every experiment with the shipped net; "
                              "leave out --only and --evolve")  # fmt: skip
         if args.fig8_window:
-            fig8_window(out, args.fig8_window, args.seeds, quick=args.quick, backend=args.backend,
+            fig8_window(out, args.fig8_window, args.seeds or 10, quick=args.quick, backend=args.backend,
                         address=args.address, workers=args.workers)  # fmt: skip
             print((out / "fig8_window.md").read_text())
             print(f"wrote {out / 'fig8_window.md'} and {out / 'fig8_window.json'}")

@@ -79,6 +79,7 @@ def test_the_study_writes_the_matrix_the_report_and_tidy_episodes(
     only = df[df["world"] == "robots, latency only"]
     assert set(only["kappa_modb_pos"]) == {1, 10} and len(only) == 2 * 2 * (4 + 3)  # arms x seeds x episodes
     assert "one noise source at a time" in (out / "physics.md").read_text()
+    assert (out / "physics.md").read_text().startswith("QUICK SMOKE RUN")  # copied alone, it says so
     robots = df[df["world"] != "hex grid"]
     escaped = robots[robots["escaped"]]
     # time to escape in simulated seconds: decisions x the decision period
@@ -154,6 +155,7 @@ def test_fig8_window_reruns_fig8_at_each_window_and_reports_what_it_cuts(
             assert r["timeout_share"][arm.name] == pytest.approx(share)
     md = (out / "fig8_window.md").read_text()
     assert "| robots, no noise | 6 (9 s) |" in md and "time-out share: healthy / OCD" in md
+    assert md.startswith("QUICK SMOKE RUN")
     with pytest.raises(ValueError, match="unknown world"):
         pp.fig8_window(out, (2,), conditions=("moon",), quick=True, progress=False)
     with pytest.raises(ValueError, match="positive numbers"):
@@ -165,6 +167,8 @@ def test_fig8_window_is_a_flag_of_the_robots_paper(capsys: pytest.CaptureFixture
 
     assert main(["paper", "--fig8-window", "300", "--out", "results/never"]) == 2
     assert "add --world physics" in capsys.readouterr().err
+    assert main(["paper", "--world", "physics", "--seeds", "3", "--out", "results/never"]) == 2
+    assert "--seeds sets the runs per arm of --fig8-window only" in capsys.readouterr().err
     with pytest.raises(SystemExit):  # argparse names the flag and the bad value
         main(["paper", "--world", "physics", "--fig8-window", "100,0", "--out", "results/never"])
     assert "--fig8-window: must be in 1..100,000, got 0" in capsys.readouterr().err

@@ -270,7 +270,8 @@ def run_physics_paper(
         ends = episode_ends(store, scale)
         matrix["episode_ends"] = ends
         write_text_atomic(out / "physics.json", json.dumps(matrix, indent=1, default=float))
-        write_text_atomic(out / "physics.md", markdown(matrix) + "\n" + breakdown_markdown(matrix)
+        write_text_atomic(out / "physics.md", matrix["meta"]["scale"] + ".\n\n" + markdown(matrix)
+                          + "\n" + breakdown_markdown(matrix)
                           + "\n" + ends_markdown(ends))  # fmt: skip
         _write_matrix_csv(out / "physics.csv", matrix)
         plot(matrix, out / "physics.png")
@@ -504,7 +505,7 @@ WINDOW_CONDITIONS = ("hex grid", "robots, no noise", "robots, default noise", "r
 def fig8_window(
     out: Path,
     windows: tuple[int, ...] = (100, 300),
-    seeds: int = 5,
+    seeds: int = 10,
     conditions: tuple[str, ...] = WINDOW_CONDITIONS,
     quick: bool = False,
     backend: str = "local",
@@ -558,7 +559,8 @@ def fig8_window(
                              "seeds": seeds, "holds": cell["holds"], "keys": cell["keys"],
                              "timeout_share": timeouts})  # fmt: skip
         lines = [
-            f"Fig. 8 against its window after the reversal ({seeds} runs per arm, the first {k} "
+            ("QUICK SMOKE RUN, not the study's scale (verdicts not expected to hold): " if quick else "")
+            + f"Fig. 8 against its window after the reversal ({seeds} runs per arm, the first {k} "
             "reversed episodes; the time-out share is the share of those episodes the window "
             "cuts):",
             "",
