@@ -667,10 +667,13 @@ def run() -> NoReturn:
         signal.signal(signal.SIGINT, _terminate)
     try:
         code = main()
+        # inside the try: a signal that another thread took just before main returned
+        # is handled by Python only at its next check, which may fall in here
+        _ignore_signals_from_here()
     except KeyboardInterrupt:  # a signal after main's own handlers, as it returned
         print(f"{_gap()}robotsim: interrupted", file=sys.stderr)
         code = 130
-    _ignore_signals_from_here()
+        _ignore_signals_from_here()
     if code == 130:
         sys.stdout.flush()
         sys.stderr.flush()

@@ -45,7 +45,7 @@ def test_a_signal_at_the_end_of_a_command_does_not_kill_it(where: str, signame: 
                        capture_output=True, text=True, timeout=120)  # fmt: skip
     assert p.returncode >= 0, f"died by signal {signal.Signals(-p.returncode).name}: {p.stderr}"
     assert "Traceback" not in p.stderr and "KeyboardInterrupt" not in p.stderr, p.stderr
-    if where == "after-main":  # the interrupt surfaced in robotsim's code: said, and 130
+    if where == "after-main" and p.returncode != 0:  # surfaced in robotsim's code: said, 130
         assert p.returncode == 130 and p.stderr.strip().endswith("robotsim: interrupted")
-    else:  # the command had finished: its own code
+    else:  # (after-main too when another thread took the signal and Python saw it late)  # the command had finished: its own code
         assert p.returncode == 0 and "forest" in p.stdout, p.stderr
