@@ -80,7 +80,7 @@ CLAIMS = ("fig3", "fig4", "fig5", "fig6", "table1", "fig7", "fig8")
 @dataclass(frozen=True)
 class Scale:
     """How long the runs are: a decision on the robots costs ~370 us at the 1.5 s pace
-    (180 Chipmunk steps, half of it stepping, in the fused physics engine) against
+    (180 Chipmunk steps, most of it stepping, in the fused physics engine) against
     0.6-10 us on the hex grid, so the paper's 20000 episodes per run are out of reach
     (docs/results-physics.md, "Scale")."""
 
@@ -116,8 +116,8 @@ class Scale:
 
 
 #: The study's scale (docs/results-physics.md, with its time on 2 cores): at
-#: 2500 episodes the model-free curve was still rising on the robots; at 5000 it is flat
-#: on the robots and the hex grid.
+#: 2500 episodes the model-free curve was still rising on the robots; at 5000 no change
+#: is detectable at the end, on the robots or the hex grid.
 FULL = Scale(episodes=5000, fig8_episodes=2000, fig8_reversal=1000, pretrain_episodes=5000)
 
 
