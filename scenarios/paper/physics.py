@@ -47,7 +47,12 @@ from scenarios.analysis.matrix import (
 from scenarios.analysis.matrix import matrix_markdown as table
 from scenarios.analysis.report import STYLE
 from scenarios.analysis.stats import mean_ci
-from scenarios.paper.experiments import ExperimentConfig, experiment_specs, load_experiment
+from scenarios.paper.experiments import (
+    ExperimentConfig,
+    arm_specs,
+    experiment_specs,
+    load_experiment,
+)
 from scenarios.paper.reproduce import (
     analyse_all,
     shipped_evolution_generations,
@@ -550,7 +555,7 @@ def fig8_window(
                 timeouts = {}
                 for arm in cfg.arms:
                     per_seed = []
-                    for sp in experiment_specs(dataclasses.replace(cfg, arms=(arm,))):
+                    for sp in arm_specs(cfg, arm, range(cfg.seeds)):
                         why = store.load(transform(sp))["reason"][cfg.episodes : cfg.episodes + k]
                         per_seed.append(float(np.mean(why == int(Termination.TIMEOUT))))
                     timeouts[arm.name] = float(np.mean(per_seed))
