@@ -109,6 +109,11 @@ class BrainConfig:
                 raise ConfigError(f"BrainConfig.systems: {exc}") from None
         if len(set(self.systems)) != len(self.systems):
             raise ConfigError(f"BrainConfig.systems lists a system twice: {self.systems}")
+        if self.arbitrator.kind == "reliability":
+            try:
+                self.arbitrator.reliability.normaliser(self.actor_critic.gamma)
+            except ConfigError as exc:
+                raise ConfigError(f"BrainConfig.arbitrator.reliability.delta_max: {exc}") from None
 
     @property
     def system_set(self) -> frozenset[System]:
@@ -191,7 +196,10 @@ class Agent:
             self.pavlovian = pavlovian or build_pavlovian(config.pavlovian, rngs["pav"])
         self.arbitrator: PaperArbitrator
         if config.arbitrator.kind == "reliability":
-            rel = ReliabilityArbitrator(config.arbitrator, systems)
+            rel = ReliabilityArbitrator(
+                config.arbitrator, systems,
+                config.arbitrator.reliability.normaliser(config.actor_critic.gamma),
+            )  # fmt: skip
             if self.planner is not None:
                 rel.draw_state = self.planner.rng_state
             self.arbitrator = rel

@@ -35,6 +35,7 @@ from scenarios.commands import (
     cmd_map_show,
     cmd_paper,
     cmd_readings,
+    cmd_reliability,
     cmd_robustness,
     cmd_sweep,
     cmd_train,
@@ -170,6 +171,8 @@ EXAMPLES: dict[str, str] = {
     "robotsim paper --world physics --out results/physics   # the claims on the robots",
     "readings": "robotsim readings --out results/paper     # beside make paper's runs\n"
     "robotsim readings --quick --only 'cap 200' --out results/readings-quick",
+    "reliability": "robotsim reliability --out results/paper   # beside make paper's runs\n"
+    "robotsim reliability --quick --out results/reliability-quick",
     "check": "robotsim check                               # the packaged CI suite\n"
     "robotsim check my_suite.toml --junit results/ci.xml\n"
     "robotsim example-config suite > suite.toml   # every key of a scenario, every metric\n"
@@ -405,6 +408,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_read.set_defaults(func=cmd_readings)
 
+    p_rel = sub.add_parser(
+        "reliability",
+        help="what decides the reliability arbitrator: chi_MF's normaliser and P_MB's time step",
+        description="The reliability-based arbitrator (Lee et al. 2014) on the hex grid: chi_MF's\n"
+        "normaliser delta_max swept from 5 to the TD-error bound (500) with the model-based\n"
+        "share and Fig. 5's early gain per value (10 seeds, paper scale), and P_MB over the\n"
+        "first 2000 episodes with Lee's time step 0.1 and with 1. About 6 minutes on a\n"
+        "2-core machine; resumable; run it in the folder of `robotsim paper` to reuse its runs.",
+    )
+    p_rel.add_argument("--quick", action="store_true",
+                       help="a smoke version (300 episodes, 2 seeds; about 30 s)")  # fmt: skip
+    p_rel.add_argument(
+        "--backend", choices=["local", "ray"], default="local", help="where runs execute"
+    )
+    p_rel.add_argument("--address", help="Ray cluster address (with --backend ray)")
+    p_rel.add_argument("--workers", type=_WORKERS, help="worker processes (default: all cores)")
+    p_rel.add_argument(
+        "--out", default="results/paper", help="output folder (reruns reuse finished runs)"
+    )
+    p_rel.set_defaults(func=cmd_reliability)
+
     p_check = sub.add_parser("check", help="run a headless scenario suite with thresholds (CI)")
     p_check.add_argument(
         "suite",
@@ -476,7 +500,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_sw.add_argument("--param", action="append", metavar="NAME", required=True,
                       help="brain parameter to vary: a path in the brain config or its unique "
-                      "last part (kappa_modb_pos, a_alpha, b_alpha, planner.memory, "
+                      "last part (kappa_modb_pos, a_alpha, b_alpha, delta_max, planner.memory, "
                       "actor_critic.alpha); give it twice for a grid")  # fmt: skip
     p_sw.add_argument("--values", action="append", metavar="V1,V2,...", required=True,
                       help="its values, comma-separated (one --values per --param)")  # fmt: skip
@@ -519,7 +543,7 @@ LOCKED_COMMANDS = frozenset({"train", "evolve", "demo", "agreement", "depth-stud
 
 
 #: Commands whose finished work survives an interrupt (rerunning them resumes).
-RESUMABLE = frozenset({"paper", "readings", "robustness", "evolve", "sweep"})
+RESUMABLE = frozenset({"paper", "readings", "reliability", "robustness", "evolve", "sweep"})
 
 
 def _resume_hint(args: argparse.Namespace) -> str:

@@ -39,6 +39,7 @@ from scenarios.demo import run_demo
 from scenarios.flags import given
 from scenarios.paper.physics import fig8_window, markdown, run_physics_paper
 from scenarios.paper.readings import parse_only, run_readings
+from scenarios.paper.reliability import run_reliability
 from scenarios.paper.reproduce import refresh_report, reproduce
 from scenarios.runs.backends import check_ray_address
 from scenarios.studies.agreement import report
@@ -337,6 +338,27 @@ def cmd_example_config(args: argparse.Namespace) -> int:
 
     kind = "study" if args.kind == "robustness" else args.kind  # the old name still works
     sys.stdout.write((FOLDER / f"{kind}.toml").read_text(encoding="utf-8"))
+    return 0
+
+
+def cmd_reliability(args: argparse.Namespace) -> int:
+    """``robotsim reliability``: returns the exit code."""
+
+    out = Path(args.out)
+    check_writable(out / "reliability.json")
+    result = run_reliability(out, quick=args.quick, backend=args.backend, address=args.address,
+                             workers=args.workers)  # fmt: skip
+    if args.quick:
+        print("QUICK SMOKE RUN: 300 episodes and 2 seeds per normaliser, 200 episodes of P_MB; "
+              "not the scale of docs/results-reliability.md (drop --quick).")  # fmt: skip
+    print("chi_MF's normaliser: model-based share of steps, Fig. 5's early gain")
+    for r in result["delta_max"]:
+        name = f"{r['delta_max']:g}" + (" (the bound)" if r["is_bound"] else "")
+        gain = r["fig5_early_gain"]
+        print(f"  delta_max = {name:16s} {r['mb_share'][0]:6.1%}   {gain['mean']:+.3f} "
+              f"[{gain['low']:+.3f}, {gain['high']:+.3f}]  Fig. 5 {'holds' if r['fig5_holds'] else 'no'}")  # fmt: skip
+    print(f"wrote {out / 'reliability.md'}, {out / 'reliability_delta_max.png'}, "
+          f"{out / 'reliability_dt.png'}")  # fmt: skip
     return 0
 
 

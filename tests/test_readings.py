@@ -77,8 +77,16 @@ def test_quick_matrix_is_complete_and_resumes(tmp_path: Path) -> None:
     assert [r["name"] for r in m["readings"]] == [r.name for r in READINGS]
     for r in READINGS:
         assert set(m["cells"][r.name]) == set(CLAIMS), r.name
-        for cell in m["cells"][r.name].values():
+        for claim, cell in m["cells"][r.name].items():
+            if claim == "fig8" and not r.fig8_applies:
+                # the reliability arbitrator never reads kappa_modb_pos: not applicable,
+                # with the analogue (the OCD prey's B_alpha) judged by the same code
+                assert cell["applicable"] is False and cell["holds"] is None, r.name
+                cell = cell["analogue"]
+                assert cell["lever"] == r.ocd_reliability
             assert cell["keys"] and all(k["label"] for k in cell["keys"])
+    md = (tmp_path / "readings.md").read_text()
+    assert "| n/a; analogue (b_alpha = 20 for OCD): " in md and "n/a: the claim's lever" in md
     for name in ("readings.md", "readings.csv", "readings.png"):
         assert (tmp_path / name).stat().st_size > 100, name
     again = subprocess.run(

@@ -4,7 +4,10 @@ keys they had when the layer was reorganised (issue 24). A change here orphans e
 stored run of users' result folders, so it must be on purpose (and say so): the robot
 runs' keys changed in issue 31 (`NoiseConfig.latency` became `latency_s`, the new
 noise-model keys joined the config, the robots' default pace moved to 1.5 s
-decisions at 2.5 m/s^2 and their controller to odometry), the hex runs' did not."""
+decisions at 2.5 m/s^2 and their controller to odometry); the hex runs' changed only in
+issue 30, and only those of the reliability-arbitrator readings (Lee et al.'s time step,
+bins, normaliser and sampled choice became the defaults; the threshold reading joined;
+Eq. 5's unread model-based test left their keys)."""
 
 from __future__ import annotations
 
@@ -16,9 +19,9 @@ from scenarios.paper.readings import READINGS, study_configs
 from scenarios.studies.config import STUDIES, load_study
 from scenarios.studies.plan import study_runs
 
-#: The hex runs (`paper/*`, `readings/*`): 1888 keys in 150 groups, unchanged since c1ce67b
-#: (before the reorganisation, when there were 3724 keys in 154 groups with the robot runs).
-HEX_DIGEST = "3fa4c0d46464c76c4ba61684d7c37a58f3ed67ba57fb2aafacaf99d1293c91a4"
+#: The hex runs (`paper/*`, `readings/*`): 2032 keys in 162 groups since issue 30 (the
+#: reliability readings only; every other group as since c1ce67b, 1888 keys in 150 groups).
+HEX_DIGEST = "e20d44409fbda620ce66ce9d3cd6818d944d7b9b07e53a65828192636f4bf50c"
 #: The robot runs (`physics/*`, `study/*`): 2136 keys in 5 groups, since issue 31 (the
 #: studies at the default timing, the compensator study, Fig. 8 one noise source at a time,
 #: the default pace of 1.5 s at 2.5 m/s^2 with the predator chasing the prey's destination,
@@ -55,7 +58,7 @@ def _digest(keys: dict[str, list[str]]) -> str:
 
 def test_every_stored_run_keeps_its_key() -> None:
     keys = every_key()
-    assert sum(len(v) for v in keys.values()) == 4024 and len(keys) == 155
+    assert sum(len(v) for v in keys.values()) == 4168 and len(keys) == 167
     hexk = {n: v for n, v in keys.items() if n.startswith(HEX_GROUPS)}
     robots = {n: v for n, v in keys.items() if not n.startswith(HEX_GROUPS)}
     assert _digest(hexk) == HEX_DIGEST

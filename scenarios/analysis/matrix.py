@@ -26,6 +26,18 @@ def matrix_cell(o: Outcome) -> dict[str, Any]:
     }
 
 
+def not_applicable(analogue: dict[str, Any] | None = None) -> dict[str, Any]:
+    """A cell whose claim cannot act under this row (Fig. 8 under an arbitrator that never
+    reads kappa_modb_pos), with the cell of its analogue, if one was run."""
+    return {"holds": None, "applicable": False, "checks": [], "keys": [], "analogue": analogue}
+
+
+def lever_text(lever: dict[str, Any]) -> str:
+    """An analogue's lever as text: ``b_alpha = 2``."""
+    return ", ".join(f"{k} = {v:g}" if isinstance(v, float | int) else f"{k} = {v}"
+                     for k, v in lever.items())  # fmt: skip
+
+
 def key_text(k: dict[str, Any], label: bool = True) -> str:
     """A key number as text: ``label +m [+lo, +hi]`` (without the label when ``label`` is false)."""
     m, lo, hi = k["mean"], k["low"], k["high"]
@@ -49,6 +61,13 @@ def write_matrix_csv(
             for claim in matrix["claims"]:
                 cell = matrix["cells"][r["name"]].get(claim)
                 if cell is None:
+                    continue
+                if cell.get("applicable", True) is False:
+                    w.writerow([r["name"], claim, "n/a", "", "", "", ""])
+                    a = cell.get("analogue")
+                    for k in (a or {}).get("keys", []):
+                        w.writerow([r["name"], f"{claim} analogue ({lever_text(a['lever'])})",
+                                    a["holds"], k["label"], k["mean"], k["low"], k["high"]])  # fmt: skip
                     continue
                 for k in cell["keys"] or [{"label": "", "mean": "", "low": "", "high": ""}]:
                     w.writerow(
@@ -86,6 +105,11 @@ def cell_text(c: dict[str, Any] | None) -> str:
     """``holds`` / ``no`` and the first key number with its 95% interval."""
     if c is None:
         return "-"
+    if c.get("applicable", True) is False:
+        a = c.get("analogue")
+        if a is None:
+            return "n/a"
+        return f"n/a; analogue ({lever_text(a.get('lever', {}))} for OCD): {cell_text(a)}"
     word = "holds" if c["holds"] else "no"
     return f"{word} {key_text(c['keys'][0], label=False)}" if c["keys"] else word
 
@@ -105,7 +129,20 @@ def matrix_markdown(matrix: dict[str, Any], rows: str = "readings", header: str 
     lines.append("")
     lines.append("Key numbers: " + "; ".join(
         f"{TITLES.get(c, c)}: {KEY_MEANING[c]}" for c in claims))  # fmt: skip
+    if any(cell.get("applicable", True) is False for cells in matrix["cells"].values()
+           for cell in cells.values()):  # fmt: skip
+        lines.append("")
+        lines.append(NOT_APPLICABLE)
     return "\n".join(lines) + "\n"
+
+
+#: What an "n/a" cell means (said under every matrix that has one).
+NOT_APPLICABLE = (
+    "n/a: the claim's lever is not read under this row (Fig. 8 raises kappa_modb_pos, Eq. 5's "
+    "threshold, which the reliability arbitrator never reads: its healthy and \"OCD\" prey are "
+    "one run). Analogue: Fig. 8's protocol and verdict code with the \"OCD\" prey given the "
+    "named parameter of this arbitrator instead."
+)
 
 
 KEY_MEANING = {
@@ -131,9 +168,12 @@ def plot_matrix(
     for i, claim in enumerate(claims):
         for j, r in enumerate(readings):
             c = matrix["cells"][r["name"]].get(claim)
-            colour = "#eeeeee" if c is None else ("#b7e1b5" if c["holds"] else "#f4b6b6")
+            na = c is not None and c.get("applicable", True) is False
+            colour = "#eeeeee" if c is None or na else ("#b7e1b5" if c["holds"] else "#f4b6b6")
             ax.add_patch(plt.Rectangle((j, i), 1, 1, color=colour, ec="white", lw=2))
-            if c is not None and c["keys"]:
+            if na:
+                ax.text(j + 0.5, i + 0.5, "n/a", ha="center", va="center", fontsize=7, color="#666666")
+            elif c is not None and c["keys"]:
                 k = c["keys"][0]
                 text = f"{k['mean']:+.0%}" if "share" in k["label"] else (
                     f"{k['mean']:+.1f}" if "steps" in k["label"] else f"{k['mean']:+.2f}")  # fmt: skip

@@ -9,7 +9,14 @@ from pathlib import Path
 from typing import Any
 
 from robotsim.files import write_text_atomic
-from scenarios.analysis.matrix import KEY_MEANING, TITLES, cell_text, matrix_table, reading_title
+from scenarios.analysis.matrix import (
+    KEY_MEANING,
+    NOT_APPLICABLE,
+    TITLES,
+    cell_text,
+    matrix_table,
+    reading_title,
+)
 from scenarios.analysis.stats import fmt_ci
 from scenarios.analysis.verdict import Outcome
 
@@ -65,7 +72,7 @@ STYLE = """
 body { font-family: system-ui, sans-serif; max-width: 1100px; margin: 2em auto; color: #222; line-height: 1.4; }
 h1 { font-size: 1.5em; } h2 { font-size: 1.15em; margin-top: 2em; border-bottom: 1px solid #ccc; }
 .claim { background: #f4f6f8; padding: 0.6em 1em; border-left: 4px solid #6baed6; }
-.holds { color: #1a7f37; font-weight: bold; } .fails { color: #c62828; font-weight: bold; }
+.holds { color: #1a7f37; font-weight: bold; } .fails { color: #c62828; font-weight: bold; } .na { color: #777777; }
 img { max-width: 100%; border: 1px solid #ddd; } code { font-size: 0.85em; color: #444; }
 table { border-collapse: collapse; margin: 0.5em 0; } td, th { border: 1px solid #ccc; padding: 0.2em 0.6em; text-align: right; }
 .summary td:first-child { text-align: left; }
@@ -186,6 +193,13 @@ def _facts(meta: dict[str, Any]) -> str:
     return f"<table class='facts'>{body}</table>"
 
 
+def _cell_class(cell: dict[str, Any] | None) -> str:
+    """``holds``, ``fails`` or ``na`` (a claim that cannot act under this reading)."""
+    if cell is not None and cell.get("applicable", True) is False:
+        return "na"
+    return "holds" if cell and cell.get("holds") else "fails"
+
+
 def _readings_section(path: Path) -> str:
     """The claims x readings matrix of ``robotsim readings`` (the paper's reading first)."""
 
@@ -195,7 +209,7 @@ def _readings_section(path: Path) -> str:
     for r in m["readings"]:
         cells = m["cells"][r["name"]]
         tds = "".join(
-            f"<td class='{'holds' if cells.get(c, {}).get('holds') else 'fails'}'>"
+            f"<td class='{_cell_class(cells.get(c))}'>"
             f"{html.escape(cell_text(cells.get(c)))}</td>"
             for c in m["claims"]
         )
@@ -222,6 +236,7 @@ def _readings_section(path: Path) -> str:
         "<p><img src='readings.png' alt='claims x readings'></p>"
         f"<table class='summary'><tr><th>reading</th>{head}</tr>{''.join(rows)}</table>"
         f"<p>Key numbers (mean and 95% interval over seeds):</p><ul>{meaning}</ul>"
+        + (f"<p class='na'>{html.escape(NOT_APPLICABLE)}</p>" if "class='na'" in "".join(rows) else "")
         + (
             f"<p>What the arbitrator saw under each reading:</p><ul>{''.join(mech)}</ul>"
             if mech

@@ -14,6 +14,8 @@ import numba
 from controllers.actor_critic import ac_update, epsilon_greedy, td_error
 from controllers.arbitration import (
     R_P,
+    ArbitratorConfig,
+    ReliabilityArbitrator,
     choose,
     choose_reliability,
     filter_surprise,
@@ -22,6 +24,19 @@ from controllers.arbitration import (
 )
 from controllers.fastrng import uniform
 from controllers.planner import TERMINAL, plan, record
+
+
+def reliability_params(arbitrator: object) -> tuple[float, ...]:
+    """The reliability arbitrator's numbers as the kernels take them: (spe_zero, eta,
+    delta_max, a_alpha, b_alpha, a_beta, b_beta, p0, dt); placeholders under the paper's."""
+    if isinstance(arbitrator, ReliabilityArbitrator):
+        rel, delta_max = arbitrator.config.reliability, arbitrator.delta_max
+    else:
+        rel, delta_max = ArbitratorConfig().reliability, 1.0
+    return (
+        rel.spe_zero, rel.eta, delta_max, rel.a_alpha, rel.b_alpha, rel.a_beta, rel.b_beta,
+        rel.p0, rel.dt,
+    )  # fmt: skip
 
 
 @numba.njit(cache=True, inline="always")
@@ -66,10 +81,10 @@ def brain_learn(
     """Learn from one transition as ``Agent.observe`` does (``learning`` False: a frozen
     brain, only the filters move): returns ``(delta, d_pos, d_neg)``."""
     has_mf, has_mb = flags[1], flags[2]
-    terminal_zero, reliability = flags[6], flags[7]
+    terminal_zero, reliability, lee_bins = flags[6], flags[7], flags[10]
     alpha, beta, gamma, _ = ac_params
     rho = kappas[0]
-    spe_zero, eta, delta_max, a_alpha, b_alpha, a_beta, b_beta, _ = rel_params
+    spe_zero, eta, delta_max, a_alpha, b_alpha, a_beta, b_beta, _, dt = rel_params
     delta = td_error(v, s, r, s2, terminal and terminal_zero, gamma)
     if learning:
         ac_update(v, pref, s, a, delta, alpha, beta, has_mf)
@@ -82,8 +97,8 @@ def brain_learn(
     d_pos, d_neg = filter_surprise(d_pos, d_neg, delta, rho)
     if reliability:
         reliability_update(
-            rel_state, delta, spe, has_mb, spe_zero, eta, delta_max, a_alpha, b_alpha,
-            a_beta, b_beta,
+            rel_state, delta, spe, has_mb, spe_zero, lee_bins, eta, delta_max, a_alpha,
+            b_alpha, a_beta, b_beta, dt,
         )  # fmt: skip
     return delta, d_pos, d_neg
 

@@ -24,7 +24,7 @@ from robotsim import hexkernel as K
 from robotsim.areas import N_AREAS, N_STATES
 from robotsim.hexworld import WorldConfig, world_tables
 from robotsim.interrupts import critical
-from scenarios.engines.brain import brain_act, brain_learn, log_step
+from scenarios.engines.brain import brain_act, brain_learn, log_step, reliability_params
 from scenarios.engines.tables import EpisodeTable, StepTable
 
 
@@ -35,14 +35,14 @@ def _run(
     ac_rng,
     mb_state,
     flags,  # (has_pav, has_mf, has_mb, literal, reset_filters, log_steps, terminal_zero,
-    #          reliability, sample, reset_reliability)
+    #          reliability, sample, reset_reliability, lee_bins)
     ac_params,  # (alpha, beta, gamma, epsilon)
     mb_params,  # (rollouts, horizon) ints
     mb_eps,  # (epsilon_m, epsilon_g, gamma_m)
     kappas,  # (rho, k_pav_dneg, k_pav_r, k_modb_neg, k_modb_pos)
     filters,  # float64[2]: d_pos, d_neg (updated in place)
     rel_state,  # the reliability arbitrator's state (updated in place; unused otherwise)
-    rel_params,  # (spe_zero, eta, delta_max, a_alpha, b_alpha, a_beta, b_beta, p0)
+    rel_params,  # (spe_zero, eta, delta_max, a_alpha, b_alpha, a_beta, b_beta, p0, dt)
     v,
     pref,
     mem_next,
@@ -197,13 +197,11 @@ def run_hex(
         reliability,
         rel.choice == "sample",
         rel.reset_each_episode,
+        rel.zero_bin == "lee",
     )
     filters = np.array([arb.d_pos, arb.d_neg])
     rel_state = arb.state if isinstance(arb, ReliabilityArbitrator) else np.zeros(R_RING + 1)
-    rel_params = (
-        rel.spe_zero, rel.eta, rel.delta_max, rel.a_alpha, rel.b_alpha, rel.a_beta, rel.b_beta,
-        rel.p0,
-    )  # fmt: skip
+    rel_params = reliability_params(arb)
     # The step log is filled in blocks of at most LOG_BLOCK steps (an episode never
     # straddles two): memory stays bounded whatever the safety cap on episode length.
     n_log = max(LOG_BLOCK, config.max_steps) if log_steps else 1

@@ -31,7 +31,7 @@ from robotsim.percept import Termination
 from robotsim.physics import chipmunk as C
 from robotsim.physics import kernel as K
 from robotsim.physics.world import PhysicsWorld
-from scenarios.engines.brain import brain_act, brain_learn, log_step
+from scenarios.engines.brain import brain_act, brain_learn, log_step, reliability_params
 from scenarios.engines.hex import pavlovian_table
 from scenarios.engines.tables import EpisodeTable, StepTable
 
@@ -243,7 +243,7 @@ def run_physics(
         System.PAVLOVIAN in agent.systems, System.MODEL_FREE in agent.systems,
         System.MODEL_BASED in agent.systems, a_cfg.second_test == "literal", a_cfg.reset_filters,
         log_steps, ac.config.terminal_value == "zero", reliability, rel.choice == "sample",
-        rel.reset_each_episode,
+        rel.reset_each_episode, rel.zero_bin == "lee",
     )  # fmt: skip
     if agent.planner is not None:
         pl = agent.planner
@@ -267,16 +267,7 @@ def run_physics(
         a_cfg.kappa_modb_pos,
     )
     rel_state = arb.state if reliability else np.zeros(R_RING + 1)  # type: ignore[attr-defined]
-    rel_params = (
-        rel.spe_zero,
-        rel.eta,
-        rel.delta_max,
-        rel.a_alpha,
-        rel.b_alpha,
-        rel.a_beta,
-        rel.b_beta,
-        rel.p0,
-    )
+    rel_params = reliability_params(arb)
     cfg, noise = world.config, world.physics.noise
     ep_steps = np.zeros(episodes, np.int64)
     ep_reward = np.zeros(episodes)

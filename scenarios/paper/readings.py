@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from controllers.arbitration import ArbitratorConfig, ReliabilityConfig
 from controllers.evolution import EvolutionConfig, evolve
 from robotsim.config import ConfigError
 from robotsim.files import folder_lock, write_text_atomic
@@ -32,6 +33,7 @@ from scenarios.analysis.matrix import (
     CLAIMS,
     matrix_cell,
     matrix_markdown,
+    not_applicable,
     plot_matrix,
     write_matrix_csv,
 )
@@ -67,6 +69,14 @@ PAVLOVIAN_FIELDS = frozenset({"kappa_pav_dneg", "kappa_pav_r", "pavlovian_gate"}
 PLANNER_FIELDS = frozenset({"kind", "reliability"})
 
 
+#: Fig. 8's analogue under the reliability arbitrator: the "OCD" prey's B_alpha. B_alpha
+#: is the one rate parameter whose sweep moves control (A_alpha 0.3-100 and B_beta -4-20
+#: leave the planner at 0-2% of the steps; B_alpha 0-2 gives it 30-63%); raised from the
+#: lab code's 10 to 20, the model-free -> model-based rate falls faster as the habits grow
+#: reliable: a weaker pull to goal-directed control, Gillan et al.'s reading of OCD.
+OCD_LEVER = {"b_alpha": 20.0}
+
+
 @dataclass(frozen=True)
 class Reading:
     """One reading of the paper: the options it changes from this implementation's defaults."""
@@ -85,6 +95,15 @@ class Reading:
     """This implementation's reading of the paper (the defaults)."""
     not_paper: bool = False
     """Not a reading of the paper at all (a diagnostic), marked as such."""
+    ocd_reliability: dict[str, Any] = field(default_factory=dict)
+    """Fig. 8's analogue under the reliability arbitrator, which never reads the paper's
+    lever (kappa_modb_pos: its healthy and "OCD" prey are one run and the claim is not
+    applicable): the reliability parameters of the "OCD" prey (empty: no analogue)."""
+
+    @property
+    def fig8_applies(self) -> bool:
+        """Whether Fig. 8's claim (raising kappa_modb_pos) can act under this reading."""
+        return self.arbitrator.get("kind", "paper") != "reliability"
 
     def apply(self, spec: RunSpec) -> RunSpec:
         """``spec`` under this reading (unchanged where the reading cannot act)."""
@@ -102,6 +121,10 @@ class Reading:
             and (k not in PLANNER_FIELDS or {"mf", "mb"} <= systems)
         }
         pav = self.pavlovian if "pav" in systems else {}
+        ocd = spec.brain.arbitrator.kappa_modb_pos != ArbitratorConfig().kappa_modb_pos
+        if self.ocd_reliability and ocd and arb.get("kind") == "reliability":
+            rel = arb.get("reliability", spec.brain.arbitrator.reliability)
+            arb = {**arb, "reliability": dataclasses.replace(rel, **self.ocd_reliability)}
         brain = dataclasses.replace(
             spec.brain,
             arbitrator=dataclasses.replace(spec.brain.arbitrator, **arb),
@@ -167,10 +190,21 @@ READINGS = (
     ),
     Reading(
         "reliability arbitrator",
-        "NOT the paper's: model-based vs model-free by reliability (Lee et al. 2014), "
-        "Eq. 5's Pavlovian test kept; its defaults are Lee et al.'s",
+        "NOT the paper's: model-based vs model-free by reliability (Lee et al. 2014) as their "
+        "lab's code (dt 0.1, its SPE bins, chi_MF over the TD-error bound), the system sampled "
+        "with probability P_MB; Eq. 5's Pavlovian test kept; rates: the lab code's initial "
+        "values. Fig. 8 n/a; its analogue: the OCD prey with B_alpha 20 (habits kept longer)",
         arbitrator={"kind": "reliability"},
         not_paper=True,
+        ocd_reliability=OCD_LEVER,
+    ),
+    Reading(
+        "reliability threshold",
+        "NOT the paper's: the reliability arbitrator with the model-based system in control "
+        "whenever P_MB > 0.5 instead of with probability P_MB",
+        arbitrator={"kind": "reliability", "reliability": ReliabilityConfig(choice="threshold")},
+        not_paper=True,
+        ocd_reliability=OCD_LEVER,
     ),
 )
 
@@ -252,7 +286,13 @@ def run_readings(
                 generations=generations if own is None else None,
             )
             matrix["readings"].append(dataclasses.asdict(reading))
-            matrix["cells"][reading.name] = {o.name: matrix_cell(o) for o in outcomes}
+            cells = {o.name: matrix_cell(o) for o in outcomes}
+            if not reading.fig8_applies and "fig8" in cells:
+                analogue = cells["fig8"] if reading.ocd_reliability else None
+                if analogue is not None:
+                    analogue["lever"] = dict(reading.ocd_reliability)
+                cells["fig8"] = not_applicable(analogue)
+            matrix["cells"][reading.name] = cells
             matrix.setdefault("mechanism", {})[reading.name] = _mechanism(
                 reading, configs, store, out / "readings_mechanism"
             )

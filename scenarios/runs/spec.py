@@ -67,11 +67,17 @@ class RunSpec:
 
         Parameters the run cannot read are left out, so that adding an option does not
         orphan the runs stored before it: the reliability-based arbitrator's table and
-        kind when the paper's arbitrator decides."""
+        kind when the paper's arbitrator decides; Eq. 5's model-based test (its kappas and
+        reading) when the reliability-based one does (so Fig. 8's healthy and "OCD" prey,
+        which differ only in kappa_modb_pos, are one run under it)."""
         brain = to_mapping(self.brain)
-        if self.brain.arbitrator.kind == "paper":
-            for key in ("kind", "reliability"):
-                brain["arbitrator"].pop(key, None)
+        unread = (
+            ("kind", "reliability")
+            if self.brain.arbitrator.kind == "paper"
+            else ("kappa_modb_neg", "kappa_modb_pos", "second_test")
+        )
+        for key in unread:
+            brain["arbitrator"].pop(key, None)
         noisy = self.physics is not None and self.physics.noise != NoiseConfig()
         d = {
             "physics": to_mapping(self.physics) if self.physics is not None else None,

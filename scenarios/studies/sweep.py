@@ -16,7 +16,7 @@ episodes run into the window of 100 decisions. Per run:
 
 One or two brain parameters are swept (a grid when two), each named by its path in the
 brain config or by a unique last part: ``kappa_modb_pos`` (the paper's arbitrator),
-``reliability.a_alpha`` / ``b_alpha`` (the reliability-based one), ``planner.memory``
+``reliability.a_alpha`` / ``b_alpha`` / ``delta_max`` (the reliability-based one), ``planner.memory``
 (L), ``actor_critic.alpha``. Runs go through the run store: resumable, local processes
 or Ray. Writes ``sweep.csv`` (one row per run), ``sweep.json`` and ``sweep.png``.
 """
@@ -30,6 +30,7 @@ import json
 import math
 import re
 import time
+import types
 import typing
 from dataclasses import dataclass
 from pathlib import Path
@@ -116,6 +117,9 @@ def _paths(cls: type, prefix: str = "") -> dict[str, type]:
     hints = typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):
         tp = hints[f.name]
+        if typing.get_origin(tp) in (typing.Union, types.UnionType):  # ``float | None``
+            args = [a for a in typing.get_args(tp) if a is not type(None)]
+            tp = args[0] if len(args) == 1 else tp
         if dataclasses.is_dataclass(tp):
             out.update(_paths(tp, f"{prefix}{f.name}."))  # type: ignore[arg-type]
         elif tp in (int, float):
