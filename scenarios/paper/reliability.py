@@ -28,12 +28,19 @@ from typing import Any
 import numpy as np
 
 from controllers.agent import BrainConfig
-from controllers.arbitration import ArbitratorConfig, ReliabilityConfig, td_error_bound
+from controllers.arbitration import (
+    ArbitratorConfig,
+    ReliabilityArbitrator,
+    ReliabilityConfig,
+    td_error_bound,
+)
 from robotsim.files import folder_lock, write_text_atomic
 from robotsim.hexworld import HexWorld
+from robotsim.percept import Percept
 from scenarios.analysis.figures import pyplot, save_figure
 from scenarios.analysis.matrix import key_text
 from scenarios.analysis.stats import mean_ci
+from scenarios.engines.objects import StepHook
 from scenarios.engines.play import HexTables, fresh_brain, play
 from scenarios.paper.experiments import arm_specs, experiment_specs, experiment_world
 from scenarios.paper.readings import Reading, study_configs
@@ -112,34 +119,62 @@ def normaliser_sweep(
     return rows
 
 
-def p_mb_trace(delta_max: float | None, dt: float, episodes: int, seed: int) -> np.ndarray:
-    """P_MB at the end of each episode of Fig. 5's model-free + model-based prey (fused
-    engine, one episode at a time: the same run as one call)."""
+#: Transitions over which P_MB is also traced step by step (the first episodes).
+STEP_TRACE = 300
+
+
+class _PmbRecorder(StepHook):
+    """P_MB after each transition (the objects loop, which gives the fused engine's numbers)."""
+
+    def __init__(self, arbitrator: ReliabilityArbitrator) -> None:
+        self.arbitrator = arbitrator
+        self.values: list[float] = []
+
+    def after_step(self, percept: Percept, action: int, nxt: Percept, delta: float) -> None:
+        self.values.append(self.arbitrator.p_mb)
+
+
+def p_mb_trace(
+    delta_max: float | None, dt: float, episodes: int, seed: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """P_MB of Fig. 5's model-free + model-based prey at the end of each episode, and after
+    each of its first :data:`STEP_TRACE` transitions (one episode at a time: the same run
+    as one call)."""
     cfg = study_configs(False)["fig5"]
     rel = ReliabilityConfig(delta_max=delta_max, dt=dt)
-    brain = BrainConfig(systems=("mf", "mb"), arbitrator=ArbitratorConfig(kind="reliability", reliability=rel))
+    arb = ArbitratorConfig(kind="reliability", reliability=rel)
+    brain = BrainConfig(systems=("mf", "mb"), arbitrator=arb)
     world_cfg = experiment_world(cfg)
     agent, rng = fresh_brain(brain, seed)  # as `robotsim train` and the run store split a seed
+    assert isinstance(agent.arbitrator, ReliabilityArbitrator)
     world = HexWorld(world_cfg, rng)
     tables = HexTables(agent, world_cfg)
+    recorder = _PmbRecorder(agent.arbitrator)
     trace = np.empty(episodes)
     for e in range(episodes):
-        play(agent, world, 1, tables=tables)
-        trace[e] = agent.arbitrator.p_mb  # type: ignore[attr-defined]
-    return trace
+        early = len(recorder.values) < STEP_TRACE
+        play(agent, world, 1, tables=tables, hook=recorder if early else None)
+        trace[e] = agent.arbitrator.p_mb
+    steps = np.array([rel.p0, *recorder.values[:STEP_TRACE]])
+    return trace, steps
 
 
 def dynamics(quick: bool) -> dict[str, Any]:
-    """Part 2: P_MB per episode for each dt, at the bound and at delta_max = 5."""
+    """Part 2: P_MB per episode and per early transition for each dt, at the bound and at
+    delta_max = 5."""
     episodes, seeds = (200, 2) if quick else (DYNAMICS_EPISODES, DYNAMICS_SEEDS)
     out: dict[str, Any] = {"episodes": episodes, "seeds": seeds, "traces": {}}
     for d in (None, 5.0):
         for dt in DT:
-            traces = np.stack([p_mb_trace(d, dt, episodes, s) for s in range(seeds)])
+            runs = [p_mb_trace(d, dt, episodes, s) for s in range(seeds)]
+            traces = np.stack([r[0] for r in runs])
+            n = min(len(r[1]) for r in runs)
+            steps = np.stack([r[1][:n] for r in runs])
             out["traces"][f"{_label(d)}|{dt:g}"] = {
                 "delta_max": _label(d), "dt": dt, "mean": traces.mean(axis=0).tolist(),
                 "low": np.percentile(traces, 10, axis=0).tolist(),
                 "high": np.percentile(traces, 90, axis=0).tolist(),
+                "steps_mean": steps.mean(axis=0).tolist(),
             }  # fmt: skip
     return out
 
@@ -231,11 +266,20 @@ def plot_sweep(rows: list[dict[str, Any]], path: Path, scale: str) -> None:
 
 
 def plot_dynamics(dyn: dict[str, Any], path: Path) -> None:
-    """P_MB per episode for each dt, one panel per normaliser (log episode axis)."""
+    """P_MB over the first transitions (both normalisers), then per episode for each
+    normaliser (log episode axis), for each dt."""
     plt = pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.2), sharey=True)
+    fig, axes = plt.subplots(1, 3, figsize=(12.0, 3.3), sharey=True)
     colours = {0.1: "#3b6fb6", 1.0: "#c0392b"}
-    for ax, d in zip(axes, ("the bound", "5"), strict=True):
+    for t in dyn["traces"].values():
+        colour = colours.get(t["dt"], "#333333")
+        style = "-" if t["delta_max"] == "the bound" else "--"
+        axes[0].plot(np.arange(len(t["steps_mean"])), t["steps_mean"], style, color=colour,
+                     lw=1.1, label=f"dt = {t['dt']:g}, delta_max = {t['delta_max']}")  # fmt: skip
+    axes[0].set_xlabel("transition")
+    axes[0].set_title(f"the first {STEP_TRACE} transitions (mean of seeds)", fontsize=8)
+    axes[0].legend(fontsize=6)
+    for ax, d in zip(axes[1:], ("the bound", "5"), strict=True):
         for t in dyn["traces"].values():
             if t["delta_max"] != d:
                 continue
@@ -245,12 +289,10 @@ def plot_dynamics(dyn: dict[str, Any], path: Path) -> None:
             ax.fill_between(e, t["low"], t["high"], color=colours.get(t["dt"], "#333333"), alpha=0.2)
         ax.set_xscale("log")
         ax.set_xlabel("episode")
-        ax.set_title(f"delta_max = {d}" + (" (500, default)" if d == "the bound" else ""), fontsize=8)
+        ax.set_title(f"at each episode's end, delta_max = {d}" + (" (500, default)" if d == "the bound" else ""), fontsize=8)
         ax.legend(fontsize=7)
-    axes[0].set_ylabel("P_MB at the episode's end")
+    axes[0].set_ylabel("P_MB")
     fig.suptitle(f"P_MB over the first {dyn['episodes']} episodes (mean, 10-90% of "
                  f"{dyn['seeds']} seeds), model-free + model-based prey", fontsize=9)  # fmt: skip
     fig.tight_layout()
     save_figure(fig, path)
-
-
