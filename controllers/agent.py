@@ -400,6 +400,11 @@ def apply_tables(agent: Agent, data: dict[str, np.ndarray], p: str | Path = "tab
     pavlovian = _stored_pavlovian(p, data) if agent.pavlovian is not None else None
     reliability = None
     if isinstance(agent.arbitrator, ReliabilityArbitrator) and "reliability" in data:
+        if data["reliability"].shape == (len(agent.arbitrator.state) - 2,):
+            raise WeightsError(
+                f"{p}: 'reliability' has the layout of robotsim before 2026-12-21 (no "
+                "transition rates, P_MB integrated over dt = 1); train the brain again"
+            )
         reliability = take("reliability", agent.arbitrator.state)
         problem = reliability_state_problem(reliability)
         if problem:

@@ -279,6 +279,10 @@ def test_tables_keep_the_reliability_state(tmp_path) -> None:  # type: ignore[no
     np.savez(tmp_path / "bad.npz", **data)
     with pytest.raises(WeightsError, match="'reliability' has Omega"):
         load_tables(fresh, tmp_path / "bad.npz")
+    data["reliability"] = data["reliability"][:-2]  # the layout before the rates were kept
+    np.savez(tmp_path / "old.npz", **data)
+    with pytest.raises(WeightsError, match="layout of robotsim before 2026-12-21"):
+        load_tables(fresh, tmp_path / "old.npz")
 
 
 def test_hud_shows_the_reliabilities() -> None:
