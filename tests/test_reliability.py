@@ -335,7 +335,8 @@ def test_p_mb_traces_follow_the_time_step_and_the_run() -> None:
     from scenarios.paper.reliability import p_mb_trace
     from scenarios.train import TrainConfig, train
 
-    (slow, slow_steps), (fast, _) = p_mb_trace(5.0, 0.1, 30, 1), p_mb_trace(5.0, 1.0, 30, 1)
+    (slow, slow_steps, deltas), (fast, _, _) = p_mb_trace(5.0, 0.1, 30, 1), p_mb_trace(5.0, 1.0, 30, 1)
+    assert len(deltas) > 30 and (deltas >= 0).all()
     assert slow.shape == (30,) and not np.array_equal(slow, fast)
     assert slow_steps[0] == 0.7 and len(slow_steps) == 301  # P0, then the first 300 steps
     # one episode at a time is the same run as one call

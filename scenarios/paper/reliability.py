@@ -136,10 +136,10 @@ class _PmbRecorder(StepHook):
 
 def p_mb_trace(
     delta_max: float | None, dt: float, episodes: int, seed: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """P_MB of Fig. 5's model-free + model-based prey at the end of each episode, and after
-    each of its first :data:`STEP_TRACE` transitions (one episode at a time: the same run
-    as one call)."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """P_MB of Fig. 5's model-free + model-based prey at the end of each episode and after
+    each of its first :data:`STEP_TRACE` transitions, and abs(delta) of every transition
+    (one episode at a time: the same run as one call)."""
     cfg = study_configs(False)["fig5"]
     rel = ReliabilityConfig(delta_max=delta_max, dt=dt)
     arb = ArbitratorConfig(kind="reliability", reliability=rel)
@@ -151,12 +151,15 @@ def p_mb_trace(
     tables = HexTables(agent, world_cfg)
     recorder = _PmbRecorder(agent.arbitrator)
     trace = np.empty(episodes)
+    deltas = []
     for e in range(episodes):
         early = len(recorder.values) < STEP_TRACE
-        play(agent, world, 1, tables=tables, hook=recorder if early else None)
+        _, log = play(agent, world, 1, log_steps=True, tables=tables, hook=recorder if early else None)
+        assert log is not None
+        deltas.append(np.abs(log.delta))
         trace[e] = agent.arbitrator.p_mb
     steps = np.array([rel.p0, *recorder.values[:STEP_TRACE]])
-    return trace, steps
+    return trace, steps, np.concatenate(deltas)
 
 
 def dynamics(quick: bool) -> dict[str, Any]:
@@ -170,11 +173,14 @@ def dynamics(quick: bool) -> dict[str, Any]:
             traces = np.stack([r[0] for r in runs])
             n = min(len(r[1]) for r in runs)
             steps = np.stack([r[1][:n] for r in runs])
+            deltas = np.concatenate([r[2] for r in runs])
             out["traces"][f"{_label(d)}|{dt:g}"] = {
                 "delta_max": _label(d), "dt": dt, "mean": traces.mean(axis=0).tolist(),
                 "low": np.percentile(traces, 10, axis=0).tolist(),
                 "high": np.percentile(traces, 90, axis=0).tolist(),
                 "steps_mean": steps.mean(axis=0).tolist(),
+                "abs_delta": {"mean": float(deltas.mean()), "p99": float(np.percentile(deltas, 99)),
+                              "max": float(deltas.max())},
             }  # fmt: skip
     return out
 
@@ -225,13 +231,19 @@ def markdown(result: dict[str, Any]) -> str:
             f"{'holds' if r['fig5_holds'] else 'no'} |"
         )
     dyn = result["dt"]
-    lines += ["", f"P_MB at the end of episode e (mean of {dyn['seeds']} seeds):", "",
-              "| delta_max | dt | e = 1 | e = 10 | e = 100 | e = 1000 | last |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines += ["", f"P_MB after transition t and at the end of episode e (mean of {dyn['seeds']} "
+              f"seeds), and the TD errors of those {dyn['episodes']} episodes:", "",
+              "| delta_max | dt | t = 10 | t = 100 | e = 1 | e = 10 | e = 100 | e = 1000 | last "
+              "| mean abs(delta) | 99th percentile | largest |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for t in dyn["traces"].values():
-        mean = t["mean"]
-        at = [mean[i] for i in (0, 9, 99, 999) if i < len(mean)]
-        cells = " | ".join(f"{v:.3f}" for v in at) + " | -" * (4 - len(at))
-        lines.append(f"| {t['delta_max']} | {t['dt']:g} | {cells} | {mean[-1]:.3f} |")
+        mean, steps = t["mean"], t["steps_mean"]
+        at = [mean[i] if i < len(mean) else None for i in (0, 9, 99, 999)]
+        early = [steps[i] if i < len(steps) else None for i in (10, 100)]
+        cells = " | ".join("-" if v is None else f"{v:.3f}" for v in (*early, *at))
+        d = t["abs_delta"]
+        lines.append(f"| {t['delta_max']} | {t['dt']:g} | {cells} | {mean[-1]:.3f} | "
+                     f"{d['mean']:.2f} | {d['p99']:.1f} | {d['max']:.1f} |")  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
