@@ -41,8 +41,10 @@ from scenarios.commands import (
     cmd_train,
     cmd_video,
     cmd_view,
+    default_out,
 )
 from scenarios.flags import config_option, flag_error, options_of
+from scenarios.paper.readings import READINGS
 from scenarios.runs.backends import RunsFailed, ray_session
 from scenarios.studies.sweep import SweepConfig
 from scenarios.train import TrainConfig
@@ -380,7 +382,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--evolve", action="store_true", help="re-run the GA for Fig. 3 instead of the shipped run"
     )
     p_paper.add_argument(
-        "--out", default="results/paper", help="output folder (reruns reuse finished runs)"
+        "--out", help="output folder (default: results/paper, with --quick results/quick; "
+        "reruns reuse finished runs)"
     )
     p_paper.set_defaults(func=cmd_paper)
 
@@ -396,7 +399,8 @@ def build_parser() -> argparse.ArgumentParser:
     p_read.add_argument("--quick", action="store_true",
                         help="a smoke version of the same matrix (300 episodes, 2 seeds; about a minute)")  # fmt: skip
     p_read.add_argument(
-        "--only", help="comma-separated reading names (the paper's is always included)"
+        "--only", help="comma-separated reading names (the paper's is always included): "
+        + ", ".join(repr(r.name) for r in READINGS)
     )
     p_read.add_argument(
         "--backend", choices=["local", "ray"], default="local", help="where runs execute"
@@ -404,7 +408,8 @@ def build_parser() -> argparse.ArgumentParser:
     p_read.add_argument("--address", help="Ray cluster address (with --backend ray)")
     p_read.add_argument("--workers", type=_WORKERS, help="worker processes (default: all cores)")
     p_read.add_argument(
-        "--out", default="results/paper", help="output folder (reruns reuse finished runs)"
+        "--out", help="output folder (default: results/paper, with --quick results/quick; "
+        "reruns reuse finished runs)"
     )
     p_read.set_defaults(func=cmd_readings)
 
@@ -425,7 +430,8 @@ def build_parser() -> argparse.ArgumentParser:
     p_rel.add_argument("--address", help="Ray cluster address (with --backend ray)")
     p_rel.add_argument("--workers", type=_WORKERS, help="worker processes (default: all cores)")
     p_rel.add_argument(
-        "--out", default="results/paper", help="output folder (reruns reuse finished runs)"
+        "--out", help="output folder (default: results/paper, with --quick results/quick; "
+        "reruns reuse finished runs)"
     )
     p_rel.set_defaults(func=cmd_reliability)
 
@@ -587,6 +593,8 @@ def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     name = " ".join(filter(None, (args.command, getattr(args, "map_command", None))))
     args.config_options = options_of(_subparsers(parser)[name])
+    if args.command in ("paper", "readings", "reliability") and args.out is None:
+        args.out = str(default_out(args))  # (said in the resume message too)
     return args
 
 

@@ -38,7 +38,7 @@ from scenarios.config_examples import FOLDER
 from scenarios.demo import run_demo
 from scenarios.flags import given
 from scenarios.paper.physics import fig8_window, markdown, run_physics_paper
-from scenarios.paper.readings import parse_only, run_readings
+from scenarios.paper.readings import QUICK_BANNER, parse_only, run_readings
 from scenarios.paper.reliability import run_reliability
 from scenarios.paper.reproduce import refresh_report, reproduce
 from scenarios.runs.backends import check_ray_address
@@ -321,11 +321,15 @@ def cmd_readings(args: argparse.Namespace) -> int:
     parse_only(args.only)  # an unknown name fails before any work
     matrix = run_readings(out, quick=args.quick, only=args.only, backend=args.backend,
                           address=args.address, workers=args.workers)  # fmt: skip
+    if args.quick:
+        print(QUICK_BANNER)
     for r in matrix["readings"]:
         cells = matrix["cells"][r["name"]]
         held = [c for c in matrix["claims"] if cells.get(c, {}).get("holds")]
-        print(f"{r['name']:24s} holds: {', '.join(held) or 'none'}")
-    print(f"matrix: {out / 'readings.md'}, {out / 'readings.png'}")
+        na = [c for c in matrix["claims"] if cells.get(c, {}).get("applicable", True) is False]
+        print(f"{r['name']:24s} holds: {', '.join(held) or 'none'}"
+              + (f"  (n/a: {', '.join(na)})" if na else ""))  # fmt: skip
+    print(f"matrix: {out / 'readings.md'}, .csv, .json, {out / 'readings.png'}")
     if (out / "outcomes.json").exists():
 
         refresh_report(out)
@@ -339,6 +343,12 @@ def cmd_example_config(args: argparse.Namespace) -> int:
     kind = "study" if args.kind == "robustness" else args.kind  # the old name still works
     sys.stdout.write((FOLDER / f"{kind}.toml").read_text(encoding="utf-8"))
     return 0
+
+
+def default_out(args: argparse.Namespace) -> Path:
+    """``--out``, else ``results/paper`` (``results/quick`` for a ``--quick`` run, so a smoke
+    run never overwrites the paper-scale report)."""
+    return Path(args.out or ("results/quick" if args.quick else "results/paper"))
 
 
 def cmd_reliability(args: argparse.Namespace) -> int:
@@ -357,7 +367,7 @@ def cmd_reliability(args: argparse.Namespace) -> int:
         gain = r["fig5_early_gain"]
         print(f"  delta_max = {name:16s} {r['mb_share'][0]:6.1%}   {gain['mean']:+.3f} "
               f"[{gain['low']:+.3f}, {gain['high']:+.3f}]  Fig. 5 {'holds' if r['fig5_holds'] else 'no'}")  # fmt: skip
-    print(f"wrote {out / 'reliability.md'}, {out / 'reliability_delta_max.png'}, "
+    print(f"wrote {out / 'reliability.md'}, .json, {out / 'reliability_delta_max.png'}, "
           f"{out / 'reliability_dt.png'}")  # fmt: skip
     return 0
 

@@ -97,7 +97,7 @@ TITLES = {
 def reading_title(r: dict[str, Any]) -> str:
     """A reading's name, marked ``(paper)`` or ``(not the paper's)``."""
     return r["name"] + (
-        " (paper)" if r["paper"] else " (not the paper's)" if r["not_paper"] else ""
+        " (the defaults)" if r["paper"] else " (not the paper's)" if r["not_paper"] else ""
     )
 
 
@@ -182,15 +182,22 @@ def plot_matrix(
     ax.set_ylim(len(claims), 0)
     ax.set_xticks([j + 0.5 for j in range(len(readings))])
     ax.set_xticklabels(
-        [r["name"] + ("\n(paper)" if r["paper"] else "\n(not paper)" if r["not_paper"] else "")
+        [r["name"] + ("\n(defaults)" if r["paper"] else "\n(not paper)" if r["not_paper"] else "")
          for r in readings], rotation=40, ha="right", fontsize=7,
     )  # fmt: skip
     ax.set_yticks([i + 0.5 for i in range(len(claims))])
     ax.set_yticklabels([TITLES.get(c, c) for c in claims], fontsize=7)
     ax.tick_params(length=0)
     ax.grid(False)
-    ax.set_title(title, fontsize=8, color=DARK)
-    fig.tight_layout()
+    import textwrap
+
+    ax.set_title(textwrap.fill(title, 90), fontsize=8, color=DARK)
+    if any(c.get("applicable", True) is False for cells in matrix["cells"].values()
+           for c in cells.values()):  # fmt: skip
+        fig.text(0.01, 0.005, "n/a: the claim's lever is not read under that row (Fig. 8's "
+                 "kappa_modb_pos under the reliability arbitrator); its analogue is in the "
+                 "table", fontsize=6, color="#666666")  # fmt: skip
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
 
     save_figure(fig, path)
 

@@ -217,6 +217,12 @@ def analyse_comparison(
     return o, table
 
 
+#: Fig. 7's claim needs control to pass: the other systems' least share of the first tenth
+#: of steps (under the reliability arbitrator the model-free system holds 99.9% from the
+#: start, and a rise of its share by 0.1 points met the other checks).
+CONTROL_TO_PASS = 0.05
+
+
 def analyse_shares(
     cfg: ExperimentConfig, results: dict[str, list[dict[str, np.ndarray]]], out: Path | None
 ) -> Outcome:
@@ -249,19 +255,29 @@ def analyse_shares(
         early.append([(s[:k] == c).mean() for c in range(3)])
         late.append([(s[-k:] == c).mean() for c in range(3)])
     early_a, late_a = np.array(early), np.array(late)
-    mf_gain = mean_ci(late_a[:, 1] - early_a[:, 1])
+    # (t intervals of shares near 0 or 1 can leave their range with 10 runs: clipped)
+    m, lo, hi = mean_ci(late_a[:, 1] - early_a[:, 1])
+    mf_gain = (m, max(lo, -1.0), min(hi, 1.0))
+    m, lo, hi = mean_ci(late_a[:, 1])
     o.key("model-free share, last - first 10%", mf_gain)
-    o.key("model-free share, last 10%", mean_ci(late_a[:, 1]))
+    o.key("model-free share, last 10%", (m, max(lo, 0.0), min(hi, 1.0)))
     o.checks.append(Check(
         "control passes to the model-free system: its share of steps grows from the first to the last 10% of steps, and ends above 50%",
         mf_gain[1] > 0 and late_a[:, 1].mean() > 0.5,
         f"model-free share: first 10% {early_a[:, 1].mean():.1%}, last 10% {late_a[:, 1].mean():.1%} (change {fmt_ci(*mf_gain)}); "
         f"model-based {early_a[:, 2].mean():.1%} -> {late_a[:, 2].mean():.1%}; Pavlovian {early_a[:, 0].mean():.2%} -> {late_a[:, 0].mean():.2%}; {len(res)} runs",
     ))  # fmt: skip
+    others_early, others_late = (early_a[:, 2] + early_a[:, 0]).mean(), (late_a[:, 2] + late_a[:, 0]).mean()
     o.checks.append(Check(
         "the model-based and Pavlovian systems act more early than late",
-        (early_a[:, 2] + early_a[:, 0]).mean() > (late_a[:, 2] + late_a[:, 0]).mean(),
-        f"model-based + Pavlovian share: first 10% {(early_a[:, 2] + early_a[:, 0]).mean():.1%}, last 10% {(late_a[:, 2] + late_a[:, 0]).mean():.1%}",
+        others_early > others_late,
+        f"model-based + Pavlovian share: first 10% {others_early:.1%}, last 10% {others_late:.1%}",
+    ))  # fmt: skip
+    o.checks.append(Check(
+        "there is control to pass: the model-based and Pavlovian systems hold at least "
+        f"{CONTROL_TO_PASS:.0%} of the first 10% of steps (else the model-free system has it from the start)",
+        others_early >= CONTROL_TO_PASS,
+        f"model-based + Pavlovian share of the first 10%: {others_early:.2%}",
     ))  # fmt: skip
     rows = []
     for seed, r in enumerate(res):

@@ -209,6 +209,13 @@ READINGS = (
 )
 
 
+#: What a ``--quick`` matrix says first (console, readings.md, readings.png).
+QUICK_BANNER = (
+    "QUICK SMOKE RUN: 300 episodes and 2 seeds per arm; its verdicts are not the paper-scale "
+    "matrix's (docs/results-readings.md; drop --quick for 10 seeds at paper scale)."
+)
+
+
 def study_configs(quick: bool) -> dict[str, ExperimentConfig]:
     """The experiments at the study's scale: ``SEEDS`` seeds, no kappa sweep; ``quick``:
     a smoke scale (300 episodes, 2 seeds) that runs the same code in about a minute."""
@@ -305,8 +312,13 @@ def run_readings(
         }  # fmt: skip
         write_text_atomic(out / "readings.json", json.dumps(matrix, indent=1, default=float))
         write_matrix_csv(out / "readings.csv", matrix)
-        write_text_atomic(out / "readings.md", matrix_markdown(matrix))
-        plot_matrix(matrix, out / "readings.png")
+        md = matrix_markdown(matrix)
+        title = "Which claims hold under which reading (green: holds; number: the first key figure)"
+        if quick:
+            md = f"**{QUICK_BANNER}**\n\n{md}"
+            title = f"QUICK SMOKE RUN, not the paper's scale. {title}"
+        write_text_atomic(out / "readings.md", md)
+        plot_matrix(matrix, out / "readings.png", title=title)
     report.check()  # after the outputs of what finished: the command exits 1
     return matrix
 
@@ -337,6 +349,8 @@ def _mechanism(
 
     slug = "".join(c if c.isalnum() else "_" for c in reading.name)
     out: dict[str, Any] = {}
+    if reading.arbitrator.get("kind") == "reliability":
+        return out  # Eq. 5's surprise test, which these figures show, is not read (see `robotsim reliability`)
     arb4, pav = runs("fig4", {"pav", "mf"})
     arb7, three = runs("fig7", {"pav", "mf", "mb"})
     _, alone = runs("fig7", {"mf"})

@@ -109,6 +109,7 @@ def normaliser_sweep(
                            quiet=True)  # fmt: skip
         runs = [store.load(reading.apply(s)) for s in arm_specs(cfg, both, range(cfg.seeds))]
         rows.append({
+            "early_episodes": early,
             "delta_max": td_error_bound(BrainConfig().actor_critic.gamma) if d is None else d,
             "is_bound": d is None,
             "mb_share": mean_ci(_share(runs)),
@@ -211,14 +212,15 @@ def run_reliability(
 
 def markdown(result: dict[str, Any]) -> str:
     """The study's tables as Markdown."""
+    early = result["delta_max"][0]["early_episodes"]
     lines = [
         "# What decides the reliability arbitrator (`robotsim reliability`)",
         "",
         f"Scale: {result['scale']}. Defaults otherwise (dt = 0.1, Lee's bins, the systems "
         "sampled by P_MB, the lab code's initial rates).",
         "",
-        "| delta_max | model-based share of steps | in the first 1000 episodes | Fig. 5's early "
-        "gain (model-free + model-based minus model-free) | Fig. 5 |",
+        f"| delta_max | model-based share of steps | in the first {early} episodes | Fig. 5's "
+        f"early gain (model-free + model-based minus model-free, first {early} episodes) | Fig. 5 |",
         "|---|---|---|---|---|",
     ]
     for r in result["delta_max"]:
@@ -232,7 +234,8 @@ def markdown(result: dict[str, Any]) -> str:
         )
     dyn = result["dt"]
     lines += ["", f"P_MB after transition t and at the end of episode e (mean of {dyn['seeds']} "
-              f"seeds), and the TD errors of those {dyn['episodes']} episodes:", "",
+              f"seeds; the figure's band: 10-90% of them), and the TD errors of those "
+              f"{dyn['episodes']} episodes:", "",
               "| delta_max | dt | t = 10 | t = 100 | e = 1 | e = 10 | e = 100 | e = 1000 | last "
               "| mean abs(delta) | 99th percentile | largest |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
@@ -252,8 +255,9 @@ def plot_sweep(rows: list[dict[str, Any]], path: Path, scale: str) -> None:
     plt = pyplot()
     x = np.array([r["delta_max"] for r in rows])
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9.0, 3.3))
+    early = rows[0]["early_episodes"]
     for key, colour, label in (("mb_share", "#c0392b", "whole run"),
-                               ("mb_share_early", "#555555", "first 1000 episodes")):  # fmt: skip
+                               ("mb_share_early", "#555555", f"first {early} episodes")):  # fmt: skip
         v = np.array([r[key] for r in rows])
         ax1.plot(x, v[:, 0], "o-", color=colour, label=label)
         ax1.fill_between(x, v[:, 1], v[:, 2], color=colour, alpha=0.2)
@@ -263,7 +267,8 @@ def plot_sweep(rows: list[dict[str, Any]], path: Path, scale: str) -> None:
     ax2.plot(x, g[:, 0], "o-", color="#3b6fb6")
     ax2.fill_between(x, g[:, 1], g[:, 2], color="#3b6fb6", alpha=0.25)
     ax2.axhline(0.0, color="#999999", lw=0.8)
-    ax2.set_ylabel("Fig. 5's early gain: mean fear per step,\nmodel-free + model-based minus model-free")
+    ax2.set_ylabel(f"Fig. 5's early gain (first {early} episodes):\nmean fear per step, "
+                   "model-free + model-based\nminus model-free")
     from matplotlib.ticker import NullFormatter  # matplotlib: only when a figure is drawn
 
     for ax in (ax1, ax2):
