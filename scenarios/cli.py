@@ -341,7 +341,7 @@ def build_parser() -> argparse.ArgumentParser:
         "paper",
         help="reproduce the paper's Figures 3-8 and Table I, with a report",
         description="Every experiment of the paper's Sec. IV at paper scale (10 runs per arm),\n"
-        "resumable: about 3 minutes on a 2-core machine (2 min 41 s measured). Writes a CSV\n"
+        "resumable: about 4 minutes on a 2-core machine (4 min 20 s measured). Writes a CSV\n"
         "and a PNG per figure, table1.csv, verdicts.json and report.html to --out.",
     )
     p_paper.add_argument(
@@ -392,7 +392,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="which of the paper's claims hold under which reading of its ambiguities",
         description="Reruns Figs. 3-8 and Table I under each reading of the paper that can change a\n"
         "verdict (docs/paper-vs-implementation.md; 10 seeds per arm, paper scale;\n"
-        "about 25 minutes on a 2-core machine) and writes the claims x readings matrix:\n"
+        "about 31 minutes on a 2-core machine) and writes the claims x readings matrix:\n"
         "readings.md, .csv, .json, .png. Run it in the folder of `robotsim paper` to reuse its\n"
         "runs (its row is then make paper's verdicts) and add the matrix to its report.",
     )
@@ -419,7 +419,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="The reliability-based arbitrator (Lee et al. 2014) on the hex grid: chi_MF's\n"
         "normaliser delta_max swept from 5 to the TD-error bound (500) with the model-based\n"
         "share and Fig. 5's early gain per value (10 seeds, paper scale), and P_MB over the\n"
-        "first 2000 episodes with Lee's time step 0.1 and with 1. About 6 minutes on a\n"
+        "first 2000 episodes with Lee's time step 0.1 and with 1. About 2 minutes on a\n"
         "2-core machine; resumable; run it in the folder of `robotsim paper` to reuse its runs.",
     )
     p_rel.add_argument("--quick", action="store_true",

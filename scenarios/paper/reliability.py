@@ -152,15 +152,17 @@ def p_mb_trace(
     tables = HexTables(agent, world_cfg)
     recorder = _PmbRecorder(agent.arbitrator)
     trace = np.empty(episodes)
-    deltas = []
     for e in range(episodes):
         early = len(recorder.values) < STEP_TRACE
-        _, log = play(agent, world, 1, log_steps=True, tables=tables, hook=recorder if early else None)
-        assert log is not None
-        deltas.append(np.abs(log.delta))
+        play(agent, world, 1, tables=tables, hook=recorder if early else None)
         trace[e] = agent.arbitrator.p_mb
     steps = np.array([rel.p0, *recorder.values[:STEP_TRACE]])
-    return trace, steps, np.concatenate(deltas)
+    # the TD errors: the same run again in one call with its step log (a step log per
+    # one-episode call would allocate the engine's log block each time)
+    agent, rng = fresh_brain(brain, seed)
+    _, log = play(agent, HexWorld(world_cfg, rng), episodes, log_steps=True)
+    assert log is not None and agent.arbitrator.p_mb == trace[-1]  # type: ignore[attr-defined]
+    return trace, steps, np.abs(log.delta)
 
 
 def dynamics(quick: bool) -> dict[str, Any]:
