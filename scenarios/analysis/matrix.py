@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import html
 import math
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -189,8 +190,6 @@ def plot_matrix(
     ax.set_yticklabels([TITLES.get(c, c) for c in claims], fontsize=7)
     ax.tick_params(length=0)
     ax.grid(False)
-    import textwrap
-
     ax.set_title(textwrap.fill(title, 90), fontsize=8, color=DARK)
     if any(c.get("applicable", True) is False for cells in matrix["cells"].values()
            for c in cells.values()):  # fmt: skip
