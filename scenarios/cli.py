@@ -232,6 +232,18 @@ def _video_flags(p_vid: argparse.ArgumentParser) -> None:
     p_vid.add_argument("--style", help="RenderStyle TOML file")
 
 
+def _add_store_flags(p: argparse.ArgumentParser) -> None:
+    """``--backend``, ``--address``, ``--workers`` and ``--out`` of a study whose runs go
+    through the run store in a paper folder (``readings``, ``reliability``)."""
+    p.add_argument("--backend", choices=["local", "ray"], default="local", help="where runs execute")
+    p.add_argument("--address", help="Ray cluster address (with --backend ray)")
+    p.add_argument("--workers", type=_WORKERS, help="worker processes (default: all cores)")
+    p.add_argument(
+        "--out", help="output folder (default: results/paper, with --quick results/quick; "
+        "reruns reuse finished runs)"
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``robotsim`` argument parser: every subcommand, its flags, defaults and examples."""
     parser = _Parser(
@@ -402,15 +414,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--only", help="comma-separated reading names (the paper's is always included): "
         + ", ".join(repr(r.name) for r in READINGS)
     )
-    p_read.add_argument(
-        "--backend", choices=["local", "ray"], default="local", help="where runs execute"
-    )
-    p_read.add_argument("--address", help="Ray cluster address (with --backend ray)")
-    p_read.add_argument("--workers", type=_WORKERS, help="worker processes (default: all cores)")
-    p_read.add_argument(
-        "--out", help="output folder (default: results/paper, with --quick results/quick; "
-        "reruns reuse finished runs)"
-    )
+    _add_store_flags(p_read)
     p_read.set_defaults(func=cmd_readings)
 
     p_rel = sub.add_parser(
@@ -424,15 +428,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_rel.add_argument("--quick", action="store_true",
                        help="a smoke version (300 episodes, 2 seeds; about 30 s)")  # fmt: skip
-    p_rel.add_argument(
-        "--backend", choices=["local", "ray"], default="local", help="where runs execute"
-    )
-    p_rel.add_argument("--address", help="Ray cluster address (with --backend ray)")
-    p_rel.add_argument("--workers", type=_WORKERS, help="worker processes (default: all cores)")
-    p_rel.add_argument(
-        "--out", help="output folder (default: results/paper, with --quick results/quick; "
-        "reruns reuse finished runs)"
-    )
+    _add_store_flags(p_rel)
     p_rel.set_defaults(func=cmd_reliability)
 
     p_check = sub.add_parser("check", help="run a headless scenario suite with thresholds (CI)")
