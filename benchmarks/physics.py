@@ -13,6 +13,10 @@ real-time factor: simulated seconds per wall-clock second.
 * a three-system prey learning on the robots, through the world and agent objects
   and through the fused physics engine (the same episodes);
 * the Gymnasium env with ``backend="physics"`` (area actions, discrete observation);
+* the RL env (issue 25): wheel actions and the vector observation, one env (today's
+  compiled step and, as a baseline, the step in Python as before), ``SyncVectorEnv``
+  over 16 of them, and the native physics vector env at N = 1, 4, 16, 64 on all
+  numba threads and on one (``--rl-only`` runs this part alone);
 * PettingZoo MPE2's ``simple_tag`` with one prey, one predator and two obstacles
   (the ``bench`` extra; without it the figure is the one quoted here).
 
@@ -147,6 +151,122 @@ def env_rate(steps: int) -> float:
     return steps * PhysicsConfig().decision_dt / (time.perf_counter() - t0)
 
 
+RL_HOLD = 0.2  # s per wheel action, as examples/ppo_physics.py
+RL_LIMIT = 500  # steps per episode (100 s), as the example
+
+
+def rl_env_kwargs(observation: str) -> dict[str, object]:
+    return dict(backend="physics", action="wheels", observation=observation, hold_time=RL_HOLD,
+                max_episode_steps=RL_LIMIT)  # fmt: skip
+
+
+def rl_single_rate(observation: str, steps: int, compiled: bool = True) -> float:
+    """One Gymnasium env, wheel actions, random: env steps per wall second. ``compiled``
+    False: the step in Python around the compiled control periods, as before issue 25."""
+    PhysicsWorld.compiled_step = compiled
+    try:
+        env = gym.make(robotsim.ENV_ID, **rl_env_kwargs(observation))
+        env.reset(seed=0)
+        actions = np.random.default_rng(1).uniform(-1, 1, (steps, 2)).astype(np.float32)
+        t0 = time.perf_counter()
+        for a in actions:
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+        return steps / (time.perf_counter() - t0)
+    finally:
+        PhysicsWorld.compiled_step = True
+
+
+def rl_vector_rate(mode: str, n: int, steps: int, compiled: bool = True) -> float:
+    """``gymnasium.make_vec`` (``mode``: ``"sync"`` or ``"vector_entry_point"``, the native
+    env) with ``n`` sub-envs, wheel actions, vector observation: sub-env steps per wall second."""
+    PhysicsWorld.compiled_step = compiled
+    try:
+        env = gym.make_vec(robotsim.ENV_ID, num_envs=n, vectorization_mode=mode,
+                           **rl_env_kwargs("vector"))  # fmt: skip
+        env.reset(seed=0)
+        actions = np.random.default_rng(1).uniform(-1, 1, (steps, n, 2)).astype(np.float32)
+        env.step(actions[0])
+        t0 = time.perf_counter()
+        for a in actions:
+            env.step(a)
+        return steps * n / (time.perf_counter() - t0)
+    finally:
+        PhysicsWorld.compiled_step = True
+
+
+def rl_observation_us(calls: int) -> float:
+    """Microseconds of one compiled vector observation (pose sensing, velocities, 16 beams)."""
+    from robotsim.physics import step as S
+
+    env = gym.make(robotsim.ENV_ID, **rl_env_kwargs("vector"))
+    env.reset(seed=0)
+    w = env.unwrapped.world
+    m, r = w.compiled_tables
+    buf = env.unwrapped._buffers()
+    st = w.state
+    args = (w.kernel_handles, S.FUNCTIONS, w.pose_faults, st.fix, st.meta, st.faults, st.clock,
+            w.kernel_generators, m, r, *buf)  # fmt: skip
+    S.observation_one(*args)
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        S.observation_one(*args)
+    return (time.perf_counter() - t0) / calls * 1e6
+
+
+def rl_rates(steps: int, repeats: int) -> dict[str, float]:
+    """The RL env's speeds (issue 25), each the best of ``repeats``, side by side."""
+    import numba
+
+    res: dict[str, float] = {}
+    rl_vector_rate("vector_entry_point", 16, 20)  # compile / load the caches
+    for obs in ("discrete", "vector"):
+        res[f"single_{obs}"] = best(lambda o=obs: rl_single_rate(o, steps), repeats)
+        res[f"single_{obs}_before"] = best(lambda o=obs: rl_single_rate(o, steps // 2, False), repeats)
+    res["sync16"] = best(lambda: rl_vector_rate("sync", 16, steps // 16), repeats)
+    res["sync16_before"] = best(lambda: rl_vector_rate("sync", 16, steps // 32, False), repeats)
+    threads = numba.get_num_threads()
+    for t in sorted({threads, 1}, reverse=True):
+        numba.set_num_threads(t)
+        try:
+            for n in (1, 4, 16, 64):
+                res[f"native{n}_threads{t}"] = best(
+                    lambda n=n: rl_vector_rate("vector_entry_point", n, max(40, 2 * steps // n)), repeats
+                )
+        finally:
+            numba.set_num_threads(threads)
+    res["threads"] = threads
+    res["observation_us"] = min(rl_observation_us(2000) for _ in range(repeats))
+    res["vector_step_us"] = 1e6 / res["single_vector"]
+    res["observation_share"] = 1.0 - res["single_vector"] / res["single_discrete"]
+    res["hold_time"] = RL_HOLD
+    return res
+
+
+def print_rl(res: dict[str, float]) -> None:
+    t, hold = int(res["threads"]), res["hold_time"]
+
+    def line(what: str, rate: float, extra: str = "") -> None:
+        print(f"  {what:44s} {rate:9,.0f} steps/s {rate * hold:8,.0f} sim s/s  {extra}")
+
+    print(f"RL env: wheel actions held {hold:g} s, random, {RL_LIMIT} steps an episode at most")
+    line("single env, discrete observation", res["single_discrete"])
+    line("single env, vector observation", res["single_vector"],
+         f"{res['single_vector'] / res['single_vector_before']:.2f}x before ({res['single_vector_before']:,.0f}; target >= 3x)")  # fmt: skip
+    print(f"  vector observation: {res['observation_us']:.1f} us compiled, "
+          f"{res['observation_share']:.0%} of a wheels step's time (target <= 20%)")  # fmt: skip
+    line("SyncVectorEnv, 16 single envs", res["sync16"], f"(before: {res['sync16_before']:,.0f})")
+    for n in (1, 4, 16, 64):
+        line(f"native vector env, N = {n}, {t} threads", res[f"native{n}_threads{t}"])
+    if t > 1:
+        for n in (1, 4, 16, 64):
+            line(f"native vector env, N = {n}, 1 thread", res[f"native{n}_threads1"])
+    nat = res[f"native16_threads{t}"]
+    print(f"  native N = 16 / SyncVectorEnv 16: {nat / res['sync16']:.1f}x today's single envs, "
+          f"{nat / res['sync16_before']:.1f}x those before issue 25 (target >= 10x)")  # fmt: skip
+
+
 def mpe_rate(steps: int) -> tuple[float, str]:
     """MPE2 simple_tag, 1 prey vs 1 predator, 2 obstacles: simulated seconds per wall second."""
     import importlib
@@ -174,8 +294,16 @@ def main(argv: list[str] | None = None) -> dict[str, float | str]:
     parser.add_argument("--decisions", type=int, default=3000)
     parser.add_argument("--repeats", type=int, default=3, help="best of this many runs each")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--rl-only", action="store_true", help="only the RL env's speeds")
     args = parser.parse_args(argv)
     n, k = args.decisions, args.repeats
+    rl = rl_rates(max(n, 1600), k)
+    if args.rl_only:
+        if args.json:
+            print(json.dumps(rl))
+        else:
+            print_rl(rl)
+        return {f"rl_{key}": v for key, v in rl.items()}
     world_rate(50)  # compile / load the kernel's cache outside the timings
     raw = best(lambda: raw_rate(n), k)
     floor = best(lambda: stepping_floor(n), k)
@@ -208,6 +336,7 @@ def main(argv: list[str] | None = None) -> dict[str, float | str]:
         "learning_objects_sim_s_per_s": obj_sim,
         "learning_objects_decisions_per_s": obj_dec,
         "fused_over_objects": fused_sim / obj_sim,
+        **{f"rl_{key}": v for key, v in rl.items()},
     }
     if args.json:
         print(json.dumps(res))
@@ -240,6 +369,7 @@ def main(argv: list[str] | None = None) -> dict[str, float | str]:
         f"{'learning, world + agent objects':40s} {obj_sim:10,.0f} {unit}  ({obj_dec:,.0f} decisions/s)"
     )
     print(f"{'fused / objects':40s} {fused_sim / obj_sim:10.2f} x")
+    print_rl(rl)
     return res
 
 

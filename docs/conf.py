@@ -36,14 +36,14 @@ _EXTERNAL = (
     r"(numpy|np|numba|torch|gymnasium|gym|pymunk|cv2|matplotlib|ray|tqdm|imageio|argparse"
     r"|pathlib|collections|typing|typing_extensions|enum|dataclasses|types|io|os|concurrent"
     r"|multiprocessing|contextlib|abc|tomllib|json|subprocess|signal|re|array|ast|pytest|_pytest"
-    r"|xml)(\..*)?"
+    r"|xml|stable_baselines3)(\..*)?"
 )
 nitpick_ignore_regex = [
     (r"py:.*", _EXTERNAL),
     (r"py:.*", r"(int|float|str|bool|bytes|object|dict|list|tuple|set|frozenset|type|None|Any"
                r"|Callable|Sequence|Mapping|Iterator|Iterable|Literal|Path|ndarray|Generator"
                r"|NDArray|ArrayLike|TypeVar|T|Self|NamedTuple|IntEnum|Enum|Exception|ValueError"
-               r"|BaseException|optional|callable|array-like|(.*\.)?T|Module|AutoresetMode)"),
+               r"|BaseException|optional|callable|array-like|(.*\.)?T|Module|AutoresetMode|VecEnv|VecEnvIndices|VectorEnv)"),
 ]
 
 

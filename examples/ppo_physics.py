@@ -74,7 +74,15 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         default=100.0,
         help="time limit of an episode in simulated seconds (max_episode_steps = this / hold time)",
     )
-    p.add_argument("--n-envs", type=int, default=8, help="parallel envs (DummyVecEnv)")
+    p.add_argument("--n-envs", type=int, default=8, help="sub-envs stepped together")
+    p.add_argument(
+        "--vec-env",
+        choices=("native", "dummy"),
+        default="native",
+        help="native: robotsim's physics vector env (all sub-envs in one compiled call) "
+        "through robotsim.sb3.SB3VecEnv; dummy: SB3's DummyVecEnv over single envs (the same "
+        "numbers, slower)",
+    )
     p.add_argument("--n-steps", type=int, default=256, help="PPO rollout length per env")
     p.add_argument("--batch-size", type=int, default=256, help="PPO minibatch size")
     p.add_argument("--n-epochs", type=int, default=10, help="PPO epochs per rollout")
@@ -103,6 +111,21 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 def max_episode_steps(hold_time: float, episode_seconds: float) -> int:
     """Env steps in an episode of ``episode_seconds`` simulated seconds."""
     return max(1, round(episode_seconds / hold_time))
+
+
+def make_vector_env(hold_time: float, episode_seconds: float, n_envs: int) -> Any:
+    """The native physics vector env of :func:`make_env`'s envs, in SB3's autoreset mode."""
+    return gym.make_vec(
+        robotsim.ENV_ID,
+        num_envs=n_envs,
+        vectorization_mode="vector_entry_point",
+        backend="physics",
+        action="wheels",
+        observation="vector",
+        hold_time=hold_time,
+        max_episode_steps=max_episode_steps(hold_time, episode_seconds),
+        autoreset_mode="SameStep",
+    )
 
 
 def make_env(hold_time: float, episode_seconds: float) -> gym.Env[Any, Any]:
@@ -192,13 +215,21 @@ def _import_sb3() -> Any:
     return stable_baselines3
 
 
-def train(args: argparse.Namespace) -> tuple[Any, Any, float]:
-    """Train PPO; returns the model, its VecNormalize (or None) and the training wall time."""
+def train(args: argparse.Namespace) -> tuple[Any, Any, float, float]:
+    """Train PPO; returns the model, its VecNormalize (or None), the training wall time and
+    the part of it spent in the environment (its steps and resets)."""
     sb3 = _import_sb3()
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import (
+        DummyVecEnv,
+        VecEnvWrapper,
+        VecMonitor,
+        VecNormalize,
+    )
+
+    from robotsim.sb3 import SB3VecEnv
 
     torch.set_num_threads(args.threads)
 
@@ -221,13 +252,36 @@ def train(args: argparse.Namespace) -> tuple[Any, Any, float]:
                 line += f"; last {len(eps)} training episodes: mean fear/step {fear:.3f}, escaped {esc:.0%}"
             print(line, flush=True)
 
-    venv = make_vec_env(
-        lambda: make_env(args.hold_time, args.episode_seconds),
-        n_envs=args.n_envs,
-        seed=args.seed,
-        vec_env_cls=DummyVecEnv,
-        monitor_kwargs={"info_keywords": ("reason",)},
-    )
+    class Timed(VecEnvWrapper):
+        """Wall time spent in the wrapped env's steps and resets (the env's share)."""
+
+        seconds = 0.0
+
+        def reset(self) -> Any:
+            t0 = time.perf_counter()
+            obs = self.venv.reset()
+            self.seconds += time.perf_counter() - t0
+            return obs
+
+        def step_wait(self) -> Any:
+            t0 = time.perf_counter()
+            out = self.venv.step_wait()
+            self.seconds += time.perf_counter() - t0
+            return out
+
+    if args.vec_env == "native":
+        timed = Timed(SB3VecEnv(make_vector_env(args.hold_time, args.episode_seconds, args.n_envs)))
+        timed.seed(args.seed)  # sub-env i: seed + i, as make_vec_env seeds DummyVecEnv's
+        venv: Any = VecMonitor(timed, info_keywords=("reason",))
+    else:
+        venv = make_vec_env(
+            lambda: make_env(args.hold_time, args.episode_seconds),
+            n_envs=args.n_envs,
+            seed=args.seed,
+            vec_env_cls=DummyVecEnv,
+            monitor_kwargs={"info_keywords": ("reason",)},
+        )
+        timed = venv = Timed(venv)
     norm = None
     if not args.no_normalize:
         norm = venv = VecNormalize(venv, gamma=args.gamma)
@@ -250,7 +304,7 @@ def train(args: argparse.Namespace) -> tuple[Any, Any, float]:
     wall = time.perf_counter() - t0
     if norm is not None:
         norm.training = False  # freeze the statistics for evaluation
-    return model, norm, wall
+    return model, norm, wall, timed.seconds
 
 
 def ppo_policy(model: Any, norm: Any) -> Policy:
@@ -278,8 +332,13 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         flush=True,
     )
     t_start = time.perf_counter()
-    model, norm, train_wall = train(args)
-    print(f"training took {train_wall:.1f} s ({model.num_timesteps} steps)", flush=True)
+    model, norm, train_wall, env_wall = train(args)
+    print(
+        f"training took {train_wall:.1f} s ({model.num_timesteps} steps, {args.vec_env} vector "
+        f"env); {env_wall:.1f} s of it in the env ({env_wall / train_wall:.0%}), the rest in "
+        "SB3 (policy, PPO updates)",
+        flush=True,
+    )
     with atomic_path(args.out / "ppo_model.zip") as tmp:
         model.save(tmp)  # tmp ends in .zip, so SB3 writes exactly there
     if norm is not None:
@@ -316,7 +375,12 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         "table": rows,
         "ppo_minus_random_mean_fear_per_step": gain,
         "ppo_beats_random": gain > 0,
-        "wall_seconds": {"training": train_wall, "evaluation": eval_wall, "total": total_wall},
+        "wall_seconds": {
+            "training": train_wall,
+            "training_in_env": env_wall,
+            "evaluation": eval_wall,
+            "total": total_wall,
+        },
         "machine": {
             "platform": platform.platform(),
             "python": platform.python_version(),

@@ -18,7 +18,9 @@ from robotsim.config import ConfigError, from_mapping
 from robotsim.hexworld import WorldConfig, build_world, start_tiles
 from robotsim.percept import Percept
 from robotsim.physics import PhysicsConfig, PhysicsWorld
+from robotsim.physics import step as S
 from robotsim.physics.sensors import range_readings
+from robotsim.physics.step import vector_bounds
 from robotsim.render import frame_of, render, render_rgb
 from robotsim.style import RenderStyle
 from robotsim.viewer import NoDisplayError, Viewer
@@ -38,6 +40,9 @@ VECTOR_FIELDS = (
     "closing_speed",
 )
 
+
+_NO_VECTOR = np.zeros(0, dtype=np.float32)  # the compiled observation's unused outputs
+_NO_POSE = np.zeros(0)
 
 #: Whether this process has said that ``render_mode="human"`` draws off-screen (it says so
 #: once, however many envs it makes).
@@ -232,7 +237,7 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
             obs["pose"] = spaces.Box(lo, hi, dtype=np.float64)
         self.observation_space: spaces.Space[Any]
         if observation == "vector":
-            lo, hi = self._vector_bounds(self._side)
+            lo, hi = vector_bounds(self.physics_config, self._side)
             self.observation_space = spaces.Box(lo, hi, dtype=np.float32)
             self._vector_lo, self._vector_hi = lo, hi
         else:
@@ -301,13 +306,17 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
             if not np.isfinite(a).all():
                 raise ValueError(f"a wheels action must be finite, got {a.tolist()}")
             a = np.clip(a, -1.0, 1.0) * self.physics_config.prey.max_wheel_speed
-            percept = self._world.step_wheels(float(a[0]), float(a[1]), self.hold_ticks)
+            buffers = self._buffers()
+            percept = self._world.step_wheels(
+                float(a[0]), float(a[1]), self.hold_ticks, observe=buffers
+            )
         else:
-            percept = self._world.step(action)
+            buffers = self._buffers()
+            percept = self._world.step(action, observe=buffers) if buffers else self._world.step(action)
         if self.render_mode == "human":
             self.render()
         return (
-            self._obs(percept),
+            self._from_buffers(buffers) if buffers else self._obs(percept),
             float(percept.reward),
             percept.terminated,
             False,
@@ -369,21 +378,6 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
             raise RuntimeError("call reset() first")
         return self._world
 
-    def _vector_bounds(self, side: float) -> tuple[np.ndarray, np.ndarray]:
-        ph = self.physics_config
-        rnd = ph.randomise  # the fastest plant an episode can draw
-        fast = rnd.top_speed[1] * rnd.wheel_radius[1]
-        v, turn = 1.5 * ph.prey.top_speed * fast, 1.5 * ph.prey.top_turn_rate * fast / rnd.wheel_base[0]
-        chase = ph.predator.top_speed * fast * (1 + ph.noise.predator_speed) * rnd.predator_speed[1]
-        closing = 1.5 * (ph.prey.top_speed * fast + chase)
-        beams, reach = ph.sensor.beams, ph.sensor.max_range
-        lo = [-v, -turn, 0.0, -1.0, -1.0, -closing] + [0.0] * A.NEIGHBOURHOOD_SIZE
-        hi = [v, turn, side * math.sqrt(2.0), 1.0, 1.0, closing] + [1.0] * A.NEIGHBOURHOOD_SIZE
-        return (
-            np.array(lo + [0.0] * beams, dtype=np.float32),
-            np.array(hi + [reach] * beams, dtype=np.float32),
-        )
-
     def _vector(self, p: Percept) -> np.ndarray:
 
         w = self._world
@@ -409,6 +403,8 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         return np.clip(out, self._vector_lo, self._vector_hi)
 
     def _obs(self, p: Percept) -> Any:
+        if self.observation_mode != "discrete" and self._world._fast:
+            return self._compiled_obs()
         if self.observation_mode == "vector":
             return self._vector(p)
         out = {"state": np.int64(p.state), "neighbourhood": p.neighbourhood.astype(np.int8)}
@@ -424,6 +420,39 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
                 [xy[0], xy[1], _wrap(h), xy[2], xy[3], _wrap(qh)], dtype=np.float64
             )
         return out
+
+    def _buffers(self) -> tuple[Any, ...]:
+        """Fresh arrays the compiled step writes the pose or vector observation to (the
+        same numbers and draws as :meth:`_vector` and :meth:`_obs`, which pymunk's Python
+        loop still uses), or ``()`` where it does not (the discrete observation: the
+        percept is it; the Python loop)."""
+        if self.observation_mode == "discrete" or not self._world._fast:
+            return ()
+        m, _ = self._world.compiled_tables
+        state = np.empty(1, dtype=np.int64)
+        nbh = np.empty(A.NEIGHBOURHOOD_SIZE, dtype=np.int8)
+        ranges = np.empty(len(m.beams))
+        if self.observation_mode == "vector":
+            return S.OBS_VECTOR, state, nbh, np.empty(len(m.lo), dtype=np.float32), _NO_POSE, ranges
+        return S.OBS_POSE, state, nbh, _NO_VECTOR, np.empty(6), ranges
+
+    def _from_buffers(self, buffers: tuple[Any, ...]) -> Any:
+        kind, state, nbh, vec, pose, _ = buffers
+        if kind == S.OBS_VECTOR:
+            return vec
+        return {"state": state[0], "neighbourhood": nbh, "pose": pose}
+
+    def _compiled_obs(self) -> Any:
+        """The pose or vector observation after a reset, in one compiled call."""
+        w = self._world
+        m, r = w.compiled_tables
+        st = w.state
+        buffers = self._buffers()
+        S.observation_one(
+            w.kernel_handles, S.FUNCTIONS, w.pose_faults, st.fix, st.meta, st.faults, st.clock,
+            w.kernel_generators, m, r, *buffers,
+        )  # fmt: skip
+        return self._from_buffers(buffers)
 
     def _info(self, p: Percept) -> dict[str, Any]:
         info = {

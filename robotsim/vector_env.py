@@ -27,7 +27,10 @@ from robotsim import areas as A
 from robotsim.batch import BatchHexWorld, BatchObservation
 from robotsim.hexworld import HexWorld, WorldConfig, start_problem, world_tables
 from robotsim.percept import Termination
+from robotsim.physics import chipmunk
+from robotsim.physics.vector_env import PhysicsVectorEnv
 from robotsim.render import render_rgb
+from robotsim.vectors import check_reset_mask, seed_list
 
 #: ``info["reason"]`` of each termination code, as the single env's ``Percept.reason.label``.
 _LABELS = np.array([Termination(c).label for c in range(len(Termination))], dtype=object)
@@ -217,7 +220,7 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Reset all sub-envs (or those of ``options["reset_mask"]``); see the class docstring."""
         n = self.num_envs
-        seeds = self._seed_list(seed)
+        seeds = seed_list(seed, n)
         opts = dict(options or {})
         mask = opts.pop("reset_mask", None)
         start = opts.pop("start", None)
@@ -231,7 +234,7 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
         if mask is None:
             rows = np.arange(n)
         else:
-            self._check_reset_mask(mask)
+            check_reset_mask(mask, n)
             rows = np.flatnonzero(mask)
         for i in rows.tolist():
             if seeds[i] is not None:
@@ -383,36 +386,6 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
                 )
         return pairs
 
-    def _seed_list(self, seed: int | Sequence[int | None] | None) -> list[int | None]:
-        n = self.num_envs
-        if seed is None:
-            return [None] * n
-        if isinstance(seed, int | np.integer):
-            return [int(seed) + i for i in range(n)]
-        seeds = list(seed)
-        if len(seeds) != n:
-            raise ValueError(
-                f"If seeds are passed as a list the length must match num_envs={n} "
-                f"but got length={len(seeds)}."
-            )
-        return seeds
-
-    def _check_reset_mask(self, mask: Any) -> None:
-        # The same checks, in the same words, as SyncVectorEnv.reset.
-        if not isinstance(mask, np.ndarray):
-            raise TypeError(f"`options['reset_mask']` must be a numpy array, got {type(mask)}")
-        if mask.shape != (self.num_envs,):
-            raise ValueError(
-                f"`options['reset_mask']` must have shape `({self.num_envs},)`, got {mask.shape}"
-            )
-        if mask.dtype != np.bool_:
-            raise TypeError(f"`options['reset_mask']` must have `dtype=np.bool_`, got {mask.dtype}")
-        if not mask.any():
-            raise ValueError(
-                "`options['reset_mask']` must contain a boolean array with at least one True "
-                f"value, got reset_mask={mask}"
-            )
-
     def _check_actions(self, actions: Any) -> np.ndarray:
         a = actions if isinstance(actions, np.ndarray) else np.asarray(actions)
         if a.shape != (self.num_envs,) or a.dtype.kind not in "iu":
@@ -447,19 +420,22 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
         return infos
 
 
-__all__ = ["HexVectorEnv"]
+__all__ = ["HexVectorEnv", "make_vector_env"]
 
 
 def make_vector_env(num_envs: int = 1, backend: str = "hex", **kwargs: Any) -> VectorEnv:
-    """The registered ``vector_entry_point``: :class:`HexVectorEnv` for the hex world; for
-    ``backend="physics"`` (one pymunk space per episode, nothing to batch) a
-    :class:`gymnasium.vector.SyncVectorEnv` of single envs with the same arguments."""
-    if backend != "physics":
-        return HexVectorEnv(num_envs=num_envs, backend=backend, **kwargs)
-    if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
-        raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
-    autoreset = kwargs.pop("autoreset_mode", AutoresetMode.NEXT_STEP)
-    return gym.vector.SyncVectorEnv(
-        [lambda: gym.make(ENV_ID, backend="physics", **kwargs) for _ in range(int(num_envs))],
-        autoreset_mode=autoreset,
-    )
+    """The registered ``vector_entry_point``: :class:`HexVectorEnv` for the hex world,
+    :class:`robotsim.physics.vector_env.PhysicsVectorEnv` for ``backend="physics"``
+    (both native: all sub-envs stepped in one compiled call)."""
+    if backend == "physics":
+        if chipmunk.AVAILABLE:
+            return PhysicsVectorEnv(num_envs=num_envs, **kwargs)
+        # no direct Chipmunk calls on this platform: single envs, one after the other
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        autoreset = kwargs.pop("autoreset_mode", AutoresetMode.NEXT_STEP)
+        return gym.vector.SyncVectorEnv(
+            [lambda: gym.make(ENV_ID, backend="physics", **kwargs) for _ in range(int(num_envs))],
+            autoreset_mode=autoreset,
+        )
+    return HexVectorEnv(num_envs=num_envs, backend=backend, **kwargs)

@@ -18,6 +18,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorEnv
 import robotsim
 from robotsim import HexWorld, WorldConfig
 from robotsim.batch import BatchHexWorld, py_hypot
+from robotsim.physics.vector_env import PhysicsVectorEnv
 from robotsim.vector_env import HexVectorEnv
 
 N = 8
@@ -79,10 +80,10 @@ def test_unsupported_arguments_are_refused(kwargs: dict[str, Any], name: str) ->
         native_env(2, **kwargs)
 
 
-def test_physics_backend_gets_a_sync_vector_env() -> None:
-    # nothing to batch in pymunk: the entry point hands back SyncVectorEnv of single envs
+def test_physics_backend_gets_the_native_physics_vector_env() -> None:
+    # the entry point hands the physics world to its own native env (tests/test_physics_vector_env.py)
     env = native_env(2, backend="physics", observation="vector", action="wheels")
-    assert isinstance(env, gym.vector.SyncVectorEnv)
+    assert isinstance(env, PhysicsVectorEnv)
     obs, _ = env.reset(seed=3)
     single = gym.make(robotsim.ENV_ID, backend="physics", observation="vector", action="wheels")
     assert np.array_equal(obs[1], single.reset(seed=4)[0])

@@ -23,6 +23,7 @@ from typing import Any
 import pymunk
 from llvmlite import ir
 from numba import types
+from numba.core import cgutils
 from numba.extending import intrinsic
 from pymunk._chipmunk import ffi, lib
 
@@ -56,6 +57,7 @@ BODY_GET_VELOCITY = _address("cpBodyGetVelocity")
 BODY_SET_VELOCITY = _address("cpBodySetVelocity")
 BODY_SET_ANGULAR_VELOCITY = _address("cpBodySetAngularVelocity")
 SHAPE_SEGMENT_QUERY = _address("cpShapeSegmentQuery")
+BODY_GET_ANGULAR_VELOCITY = _address("cpBodyGetAngularVelocity")
 
 
 def shape_handle(shape: Any) -> int:
@@ -153,3 +155,38 @@ def _call_segment_query(
 
 
 call_segment_query: Any = intrinsic(_call_segment_query)
+
+
+_QUERY_INFO = ir.LiteralStructType([_I8P, _VEC, _VEC, _D])  # cpSegmentQueryInfo
+
+
+def _call_segment_alpha(
+    typingctx: Any, fn: Any, shape: Any, ax: Any, ay: Any, bx: Any, by: Any, radius: Any
+) -> Any:
+    """``cpShapeSegmentQuery(shape, a, b, radius, &info)``: the fraction ``info.alpha``
+    (0..1) of the way from a to b where the segment first touches the shape, or 2.0
+    when it does not touch it."""
+    sig = types.float64(
+        types.uintp, types.uintp, types.float64, types.float64, types.float64, types.float64,
+        types.float64,
+    )  # fmt: skip
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        i8 = ir.IntType(8)
+        info = cgutils.alloca_once(builder, _QUERY_INFO)
+        f = builder.inttoptr(
+            args[0], ir.FunctionType(i8, [_I8P, _VEC, _VEC, _D, _QUERY_INFO.as_pointer()]).as_pointer()
+        )
+        a = ir.Constant(_VEC, ir.Undefined)
+        a = builder.insert_value(builder.insert_value(a, args[2], 0), args[3], 1)
+        b = ir.Constant(_VEC, ir.Undefined)
+        b = builder.insert_value(builder.insert_value(b, args[4], 0), args[5], 1)
+        hit = builder.call(f, [builder.inttoptr(args[1], _I8P), a, b, args[6], info])
+        alpha = builder.load(cgutils.gep_inbounds(builder, info, 0, 3))
+        return builder.select(builder.icmp_unsigned("!=", hit, ir.Constant(i8, 0)), alpha,
+                              ir.Constant(_D, 2.0))  # fmt: skip
+
+    return sig, codegen
+
+
+call_segment_alpha: Any = intrinsic(_call_segment_alpha)

@@ -31,6 +31,18 @@ CONTACT_GAP = 0.005
 
 # Rows of KernelState.acc
 ACC_CONTACT, ACC_TOUCH, ACC_MIN_GAP, ACC_ON_OBSTACLE, ACC_OBSTACLE_CONTACTS = 0, 1, 2, 3, 4
+# Columns of KernelState.meta (int64): the control period within the decision, the
+# episode's steps, the tile the prey's move ends on (-1: a wheel command), the
+# termination code, the percept's tiles (-1 before the first reset)
+M_TICK, M_STEPS, M_DEST, M_REASON, M_PREY_TILE, M_PRED_TILE = 0, 1, 2, 3, 4, 5
+N_META = 6
+# Columns of KernelState.seen (float64): the percept's distance and reward, the prey's
+# sensed pose at it, the point the last area action headed for
+S_DISTANCE, S_REWARD, S_X, S_Y, S_H, S_TARGET_X, S_TARGET_Y = 0, 1, 2, 3, 4, 5, 6
+N_SEEN = 7
+#: The arrays of a KernelState, in the order a batch stacks them.
+STATE_FIELDS = ("wheels", "waypoints", "n_waypoints", "index", "queue", "queue_pos", "acc",
+                "command", "estimate", "faults", "clock", "fix", "meta", "seen")  # fmt: skip
 
 
 class Params(NamedTuple):
@@ -103,7 +115,9 @@ class Params(NamedTuple):
 class KernelState:
     """The arrays the kernel updates: wheel speeds, waypoints, latency queue, tallies."""
 
-    def __init__(self, latency: int, assumed_latency: int = -1, capacity: int = 0) -> None:
+    def __init__(
+        self, latency: int, assumed_latency: int = -1, capacity: int = 0, n_faults: int = 0
+    ) -> None:
         self.wheels = np.zeros((2, 2))
         """Current wheel speeds (rad/s) of [prey, predator] x [left, right]."""
         self.waypoints = np.zeros((2, 3, 2))
@@ -125,13 +139,27 @@ class KernelState:
         """A direct wheel command for the prey (rad/s), used instead of its waypoints."""
         self.estimate = np.zeros(3)
         """The prey controller's dead-reckoned pose (x, y, heading) in odometry mode."""
-        self.faults = F.fault_table((), 1.0, None)[0]
-        """This episode's fault table (:func:`robotsim.physics.faults.fault_table`)."""
+        self.faults = np.zeros((max(n_faults, 1), F.F_COLUMNS))
+        """This episode's fault table (:func:`robotsim.physics.faults.fault_table`; one
+        placeholder row that never starts when there is no fault)."""
+        self.faults[:, F.F_START] = self.faults[:, F.F_END] = F.FOREVER
         self.clock = np.zeros(1, dtype=np.int64)
         """Control periods since the episode's reset."""
         self.fix = np.zeros(6)
         """The last pose fix the prey's sensing received (prey x, y, heading, predator x, y,
         heading), kept by the kernel when the episode has pose faults."""
+        self.meta = np.array([0, 0, -1, 0, -1, -1], dtype=np.int64)
+        """The episode's counters and the percept's tiles (columns ``M_*``)."""
+        self.seen = np.zeros(N_SEEN)
+        """The percept's distance and reward, the prey's sensed pose, the target (``S_*``)."""
+
+    def set_faults(self, table: np.ndarray) -> None:
+        """This episode's fault table, written into the array the kernel holds (a batch's
+        row stays its row) when it has the same shape."""
+        if table.shape == self.faults.shape:
+            self.faults[...] = table
+        else:
+            self.faults = table
 
     def reset(self, x_prey: float, y_prey: float, x_pred: float, y_pred: float) -> None:
         """Clear the wheel speeds, waypoints and latency queue and park both robots at

@@ -50,6 +50,7 @@ from robotsim.percept import Percept, Termination
 from robotsim.physics import chipmunk as C
 from robotsim.physics import faults as F
 from robotsim.physics import kernel as K
+from robotsim.physics import step as S
 from robotsim.physics.config import PhysicsConfig
 from robotsim.physics.drive import RobotConfig, wrap_angle
 from robotsim.physics.space import (
@@ -111,6 +112,11 @@ class PhysicsWorld:
     directly for a number of control periods.
     """
 
+    compiled_step = True
+    """Run a step (the waypoints, the chase, the control periods, the percept) as one
+    compiled call (:func:`robotsim.physics.step.advance`); False: in Python around the
+    compiled control periods, as before (the same numbers; a baseline for benchmarks)."""
+
     python_loop = not C.AVAILABLE
     """Run the control periods through pymunk's Python API instead of the compiled kernel
     (same numbers; set on an instance to compare, or where direct calls are unavailable)."""
@@ -131,13 +137,12 @@ class PhysicsWorld:
         self.space: pymunk.Space | None = None
         self.prey: Robot | None = None
         self.predator: Robot | None = None
-        self.steps = 0
-        self.reason = Termination.NONE
-        self.target = (0.0, 0.0)
-        self.percept: Percept | None = None
         self.state = K.KernelState(
-            physics.latency_periods, physics.assumed_latency_periods, physics.latency_capacity
+            physics.latency_periods, physics.assumed_latency_periods, physics.latency_capacity,
+            len(physics.faults),
         )
+        """Everything the compiled step changes (the episode's counters and percept too:
+        ``steps``, ``reason``, ``percept`` read it), so a batch can hold it as a row."""
         self.fault_rng: np.random.Generator = self.noise_rng
         """The generator of this episode's fault draws (pose dropouts, range dropouts):
         the episode's own (:func:`robotsim.physics.faults.episode_rng`) when the config
@@ -148,11 +153,6 @@ class PhysicsWorld:
         self.plant = (physics.prey, physics.predator)
         """This episode's robots as built (randomised when ``physics.randomise`` is on)."""
         self._params: K.Params | None = None
-        self._tick = 0
-        self._destination = -1
-        """The tile the prey's current move ends on (-1: a direct wheel command)."""
-        self._sensed_prey = (0.0, 0.0, 0.0)
-        """The prey's pose as it sensed it at the last percept (its odometry's fix)."""
         self.on_tick: Callable[[PhysicsWorld], None] | None = None
         """Called after every control period (e.g. to record video frames); must not
         change the world."""
@@ -192,6 +192,8 @@ class PhysicsWorld:
         self._prey_moves = 2 if self.config.schedule == "paper" else 1
         self._standoff = ph.standoff_for(self.grid.width)
         self._queries = self.geometry.space
+        self._compiled: tuple[Any, Any] | None = None  # the compiled step's tables, on first use
+        self._generators: tuple[Any, Any] | None = None  # (the generators, their typed list)
 
     # Pickled without what _derive() rebuilds and without the on_tick hook (often a
     # closure). The pymunk space is pickled with it; a copy taken at an episode start
@@ -199,7 +201,8 @@ class PhysicsWorld:
     # impulses (drive joints, contacts) are not part of pymunk's pickled state.
     _DERIVED = frozenset(
         {"grid", "side", "tables", "geometry", "predator_geometry", "clear", "_start_prey",
-         "_start_ok", "_levels", "_escape", "_prey_moves", "_standoff", "_queries", "_handles"}
+         "_start_ok", "_levels", "_escape", "_prey_moves", "_standoff", "_queries", "_handles",
+         "_compiled", "_generators"}
     )  # fmt: skip
 
     @property
@@ -230,7 +233,17 @@ class PhysicsWorld:
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        old = {k: state.pop(k) for k in ("steps", "reason", "target", "percept", "_tick",
+                                          "_destination", "_sensed_prey") if k in state}  # fmt: skip
         self.__dict__.update(state)
+        if not hasattr(self.state, "meta"):  # pickled before the counters moved into the state
+            self.state.meta = np.array([old.get("_tick", 0), old.get("steps", 0),
+                                        old.get("_destination", -1), 0, -1, -1], dtype=np.int64)  # fmt: skip
+            self.state.seen = np.zeros(K.N_SEEN)
+            if old.get("percept") is not None:
+                self.percept = old["percept"]
+            self._sensed_prey = old.get("_sensed_prey", (0.0, 0.0, 0.0))
+            self.target = old.get("target", (0.0, 0.0))
         self._derive()
         if self.space is not None:
             self._bind()
@@ -277,22 +290,23 @@ class PhysicsWorld:
         self.state.reset(px, py, qx, qy)
         self.state.fix[:] = px, py, prey_heading, qx, qy, self.predator.body.angle
         self._bind()
-        self._tick = 0
-        self.steps = 0
-        self.reason = Termination.NONE
+        self.state.meta[:] = 0, 0, -1, 0, -1, -1
         self.target = (px, py)
-        self.percept = self._observe(check_end=False)
-        return self.percept
+        return self._observe(check_end=False)
 
-    def step(self, action: int) -> Percept:
-        """One decision: the prey drives the hex world's move toward Moore cell ``action`` (0..8)."""
+    def step(self, action: int, *, observe: tuple[Any, ...] = ()) -> Percept:
+        """One decision: the prey drives the hex world's move toward Moore cell ``action``
+        (0..8). ``observe``: buffers the Gymnasium env's observation is written to in the
+        same compiled call (see :meth:`_advance`; ignored on pymunk's Python loop)."""
         if action.__class__ is not int:
             action = as_action(action)
         if not 0 <= action < A.N_ACTIONS:
             raise ValueError(f"action must be an integer in 0..8 (a Moore cell), got {action!r}")
         self._check_running()
-        assert self.percept is not None
+        if self._fast:
+            return self._advance(action, 0.0, 0.0, 0, observe)
         p = self.percept
+        assert p is not None
         self.target = A.action_target(p.prey_area, action, self.side)
         path = self.tables.prey_path(p.prey_tile, p.predator_tile, action, self._prey_moves)
         aim = self.geometry.aim
@@ -309,9 +323,13 @@ class PhysicsWorld:
         self._tick = 0
         return self._run(self.physics.ticks, use_command=False)
 
-    def step_wheels(self, w_left: float, w_right: float, ticks: int | None = None) -> Percept:
+    def step_wheels(
+        self, w_left: float, w_right: float, ticks: int | None = None, *,
+        observe: tuple[Any, ...] = (),
+    ) -> Percept:  # fmt: skip
         """Drive the prey's wheels at (``w_left``, ``w_right``) rad/s for ``ticks`` control
-        periods (default: one decision period); the predator keeps chasing."""
+        periods (default: one decision period); the predator keeps chasing. ``observe``:
+        as for :meth:`step`."""
         for name, w in (("w_left", w_left), ("w_right", w_right)):
             if (
                 isinstance(w, bool)
@@ -326,11 +344,132 @@ class PhysicsWorld:
                 f"ticks must be an integer in 1..{limit} (at most 10^6 physics steps), got {ticks!r}"
             )
         self._check_running()
+        if self._fast:
+            return self._advance(-1, float(w_left), float(w_right), int(n), observe)
         self.state.command[:] = float(w_left), float(w_right)
         self._destination = -1
         return self._run(int(n), use_command=True)
 
+    # -- the episode's counters and percept (kept in the state's arrays) ---------------------
+    @property
+    def steps(self) -> int:
+        """Steps (decisions or wheel commands) taken in this episode."""
+        return int(self.state.meta[K.M_STEPS])
+
+    @steps.setter
+    def steps(self, n: int) -> None:
+        self.state.meta[K.M_STEPS] = n
+
+    @property
+    def reason(self) -> Termination:
+        """Why the episode ended (``Termination.NONE`` while it runs)."""
+        return Termination(int(self.state.meta[K.M_REASON]))
+
+    @reason.setter
+    def reason(self, reason: Termination) -> None:
+        self.state.meta[K.M_REASON] = int(reason)
+
+    @property
+    def target(self) -> tuple[float, float]:
+        """The point the last area action headed for (the start before one; for drawing)."""
+        seen = self.state.seen
+        return float(seen[K.S_TARGET_X]), float(seen[K.S_TARGET_Y])
+
+    @target.setter
+    def target(self, xy: tuple[float, float]) -> None:
+        self.state.seen[K.S_TARGET_X], self.state.seen[K.S_TARGET_Y] = xy
+
+    @property
+    def percept(self) -> Percept | None:
+        """The prey's last percept (``None`` before the first reset)."""
+        meta, seen = self.state.meta, self.state.seen
+        if meta[K.M_PREY_TILE] < 0:
+            return None
+        return self.tables.percept(
+            int(meta[K.M_PREY_TILE]), int(meta[K.M_PRED_TILE]), float(seen[K.S_REWARD]),
+            float(seen[K.S_DISTANCE]), self.reason, self.steps,
+        )  # fmt: skip
+
+    @percept.setter
+    def percept(self, p: Percept) -> None:
+        meta, seen = self.state.meta, self.state.seen
+        meta[K.M_PREY_TILE], meta[K.M_PRED_TILE] = p.prey_tile, p.predator_tile
+        meta[K.M_REASON], meta[K.M_STEPS] = int(p.reason), p.step
+        seen[K.S_DISTANCE], seen[K.S_REWARD] = p.distance, p.reward
+
+    @property
+    def _tick(self) -> int:
+        """The control period within the current decision period."""
+        return int(self.state.meta[K.M_TICK])
+
+    @_tick.setter
+    def _tick(self, t: int) -> None:
+        self.state.meta[K.M_TICK] = t
+
+    @property
+    def _destination(self) -> int:
+        """The tile the prey's current move ends on (-1: a direct wheel command)."""
+        return int(self.state.meta[K.M_DEST])
+
+    @_destination.setter
+    def _destination(self, tile: int) -> None:
+        self.state.meta[K.M_DEST] = tile
+
+    @property
+    def _sensed_prey(self) -> tuple[float, float, float]:
+        """The prey's pose as it sensed it at the last percept (its odometry's fix)."""
+        seen = self.state.seen
+        return float(seen[K.S_X]), float(seen[K.S_Y]), float(seen[K.S_H])
+
+    @_sensed_prey.setter
+    def _sensed_prey(self, pose: tuple[float, float, float]) -> None:
+        self.state.seen[K.S_X], self.state.seen[K.S_Y], self.state.seen[K.S_H] = pose
+
     # -- internals -------------------------------------------------------------------------------
+    @property
+    def _fast(self) -> bool:
+        """Whether a step runs as one compiled call (:func:`robotsim.physics.step.advance`):
+        with Chipmunk's direct calls and no per-tick hook."""
+        return self.compiled_step and not self.python_loop and self.on_tick is None
+
+    @property
+    def compiled_tables(self) -> tuple[Any, Any]:
+        """The map's tables and the world's rules for the compiled step (built on first use,
+        then kept; :func:`robotsim.physics.step.map_tables`, :func:`~robotsim.physics.step.rules`)."""
+        if self._compiled is None:
+            self._compiled = (S.map_tables(self), S.rules(self))
+        return self._compiled
+
+    @property
+    def kernel_generators(self) -> Any:
+        """This episode's noise and fault generators as the numba typed list the compiled
+        step takes (made again when either generator changes)."""
+        key = self._generators
+        if key is None or key[0][0] is not self.noise_rng or key[0][1] is not self.fault_rng:
+            key = self._generators = ((self.noise_rng, self.fault_rng),
+                                      S.generators(self.noise_rng, self.fault_rng))  # fmt: skip
+        return key[1]
+
+    def _advance(
+        self, action: int, w_left: float, w_right: float, ticks: int, obs: tuple[Any, ...] = ()
+    ) -> Percept:
+        """The compiled step (arguments already checked): area ``action``, or with
+        ``action`` -1 the wheel command for ``ticks`` periods; ``obs``: (kind, state,
+        neighbourhood, vector, pose, ranges) buffers the env's observation is written to
+        in the same call (:func:`robotsim.physics.step.observation`)."""
+        m, r = self.compiled_tables
+        s, p = self.state, self._params
+        with critical:  # an interrupt waits until the kernel (and its loading) is done
+            S.advance_one(
+                self._handles, S.FUNCTIONS, p, s.wheels, s.waypoints, s.n_waypoints, s.index,
+                s.queue, s.queue_pos, s.acc, s.command, s.estimate, s.faults, s.clock, s.fix,
+                s.meta, s.seen, self.kernel_generators, m, r, action, w_left, w_right, ticks,
+                *(obs or S.NO_OBSERVATION),
+            )  # fmt: skip
+        percept = self.percept
+        assert percept is not None
+        return percept
+
     def _check_running(self) -> None:
         if self.space is None:
             raise RuntimeError("call reset() before step()")
@@ -346,7 +485,7 @@ class PhysicsWorld:
         otherwise, with no draw."""
         ph = self.physics
         self.episode_draws = {}
-        self.state.faults = F.fault_table((), ph.ctrl_dt, None)[0]
+        self.state.set_faults(F.fault_table((), ph.ctrl_dt, None)[0])
         if not ph.disturbed:
             self.fault_rng = self.noise_rng
             return (ph.prey, ph.predator), (ph.prey, ph.predator), 1.0
@@ -386,7 +525,7 @@ class PhysicsWorld:
                                  wheel_base=nominal.wheel_base * (1.0 + eb)))  # fmt: skip
         if ph.faults:
             table, drawn = F.fault_table(ph.faults, ph.ctrl_dt, ep, A.FEAR_EDGES[0] * self.side)
-            self.state.faults = table
+            self.state.set_faults(table)
             for i, row in enumerate(drawn):
                 draws.update({f"fault{i}_{k}": v for k, v in row.items()})
         return (plant[0], plant[1]), (model[0], model[1]), pace
@@ -483,8 +622,7 @@ class PhysicsWorld:
             if self.on_tick is not None:
                 self.on_tick(self)
         self.steps += 1
-        self.percept = self._observe(check_end=True)
-        return self.percept
+        return self._observe(check_end=True)
 
     def sight_blocked_at(self) -> tuple[float, float] | None:
         """Where an obstacle first cuts the line from the predator's centre to the prey's
@@ -628,15 +766,17 @@ class PhysicsWorld:
                 reason = Termination.TIMEOUT
             self.reason = reason
         noisy = self.physics.noise.pose_on != "predator"
-        self._sensed_prey = self.sensed_pose(self.prey, noisy)  # the prey's sensing
-        sx, sy = self._sensed_prey[0], self._sensed_prey[1]
+        sensed = self.sensed_pose(self.prey, noisy)  # the prey's sensing
+        self._sensed_prey = sensed
         sqx, sqy, _ = self.sensed_pose(self.predator, noisy)
-        prey_tile = self.grid.pose_to_tile(sx, sy)
-        pred_tile = self.grid.pose_to_tile(sqx, sqy)
-        return self.tables.percept(
-            prey_tile, pred_tile, self._levels[A.fear_band_of(distance, self.side)],
-            distance, reason, self.steps,
-        )  # fmt: skip
+        meta, seen = self.state.meta, self.state.seen
+        meta[K.M_PREY_TILE] = self.grid.pose_to_tile(sensed[0], sensed[1])
+        meta[K.M_PRED_TILE] = self.grid.pose_to_tile(sqx, sqy)
+        seen[K.S_DISTANCE] = distance
+        seen[K.S_REWARD] = self._levels[A.fear_band_of(distance, self.side)]
+        percept = self.percept
+        assert percept is not None
+        return percept
 
     # -- what the fused engine (scenarios.engines.physics) reads -----------------------------------
     @property

@@ -16,7 +16,6 @@ physics reproduction run the paper's experiments until the model-free curve is f
 from __future__ import annotations
 
 import math
-import weakref
 
 import numba
 import numpy as np
@@ -25,46 +24,17 @@ from controllers.agent import Agent
 from controllers.arbitration import R_RING, ReliabilityArbitrator, System
 from robotsim import areas as A
 from robotsim import hexkernel as HK
-from robotsim.hexgrid import round_axial, tile_at
 from robotsim.interrupts import critical
 from robotsim.percept import Termination
 from robotsim.physics import chipmunk as C
 from robotsim.physics import kernel as K
+from robotsim.physics import step as S
 from robotsim.physics.world import PhysicsWorld
 from scenarios.engines.brain import brain_act, brain_learn, log_step, reliability_params
 from scenarios.engines.hex import pavlovian_table
 from scenarios.engines.tables import DrawLog, EpisodeTable, StepTable
 
 FEAR_EDGES = np.array(A.FEAR_EDGES)
-
-
-@numba.njit(cache=True, inline="always")
-def _pose_to_tile(x, y, grid, index_of, centres):
-    """:meth:`~robotsim.hexgrid.HexGrid.pose_to_tile` (the same arithmetic)."""
-    x0, y0, width, row_height = grid
-    rf = (y - y0) / row_height
-    qf = (x - x0) / width - rf / 2.0
-    q, r = round_axial(qf, rf)
-    tile = tile_at(q, r, index_of)
-    if tile >= 0:
-        return tile
-    best, arg = math.inf, 0
-    for i in range(centres.shape[0]):
-        d2 = (centres[i, 0] - x) ** 2 + (centres[i, 1] - y) ** 2
-        if d2 < best:
-            best, arg = d2, i
-    return arg
-
-
-@numba.njit(cache=True, inline="always")
-def _sensed(x, y, h, pos_sd, head_sd, rng):
-    """The sensed pose, drawing as ``PhysicsWorld.sensed_pose`` does."""
-    if pos_sd:
-        x += rng.normal(0.0, pos_sd)
-        y += rng.normal(0.0, pos_sd)
-    if head_sd:
-        h += rng.normal(0.0, head_sd)
-    return x, y, h
 
 
 @numba.njit(cache=True)
@@ -132,10 +102,10 @@ def _episode(
             px, py = C.call_get_vec(fns[1], handles[1])
             sqx, sqy = qx, qy
             if pose_predator:
-                px, py, _ = _sensed(px, py, 0.0, pos_sd, head_sd, rng)
-                sqx, sqy, _ = _sensed(qx, qy, 0.0, pos_sd, head_sd, rng)
-            q = _pose_to_tile(sqx, sqy, grid, index_of, centres)
-            pp = cur if chase_destination else _pose_to_tile(px, py, grid, index_of, centres)
+                px, py, _ = S.sensed(px, py, 0.0, pos_sd, head_sd, rng)
+                sqx, sqy, _ = S.sensed(qx, qy, 0.0, pos_sd, head_sd, rng)
+            q = S.pose_to_tile(sqx, sqy, grid, index_of, centres)
+            pp = cur if chase_destination else S.pose_to_tile(px, py, grid, index_of, centres)
             chase = pairs[q, pp] >> HK.CHASE_SHIFT
             if chase == q:
                 waypoints[1, 0, 0], waypoints[1, 0, 1] = qx, qy
@@ -167,13 +137,13 @@ def _episode(
             if odometry:
                 h = fix[2]
         if pose_prey:
-            sx, sy, fh = _sensed(ox, oy, h, pos_sd, head_sd, rng)
-            sqx, sqy, _ = _sensed(oqx, oqy, 0.0, pos_sd, head_sd, rng)
+            sx, sy, fh = S.sensed(ox, oy, h, pos_sd, head_sd, rng)
+            sqx, sqy, _ = S.sensed(oqx, oqy, 0.0, pos_sd, head_sd, rng)
         else:
             sx, sy, fh, sqx, sqy = ox, oy, h, oqx, oqy
         fx, fy = sx, sy
-        prey_tile = _pose_to_tile(sx, sy, grid, index_of, centres)
-        pred_tile = _pose_to_tile(sqx, sqy, grid, index_of, centres)
+        prey_tile = S.pose_to_tile(sx, sy, grid, index_of, centres)
+        pred_tile = S.pose_to_tile(sqx, sqy, grid, index_of, centres)
         band = 0
         for edge in FEAR_EDGES:
             if distance >= edge * side:
@@ -202,29 +172,6 @@ def _episode(
     return t
 
 
-class _Static:
-    """What the fused loop reads from a world and never changes (built once per world)."""
-
-    def __init__(self, world: PhysicsWorld) -> None:
-        kern = HK.make_kernel(world.config, world.tables)
-        g = world.grid
-        self.tiles, self.pairs, self.target, self.levels = (
-            kern.tiles,
-            kern.pairs,
-            kern.target,
-            kern.levels,
-        )
-        self.grid = (float(g.x0), float(g.y0), float(g.width), float(g.row_height))
-        self.index_of = g.index_of
-        self.centres = np.ascontiguousarray(g.centres, dtype=np.float64)
-        self.aim0 = np.ascontiguousarray(world.geometry.aim, dtype=np.float64)
-        self.aim1 = np.ascontiguousarray(world.predator_geometry.aim, dtype=np.float64)
-        self.shapes = world.obstacle_shape_handles()
-
-
-_STATIC: weakref.WeakKeyDictionary[PhysicsWorld, _Static] = weakref.WeakKeyDictionary()
-
-
 def supported(world: PhysicsWorld) -> bool:
     """Whether the fused loop can run this world (direct Chipmunk calls, no per-tick hook)."""
     return not world.python_loop and world.on_tick is None
@@ -237,9 +184,7 @@ def run_physics(
     ``agent.learning`` is False), as ``scenarios.engines.objects.play_objects`` does, fused."""
     if not supported(world):
         raise ValueError("run_physics needs direct Chipmunk calls and no on_tick hook")
-    static = _STATIC.get(world)
-    if static is None:  # (kept beside the world, not in it: a pickled world must not carry C addresses)
-        static = _STATIC[world] = _Static(world)
+    static, _ = world.compiled_tables  # (the world keeps them out of its pickle: C addresses)
     table = pavlovian_table(agent, world.config)
     ac, arb = agent.actor_critic, agent.arbitrator
     a_cfg, rel = arb.config, arb.config.reliability
@@ -303,7 +248,7 @@ def run_physics(
             n = _episode(
                 world.kernel_handles, K.FUNCTIONS, prm, st.wheels, st.waypoints, st.n_waypoints, st.index,
                 st.queue, st.queue_pos, st.acc, st.command, world.geometry.edges, world.noise_rng,
-                C.SHAPE_SEGMENT_QUERY, static.shapes, static.aim0, static.aim1, static.grid,
+                C.SHAPE_SEGMENT_QUERY, static.obstacles, static.aim0, static.aim1, static.grid,
                 static.index_of, static.centres, static.tiles, static.pairs, static.target,
                 static.levels, float(world.side), world.escape_radius, int(cfg.max_steps),
                 world.prey_moves, cfg.schedule == "alternating", float(noise.pose_position),
