@@ -29,6 +29,7 @@ import argparse
 import json
 import time
 from collections.abc import Callable
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -155,7 +156,7 @@ RL_HOLD = 0.2  # s per wheel action, as examples/ppo_physics.py
 RL_LIMIT = 500  # steps per episode (100 s), as the example
 
 
-def rl_env_kwargs(observation: str) -> dict[str, object]:
+def rl_env_kwargs(observation: str) -> dict[str, Any]:
     return dict(backend="physics", action="wheels", observation=observation, hold_time=RL_HOLD,
                 max_episode_steps=RL_LIMIT)  # fmt: skip
 
@@ -202,9 +203,10 @@ def rl_observation_us(calls: int) -> float:
 
     env = gym.make(robotsim.ENV_ID, **rl_env_kwargs("vector"))
     env.reset(seed=0)
-    w = env.unwrapped.world
+    single: Any = env.unwrapped
+    w = single.world
     m, r = w.compiled_tables
-    buf = env.unwrapped._buffers()
+    buf = single._buffers()
     st = w.state
     args = (w.kernel_handles, S.FUNCTIONS, w.pose_faults, st.fix, st.meta, st.faults, st.clock,
             w.kernel_generators, m, r, *buf)  # fmt: skip
@@ -222,17 +224,18 @@ def rl_rates(steps: int, repeats: int) -> dict[str, float]:
     res: dict[str, float] = {}
     rl_vector_rate("vector_entry_point", 16, 20)  # compile / load the caches
     for obs in ("discrete", "vector"):
-        res[f"single_{obs}"] = best(lambda o=obs: rl_single_rate(o, steps), repeats)
-        res[f"single_{obs}_before"] = best(lambda o=obs: rl_single_rate(o, steps // 2, False), repeats)
-    res["sync16"] = best(lambda: rl_vector_rate("sync", 16, steps // 16), repeats)
-    res["sync16_before"] = best(lambda: rl_vector_rate("sync", 16, steps // 32, False), repeats)
+        res[f"single_{obs}"] = max(rl_single_rate(obs, steps) for _ in range(repeats))
+        res[f"single_{obs}_before"] = max(rl_single_rate(obs, steps // 2, False) for _ in range(repeats))
+    res["sync16"] = max(rl_vector_rate("sync", 16, steps // 16) for _ in range(repeats))
+    res["sync16_before"] = max(rl_vector_rate("sync", 16, steps // 32, False) for _ in range(repeats))
     threads = numba.get_num_threads()
     for t in sorted({threads, 1}, reverse=True):
         numba.set_num_threads(t)
         try:
             for n in (1, 4, 16, 64):
-                res[f"native{n}_threads{t}"] = best(
-                    lambda n=n: rl_vector_rate("vector_entry_point", n, max(40, 2 * steps // n)), repeats
+                res[f"native{n}_threads{t}"] = max(
+                    rl_vector_rate("vector_entry_point", n, max(40, 2 * steps // n))
+                    for _ in range(repeats)
                 )
         finally:
             numba.set_num_threads(threads)

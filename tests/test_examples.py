@@ -72,4 +72,9 @@ def test_tiny_training_run_writes_model_and_results(ppo, tmp_path, capsys):
     assert (tmp_path / "ppo_model.zip").stat().st_size > 0
     assert (tmp_path / "vecnormalize.pkl").stat().st_size > 0
     assert result["ppo_beats_random"] == (result["ppo_minus_random_mean_fear_per_step"] > 0)
-    assert ppo.main(argv)["episodes"] == result["episodes"]  # seeded: a rerun plays the same
+    # seeded: a rerun plays the same, and SB3's DummyVecEnv over single envs trains the same
+    # policy as the native vector env (every observation, reward and reset equal)
+    dummy = ppo.main([*argv, "--vec-env", "dummy"])
+    assert dummy["episodes"] == result["episodes"]
+    assert result["settings"]["vec_env"] == "native" and dummy["settings"]["vec_env"] == "dummy"
+    assert 0.0 < result["wall_seconds"]["training_in_env"] < result["wall_seconds"]["training"]

@@ -121,8 +121,8 @@ def test_bad_arguments_are_refused_by_name(kwargs: dict[str, Any], words: str) -
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
 def test_trajectories_equal_sync_vector_env(case: str, mode: AutoresetMode) -> None:
     kwargs = CASES[case]
-    ends = run_both(native_env(mode=mode, **kwargs), sync_env(mode=mode, **kwargs), 120, seed=3)
-    assert ends >= 4  # the run crossed episode ends (autoresets) in several sub-envs
+    ends = run_both(native_env(mode=mode, **kwargs), sync_env(mode=mode, **kwargs), 300, seed=3)
+    assert ends >= 8  # the run crossed episode ends (autoresets) in several sub-envs
 
 
 def test_disabled_autoreset_partial_resets_seed_lists_and_starts_equal_sync() -> None:
@@ -201,11 +201,13 @@ def test_render_gives_one_frame_per_sub_env() -> None:
 
 
 def test_pickles_and_continues_identically() -> None:
-    env = native_env(mode=AutoresetMode.SAME_STEP, **CASES["area-discrete"]).unwrapped
+    # taken at the episodes' start (Chipmunk's warm-start impulses are not in pymunk's
+    # pickle, so a copy taken mid-episode may drift, as a PhysicsWorld's does)
+    env = native_env(mode=AutoresetMode.SAME_STEP, **CASES["wheels-vector-disturbed"]).unwrapped
     env.reset(seed=4)
     copy = pickle.loads(pickle.dumps(env))
     rng = np.random.default_rng(0)
-    for t in range(30):  # area actions start every step from rest: a copy continues exactly
+    for t in range(60):
         a = actions_for(env, rng)
         assert_same(env.step(a), copy.step(a), f"step {t} after pickling")
 
