@@ -423,7 +423,7 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
 
     def _buffers(self) -> tuple[Any, ...]:
         """Fresh arrays the compiled step writes the pose or vector observation to (the
-        same numbers and draws as :meth:`_vector` and :meth:`_obs`, which pymunk's Python
+        same numbers and draws as ``_vector`` and ``_obs``, which pymunk's Python
         loop still uses), or ``()`` where it does not (the discrete observation: the
         percept is it; the Python loop)."""
         if self.observation_mode == "discrete" or not self._world._fast:

@@ -64,6 +64,8 @@ class SB3VecEnv(VecEnv):
         self._actions: np.ndarray | None = None
 
     def reset(self) -> Any:
+        """Reset every sub-env (with the seeds and options given since the last reset, as
+        SB3's ``DummyVecEnv``); returns the batched observations."""
         seeds = None if all(s is None for s in self._seeds) else list(self._seeds)
         options = self._options[0] if self._options and all(o == self._options[0] for o in self._options) else None
         if any(self._options) and options is None:
@@ -75,9 +77,12 @@ class SB3VecEnv(VecEnv):
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
+        """Keep the actions for :meth:`step_wait` (the step itself runs there)."""
         self._actions = actions
 
     def step_wait(self) -> tuple[Any, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        """Step every sub-env: (observations, float32 rewards, dones, one info per sub-env),
+        an ended sub-env reset with its last observation in ``terminal_observation``."""
         assert self._actions is not None, "step_async first"
         obs, reward, terminated, truncated, infos = self.env.step(self._actions)
         dones = terminated | truncated
@@ -95,18 +100,22 @@ class SB3VecEnv(VecEnv):
         return obs, reward.astype(np.float32), dones, out
 
     def close(self) -> None:
+        """Close the vector env."""
         self.env.close()
 
     def get_images(self) -> Sequence[np.ndarray | None]:
+        """One frame per sub-env (``render_mode="rgb_array"``; ``None`` each without)."""
         frames: Any = self.env.render()
         return list(frames) if frames is not None else [None] * self.num_envs
 
     # Attribute access: the vector env has one set of attributes for all sub-envs.
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        """The vector env's attribute, once per sub-env asked for."""
         value = getattr(self.env, attr_name)
         return [value for _ in self._get_indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        """Set an attribute of the vector env (all sub-envs at once)."""
         if list(self._get_indices(indices)) != list(range(self.num_envs)):
             raise ValueError("SB3VecEnv sets attributes of all sub-envs at once (indices=None)")
         setattr(self.env, attr_name, value)
@@ -114,10 +123,12 @@ class SB3VecEnv(VecEnv):
     def env_method(
         self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
     ) -> list[Any]:
+        """Call a method of the vector env once; its result once per sub-env asked for."""
         result = getattr(self.env, method_name)(*method_args, **method_kwargs)
         return [result for _ in self._get_indices(indices)]
 
     def env_is_wrapped(
         self, wrapper_class: type[gym.Wrapper[Any, Any, Any, Any]], indices: VecEnvIndices = None
     ) -> list[bool]:
+        """False for each: the sub-envs are rows of one env, with no Gymnasium wrappers."""
         return [False for _ in self._get_indices(indices)]

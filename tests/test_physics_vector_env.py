@@ -273,7 +273,7 @@ def test_compiled_range_scan_equals_pymunk_queries() -> None:
             x, y = rng.uniform(-0.5, world.side + 0.5, 2)
             h = rng.uniform(-10, 10)
             ref = range_readings(world.geometry.space, x, y, h, cfg)
-            S.scan(S.FUNCTIONS[6], m.solids, x, y, h, m.beams, r.reach, out)
+            S.scan(S.FUNCTIONS[6], m.solids, m.boxes, x, y, h, m.beams, r.reach, out)
             worst = max(worst, float(np.abs(out - ref).max()))
         assert worst <= 1e-9, f"{name}: {worst}"
 

@@ -115,7 +115,8 @@ class PhysicsBatch:
         self.live[i] = True
 
     def reset(self, i: int, start: tuple[int, int] | None = None) -> None:
-        """Start a new episode in row ``i`` (its world's :meth:`~PhysicsWorld.reset`)."""
+        """Start a new episode in row ``i`` (its world's
+        :meth:`~robotsim.physics.world.PhysicsWorld.reset`)."""
         self.worlds[i].reset(start)
         self._adopt(i)
 

@@ -78,6 +78,7 @@ class MapTables(NamedTuple):
     nbh: np.ndarray  # (prey area * 49 + predator area) -> the 27 neighbourhood bits
     obstacles: np.ndarray  # C addresses of the obstacle shapes (line of sight)
     solids: np.ndarray  # C addresses of the wall and obstacle shapes (range beams)
+    boxes: np.ndarray  # their bounding boxes (left, bottom, right, top)
     edges: np.ndarray
     beams: np.ndarray  # beam directions (rad, from the heading)
     lo: np.ndarray  # float32 bounds of the vector observation
@@ -137,15 +138,20 @@ def _wrap(a):
 
 
 @numba.njit(cache=True)
-def scan(seg_fn, solids, x, y, heading, beams, reach, out):
+def scan(seg_fn, solids, boxes, x, y, heading, beams, reach, out):
     """The range readings (m) of beams from ``(x, y)`` at ``heading + beams[k]`` into
     ``out``: the first wall or obstacle within ``reach``, else ``reach``; what
-    ``range_readings`` reads through pymunk, without noise or dropout."""
+    ``range_readings`` reads through pymunk, without noise or dropout. ``boxes``: the
+    shapes' bounding boxes (left, bottom, right, top): a beam whose own box misses a
+    shape's cannot touch it, so Chipmunk is asked only about the others."""
     for k in range(beams.shape[0]):
         a = heading + beams[k]
         bx, by = x + reach * math.cos(a), y + reach * math.sin(a)
+        lo_x, hi_x, lo_y, hi_y = min(x, bx), max(x, bx), min(y, by), max(y, by)
         best = 2.0
         for j in range(solids.shape[0]):
+            if boxes[j, 0] > hi_x or boxes[j, 2] < lo_x or boxes[j, 1] > hi_y or boxes[j, 3] < lo_y:
+                continue
             alpha = C.call_segment_alpha(seg_fn, solids[j], x, y, bx, by, 0.0)
             if alpha < best:
                 best = alpha
@@ -383,7 +389,7 @@ def observation(h, fns, pose_faults, fix, meta, faults, clock, rng, fault_rng, m
         # the range sensor sits on the body: it reads from the true pose
         tx, ty = C.call_get_vec(fns[1], h[1])
         th = C.call_get_double(fns[2], h[1])
-        scan(fns[6], m.solids, tx, ty, th, m.beams, r.reach, ranges)
+        scan(fns[6], m.solids, m.boxes, tx, ty, th, m.beams, r.reach, ranges)
         nr = ranges.shape[0]
         if r.range_sd > 0.0:
             noise = rng.normal(0.0, r.range_sd, nr)
@@ -429,9 +435,11 @@ def map_tables(world: Any) -> MapTables:
         [A.action_target(area, a, side) for area in range(A.N_AREAS) for a in range(A.N_ACTIONS)],
         dtype=np.float64,
     )
-    shapes = world.geometry.space.shapes
-    solids = [C.shape_handle(s) for s in shapes if s.filter.categories & (CAT_OBSTACLE | CAT_WALL)
-              and not s.sensor]  # fmt: skip
+    shapes = [s for s in world.geometry.space.shapes
+              if s.filter.categories & (CAT_OBSTACLE | CAT_WALL) and not s.sensor]  # fmt: skip
+    solids = [C.shape_handle(s) for s in shapes]
+    boxes = np.array([(s.bb.left, s.bb.bottom, s.bb.right, s.bb.top) for s in shapes],
+                     dtype=np.float64).reshape(-1, 4)  # fmt: skip
     nbh = np.ascontiguousarray(t.neighbourhood.reshape(-1, t.neighbourhood.shape[-1]), dtype=np.int8)
     ph = world.physics
     lo, hi = vector_bounds(ph, side)
@@ -440,7 +448,7 @@ def map_tables(world: Any) -> MapTables:
         g.index_of, np.ascontiguousarray(g.centres, dtype=np.float64), kern.tiles, kern.pairs,
         kern.target, target_xy, np.ascontiguousarray(world.geometry.aim, dtype=np.float64),
         np.ascontiguousarray(world.predator_geometry.aim, dtype=np.float64), kern.levels, nbh,
-        world.obstacle_shape_handles(), np.array(solids, dtype=np.uintp), world.geometry.edges,
+        world.obstacle_shape_handles(), np.array(solids, dtype=np.uintp), boxes, world.geometry.edges,
         np.asarray(ph.sensor.directions, dtype=np.float64), lo, hi,
     )  # fmt: skip
 
@@ -525,7 +533,7 @@ def advance_all(
         m.index_of, m.centres, m.tiles, m.pairs, m.target, m.target_xy,
     )  # fmt: skip
     aim0, aim1, levels, nbh, obstacles, solids = m.aim0, m.aim1, m.levels, m.nbh, m.obstacles, m.solids
-    edges, beams, lo, hi = m.edges, m.beams, m.lo, m.hi
+    boxes, edges, beams, lo, hi = m.boxes, m.edges, m.beams, m.lo, m.hi
     side, escape, max_steps, prey_moves, alternating, pos_sd = (
         r.side, r.escape, r.max_steps, r.prey_moves, r.alternating, r.pos_sd,
     )  # fmt: skip
@@ -535,7 +543,7 @@ def advance_all(
     for j in numba.prange(rows.shape[0]):
         mj = MapTables(
             (x0, y0, width, row_height), index_of, centres, tiles, pairs, target, target_xy,
-            aim0, aim1, levels, nbh, obstacles, solids, edges, beams, lo, hi,
+            aim0, aim1, levels, nbh, obstacles, solids, boxes, edges, beams, lo, hi,
         )  # fmt: skip
         rj = Rules(side, escape, max_steps, prey_moves, alternating, pos_sd, head_sd, pose_prey,
                    pose_predator, chase_destination, range_sd, reach)  # fmt: skip

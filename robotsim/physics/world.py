@@ -297,7 +297,8 @@ class PhysicsWorld:
     def step(self, action: int, *, observe: tuple[Any, ...] = ()) -> Percept:
         """One decision: the prey drives the hex world's move toward Moore cell ``action``
         (0..8). ``observe``: buffers the Gymnasium env's observation is written to in the
-        same compiled call (see :meth:`_advance`; ignored on pymunk's Python loop)."""
+        same compiled call (the env's pose or vector observation; ignored on pymunk's
+        Python loop)."""
         if action.__class__ is not int:
             action = as_action(action)
         if not 0 <= action < A.N_ACTIONS:
