@@ -300,16 +300,18 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
             raw = np.asarray(action)
             if raw.dtype.kind not in "fiu":
                 raise ValueError(f"a wheels action must hold real numbers, got {action!r}")
-            a = raw.astype(np.float64)
-            if a.shape != (2,):
-                raise ValueError(f"a wheels action must have shape (2,), got {a.shape}")
-            if not np.isfinite(a).all():
-                raise ValueError(f"a wheels action must be finite, got {a.tolist()}")
-            a = np.clip(a, -1.0, 1.0) * self.physics_config.prey.max_wheel_speed
+            if raw.shape != (2,):
+                raise ValueError(f"a wheels action must have shape (2,), got {raw.shape}")
+            left, right = float(raw[0]), float(raw[1])
+            if not (math.isfinite(left) and math.isfinite(right)):
+                raise ValueError(f"a wheels action must be finite, got {[left, right]}")
+            # clipped to -1..1, then scaled to the wheel-speed limit (rad/s)
+            top = self.physics_config.prey.max_wheel_speed
             buffers = self._buffers()
             percept = self._world.step_wheels(
-                float(a[0]), float(a[1]), self.hold_ticks, observe=buffers
-            )
+                min(max(left, -1.0), 1.0) * top, min(max(right, -1.0), 1.0) * top,
+                self.hold_ticks, observe=buffers,
+            )  # fmt: skip
         else:
             buffers = self._buffers()
             percept = self._world.step(action, observe=buffers) if buffers else self._world.step(action)

@@ -64,6 +64,8 @@ from robotsim.physics.space import (
     map_geometry,
 )
 
+_TERMINATIONS = tuple(Termination)  # by code (an enum call costs more than the lookup)
+
 #: A robot may be at most this many hex tiles across (the paper's moves are one tile).
 MAX_ROBOT_TILES = 3
 
@@ -364,7 +366,7 @@ class PhysicsWorld:
     @property
     def reason(self) -> Termination:
         """Why the episode ended (``Termination.NONE`` while it runs)."""
-        return Termination(int(self.state.meta[K.M_REASON]))
+        return _TERMINATIONS[self.state.meta[K.M_REASON]]
 
     @reason.setter
     def reason(self, reason: Termination) -> None:
