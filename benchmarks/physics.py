@@ -217,6 +217,46 @@ def rl_observation_us(calls: int) -> float:
     return (time.perf_counter() - t0) / calls * 1e6
 
 
+def rl_chipmunk_share(steps: int) -> float:
+    """The share of a native N = 16 step (one thread) that Chipmunk's stepping alone takes:
+    the same spaces stepped as often, from numba, with nothing else (the bound of the
+    native env's speed)."""
+    import numba
+
+    from robotsim.physics import chipmunk as C
+
+    @numba.njit
+    def stepping(spaces: np.ndarray, n: int, dt: float, f: int) -> None:
+        for i in range(spaces.shape[0]):
+            for _ in range(n):
+                C.call_set_double(f, spaces[i], dt)
+
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        env = gym.make_vec(robotsim.ENV_ID, num_envs=16, vectorization_mode="vector_entry_point",
+                           **rl_env_kwargs("vector"))  # fmt: skip
+        env.reset(seed=0)
+        actions = np.random.default_rng(1).uniform(-1, 1, (steps, 16, 2)).astype(np.float32)
+        for a in actions[:20]:
+            env.step(a)
+        t0 = time.perf_counter()
+        for a in actions[20:]:
+            env.step(a)
+        t_env = time.perf_counter() - t0
+        single: Any = env.unwrapped
+        ph = single.physics_config
+        spaces = single._batch.handles[:, 0].copy()
+        n = single.hold_ticks * ph.substeps
+        stepping(spaces, 1, ph.sim_dt, C.SPACE_STEP)
+        t0 = time.perf_counter()
+        for _ in range(steps - 20):
+            stepping(spaces, n, ph.sim_dt, C.SPACE_STEP)
+        return (time.perf_counter() - t0) / t_env
+    finally:
+        numba.set_num_threads(threads)
+
+
 def rl_rates(steps: int, repeats: int) -> dict[str, float]:
     """The RL env's speeds (issue 25), each the best of ``repeats``, side by side."""
     import numba
@@ -240,9 +280,12 @@ def rl_rates(steps: int, repeats: int) -> dict[str, float]:
         finally:
             numba.set_num_threads(threads)
     res["threads"] = threads
+    res["chipmunk_share"] = float(np.median([rl_chipmunk_share(max(100, steps // 16)) for _ in range(repeats)]))
     res["observation_us"] = min(rl_observation_us(2000) for _ in range(repeats))
     res["vector_step_us"] = 1e6 / res["single_vector"]
-    res["observation_share"] = 1.0 - res["single_vector"] / res["single_discrete"]
+    # the compiled observation's own time against a whole env step (resets included); the
+    # difference of the discrete and vector rates is within this machine's noise
+    res["observation_share"] = res["observation_us"] / res["vector_step_us"]
     res["hold_time"] = RL_HOLD
     return res
 
@@ -265,6 +308,8 @@ def print_rl(res: dict[str, float]) -> None:
     if t > 1:
         for n in (1, 4, 16, 64):
             line(f"native vector env, N = {n}, 1 thread", res[f"native{n}_threads1"])
+    print(f"  Chipmunk's stepping alone: {res['chipmunk_share']:.0%} of a native N = 16 step on one "
+          "thread (the native env's bound)")  # fmt: skip
     nat = res[f"native16_threads{t}"]
     print(f"  native N = 16 / SyncVectorEnv 16: {nat / res['sync16']:.1f}x today's single envs, "
           f"{nat / res['sync16_before']:.1f}x those before issue 25 (target >= 10x)")  # fmt: skip
