@@ -184,8 +184,9 @@ def rl_vector_rate(mode: str, n: int, steps: int, compiled: bool = True) -> floa
     env) with ``n`` sub-envs, wheel actions, vector observation: sub-env steps per wall second."""
     PhysicsWorld.compiled_step = compiled
     try:
+        extra = {"threads": None} if mode == "vector_entry_point" else {}  # numba's count
         env = gym.make_vec(robotsim.ENV_ID, num_envs=n, vectorization_mode=mode,
-                           **rl_env_kwargs("vector"))  # fmt: skip
+                           **rl_env_kwargs("vector"), **extra)  # fmt: skip
         env.reset(seed=0)
         actions = np.random.default_rng(1).uniform(-1, 1, (steps, n, 2)).astype(np.float32)
         env.step(actions[0])

@@ -45,7 +45,11 @@ def unbatch(infos: dict[str, Any], i: int) -> dict[str, Any]:
         mask = infos.get(f"_{key}")
         if mask is not None and not mask[i]:
             continue
-        out[key] = unbatch(value, i) if isinstance(value, dict) else value[i]
+        if isinstance(value, dict):
+            out[key] = unbatch(value, i)
+        else:
+            item = value[i]  # a number as a Python number, as a single env gives it
+            out[key] = item.item() if isinstance(item, np.generic) else item
     return out
 
 
@@ -92,7 +96,10 @@ class SB3VecEnv(VecEnv):
             if dones[i]:  # the last step's info, as DummyVecEnv keeps it; the reset's apart
                 info = unbatch(final, i)
                 info["terminal_observation"] = infos["final_obs"][i]
-                self.reset_infos[i] = unbatch(infos, i)
+                reset = unbatch(infos, i)  # the new episode's (without the last one's keys)
+                reset.pop("final_obs", None)
+                reset.pop("final_info", None)
+                self.reset_infos[i] = reset
             else:
                 info = unbatch(infos, i)
             info["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
@@ -110,8 +117,12 @@ class SB3VecEnv(VecEnv):
 
     # Attribute access: the vector env has one set of attributes for all sub-envs.
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        """The vector env's attribute, once per sub-env asked for."""
-        value = getattr(self.env, attr_name)
+        """A sub-env's attribute, once per sub-env asked for: the vector env's
+        ``single_<name>`` where it has one (``action_space`` is a sub-env's), else its
+        ``<name>`` (one value for all sub-envs)."""
+        value = getattr(self.env, f"single_{attr_name}", None)
+        if value is None:
+            value = getattr(self.env, attr_name)
         return [value for _ in self._get_indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
@@ -123,7 +134,13 @@ class SB3VecEnv(VecEnv):
     def env_method(
         self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
     ) -> list[Any]:
-        """Call a method of the vector env once; its result once per sub-env asked for."""
+        """Call a method of the vector env once (it acts on all sub-envs: ``indices`` must
+        be all of them); its result once per sub-env."""
+        if list(self._get_indices(indices)) != list(range(self.num_envs)):
+            raise ValueError(
+                f"SB3VecEnv calls {method_name!r} on the vector env, which acts on all sub-envs "
+                "at once (indices=None)"
+            )
         result = getattr(self.env, method_name)(*method_args, **method_kwargs)
         return [result for _ in self._get_indices(indices)]
 

@@ -101,8 +101,9 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
     **Arguments**
 
     * ``num_envs``: number of sub-envs (``make_vec`` passes it).
-    * ``backend``: only ``"hex"``; anything else raises ``ValueError`` (use
-      ``vectorization_mode="sync"`` for the physics world).
+    * ``backend``: only ``"hex"``; anything else raises ``ValueError`` (the physics
+      world's native vector env is :class:`robotsim.physics.vector_env.PhysicsVectorEnv`,
+      which ``make_vec(..., backend="physics")`` returns).
     * ``map``, ``world``: as for the single env (a built-in map name or TOML path,
       a :class:`~robotsim.hexworld.WorldConfig`; ``world.max_steps`` is ignored:
       the time limit is ``max_episode_steps``).
@@ -146,7 +147,8 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
         if backend != "hex":
             raise ValueError(
                 f"HexVectorEnv supports backend='hex' only, got backend={backend!r}; "
-                "use gymnasium.make_vec(..., vectorization_mode='sync') for other backends"
+                "gymnasium.make_vec(..., backend='physics') gives the physics world's "
+                "(robotsim.physics.vector_env.PhysicsVectorEnv)"
             )
         for name, value, only in (
             ("action", action, "area"),

@@ -13,8 +13,13 @@ def seed_list(seed: int | Sequence[int | None] | None, n: int) -> list[int | Non
     """One seed (or ``None``) per sub-env, as ``SyncVectorEnv.reset`` spreads them."""
     if seed is None:
         return [None] * n
-    if isinstance(seed, int | np.integer):
+    if isinstance(seed, int | np.integer) and not isinstance(seed, bool):
         return [int(seed) + i for i in range(n)]
+    if isinstance(seed, str | bytes | bool) or not isinstance(seed, Sequence | np.ndarray):
+        raise ValueError(
+            f"seed must be an integer, None or a list of {n} integers or None (one per "
+            f"sub-env), got {seed!r}"
+        )
     seeds = list(seed)
     if len(seeds) != n:
         raise ValueError(

@@ -109,6 +109,8 @@ def test_make_vec_returns_the_native_physics_env() -> None:
         ({"num_envs": 2, "render_mode": "human"}, "unknown render_mode 'human'"),
         ({"num_envs": 2, "autoreset_mode": "later"}, "unknown autoreset_mode 'later'"),
         ({"num_envs": 2, "max_episode_steps": 0}, "max_episode_steps must be a positive integer"),
+        ({"num_envs": 2, "threads": 0}, "threads must be an integer in 1.."),
+        ({"num_envs": 2, "threads": 1.5}, "threads must be an integer in 1.."),
     ],
 )
 def test_bad_arguments_are_refused_by_name(kwargs: dict[str, Any], words: str) -> None:
@@ -163,18 +165,24 @@ def test_numbers_do_not_depend_on_the_threads() -> None:
         pytest.skip("one numba thread only")
     kwargs = CASES["wheels-vector-disturbed"]
     out = []
-    before = numba.get_num_threads()
-    try:
-        for threads in (1, 2):
-            numba.set_num_threads(threads)
-            env = native_env(n=8, mode=AutoresetMode.SAME_STEP, **kwargs)
-            trace = [env.reset(seed=1)]
-            rng = np.random.default_rng(2)
-            trace += [env.step(actions_for(env, rng)) for _ in range(60)]
-            out.append(trace)
-    finally:
-        numba.set_num_threads(before)
+    for threads in (1, 2):
+        env = native_env(n=8, mode=AutoresetMode.SAME_STEP, threads=threads, **kwargs)
+        trace = [env.reset(seed=1)]
+        rng = np.random.default_rng(2)
+        trace += [env.step(actions_for(env, rng)) for _ in range(60)]
+        out.append(trace)
     assert_same(out[0], out[1], "1 and 2 threads")
+    assert numba.get_num_threads() == numba.config.NUMBA_NUM_THREADS  # left as it was
+
+
+def test_render_before_reset_and_use_after_close_are_refused() -> None:
+    env = native_env(n=2, render_mode="rgb_array", **CASES["area-discrete"])
+    with pytest.raises(gym.error.ResetNeeded, match="before reset"):
+        env.render()
+    env.reset(seed=0)
+    env.close()
+    with pytest.raises(RuntimeError, match="closed"):
+        env.step(np.zeros(2, np.int64))
 
 
 def test_gymnasium_vector_wrappers_work_on_it() -> None:
@@ -254,6 +262,8 @@ def test_bad_seeds_and_step_before_reset_are_refused() -> None:
         env.step(np.zeros(N, np.int64))
     with pytest.raises(ValueError, match="length must match num_envs=4 but got length=3"):
         env.reset(seed=[1, 2, 3])
+    with pytest.raises(ValueError, match="seed must be an integer, None or a list of 4"):
+        env.reset(seed=2.5)
     with pytest.raises(TypeError, match="reset_mask"):
         env.reset(options={"reset_mask": [True] * N})
 
@@ -335,3 +345,36 @@ def test_world_state_lives_in_the_kernel_arrays() -> None:
         assert w.steps == 1 and w.percept is not None
         assert w.percept.prey_tile == env._batch.arrays["meta"][i, 4]
         assert math.isfinite(w.percept.distance)
+
+
+def test_sb3_adapter_gives_what_dummy_vec_env_gives() -> None:
+    """SB3's view of the native env: the observations, rewards, dones, infos (Python
+    numbers, ``TimeLimit.truncated``, ``terminal_observation``) and reset infos of
+    ``DummyVecEnv`` over the single envs."""
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from robotsim.sb3 import SB3VecEnv
+
+    kwargs = dict(CASES["wheels-vector-disturbed"])
+    ours = SB3VecEnv(native_env(mode=AutoresetMode.SAME_STEP, **kwargs))
+    ref = DummyVecEnv([lambda: gym.make(robotsim.ENV_ID, backend="physics", **kwargs)] * N)
+    for v in (ours, ref):
+        v.seed(7)
+    assert_same(ours.reset(), ref.reset(), "reset")
+    assert ours.get_attr("action_space", [0]) == ref.get_attr("action_space", [0])
+    rng = np.random.default_rng(0)
+    ends = 0
+    for t in range(120):
+        a = rng.uniform(-1, 1, (N, 2)).astype(np.float32)
+        ours.step_async(a)
+        ref.step_async(a)
+        x, y = ours.step_wait(), ref.step_wait()
+        assert_same(x[:3], y[:3], f"step {t}")
+        for p, q in zip(x[3], y[3], strict=True):  # Python numbers, as a single env's
+            assert data_equivalence(p, q, exact=True), f"step {t} infos differ:\n{p}\n{q}"
+        assert data_equivalence(ours.reset_infos, ref.reset_infos, exact=True), f"step {t}"
+        ends += int(x[2].sum())
+    assert ends >= 4
+    with pytest.raises(ValueError, match="all sub-envs"):
+        ours.env_method("reset", indices=[0])

@@ -34,7 +34,9 @@ class PhysicsBatch:
     ``rngs``: each world's generator of starts (its noise generator is its child, as
     for a lone world). ``observation``: what :meth:`step` and :meth:`observe` compute
     besides the percept: ``"discrete"`` (the state index and neighbourhood bits),
-    ``"pose"`` or ``"vector"`` (the Gymnasium env's observations).
+    ``"pose"`` or ``"vector"`` (the Gymnasium env's observations). ``threads``: how many
+    of numba's threads step the rows (see
+    :class:`~robotsim.physics.vector_env.PhysicsVectorEnv`).
     """
 
     def __init__(
@@ -43,7 +45,10 @@ class PhysicsBatch:
         physics: PhysicsConfig,
         rngs: list[np.random.Generator],
         observation: str = "discrete",
+        threads: int | None = 1,
     ) -> None:
+        self.threads = threads
+        """numba threads stepping the rows (``None``: ``numba.get_num_threads()``)."""
         if not rngs:
             raise ValueError("a PhysicsBatch needs at least one world")
         self.worlds = [PhysicsWorld(config, physics, rng) for rng in rngs]
@@ -84,10 +89,11 @@ class PhysicsBatch:
 
     # Pickled as its worlds (each pickles its own state); the stacking is redone.
     def __getstate__(self) -> dict[str, Any]:
-        return {"worlds": self.worlds, "kind": self.kind, "live": self.live}
+        return {"worlds": self.worlds, "kind": self.kind, "live": self.live, "threads": self.threads}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.worlds, self.kind = state["worlds"], state["kind"]
+        self.threads = state.get("threads", 1)
         self._stack()
         for i in np.flatnonzero(state["live"]).tolist():
             self._adopt(i)
@@ -146,9 +152,19 @@ class PhysicsBatch:
         self._call(rows, True, ticks, a)
 
     def _call(self, rows: np.ndarray, stepping: bool, ticks: int, actions: Any = None) -> None:
+        threads = numba.get_num_threads() if self.threads is None else self.threads
+        if len(rows) < 2 or threads < 2:  # the serial loop (a parallel launch costs more)
+            self._run(S.advance_rows, rows, stepping, ticks, actions)
+            return
+        before = numba.get_num_threads()
+        numba.set_num_threads(threads)
+        try:
+            self._run(S.advance_all, rows, stepping, ticks, actions)
+        finally:
+            numba.set_num_threads(before)
+
+    def _run(self, run: Any, rows: np.ndarray, stepping: bool, ticks: int, actions: Any) -> None:
         arr = self.arrays
-        # one row, or one thread: the serial loop (a parallel launch costs more than it gives)
-        run: Any = S.advance_rows if len(rows) < 2 or numba.get_num_threads() < 2 else S.advance_all
         with critical:  # an interrupt waits until the kernel (and its loading) is done
             run(
                 self.handles, S.FUNCTIONS, self.params, *(arr[f] for f in K.STATE_FIELDS),

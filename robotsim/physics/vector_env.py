@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import numba
 import numpy as np
 from gymnasium import error
 from gymnasium.utils import seeding
@@ -73,7 +74,8 @@ class PhysicsVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
 
     **Arguments**
 
-    ``num_envs`` (1..65536), and those of the single env with ``backend="physics"``:
+    ``num_envs`` (1..65536), ``threads`` (below), and those of the single env with
+    ``backend="physics"``:
     ``map``, ``world``, ``physics``, ``action``, ``observation``, ``hold_time``,
     ``render_mode`` (``None`` or ``"rgb_array"``: ``render()`` returns one frame per
     sub-env), ``max_episode_steps`` (``make_vec`` passes the registration's 200 unless
@@ -81,8 +83,14 @@ class PhysicsVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
 
     **Threads**
 
-    The rows are stepped in parallel by numba's threads (``NUMBA_NUM_THREADS``,
-    ``numba.set_num_threads``; all cores by default). The numbers do not depend on it.
+    ``threads`` (default 1): how many of numba's threads step the rows (``None``: as many
+    as ``numba.get_num_threads()`` says). The numbers do not depend on it. One thread is
+    the default because it is never slow: numba's OpenMP threads wait for work by
+    spinning, so on a machine that is busy with other work, or beside torch training in
+    the same process, more threads can be several times slower than one; with
+    ``OMP_WAIT_POLICY=PASSIVE`` in the environment (set before the process starts) they
+    wait without spinning, and on an idle machine 2 threads gave 1.5x one
+    (``docs/benchmarks.md``).
     """
 
     metadata: dict[str, Any] = {  # noqa: RUF012
@@ -104,9 +112,17 @@ class PhysicsVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
         hold_time: float | None = None,
         max_episode_steps: int | None = 200,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        threads: int | None = 1,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or not 1 <= num_envs <= MAX_ENVS:
             raise ValueError(f"num_envs must be an integer in 1..{MAX_ENVS}, got {num_envs!r}")
+        most = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+        if threads is not None and (
+            isinstance(threads, bool) or not isinstance(threads, int | np.integer) or not 1 <= threads <= most
+        ):
+            raise ValueError(
+                f"threads must be an integer in 1..{most} (numba's threads) or None, got {threads!r}"
+            )
         if backend != "physics":
             raise ValueError(
                 f"PhysicsVectorEnv is the physics world's; got backend={backend!r} "
@@ -155,7 +171,9 @@ class PhysicsVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
         self._batch = PhysicsBatch(
             self.world_config, self.physics_config,
             [np.random.default_rng(0) for _ in range(self.num_envs)], observation,
+            threads=threads,
         )  # fmt: skip
+        self._closed = False
         self._all = np.arange(self.num_envs)
         self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
         self._never_reset = np.ones(self.num_envs, dtype=np.bool_)
@@ -172,6 +190,8 @@ class PhysicsVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
         options: dict[str, Any] | None = None,
     ) -> tuple[Any, dict[str, Any]]:
         """Reset all sub-envs (or those of ``options["reset_mask"]``); see the class docstring."""
+        if self._closed:
+            raise RuntimeError("the vector env is closed; make a new one")
         seeds = seed_list(seed, self.num_envs)
         opts = dict(options or {})
         mask = opts.pop("reset_mask", None)
@@ -202,6 +222,8 @@ class PhysicsVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
 
     def step(self, actions: Any) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Step every sub-env (autoresetting the ended ones as ``autoreset_mode`` says)."""
+        if self._closed:
+            raise RuntimeError("the vector env is closed; make a new one")
         if self._needs_reset:
             raise error.ResetNeeded(
                 f"call reset() before step(): sub-envs {np.flatnonzero(self._never_reset).tolist()} "
@@ -261,7 +283,16 @@ class PhysicsVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
         """One ``rgb_array`` frame per sub-env (``None`` without a render mode)."""
         if self.render_mode is None:
             return None
+        if self._needs_reset:
+            raise error.ResetNeeded(
+                "Cannot call render() before reset(): sub-envs "
+                f"{np.flatnonzero(self._never_reset).tolist()} were never reset"
+            )
         return tuple(render_rgb(w) for w in self._batch.worlds)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Mark the env closed (a later step raises)."""
+        self._closed = True
 
     @property  # type: ignore[misc]  # read-only, as SyncVectorEnv's (a tuple, not one generator)
     def np_random(self) -> tuple[np.random.Generator, ...]:  # type: ignore[override]
