@@ -18,7 +18,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import error, spaces
-from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -30,14 +29,14 @@ from robotsim.percept import Termination
 from robotsim.physics import chipmunk
 from robotsim.physics.vector_env import PhysicsVectorEnv
 from robotsim.render import render_rgb
-from robotsim.vectors import check_reset_mask, seed_list
+from robotsim.vectors import SubEnvSeeds, batched_infos, check_reset_mask, check_settings, seed_list
 
 #: ``info["reason"]`` of each termination code, as the single env's ``Percept.reason.label``.
 _LABELS = np.array([Termination(c).label for c in range(len(Termination))], dtype=object)
 _INFO_KEYS = ("distance", "fear", "reason", "prey_tile", "predator_tile")
 
 
-class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
+class HexVectorEnv(SubEnvSeeds, VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):  # type: ignore[misc]
     """``num_envs`` copies of the hex-world ``PredatorAvoidanceEnv``, stepped in one kernel.
 
     **Description**
@@ -160,23 +159,8 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
                 )
         if physics is not None:
             raise ValueError("HexVectorEnv takes no physics=... (it is the hex world)")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"unknown render_mode {render_mode!r}; use None or 'rgb_array'")
-        if max_episode_steps is not None and (
-            isinstance(max_episode_steps, bool)
-            or not isinstance(max_episode_steps, int | np.integer)
-            or max_episode_steps < 1
-        ):
-            raise ValueError(
-                f"max_episode_steps must be a positive integer or None, got {max_episode_steps!r}"
-            )
-        try:
-            mode = AutoresetMode(autoreset_mode)
-        except ValueError:
-            known = ", ".join(repr(m.value) for m in AutoresetMode)
-            raise ValueError(
-                f"unknown autoreset_mode {autoreset_mode!r}; choose an AutoresetMode or one of {known}"
-            ) from None
+        mode = check_settings(render_mode, self.metadata["render_modes"], max_episode_steps,
+                              autoreset_mode)  # fmt: skip
 
         cfg = world or WorldConfig()
         # As in the single env: time limits belong to max_episode_steps, not the world.
@@ -206,8 +190,7 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
         prey = int(t.start_prey[0])
         predator = int(np.flatnonzero(t.start_ok[prey])[0])
         self._world = BatchHexWorld(cfg, np.tile([prey, predator], (self.num_envs, 1)))
-        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
-        self._seeds: list[int | None] = [None] * self.num_envs
+        self._init_seeds()
         self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
         """Sub-envs whose episode ended on the last step (reset by the next, NEXT_STEP)."""
         self._never_reset = np.ones(self.num_envs, dtype=np.bool_)
@@ -238,9 +221,7 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
         else:
             check_reset_mask(mask, n)
             rows = np.flatnonzero(mask)
-        for i in rows.tolist():
-            if seeds[i] is not None:
-                self._rngs[i], self._seeds[i] = seeding.np_random(seeds[i])
+        self._seed_rows(seeds, rows)
         if start is None:
             self._restart(rows)
         else:
@@ -331,32 +312,12 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
             frames.append(render_rgb(view))
         return tuple(frames)
 
-    @property  # type: ignore[misc]  # read-only, as SyncVectorEnv's (a tuple, not one generator)
-    def np_random(self) -> tuple[np.random.Generator, ...]:  # type: ignore[override]
-        """The sub-envs' generators (as ``SyncVectorEnv.np_random``)."""
-        return tuple(self._rng(i) for i in range(self.num_envs))
-
-    @property
-    def np_random_seed(self) -> tuple[int, ...]:  # type: ignore[override]
-        """The sub-envs' seeds (-1 for a generator of unknown seed, as Gymnasium's)."""
-        for i in range(self.num_envs):
-            self._rng(i)
-        return tuple(-1 if s is None else s for s in self._seeds)
-
     @property
     def world(self) -> BatchHexWorld:
         """The batch world holding every sub-env as a row (read it, don't step it)."""
         return self._world
 
     # -- helpers -------------------------------------------------------------------------------
-    def _rng(self, i: int) -> np.random.Generator:
-        """Sub-env ``i``'s generator, made from fresh entropy on first use (as ``Env.np_random``)."""
-        rng = self._rngs[i]
-        if rng is None:
-            rng, self._seeds[i] = seeding.np_random()
-            self._rngs[i] = rng
-        return rng
-
     def _draw_starts(self, rows: np.ndarray) -> np.ndarray:
         """New random starts for ``rows``, each from its sub-env's generator."""
         draw = self._world.draw_start
@@ -409,17 +370,7 @@ class HexVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
         """
         w = self._world
         values = (o.distance, o.fear, _LABELS[w.reason], w.prey.copy(), w.predator.copy())
-        infos: dict[str, Any] = {}
-        everyone = np.ones((len(_INFO_KEYS), self.num_envs), dtype=np.bool_)  # one allocation
-        for j, (key, value) in enumerate(zip(_INFO_KEYS, values, strict=True)):
-            if mask is None:
-                infos[key] = value
-                infos[f"_{key}"] = everyone[j]
-            else:
-                fill: Any = None if value.dtype == object else 0
-                infos[key] = np.where(mask, value, fill)
-                infos[f"_{key}"] = mask.copy()
-        return infos
+        return batched_infos(dict(zip(_INFO_KEYS, values, strict=True)), mask, self.num_envs)
 
 
 __all__ = ["HexVectorEnv", "make_vector_env"]

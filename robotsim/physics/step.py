@@ -233,6 +233,33 @@ FUNCTIONS = np.concatenate(
 )
 
 
+@numba.njit(cache=True, inline="always")
+def prey_waypoints(tiles, target, aim, prey_tile, pred_tile, action, moves, waypoints):
+    """The prey's waypoints of one area action (the aim points of the tiles
+    :meth:`~robotsim.hexworld.WorldTables.prey_path` visits, a tile repeated once) into
+    ``waypoints[0]``; returns (the tile the move ends on, how many waypoints)."""
+    goal = target[tiles[prey_tile, HK.COL_AREA] * 9 + action]
+    cur, k = prey_tile, 0
+    for _ in range(moves):
+        nxt = tiles[cur, HK.COL_STEP + goal]
+        if nxt == pred_tile:  # the move_around rule
+            nxt = cur
+            for j in range(6):
+                slot = tiles[cur, HK.COL_ORDER + goal * 6 + j]
+                if slot < 0:
+                    break
+                tile = tiles[cur, HK.COL_NEIGHBOURS + slot]
+                if tile >= 0 and tile != pred_tile and tiles[tile, HK.COL_OBSTACLE] == 0:
+                    nxt = tile
+                    break
+        if k == 0 or nxt != cur:
+            waypoints[0, k, 0] = aim[nxt, 0]
+            waypoints[0, k, 1] = aim[nxt, 1]
+            k += 1
+        cur = nxt
+    return cur, k
+
+
 @numba.njit(cache=True)
 def advance(
     h, fns, p, wheels, waypoints, n_waypoints, index, queue, queue_pos, acc, command, estimate,
@@ -249,25 +276,8 @@ def advance(
         seen[S_TARGET_X] = m.target_xy[area * 9 + action, 0]
         seen[S_TARGET_Y] = m.target_xy[area * 9 + action, 1]
         # the tiles the hex world's prey would visit (WorldTables.prey_path)
-        goal = m.target[area * 9 + action]
-        cur, k = prey_tile, 0
-        for _ in range(r.prey_moves):
-            nxt = tiles[cur, HK.COL_STEP + goal]
-            if nxt == pred_tile:  # the move_around rule
-                nxt = cur
-                for j in range(6):
-                    slot = tiles[cur, HK.COL_ORDER + goal * 6 + j]
-                    if slot < 0:
-                        break
-                    tile = tiles[cur, HK.COL_NEIGHBOURS + slot]
-                    if tile >= 0 and tile != pred_tile and tiles[tile, HK.COL_OBSTACLE] == 0:
-                        nxt = tile
-                        break
-            if k == 0 or nxt != cur:
-                waypoints[0, k, 0] = m.aim0[nxt, 0]
-                waypoints[0, k, 1] = m.aim0[nxt, 1]
-                k += 1
-            cur = nxt
+        cur, k = prey_waypoints(tiles, m.target, m.aim0, prey_tile, pred_tile, action,
+                                r.prey_moves, waypoints)  # fmt: skip
         n_waypoints[0] = k
         index[0] = 0
         estimate[0], estimate[1], estimate[2] = seen[S_X], seen[S_Y], seen[S_H]

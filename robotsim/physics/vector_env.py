@@ -18,7 +18,6 @@ from typing import Any
 import numba
 import numpy as np
 from gymnasium import error
-from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -28,7 +27,7 @@ from robotsim.percept import Termination
 from robotsim.physics import kernel as K
 from robotsim.physics.batch import PhysicsBatch
 from robotsim.render import render_rgb
-from robotsim.vectors import check_reset_mask, seed_list
+from robotsim.vectors import SubEnvSeeds, batched_infos, check_reset_mask, check_settings, seed_list
 
 #: ``info["reason"]`` of each termination code, as the single env's ``Percept.reason.label``.
 _LABELS = np.array([Termination(c).label for c in range(len(Termination))], dtype=object)
@@ -36,7 +35,7 @@ _LABELS = np.array([Termination(c).label for c in range(len(Termination))], dtyp
 MAX_ENVS = 65536
 
 
-class PhysicsVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
+class PhysicsVectorEnv(SubEnvSeeds, VectorEnv[Any, np.ndarray, np.ndarray]):  # type: ignore[misc]
     """``num_envs`` copies of the physics-world ``PredatorAvoidanceEnv``, stepped in one call.
 
     **Description**
@@ -128,23 +127,8 @@ class PhysicsVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
                 f"PhysicsVectorEnv is the physics world's; got backend={backend!r} "
                 "(the hex world's native vector env is robotsim.vector_env.HexVectorEnv)"
             )
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"unknown render_mode {render_mode!r}; use None or 'rgb_array'")
-        if max_episode_steps is not None and (
-            isinstance(max_episode_steps, bool)
-            or not isinstance(max_episode_steps, int | np.integer)
-            or max_episode_steps < 1
-        ):
-            raise ValueError(
-                f"max_episode_steps must be a positive integer or None, got {max_episode_steps!r}"
-            )
-        try:
-            mode = AutoresetMode(autoreset_mode)
-        except ValueError:
-            known = ", ".join(repr(m.value) for m in AutoresetMode)
-            raise ValueError(
-                f"unknown autoreset_mode {autoreset_mode!r}; choose an AutoresetMode or one of {known}"
-            ) from None
+        mode = check_settings(render_mode, self.metadata["render_modes"], max_episode_steps,
+                              autoreset_mode)  # fmt: skip
         # The single env checks every other argument, in its own words, and defines the spaces.
         single = PredatorAvoidanceEnv(
             backend="physics", map=map, world=world, physics=physics, action=action,
@@ -165,8 +149,7 @@ class PhysicsVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
 
-        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
-        self._seeds: list[int | None] = [None] * self.num_envs
+        self._init_seeds()
         # The worlds get their generators at their first reset (placeholders until then).
         self._batch = PhysicsBatch(
             self.world_config, self.physics_config,
@@ -209,9 +192,7 @@ class PhysicsVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
             check_reset_mask(mask, self.num_envs)
             rows = np.flatnonzero(mask)
         starts = None if start is None else self._explicit_starts(start, rows, check)
-        for i in rows.tolist():
-            if seeds[i] is not None:
-                self._rngs[i], self._seeds[i] = seeding.np_random(seeds[i])
+        self._seed_rows(seeds, rows)
         for j, i in enumerate(rows.tolist()):
             self._reset_row(i, None if starts is None else (int(starts[j, 0]), int(starts[j, 1])))
         self._batch.observe(rows)
@@ -294,31 +275,12 @@ class PhysicsVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
         """Mark the env closed (a later step raises)."""
         self._closed = True
 
-    @property  # type: ignore[misc]  # read-only, as SyncVectorEnv's (a tuple, not one generator)
-    def np_random(self) -> tuple[np.random.Generator, ...]:  # type: ignore[override]
-        """The sub-envs' generators (as ``SyncVectorEnv.np_random``)."""
-        return tuple(self._rng(i) for i in range(self.num_envs))
-
-    @property
-    def np_random_seed(self) -> tuple[int, ...]:  # type: ignore[override]
-        """The sub-envs' seeds (-1 for a generator of unknown seed, as Gymnasium's)."""
-        for i in range(self.num_envs):
-            self._rng(i)
-        return tuple(-1 if s is None else s for s in self._seeds)
-
     @property
     def worlds(self) -> list[Any]:
         """The sub-envs' :class:`~robotsim.physics.world.PhysicsWorld` s (read them, don't step them)."""
         return self._batch.worlds
 
     # -- helpers -------------------------------------------------------------------------------
-    def _rng(self, i: int) -> np.random.Generator:
-        rng = self._rngs[i]
-        if rng is None:
-            rng, self._seeds[i] = seeding.np_random()
-            self._rngs[i] = rng
-        return rng
-
     def _reset_row(self, i: int, start: tuple[int, int] | None) -> None:
         """Sub-env ``i``'s reset, as the single env's: its world draws from its generator."""
         w = self._batch.worlds[i]
@@ -399,15 +361,7 @@ class PhysicsVectorEnv(VectorEnv[Any, np.ndarray, np.ndarray]):
             "contact_time": acc[:, K.ACC_CONTACT].copy(),
             "touch_time": acc[:, K.ACC_TOUCH].copy(),
         }
-        infos: dict[str, Any] = {}
-        for key, value in values.items():
-            if mask is None:
-                infos[key] = value
-                infos[f"_{key}"] = np.ones(self.num_envs, dtype=np.bool_)
-            else:
-                fill: Any = None if value.dtype == object else 0
-                infos[key] = np.where(mask, value, fill)
-                infos[f"_{key}"] = mask.copy()
+        infos = batched_infos(values, mask, self.num_envs)
         if self._extras:  # what each episode drew, the faults acting now: as SyncVectorEnv adds them
             rows = range(self.num_envs) if mask is None else np.flatnonzero(mask).tolist()
             for i in rows:

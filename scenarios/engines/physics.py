@@ -69,25 +69,7 @@ def _episode(
             rel_state, pref, mem_next, mem_r, mem_n, greedy, pav_table, pav_index, s, values,
         )  # fmt: skip
         # the prey's waypoints: the tiles the hex world's prey would visit (WorldTables.prey_path)
-        goal = target[tiles[prey_tile, HK.COL_AREA] * 9 + a]
-        cur, k = prey_tile, 0
-        for _ in range(prey_moves):
-            nxt = tiles[cur, HK.COL_STEP + goal]
-            if nxt == pred_tile:  # the move_around rule
-                nxt = cur
-                for j in range(6):
-                    slot = tiles[cur, HK.COL_ORDER + goal * 6 + j]
-                    if slot < 0:
-                        break
-                    tile = tiles[cur, HK.COL_NEIGHBOURS + slot]
-                    if tile >= 0 and tile != pred_tile and tiles[tile, HK.COL_OBSTACLE] == 0:
-                        nxt = tile
-                        break
-            if k == 0 or nxt != cur:
-                waypoints[0, k, 0] = aim0[nxt, 0]
-                waypoints[0, k, 1] = aim0[nxt, 1]
-                k += 1
-            cur = nxt
+        cur, k = S.prey_waypoints(tiles, target, aim0, prey_tile, pred_tile, a, prey_moves, waypoints)
         n_waypoints[0] = k
         index[0] = 0
         if odometry:
