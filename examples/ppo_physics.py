@@ -222,6 +222,7 @@ def train(args: argparse.Namespace) -> tuple[Any, Any, float, float]:
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import (
         DummyVecEnv,
         VecEnvWrapper,
@@ -299,6 +300,9 @@ def train(args: argparse.Namespace) -> tuple[Any, Any, float, float]:
         device="cpu",
         verbose=0,
     )
+    # SB3's default logger makes an empty folder in the system's temp dir on every learn();
+    # the example writes its own results, so it logs nowhere
+    model.set_logger(Logger(folder=None, output_formats=[]))
     t0 = time.perf_counter()
     model.learn(total_timesteps=args.steps, callback=Progress(args.steps))
     wall = time.perf_counter() - t0

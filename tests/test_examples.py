@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import sys
+import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from types import ModuleType
@@ -59,7 +60,10 @@ def test_missing_stable_baselines3_names_the_extra(ppo, monkeypatch, tmp_path):
         ppo.main(["--steps", "64", "--out", str(tmp_path)])
 
 
-def test_tiny_training_run_writes_model_and_results(ppo, tmp_path, capsys):
+def test_tiny_training_run_writes_model_and_results(ppo, tmp_path, capsys, monkeypatch):
+    temp = tmp_path / "temp"
+    temp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(temp))  # where SB3's default logger writes
     argv = ["--steps", "256", "--eval-episodes", "2", "--episode-seconds", "6", "--out"]
     argv += [str(tmp_path), "--n-envs", "2", "--n-steps", "64", "--batch-size", "64"]
     result = ppo.main(argv)
@@ -78,3 +82,4 @@ def test_tiny_training_run_writes_model_and_results(ppo, tmp_path, capsys):
     assert dummy["episodes"] == result["episodes"]
     assert result["settings"]["vec_env"] == "native" and dummy["settings"]["vec_env"] == "dummy"
     assert 0.0 < result["wall_seconds"]["training_in_env"] < result["wall_seconds"]["training"]
+    assert not list(temp.glob("SB3-*"))  # no empty SB3-<date> folders left in the temp dir
