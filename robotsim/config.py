@@ -286,18 +286,41 @@ def to_mapping(obj: Any, *, reduce: bool = False) -> dict[str, Any]:
     return reducer(out) if reducer is not None else out
 
 
+@functools.cache
+def _class_nodes(filename: str) -> dict[str, ast.ClassDef]:
+    """Every class defined in a source file by its qualified name (the file parsed once
+    per process: ``inspect.getsource`` parses the whole module for each class it finds,
+    which made building the command line's parser take over a second)."""
+    tree = ast.parse(Path(filename).read_text(encoding="utf-8"), filename)
+    found: dict[str, ast.ClassDef] = {}
+
+    def walk(body: list[ast.stmt], prefix: str) -> None:
+        for node in body:
+            if isinstance(node, ast.ClassDef):
+                found.setdefault(prefix + node.name, node)
+                walk(node.body, f"{prefix}{node.name}.")
+            elif isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                walk(node.body, f"{prefix}{node.name}.<locals>.")
+
+    walk(tree.body, "")
+    return found
+
+
 def field_docs(cls: type) -> dict[str, str]:
     """The attribute docstrings of a dataclass's fields (the string under each field),
     read from its source; fields without one map to ``""``."""
 
     try:
-        tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
-    except (OSError, TypeError):  # no source (a frozen build): no docs
+        filename = inspect.getsourcefile(cls)
+        node = _class_nodes(filename).get(cls.__qualname__) if filename else None
+    except (OSError, TypeError, SyntaxError, UnicodeDecodeError):  # no source (a frozen build)
+        node = None
+    if node is None:
         return {}
-    body = tree.body[0].body if tree.body and isinstance(tree.body[0], ast.ClassDef) else []
+    body = node.body
     docs: dict[str, str] = {}
-    for node, nxt in zip(body, [*body[1:], None], strict=True):
-        if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+    for stmt, nxt in zip(body, [*body[1:], None], strict=True):
+        if isinstance(stmt, ast.AnnAssign) and isinstance(stmt.target, ast.Name):
             text = ""
             if (
                 isinstance(nxt, ast.Expr)
@@ -305,7 +328,7 @@ def field_docs(cls: type) -> dict[str, str]:
                 and isinstance(nxt.value.value, str)
             ):
                 text = " ".join(nxt.value.value.split())
-            docs[node.target.id] = text
+            docs[stmt.target.id] = text
     return docs
 
 
