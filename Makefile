@@ -45,8 +45,11 @@ browser:
 	@command -v Xvfb >/dev/null 2>&1 || { echo "installing xvfb (for the live viewer's test)"; \
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq xvfb >/dev/null; }
 
+# The test files spread over the cores (pytest-xdist; a file's tests stay on one worker,
+# so a module's fixture is made once); TEST_WORKERS=0 runs them in this process.
+TEST_WORKERS ?= auto
 test: lint browser
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 # The sample clips in media/ and the last frame of each (the outcome cards), with the
 # commands of docs/videos.md ("Videos and pictures"); about 2 minutes.

@@ -67,6 +67,11 @@ def cluster() -> Iterator[str]:
     auth = _token_auth()
     saved = {k: os.environ.get(k) for k in auth}
     os.environ.update(auth)  # the nodes, this process and the CLI it starts share the token
+    if auth:  # a local Ray run earlier in this process (another test file on this worker)
+        # cached "no token": read the cluster's afresh
+        from ray._private.authentication_test_utils import reset_auth_token_state
+
+        reset_auth_token_state()
     port = _free_port()
     temp = Path(tempfile.mkdtemp(prefix="rayc", dir="/tmp"))  # short: Ray's socket paths
     common = ["--node-ip-address", "127.0.0.1", "--num-cpus", "1", "--block"]

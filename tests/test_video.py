@@ -402,7 +402,7 @@ def test_damaged_sample_video_is_recorded_again(tmp_path: Path) -> None:
 def test_killed_recording_leaves_no_file(tmp_path: Path, sig: signal.Signals) -> None:
     """Ctrl-C or a scheduler's SIGTERM mid-recording: no video, no frames, no partial files."""
     target = tmp_path / "v.mp4"
-    cmd = [sys.executable, "-m", "scenarios.cli", "video", "--train-episodes", "0", "--episodes", "50",
+    cmd = [sys.executable, "-m", "scenarios.cli", "video", "--train-episodes", "0", "--episodes", "3",
            "--max-steps", "200", "--out", str(target), "--frames", str(tmp_path / "frames")]  # fmt: skip
     # The child's output goes to a file, with faulthandler on: if it ever hangs or crashes
     # after the interrupt, the assertion shows every thread's Python stack.
