@@ -38,18 +38,8 @@ def parse_junit(path: Path) -> ET.Element:
     return root
 
 
-def test_default_suite_passes_and_writes_junit(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    junit = tmp_path / "ci.xml"
-    assert main(["check", str(ROOT / "scenarios" / "check" / "ci.toml"), "--junit", str(junit)]) == 0
-    out = capsys.readouterr().out
-    assert "FAIL" not in out and out.count("pass") >= 7
-    root = parse_junit(junit)
-    cases = root.find("testsuite").findall("testcase")  # type: ignore[union-attr]
-    assert len(cases) >= 7 and not any(tc.find("failure") is not None for tc in cases)
-    props = {p.get("name") for p in cases[0].iter("property")}
-    assert {"escape_rate", "mean_fear", "nan_count"} <= props
+# The packaged suite (scenarios/check/ci.toml) passing with its JUnit file is the first
+# command of the README's check recipe: tests/test_cookbook.py::test_check_recipe.
 
 
 def test_impossible_threshold_fails(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -148,6 +148,9 @@ def test_check_recipe(tmp_path: Path) -> None:
     assert "against the baseline of suite 'example'" in printed and "no regression" in printed
     root = ET.parse(tmp_path / "results/ci.xml").getroot()  # the last command's: the example suite
     assert root.tag == "testsuites" and root.find("testsuite").get("name") == "example"  # type: ignore[union-attr]
+    cases = root.find("testsuite").findall("testcase")  # type: ignore[union-attr]
+    assert cases and not any(tc.find("failure") is not None for tc in cases)
+    assert {"escape_rate", "mean_fear", "nan_count"} <= {p.get("name") for p in cases[0].iter("property")}
 
 
 def test_ppo_recipe(tmp_path: Path) -> None:
