@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT ?= results/paper
 
-.PHONY: paper quick readings test lint bench clean browser docs media
+.PHONY: venv paper quick readings test lint bench clean browser docs media
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -15,6 +15,10 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet torch==2.13.0
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
+
+# Only the virtual environment (make paper and make test make it too, the first time).
+venv: $(STAMP)
+	@echo "ready: source $(BIN)/activate (or call $(BIN)/robotsim, $(BIN)/python)"
 
 paper: $(STAMP)
 	$(BIN)/robotsim paper --out $(OUT)

@@ -166,8 +166,10 @@ def run_episodes(
             steps += 1
             if terminated or truncated:
                 break
+        # the time limit is the TimeLimit wrapper's, which leaves the world's "running"
+        reason = info["reason"] if terminated or info["reason"] != "running" else "timeout"
         out.append(
-            Episode(seed, steps, steps * hold_time, total / steps, bool(terminated), info["reason"])
+            Episode(seed, steps, round(steps * hold_time, 9), total / steps, bool(terminated), reason)
         )
     env.close()
     return out
@@ -375,7 +377,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         "max_episode_steps": n_max,
         # SB3 trains whole rollouts (n_envs x n_steps), so it may run a little past --steps
         "trained_steps": int(model.num_timesteps),
-        "eval_seeds": [EVAL_SEED, EVAL_SEED + args.eval_episodes - 1],
+        "eval_seeds": {"first": EVAL_SEED, "last": EVAL_SEED + args.eval_episodes - 1},
         "table": rows,
         "ppo_minus_random_mean_fear_per_step": gain,
         "ppo_beats_random": gain > 0,

@@ -27,6 +27,7 @@ from robotsim.batch import BatchHexWorld, BatchObservation
 from robotsim.hexworld import HexWorld, WorldConfig, start_problem, world_tables
 from robotsim.percept import Termination
 from robotsim.physics import chipmunk
+from robotsim.physics.vector_env import MAX_ENVS as PHYSICS_MAX_ENVS
 from robotsim.physics.vector_env import PhysicsVectorEnv
 from robotsim.render import render_rgb
 from robotsim.vectors import SubEnvSeeds, batched_infos, check_reset_mask, check_settings, seed_list
@@ -34,6 +35,8 @@ from robotsim.vectors import SubEnvSeeds, batched_infos, check_reset_mask, check
 #: ``info["reason"]`` of each termination code, as the single env's ``Percept.reason.label``.
 _LABELS = np.array([Termination(c).label for c in range(len(Termination))], dtype=object)
 _INFO_KEYS = ("distance", "fear", "reason", "prey_tile", "predator_tile")
+#: Most sub-envs of a hex vector env (a row is ~100 bytes; 2^20 rows are ~100 MB).
+MAX_HEX_ENVS = 2**20
 
 
 class HexVectorEnv(SubEnvSeeds, VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):  # type: ignore[misc]
@@ -141,8 +144,12 @@ class HexVectorEnv(SubEnvSeeds, VectorEnv[dict[str, np.ndarray], np.ndarray, np.
         max_episode_steps: int | None = 200,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
     ) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
-            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if (
+            isinstance(num_envs, bool)
+            or not isinstance(num_envs, int | np.integer)
+            or not 1 <= num_envs <= MAX_HEX_ENVS
+        ):
+            raise ValueError(f"num_envs must be an integer in 1..{MAX_HEX_ENVS}, got {num_envs!r}")
         if backend != "hex":
             raise ValueError(
                 f"HexVectorEnv supports backend='hex' only, got backend={backend!r}; "
@@ -380,12 +387,16 @@ def make_vector_env(num_envs: int = 1, backend: str = "hex", **kwargs: Any) -> V
     """The registered ``vector_entry_point``: :class:`HexVectorEnv` for the hex world,
     :class:`robotsim.physics.vector_env.PhysicsVectorEnv` for ``backend="physics"``
     (both native: all sub-envs stepped in one compiled call)."""
+    if backend not in ("hex", "physics"):
+        raise ValueError(f"unknown backend {backend!r}; choose one of hex, physics")
     if backend == "physics":
         if chipmunk.AVAILABLE:
             return PhysicsVectorEnv(num_envs=num_envs, **kwargs)
         # no direct Chipmunk calls on this platform: single envs, one after the other
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
-            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or not (
+            1 <= num_envs <= PHYSICS_MAX_ENVS
+        ):
+            raise ValueError(f"num_envs must be an integer in 1..{PHYSICS_MAX_ENVS}, got {num_envs!r}")
         autoreset = kwargs.pop("autoreset_mode", AutoresetMode.NEXT_STEP)
         return gym.vector.SyncVectorEnv(
             [lambda: gym.make(ENV_ID, backend="physics", **kwargs) for _ in range(int(num_envs))],

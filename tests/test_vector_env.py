@@ -91,9 +91,17 @@ def test_physics_backend_gets_the_native_physics_vector_env() -> None:
         HexVectorEnv(num_envs=2, backend="physics")
 
 
-def test_num_envs_must_be_positive() -> None:
-    with pytest.raises(ValueError, match="num_envs"):
-        HexVectorEnv(num_envs=0)
+def test_num_envs_must_be_positive_and_not_absurd() -> None:
+    for n in (0, -3, 10**9):
+        with pytest.raises(ValueError, match=r"num_envs must be an integer in 1\.\.1048576"):
+            HexVectorEnv(num_envs=n)
+    with pytest.raises(ValueError, match=r"num_envs must be an integer in 1\.\.1048576, got 1000000000"):
+        gym.make_vec(robotsim.ENV_ID, num_envs=10**9, vectorization_mode="vector_entry_point")
+
+
+def test_an_unknown_backend_is_named_as_the_single_env_names_it() -> None:
+    with pytest.raises(ValueError, match="unknown backend 'foo'; choose one of hex, physics"):
+        gym.make_vec(robotsim.ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", backend="foo")
 
 
 # -- identical to SyncVectorEnv --------------------------------------------------------------------
