@@ -381,28 +381,7 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         return self._world
 
     def _vector(self, p: Percept) -> np.ndarray:
-
-        w = self._world
-        prey, pred = w.prey.body, w.predator.body
-        noisy = w.physics.noise.pose_on != "predator"  # the prey's own sensing
-        x, y, h = w.sensed_pose(w.prey, noisy)
-        qx, qy, _ = w.sensed_pose(w.predator, noisy)
-        c, s = math.cos(h), math.sin(h)
-        vx, vy = prey.velocity
-        ux, uy = pred.velocity
-        dx, dy = qx - x, qy - y
-        d = math.hypot(dx, dy)
-        bc, bs = ((dx * c + dy * s) / d, (dy * c - dx * s) / d) if d > 0 else (1.0, 0.0)
-        closing = -((ux - vx) * dx + (uy - vy) * dy) / d if d > 0 else 0.0
-        ph = self.physics_config
-        # the range sensor sits on the body: it reads from the true pose (the sensed one
-        # until issue 26, which put pose noise into the ranges too)
-        tx, ty, th = w.prey.pose()
-        ranges = range_readings(w.geometry.space, tx, ty, th, ph.sensor, ph.noise.range_sensor,
-                                w.noise_rng, w.range_dropout(), w.fault_rng)  # fmt: skip
-        head = [vx * c + vy * s, prey.angular_velocity, d, bc, bs, closing]
-        out = np.concatenate([head, p.neighbourhood, ranges]).astype(np.float32)
-        return np.clip(out, self._vector_lo, self._vector_hi)
+        return vector_observation(self._world, p.neighbourhood, self._vector_lo, self._vector_hi)
 
     def _obs(self, p: Percept) -> Any:
         if self.observation_mode != "discrete" and self._world._fast:
@@ -457,24 +436,66 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         return self._from_buffers(buffers)
 
     def _info(self, p: Percept) -> dict[str, Any]:
-        info = {
-            "distance": p.distance,
-            "fear": p.reward,
-            "reason": p.reason.label,
-            "prey_tile": p.prey_tile,
-            "predator_tile": p.predator_tile,
-        }
-        if self.backend == "physics":
-            w = self._world
-            # this episode so far: seconds of prey contact with walls/obstacles and of
-            # prey and predator touching
-            info["contact_time"] = w.contact_time
-            info["touch_time"] = w.touch_time
-            if w.episode_draws:  # what this episode drew (plant, calibration, fault onsets)
-                info["episode_draws"] = dict(w.episode_draws)
-            if w.physics.faults:  # the faults acting now, with the time (s) each struck
-                info["active_faults"] = w.active_faults()
-        return info
+        return percept_info(p, self._world if self.backend == "physics" else None)
+
+
+def vector_observation(
+    w: Any, neighbourhood: np.ndarray, lo: np.ndarray, hi: np.ndarray, observer: str = "prey"
+) -> np.ndarray:
+    """The ``vector`` observation of a :class:`~robotsim.physics.world.PhysicsWorld` (the
+    table in :class:`PredatorAvoidanceEnv`) through pymunk's Python API, clipped to
+    ``lo``..``hi``; ``observer="predator"``: the same fields from the predator's side (its
+    speed, turn rate and range readings, the prey's bearing and the closing speed as it
+    senses them; ``neighbourhood`` then its mirrored one, :mod:`robotsim.multi`)."""
+    if observer == "prey":
+        me, other = w.prey, w.predator
+        noisy = w.physics.noise.pose_on != "predator"  # the prey's own sensing
+        x, y, h = w.sensed_pose(me, noisy)
+        qx, qy, _ = w.sensed_pose(other, noisy)
+    else:
+        me, other = w.predator, w.prey
+        noisy = w.physics.noise.pose_on != "prey"  # the predator's sensing
+        x, y, h = w.sensed_pose(me, noisy, prey_sensing=False)
+        qx, qy, _ = w.sensed_pose(other, noisy, prey_sensing=False)
+    body, obody = me.body, other.body
+    c, s = math.cos(h), math.sin(h)
+    vx, vy = body.velocity
+    ux, uy = obody.velocity
+    dx, dy = qx - x, qy - y
+    d = math.hypot(dx, dy)
+    bc, bs = ((dx * c + dy * s) / d, (dy * c - dx * s) / d) if d > 0 else (1.0, 0.0)
+    closing = -((ux - vx) * dx + (uy - vy) * dy) / d if d > 0 else 0.0
+    ph = w.physics
+    # the range sensor sits on the body: it reads from the true pose (the sensed one
+    # until issue 26, which put pose noise into the ranges too)
+    tx, ty, th = me.pose()
+    ranges = range_readings(w.geometry.space, tx, ty, th, ph.sensor, ph.noise.range_sensor,
+                            w.noise_rng, w.range_dropout(), w.fault_rng)  # fmt: skip
+    head = [vx * c + vy * s, body.angular_velocity, d, bc, bs, closing]
+    out = np.concatenate([head, neighbourhood, ranges]).astype(np.float32)
+    return np.clip(out, lo, hi)
+
+
+def percept_info(p: Percept, physics_world: Any = None) -> dict[str, Any]:
+    """The env's ``info`` of a percept; with the physics world, its episode tallies too."""
+    info = {
+        "distance": p.distance,
+        "fear": p.reward,
+        "reason": p.reason.label,
+        "prey_tile": p.prey_tile,
+        "predator_tile": p.predator_tile,
+    }
+    if physics_world is not None:
+        w = physics_world
+        # this episode so far: seconds of prey contact with walls/obstacles and of
+        # prey and predator touching
+        info["contact_time"] = w.contact_time
+        info["touch_time"] = w.touch_time
+        if w.episode_draws:  # what this episode drew (plant, calibration, fault onsets)
+            info["episode_draws"] = dict(w.episode_draws)
+        if w.physics.faults:  # the faults acting now, with the time (s) each struck
+            info["active_faults"] = w.active_faults()
+    return info
 
 
 def _hold_ticks(hold_time: float, ctrl_dt: float) -> int:

@@ -18,6 +18,10 @@ class Termination(IntEnum):
     """An obstacle blocks the line of sight between prey and predator."""
     TIMEOUT = 3
     """The step limit was reached."""
+    CAPTURED = 4
+    """A predator caught the prey (multi-agent env only, :mod:`robotsim.multi`: a predator
+    stepped onto the prey's tile, or on the robots touched it); the paper's scripted
+    chase never does."""
 
     @property
     def escaped(self) -> bool:
@@ -35,6 +39,7 @@ _LABELS = {
     Termination.ESCAPED_DISTANCE: "escaped_distance",
     Termination.ESCAPED_HIDDEN: "escaped_hidden",
     Termination.TIMEOUT: "timeout",
+    Termination.CAPTURED: "captured",
 }
 
 
@@ -64,13 +69,15 @@ class Percept(NamedTuple):
 
     @property
     def done(self) -> bool:
-        """Whether the episode has ended (escape or time-out)."""
+        """Whether the episode has ended (escape, capture or time-out)."""
         return self.reason != Termination.NONE
 
     @property
     def terminated(self) -> bool:
-        """The episode ended by escape (a true terminal state, V = 0)."""
-        return self.reason in (Termination.ESCAPED_DISTANCE, Termination.ESCAPED_HIDDEN)
+        """The episode ended by escape or capture (a true terminal state, V = 0)."""
+        return self.reason in (
+            Termination.ESCAPED_DISTANCE, Termination.ESCAPED_HIDDEN, Termination.CAPTURED
+        )  # fmt: skip
 
     @property
     def truncated(self) -> bool:

@@ -110,6 +110,9 @@ class Params(NamedTuple):
     pose_faults: bool
     triggers: bool
     """A fault waits for the robots to come close (``F_TRIGGER``)."""
+    predator_wheels: bool = False
+    """The predator's wheels take ``KernelState.command[2:]`` (rad/s) instead of its
+    waypoint follower (a predator played by a policy, :mod:`robotsim.multi`)."""
 
 
 class KernelState:
@@ -135,8 +138,9 @@ class KernelState:
         and predator touching, the smallest gap between the two bodies (m), whether
         the prey touched an obstacle at the last period (0/1), and how many times it
         came into contact with one."""
-        self.command = np.zeros(2)
-        """A direct wheel command for the prey (rad/s), used instead of its waypoints."""
+        self.command = np.zeros(4)
+        """Direct wheel commands (rad/s), used instead of the waypoints: the prey's left and
+        right, then the predator's (``Params.predator_wheels``)."""
         self.estimate = np.zeros(3)
         """The prey controller's dead-reckoned pose (x, y, heading) in odometry mode."""
         self.faults = np.zeros((max(n_faults, 1), F.F_COLUMNS))
@@ -312,15 +316,19 @@ def tick(
         queue_pos[0] = (k + 1) % size
         wl, wr = old_l, old_r
 
-    # the predator: its chase waypoint, stopping at the standoff distance
-    v, om, i = follow(
-        qx, qy, qh, waypoints[1], n_waypoints[1], index[1], time_left / p.pace1, p.top1,
-        p.turn1, p.gain, p.turn_in_place, p.reach, p.arrive, False, p.turn_accel1, p.ctrl_dt,
-    )  # fmt: skip
-    index[1] = i
-    free = max(0.0, d - p.standoff)
-    v = min(v, math.sqrt(2.0 * p.decel1 * free), free / p.ctrl_dt)
-    ql, qr = twist_wheels(v, om, p.model_r1, p.model_base1, p.wmax1)
+    # the predator: its chase waypoint, stopping at the standoff distance (or a policy's
+    # wheel command)
+    if p.predator_wheels:
+        ql, qr = command[2], command[3]
+    else:
+        v, om, i = follow(
+            qx, qy, qh, waypoints[1], n_waypoints[1], index[1], time_left / p.pace1, p.top1,
+            p.turn1, p.gain, p.turn_in_place, p.reach, p.arrive, False, p.turn_accel1, p.ctrl_dt,
+        )  # fmt: skip
+        index[1] = i
+        free = max(0.0, d - p.standoff)
+        v = min(v, math.sqrt(2.0 * p.decel1 * free), free / p.ctrl_dt)
+        ql, qr = twist_wheels(v, om, p.model_r1, p.model_base1, p.wmax1)
 
     # noise on the commands (prey, then predator), then the wheels' own limits
     s0l = s0t = s1l = s1t = 0.0

@@ -158,6 +158,14 @@ class PhysicsWorld:
         self.on_tick: Callable[[PhysicsWorld], None] | None = None
         """Called after every control period (e.g. to record video frames); must not
         change the world."""
+        self.predator_control: str = "chase"
+        """How the predator moves: ``chase`` (the paper's scripted chase, keeping the
+        standoff), ``tile`` (toward ``predator_goal``, a tile set before each decision) or
+        ``wheels`` (its wheels at ``state.command[2:]``, rad/s): the last two are a
+        predator played by a policy (:mod:`robotsim.multi`), with no standoff; set before
+        ``reset``."""
+        self.predator_goal: int = -1
+        """The tile a ``tile``-controlled predator heads for this decision (-1: stay)."""
 
     def _derive(self) -> None:
         """Everything that follows from the configs (the map's parts cached across worlds)."""
@@ -237,6 +245,8 @@ class PhysicsWorld:
     def __setstate__(self, state: dict[str, Any]) -> None:
         old = {k: state.pop(k) for k in ("steps", "reason", "target", "percept", "_tick",
                                           "_destination", "_sensed_prey") if k in state}  # fmt: skip
+        state.setdefault("predator_control", "chase")  # pickled before robotsim.multi
+        state.setdefault("predator_goal", -1)
         self.__dict__.update(state)
         if not hasattr(self.state, "meta"):  # pickled before the counters moved into the state
             self.state.meta = np.array([old.get("_tick", 0), old.get("steps", 0),
@@ -349,7 +359,7 @@ class PhysicsWorld:
         self._check_running()
         if self._fast:
             return self._advance(-1, float(w_left), float(w_right), int(n), observe)
-        self.state.command[:] = float(w_left), float(w_right)
+        self.state.command[:2] = float(w_left), float(w_right)
         self._destination = -1
         return self._run(int(n), use_command=True)
 
@@ -433,7 +443,10 @@ class PhysicsWorld:
     def _fast(self) -> bool:
         """Whether a step runs as one compiled call (:func:`robotsim.physics.step.advance`):
         with Chipmunk's direct calls and no per-tick hook."""
-        return self.compiled_step and not self.python_loop and self.on_tick is None
+        return (
+            self.compiled_step and not self.python_loop and self.on_tick is None
+            and self.predator_control == "chase"
+        )  # fmt: skip
 
     @property
     def compiled_tables(self) -> tuple[Any, Any]:
@@ -552,7 +565,7 @@ class PhysicsWorld:
             mb.braking,
             c.gain, c.turn_in_place, c.reach, c.arrive, c.reverse, c.predict_latency,
             c.brake_gap,
-            self._standoff,
+            self._standoff if self.predator_control == "chase" else 0.0,
             noise.wheel_speed, noise.slip_longitudinal, noise.slip_lateral, ph.latency_periods,
             noise.wheel_speed_on != "predator", noise.wheel_speed_on != "prey",
             noise.slip_on != "predator", noise.slip_on != "prey",
@@ -563,6 +576,7 @@ class PhysicsWorld:
             bool(kinds & {F.WHEEL_AUTHORITY, F.WHEEL_STUCK}), F.LATENCY_SPIKE in kinds,
             bool(kinds & {F.POSE_FREEZE, F.POSE_DROPOUT}),
             bool((self.state.faults[:, F.F_TRIGGER] > 0).any()),
+            self.predator_control == "wheels",
         )  # fmt: skip
 
     def _bind(self) -> None:
@@ -583,6 +597,12 @@ class PhysicsWorld:
         s.n_waypoints[1] = 1
         if self.config.schedule == "alternating" and not self.steps & 1:
             s.waypoints[1, 0] = qx, qy  # the predator moves every second decision
+            return
+        if self.predator_control != "chase":  # a policy's goal tile (or its wheels)
+            goal = self.predator_goal
+            here = self.grid.pose_to_tile(qx, qy)
+            use = self.predator_control == "tile" and goal >= 0 and goal != here
+            s.waypoints[1, 0] = self.predator_geometry.aim[goal] if use else (qx, qy)
             return
         if self.physics.noise.pose_on == "prey":
             px, py, _ = self.prey.pose()

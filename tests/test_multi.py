@@ -1,0 +1,219 @@
+"""The PettingZoo ParallelEnv (robotsim.multi): PettingZoo's own tests, the scripted chase
+against the Gymnasium env bit for bit, captures, predators as agents, bad input."""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import data_equivalence
+from pettingzoo.test import parallel_api_test, parallel_seed_test  # imports deprecated envs
+
+import robotsim
+from robotsim import HexWorld, WorldConfig
+from robotsim.multi import PREY, MultiHexWorld, parallel_env
+from robotsim.multi.hex import STAY
+
+NOISY = {"noise": {"wheel_speed": 0.05, "slip_lateral": 0.02, "pose_position": 0.02,
+                   "pose_heading": 0.02, "range_sensor": 0.01}}  # fmt: skip
+
+CONFIGS = [
+    {},
+    {"predators": 2},
+    {"predators": 4, "predator_reward": "capture"},
+    {"predator": "chase"},
+    {"backend": "physics"},
+    {"backend": "physics", "predator_action": "wheels", "observation": "vector", "physics": NOISY},
+    {"backend": "physics", "predator": "chase", "observation": "vector", "physics": NOISY},
+]
+
+
+@pytest.mark.parametrize("kwargs", CONFIGS, ids=lambda k: ",".join(f"{a}={b}" for a, b in k.items() if a != "physics") or "default")
+def test_pettingzoo_api_and_seed_tests_pass(kwargs: dict[str, Any]) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the API test only warns about some defects
+        parallel_api_test(parallel_env(**kwargs), num_cycles=300)
+        parallel_seed_test(lambda: parallel_env(**kwargs), num_cycles=300)
+
+
+def _gym_stream(kwargs: dict[str, Any], seed: int, episodes: int, actions: np.ndarray) -> list[tuple[Any, ...]]:
+    env = gym.make(robotsim.ENV_ID, **kwargs)
+    out, k = [], 0
+    for e in range(episodes):
+        obs, info = env.reset(seed=seed if e == 0 else None)
+        out.append(("reset", obs, info))
+        while True:
+            obs, r, term, trunc, info = env.step(int(actions[k]))
+            k += 1
+            out.append(("step", obs, r, term, trunc, info))
+            if term or trunc:
+                break
+    return out
+
+
+def _multi_stream(kwargs: dict[str, Any], seed: int, episodes: int, actions: np.ndarray) -> list[tuple[Any, ...]]:
+    env = parallel_env(predator="chase", **kwargs)
+    out, k = [], 0
+    for e in range(episodes):
+        obs, infos = env.reset(seed=seed if e == 0 else None)
+        assert env.agents == [PREY]
+        out.append(("reset", obs[PREY], infos[PREY]))
+        while env.agents:
+            obs, r, term, trunc, infos = env.step({PREY: int(actions[k])})
+            k += 1
+            info = dict(infos[PREY])
+            if trunc[PREY]:  # the world says "timeout"; Gymnasium's TimeLimit leaves "running"
+                assert info["reason"] == "timeout"
+                info["reason"] = "running"
+            out.append(("step", obs[PREY], r[PREY], term[PREY], trunc[PREY], info))
+    return out
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"backend": "hex"}, {"backend": "physics", "observation": "vector", "physics": NOISY}],
+    ids=["hex", "robots-noisy"],
+)
+def test_scripted_chase_reproduces_the_gymnasium_env(kwargs: dict[str, Any]) -> None:
+    """With the paper's chase the ParallelEnv's prey sees, feels and ends exactly what the
+    Gymnasium env's does, over episodes with resets, captures on (the chase keeps its
+    standoff and the prey brakes short of it: they never touch)."""
+    episodes = 12 if kwargs["backend"] == "hex" else 4
+    actions = np.random.default_rng(5).integers(0, 9, 5000)
+    ref = _gym_stream(kwargs, 3, episodes, actions)
+    got = _multi_stream(kwargs, 3, episodes, actions)
+    assert len(got) == len(ref) > 2 * episodes
+    for a, b in zip(got, ref, strict=True):
+        assert data_equivalence(a, b, exact=True), (a, b)
+
+
+def chase_action(world: MultiHexWorld, i: int) -> int:
+    """Predator ``i``'s hex move that is the paper's chase tile."""
+    t, q, grid = world.tables, world.predators[i], world.grid
+    nxt = t.py_chase[q * t.n_tiles + world.prey]
+    return STAY if nxt == q else int(np.flatnonzero(grid.neighbours[q] == nxt)[0])
+
+
+@pytest.mark.parametrize("k", [1, 3])
+def test_agent_predators_move_as_told_after_the_prey(k: int) -> None:
+    """Each agent predator moves to the neighbour its action names (a blocked move stays),
+    after the prey's move, which steps around the predators' tiles of the decision's start."""
+    rng = np.random.default_rng(k)
+    env = parallel_env(predators=k)
+    env.reset(seed=0)
+    w, grid = env.world, env.world.grid
+    steps = 0
+    for _ in range(30):
+        while env.agents:
+            prey, before = w.prey, list(w.predators)
+            act = int(rng.integers(9))
+            moves = [int(m) for m in rng.integers(0, 7, k)]
+            env.step({PREY: act, **{f"predator_{i}": moves[i] for i in range(k)}})
+            if k == 1:
+                assert w.prey == w.tables.prey_path(prey, before[0], act, 2)[-1]
+            assert w.prey not in before or w.prey == prey
+            for i, (q, m) in enumerate(zip(before, moves, strict=True)):
+                nb = grid.neighbours[q, m] if m < STAY else q
+                assert w.predators[i] == (q if nb < 0 or grid.obstacle[nb] else nb)
+            steps += 1
+        env.reset()
+    assert steps > 100
+
+
+def test_one_scripted_predator_is_the_hex_world() -> None:
+    """MultiHexWorld with one scripted predator: HexWorld's draws, moves and percepts."""
+    cfg = WorldConfig(max_steps=50)
+    one, ref = MultiHexWorld(cfg, np.random.default_rng(4)), HexWorld(cfg, np.random.default_rng(4))
+    acts = np.random.default_rng(1).integers(0, 9, 3000)
+    k = 0
+    for _ in range(40):
+        assert data_equivalence(tuple(one.reset()), tuple(ref.reset()), exact=True)
+        while not ref.reason:
+            assert data_equivalence(tuple(one.step(int(acts[k]))), tuple(ref.step(int(acts[k]))), exact=True)
+            k += 1
+
+
+def test_a_predator_on_the_prey_tile_captures_it() -> None:
+    env = parallel_env(predators=2, predator_reward="capture", capture_reward=7.0)
+    env.reset(seed=1)
+    w = env.world
+    prey = w.prey
+    # put predator 0 next to the prey, and have the prey stay in its area
+    slot = next(s for s in range(6) if w.grid.neighbours[prey, s] >= 0 and not w.grid.obstacle[w.grid.neighbours[prey, s]])
+    w.predators[0] = int(w.grid.neighbours[prey, slot])
+    for _ in range(50):
+        if not env.agents:
+            break
+        moves = {f"predator_{i}": chase_action(w, i) for i in range(2)}
+        step = np.flatnonzero(w.grid.neighbours[w.predators[0]] == w.prey)
+        if len(step):
+            moves["predator_0"] = int(step[0])
+        _, r, term, trunc, infos = env.step({PREY: 4, **moves})
+    assert infos[PREY]["reason"] == "captured" and term[PREY] and not trunc[PREY]
+    assert r == {PREY: -5.0, "predator_0": 7.0, "predator_1": 7.0}
+    assert env.agents == []
+
+
+def test_a_wheeled_predator_driving_at_the_prey_captures_it() -> None:
+    """A predator that turns toward the prey, then drives at it (wheels held for a decision),
+    catches a prey that stays in its area; the prey's fear is then the closest band's."""
+    env = parallel_env(backend="physics", predator_action="wheels", max_steps=400)
+    turn_rate = env.physics_config.predator.top_turn_rate * env.physics_config.decision_dt
+    for seed in range(3):
+        env.reset(seed=seed)
+        while env.agents:
+            w = env.world.world
+            (x, y, _), (qx, qy, qh) = w.prey.pose(), w.predator.pose()
+            turn = float(np.angle(np.exp(1j * (np.arctan2(y - qy, x - qx) - qh))))
+            a = np.clip(turn / turn_rate, -1, 1)
+            wheels = [-a, a] if abs(turn) > 0.2 else [1.0, 1.0]
+            _, r, term, _, infos = env.step({PREY: 4, "predator_0": np.array(wheels, dtype=np.float32)})
+        assert infos[PREY]["reason"] == "captured" and term == {PREY: True, "predator_0": True}
+        assert infos[PREY]["touch_time"] > 0 and r[PREY] == -5.0 and r["predator_0"] == 5.0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"predators": 0}, "predators must be an integer in 1..4"),
+        ({"predators": 5}, "predators must be an integer in 1..4"),
+        ({"backend": "physics", "predators": 2}, "the robots take one predator"),
+        ({"predator": "brain"}, "unknown predator 'brain'"),
+        ({"predator_action": "wheels"}, "needs the robots"),
+        ({"observation": "vector"}, "needs the robots"),
+        ({"predator_reward": "capture", "capture": False}, "could never earn it"),
+        ({"capture_reward": float("nan")}, "capture_reward must be a finite number"),
+        ({"max_steps": 0}, "max_steps must be an integer"),
+    ],
+)
+def test_bad_settings_are_named(kwargs: dict[str, Any], message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        parallel_env(**kwargs)
+
+
+def test_bad_actions_are_named() -> None:
+    env = parallel_env(predators=2)
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step({PREY: 0})
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="no action for 'predator_1'"):
+        env.step({PREY: 0, "predator_0": 0})
+    with pytest.raises(ValueError, match="'predator_7', which is not an agent"):
+        env.step({PREY: 0, "predator_0": 0, "predator_1": 0, "predator_7": 0})
+    with pytest.raises(ValueError, match=r"predator_1's action must be an integer in 0\.\.6"):
+        env.step({PREY: 0, "predator_0": 0, "predator_1": 7})
+    with pytest.raises(ValueError, match=r"prey action must be an integer in 0\.\.8"):
+        env.step({PREY: 9, "predator_0": 0, "predator_1": 0})
+    while env.agents:
+        env.step({a: 6 if a != PREY else 0 for a in env.agents})
+    with pytest.raises(RuntimeError, match="the episode has ended"):
+        env.step({PREY: 0, "predator_0": 0, "predator_1": 0})
+    robots = parallel_env(backend="physics", predator_action="wheels")
+    robots.reset(seed=0)
+    with pytest.raises(ValueError, match="predator_0's wheels action must be finite"):
+        robots.step({PREY: 0, "predator_0": np.array([np.nan, 0.0], dtype=np.float32)})
+    with pytest.raises(ValueError, match="predator_0's wheels action must be 2 real numbers"):
+        robots.step({PREY: 0, "predator_0": np.zeros(3, dtype=np.float32)})
