@@ -29,6 +29,7 @@ from controllers.arbitration import (
     spe_of,
 )
 from controllers.base import Transition, check_percept, check_transition
+from controllers.fastrng import seeded_state
 from controllers.pavlovian import WeightsError, checked_genome, load_genome, shipped_weights_path
 from controllers.planner import TERMINAL, MonteCarloPlanner, PlannerConfig, greedy_table
 from robotsim.areas import N_STATES
@@ -213,6 +214,14 @@ class Agent:
         """``False``: a frozen brain (evaluation). The critic, the actor and the planner's
         memory stay as they are; the TD error is still computed and the arbitrator's
         filters still follow it, so control passes between the systems as it would."""
+
+    def reseed(self, rngs: dict[str, np.random.Generator]) -> None:
+        """Draw from new generators (``rngs`` as at construction): the actor's
+        epsilon-greedy choices and the planner's simulations (its state array is
+        rewritten in place, so a reliability arbitrator that shares it follows)."""
+        self.actor_critic.rng = rngs["mf"]
+        if self.planner is not None:
+            self.planner.rng_state[:] = seeded_state(rngs["mb"])
 
     def episode_start(self) -> None:
         """Call at each reset (the filters may be reset)."""

@@ -13,7 +13,8 @@ PACKAGES = ("robotsim", "controllers", "scenarios")
 #: What a function may import on first use: slow to import (or optional extras). The check
 #: is here for its pytest plugin, which loads in every pytest session of an environment
 #: with robotsim and imports the check only when given a suite.
-HEAVY = ("torch", "matplotlib", "ray", "pygame", "controllers.pavlovian_net", "scenarios.check")
+HEAVY = ("torch", "matplotlib", "ray", "pygame", "stable_baselines3", "controllers.pavlovian_net",
+         "scenarios.check")  # stable_baselines3: torch, and an optional extra
 #: Package -> the layer it is in; a module imports only its own layer's or lower ones'.
 LAYERS = {
     "robotsim": 0,

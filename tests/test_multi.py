@@ -3,12 +3,15 @@ against the Gymnasium env bit for bit, captures, predators as agents, bad input.
 
 from __future__ import annotations
 
+import tempfile
 import warnings
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.utils import seeding
 from gymnasium.utils.env_checker import data_equivalence
 from pettingzoo.test import parallel_api_test, parallel_seed_test  # imports deprecated envs
 
@@ -217,3 +220,101 @@ def test_bad_actions_are_named() -> None:
         robots.step({PREY: 0, "predator_0": np.array([np.nan, 0.0], dtype=np.float32)})
     with pytest.raises(ValueError, match="predator_0's wheels action must be 2 real numbers"):
         robots.step({PREY: 0, "predator_0": np.zeros(3, dtype=np.float32)})
+
+
+# -- predators as policies; the prey's and a predator's views -----------------------------------
+def test_the_prey_view_plays_a_brain_in_the_project_s_episode_loop() -> None:
+    """play_objects plays the prey brain in PreyView: against the env's chase it gives the
+    hex world's episodes (same seed: same starts, moves and percepts); against a brain
+    predator (area actions) and a random one it runs, capturing now and then."""
+    from controllers.agent import BrainConfig
+    from controllers.predator import BrainPredator
+    from robotsim.multi.policies import RandomPolicy
+    from scenarios.engines.multi import PreyView
+    from scenarios.engines.objects import play_objects
+    from scenarios.engines.play import fresh_brain
+
+    brain = BrainConfig()
+    rng, _ = seeding.np_random(7)  # what the env's reset(seed=7) draws from
+    ref, _ = play_objects(fresh_brain(brain, 0)[0], HexWorld(WorldConfig(), rng), 30)
+    got, _ = play_objects(fresh_brain(brain, 0)[0], PreyView(parallel_env(predator="chase"), seed=7), 30)
+    for name in ("steps", "reward_sum", "reason", "system_steps"):
+        assert np.array_equal(getattr(got, name), getattr(ref, name)), name
+    for policy in ("brain", "random"):
+        e = parallel_env(predator_action="area")
+        pol = (BrainPredator(fresh_brain(brain, 1)[0]) if policy == "brain"
+               else RandomPolicy(e.action_space("predator_0"), 1))  # fmt: skip
+        table, _ = play_objects(fresh_brain(brain, 0)[0], PreyView(e, {"predator_0": pol}, seed=3), 150)
+        assert table.steps.min() >= 1 and set(table.reason.tolist()) <= {1, 2, 3, 4}
+        assert (table.reason == 4).any()  # captures happen against an agent predator
+
+
+def test_the_predator_view_is_a_checked_gymnasium_env_that_sb3_trains() -> None:
+    """PredatorView passes Gymnasium's checker (determinism included: a seeded reset
+    restores the frozen prey) and SB3's; a model trained in it loads as a predator policy
+    of the matching env and is refused, by name, for another."""
+    pytest.importorskip("stable_baselines3")
+    import torch
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3 import PPO
+
+    from controllers.agent import BrainConfig
+    from robotsim.multi.policies import SB3Policy
+    from scenarios.engines.multi import PredatorView
+    from scenarios.engines.play import fresh_brain
+
+    torch.set_num_threads(1)
+    prey, _ = fresh_brain(BrainConfig(), 0)
+    prey.learning = False
+    view = PredatorView(parallel_env(), prey)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*not having a spec")
+        check_env(view)
+    model = PPO("MultiInputPolicy", view, seed=0, n_steps=64, batch_size=32, n_epochs=1, device="cpu")
+    model.learn(128)
+    path = Path(tempfile.mkdtemp()) / "predator.zip"
+    model.save(path)
+    e = parallel_env()
+    policy = SB3Policy.load(path, e.observation_space("predator_0"), e.action_space("predator_0"))
+    obs, infos = e.reset(seed=0)
+    assert e.action_space("predator_0").contains(np.int64(policy.act(obs["predator_0"], infos["predator_0"])))
+    other = parallel_env(predator_action="area")
+    with pytest.raises(ValueError, match=r"action space Discrete\(7\) is not this agent's Discrete\(9\)"):
+        SB3Policy.load(path, other.observation_space("predator_0"), other.action_space("predator_0"))
+    with pytest.raises(FileNotFoundError, match="no such file"):
+        SB3Policy.load(path.with_name("nope.zip"), e.observation_space("predator_0"), e.action_space("predator_0"))
+    path.with_name("junk.zip").write_text("not a zip")
+    with pytest.raises(ValueError, match="not a Stable-Baselines3 model"):
+        SB3Policy.load(path.with_name("junk.zip"), e.observation_space("predator_0"), e.action_space("predator_0"))
+
+
+def test_a_brain_predator_sees_the_prey_as_the_prey_sees_a_predator() -> None:
+    """The brain predator's percept is the prey's table read from its tile, its reward
+    the closeness; it learns (its critic's values change) and never hands control to
+    the Pavlovian reflex (closeness is never below -3)."""
+    from controllers.agent import BrainConfig
+    from controllers.predator import BrainPredator, percept_of
+    from scenarios.engines.play import fresh_brain
+
+    env = parallel_env(predator_action="area")
+    obs, infos = env.reset(seed=2)
+    p = percept_of(obs["predator_0"], infos["predator_0"], 0)
+    mirrored = env.world.percept_of(0)
+    assert (p.state, p.prey_tile, p.predator_tile) == (mirrored.state, mirrored.prey_tile, mirrored.predator_tile)
+    assert p.reward == -mirrored.reward >= 0
+    agent = fresh_brain(BrainConfig(), 4)[0]
+    pred = BrainPredator(agent)
+    before = agent.actor_critic.v.copy()
+    systems = set()
+    for _ in range(20):
+        obs, infos = env.reset()
+        pred.reset()
+        while env.agents:
+            a = pred.act(obs["predator_0"], infos["predator_0"])
+            systems.add(int(agent.last_system))
+            obs, r, term, trunc, infos = env.step({PREY: 4, "predator_0": a})
+            pred.observe(obs["predator_0"], r["predator_0"], term["predator_0"], trunc["predator_0"], infos["predator_0"])
+    assert not np.array_equal(agent.actor_critic.v, before)
+    assert 0 not in systems  # System.PAVLOVIAN
+    with pytest.raises(ValueError, match="needs the discrete observation"):
+        percept_of(np.zeros(49, np.float32), infos["predator_0"], 0)

@@ -12,6 +12,8 @@ prey               ``Discrete(9)``: head for an area of its Moore neighbourhood 
                    Gymnasium env's area actions), on both worlds
 predator_i, hex    ``Discrete(7)``: the six neighbour tiles (:data:`~robotsim.multi.hex.HEX_MOVES`,
                    counter-clockwise from east), 6 = stay; a blocked move stays
+                   (``predator_action="hex"``, the default there), or ``Discrete(9)``
+                   area actions as the prey's, one tile toward that area (``"area"``)
 predator_i, robots ``Discrete(9)`` area actions (one tile per decision toward that area,
                    ``predator_action="area"``) or ``Box(2)`` in [-1, 1], its wheel speeds as
                    fractions of their limit held for the decision (``"wheels"``)
@@ -52,6 +54,7 @@ from robotsim.config import from_mapping
 from robotsim.env import percept_info, vector_observation
 from robotsim.hexworld import WorldConfig
 from robotsim.multi.hex import HEX_MOVES, MAX_PREDATORS, MultiHexWorld
+from robotsim.multi.hex import PREDATOR_ACTIONS as HEX_ACTIONS
 from robotsim.multi.robots import PREDATOR_ACTIONS, MultiPhysicsWorld
 from robotsim.percept import Percept, Termination
 from robotsim.physics import PhysicsConfig
@@ -84,7 +87,7 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
         world: WorldConfig | Mapping[str, Any] | None = None,
         physics: PhysicsConfig | Mapping[str, Any] | None = None,
         observation: str = "discrete",
-        predator_action: str = "area",
+        predator_action: str | None = None,
         predator_reward: str = "closeness",
         capture_reward: float = 10.0,
         capture: bool = True,
@@ -106,14 +109,18 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
             raise ValueError(f"unknown observation {observation!r}; choose discrete or vector")
         if observation == "vector" and backend != "physics":
             raise ValueError("observation='vector' needs the robots: add backend='physics'")
-        if predator_action not in PREDATOR_ACTIONS:
+        if predator_action is None:
+            predator_action = "hex" if backend == "hex" else "area"
+        kinds = HEX_ACTIONS if backend == "hex" else PREDATOR_ACTIONS
+        if predator_action not in kinds:
+            if predator_action == "wheels":
+                raise ValueError(
+                    "predator_action='wheels' needs the robots (on the grid a predator moves "
+                    "tile by tile): add backend='physics'"
+                )
+            where = "on the grid" if backend == "hex" else "on the robots"
             raise ValueError(
-                f"unknown predator_action {predator_action!r}; choose one of {', '.join(PREDATOR_ACTIONS)}"
-            )
-        if backend == "hex" and predator_action != "area":
-            raise ValueError(
-                "predator_action='wheels' needs the robots (on the grid a predator moves to a "
-                "neighbour tile): add backend='physics'"
+                f"unknown predator_action {predator_action!r} {where}; choose one of {', '.join(kinds)}"
             )
         if predator_reward not in PREDATOR_REWARDS:
             raise ValueError(
@@ -205,9 +212,9 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
                                    "neighbourhood": spaces.MultiBinary(A.NEIGHBOURHOOD_SIZE)})  # fmt: skip
             self._observation_spaces[agent] = obs
             act: spaces.Space[Any]
-            if agent == PREY or (self.backend == "physics" and self.predator_action == "area"):
+            if agent == PREY or self.predator_action == "area":
                 act = spaces.Discrete(A.N_ACTIONS)
-            elif self.backend == "hex":
+            elif self.predator_action == "hex":
                 act = spaces.Discrete(len(HEX_MOVES))
             else:
                 act = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
@@ -236,7 +243,8 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
             start = options.get("start")
         if self._world is None:
             if self.backend == "hex":
-                self._world = MultiHexWorld(self.world_config, self.np_random, self.k, self._scripted)
+                self._world = MultiHexWorld(self.world_config, self.np_random, self.k,
+                                            self._scripted, self.predator_action)  # fmt: skip
             else:
                 assert self.physics_config is not None
                 self._world = MultiPhysicsWorld(
@@ -341,7 +349,9 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
             return info
         i = int(agent.rsplit("_", 1)[1])
         mine = w.percept_of(i)
-        return {"distance": mine.distance, "reason": percept.reason.label,
+        # the predator's own view: its distance to the prey, the prey's fear (its
+        # closeness is the negative), the tiles as it senses them
+        return {"distance": mine.distance, "fear": mine.reward, "reason": percept.reason.label,
                 "prey_tile": mine.predator_tile, "predator_tile": mine.prey_tile}  # fmt: skip
 
 

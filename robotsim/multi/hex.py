@@ -8,8 +8,11 @@ than one predator and predators that may be played by a policy:
 * then each predator moves one tile: a scripted one along the hex line toward the
   prey (the paper's chase, which never enters the prey's tile), an agent by its
   action, one of the six neighbours (:data:`HEX_MOVES`, the slots of
-  ``HexGrid.neighbours``: E, NE, NW, W, SW, SE) or 6 to stay; a move onto an obstacle
-  or off the map stays. Predators may share a tile (they are points on the grid);
+  ``HexGrid.neighbours``: E, NE, NW, W, SW, SE) or 6 to stay, a move onto an obstacle
+  or off the map staying; or with ``predator_action="area"`` an area action as the
+  prey's (0..8: one tile toward that area of its Moore neighbourhood, the tile the
+  prey's obstacle-aware move would take, the prey's own tile included). Predators may
+  share a tile (they are points on the grid);
 * a predator on the prey's tile after its move has caught it (``Termination.CAPTURED``);
   else the prey has escaped when every predator is beyond the escape distance or out
   of sight (``ESCAPED_HIDDEN`` when one within the distance is hidden from it,
@@ -37,6 +40,8 @@ from robotsim.percept import Percept, Termination
 #: (counter-clockwise from east), then stay.
 HEX_MOVES = ("east", "north-east", "north-west", "west", "south-west", "south-east", "stay")
 STAY = 6
+#: A predator's action kinds on the grid: the hex moves, or the prey's area actions.
+PREDATOR_ACTIONS = ("hex", "area")
 #: Most predators a world holds.
 MAX_PREDATORS = 4
 
@@ -53,12 +58,18 @@ class MultiHexWorld:
 
     def __init__(
         self, config: WorldConfig, rng: np.random.Generator, n_predators: int = 1,
-        scripted: Sequence[bool] | None = None,
+        scripted: Sequence[bool] | None = None, predator_action: str = "hex",
     ) -> None:  # fmt: skip
         if isinstance(n_predators, bool) or not isinstance(n_predators, int) or not (
             1 <= n_predators <= MAX_PREDATORS
         ):
             raise ValueError(f"predators must be an integer in 1..{MAX_PREDATORS}, got {n_predators!r}")
+        if predator_action not in PREDATOR_ACTIONS:
+            raise ValueError(
+                f"unknown predator_action {predator_action!r} on the grid; choose one of "
+                f"{', '.join(PREDATOR_ACTIONS)}"
+            )
+        self.predator_action = predator_action
         self.base = HexWorld(config, rng)  # the tables, the start pool, the single-prey rules
         self.config = config
         self.k = n_predators
@@ -144,13 +155,13 @@ class MultiHexWorld:
         moves = list(predator_actions)
         if len(moves) != len(agents):
             raise ValueError(f"{len(moves)} predator actions for {len(agents)} agent predators")
+        top, what = (STAY, "a neighbour, 6 = stay") if self.predator_action == "hex" else (8, "a Moore cell")
         for i, m in zip(agents, moves, strict=True):
-            if isinstance(m, bool) or not isinstance(m, int | np.integer) or not 0 <= m <= STAY:
+            if isinstance(m, bool) or not isinstance(m, int | np.integer) or not 0 <= m <= top:
                 if not (isinstance(m, np.ndarray) and m.shape == () and m.dtype.kind in "iu"
-                        and 0 <= int(m) <= STAY):  # fmt: skip
+                        and 0 <= int(m) <= top):  # fmt: skip
                     raise ValueError(
-                        f"predator_{i}'s action must be an integer in 0..6 (a neighbour, 6 = "
-                        f"stay), got {m!r}"
+                        f"predator_{i}'s action must be an integer in 0..{top} ({what}), got {m!r}"
                     )
         if self.reason:
             raise RuntimeError("the episode has ended; call reset() before step()")
@@ -171,6 +182,9 @@ class MultiHexWorld:
             for i, q in enumerate(predators):
                 if self.scripted[i]:
                     predators[i] = t.py_chase[q * t.n_tiles + prey]
+                elif self.predator_action == "area":
+                    goal = t.py_target[t.py_tile_area[q] * 9 + int(given[i])]
+                    predators[i] = t.py_prey_step[q * 81 + goal]
                 else:
                     m = int(given[i])
                     nb = int(grid.neighbours[q, m]) if m < STAY else q

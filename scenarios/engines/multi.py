@@ -1,0 +1,150 @@
+"""One agent's view of the multi-agent env (:mod:`robotsim.multi`), the other seats
+filled by policies.
+
+* :class:`PreyView`: the prey's world, with ``reset()`` and ``step(action)`` returning the
+  prey's :class:`~robotsim.percept.Percept`, as :class:`~robotsim.hexworld.HexWorld` does,
+  the predators played by policies (or by the env's chase): the project's episode loop
+  (``scenarios.engines.objects.play_objects``) plays a brain in it unchanged.
+* :class:`PredatorView`: a Gymnasium env of one predator (``predator_0`` by default) for a
+  single-agent learner such as Stable-Baselines3's PPO, the prey played by a controller
+  on its percepts (the frozen brain, with ``act``/``observe``) and any other predators by
+  policies.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import gymnasium as gym
+
+from controllers.agent import agent_rngs
+from controllers.base import Controller, Transition
+from robotsim.multi.env import PREY, PredatorPreyEnv
+from robotsim.multi.policies import Policy
+from robotsim.percept import Percept
+from scenarios.engines.play import split_seed
+
+
+def _seats(env: PredatorPreyEnv, policies: Mapping[str, Policy], skip: str = "") -> dict[str, Policy]:
+    wanted = [a for a in env.possible_agents if a not in (PREY, skip)]
+    given = dict(policies)
+    missing = [a for a in wanted if a not in given]
+    extra = sorted(set(given) - set(wanted))
+    if missing or extra:
+        raise ValueError(
+            f"policies for {sorted(given)}; this env's seats to fill are {wanted}"
+            + (" (predator='chase' plays them inside the env)" if env.predator_control == "chase" else "")
+        )
+    for name, p in given.items():
+        if not isinstance(p, Policy):
+            raise TypeError(f"the policy for {name} has no reset/act/observe: {type(p).__name__}")
+    return given
+
+
+class PreyView:
+    """The prey's side of ``env``: predators played by ``policies`` (one per predator agent,
+    none with ``predator="chase"``); ``seed`` seeds the env at the first reset."""
+
+    def __init__(self, env: PredatorPreyEnv, policies: Mapping[str, Policy] | None = None,
+                 seed: int | None = None) -> None:  # fmt: skip
+        self.env = env
+        self.policies = _seats(env, policies or {})
+        self._seed = seed
+        self._obs: dict[str, Any] = {}
+        self._infos: dict[str, Any] = {}
+
+    def reset(self, start: Sequence[int] | None = None) -> Percept:
+        """The next episode (the tiles ``start`` when given, prey first)."""
+        seed, self._seed = self._seed, None
+        self._obs, self._infos = self.env.reset(
+            seed=seed, options=None if start is None else {"start": tuple(start)}
+        )
+        for p in self.policies.values():
+            p.reset()
+        percept = self.env.world.percept
+        assert percept is not None
+        return percept
+
+    def step(self, action: int) -> Percept:
+        """The prey's decision, the predators' policies' moves, the prey's new percept."""
+        acts: dict[str, Any] = {PREY: action}
+        for name, p in self.policies.items():
+            acts[name] = p.act(self._obs[name], self._infos[name])
+        obs, rew, term, trunc, infos = self.env.step(acts)
+        for name, p in self.policies.items():
+            p.observe(obs[name], rew[name], term[name], trunc[name], infos[name])
+        self._obs, self._infos = obs, infos
+        percept = self.env.world.percept
+        assert percept is not None
+        return percept
+
+    @property
+    def contacts(self) -> int:
+        """Prey-obstacle contacts of this episode on the robots (0 on the grid)."""
+        w = self.env.world
+        return int(getattr(getattr(w, "world", None), "contacts", 0))
+
+
+class PredatorView(gym.Env[Any, Any]):
+    """``learner``'s side of ``env`` as a Gymnasium env: the prey is ``prey`` (a controller
+    on the prey's percepts, e.g. a frozen :class:`~controllers.agent.Agent`), any other
+    predator agent is played by its policy in ``others``.
+
+    A seeded ``reset(seed=s)`` also restores the prey to its state when the view was made
+    and reseeds its generators from ``s`` (the project's split: the env the world's
+    stream, the prey the brain's), so the same seed and actions give the same episodes
+    whatever was played before, as Gymnasium's checker asks."""
+
+    def __init__(self, env: PredatorPreyEnv, prey: Controller, learner: str = "predator_0",
+                 others: Mapping[str, Policy] | None = None) -> None:  # fmt: skip
+        if learner not in env.possible_agents or learner == PREY:
+            raise ValueError(f"learner must be one of the env's predator agents, got {learner!r}"
+                             f" (agents: {', '.join(env.possible_agents)})")  # fmt: skip
+        if not isinstance(prey, Controller):
+            raise TypeError(f"prey must have act(percept) and observe(transition), got {type(prey).__name__}")
+        self.env = env
+        self.prey = prey
+        self._pristine = copy.deepcopy(prey)
+        self.learner = learner
+        self.others = _seats(env, others or {}, skip=learner)
+        self.observation_space = env.observation_space(learner)
+        self.action_space = env.action_space(learner)
+        self._obs: dict[str, Any] = {}
+        self._infos: dict[str, Any] = {}
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[Any, dict[str, Any]]:  # fmt: skip
+        super().reset(seed=seed)
+        if seed is not None:
+            self.prey = copy.deepcopy(self._pristine)
+            reseed = getattr(self.prey, "reseed", None)
+            if reseed is not None:
+                reseed(agent_rngs(split_seed(seed)[1]))
+        self._obs, self._infos = self.env.reset(seed=seed, options=options)
+        episode_start = getattr(self.prey, "episode_start", None)
+        if episode_start is not None:
+            episode_start()
+        for p in self.others.values():
+            p.reset()
+        return self._obs[self.learner], self._infos[self.learner]
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        p = self.env.world.percept
+        assert p is not None
+        a = self.prey.act(p)
+        acts: dict[str, Any] = {PREY: a, self.learner: action}
+        for name, pol in self.others.items():
+            acts[name] = pol.act(self._obs[name], self._infos[name])
+        obs, rew, term, trunc, infos = self.env.step(acts)
+        nxt = self.env.world.percept
+        assert nxt is not None
+        # a frozen brain (Agent.learning False) still follows its surprise, as in play
+        self.prey.observe(Transition(p, a, nxt))
+        for name, pol in self.others.items():
+            pol.observe(obs[name], rew[name], term[name], trunc[name], infos[name])
+        self._obs, self._infos = obs, infos
+        me = self.learner
+        return obs[me], float(rew[me]), bool(term[me]), bool(trunc[me]), infos[me]
+
