@@ -23,9 +23,11 @@ from robotsim.maps import MapError
 from robotsim.physics.presets import PRESETS
 from robotsim.progress import log_interval
 from robotsim.version import commit, version
+from scenarios.arms.config import ArmsRaceConfig
 from scenarios.commands import (
     check_address,
     cmd_agreement,
+    cmd_arms_race,
     cmd_assess,
     cmd_check,
     cmd_demo,
@@ -189,6 +191,10 @@ EXAMPLES: dict[str, str] = {
     "robotsim robustness --config degradation --backend ray --address auto --out results/deg\n"
     "STUDY: a study TOML (docs/studies.md) or a shipped study's name:\n"
     "early_advantage (the default), degradation, compensator.",
+    "arms-race": "robotsim arms-race --quick --out results/arms-race-quick   # 2 seeds, 2 rounds, both worlds\n"
+    "robotsim arms-race --worlds hex --out results/arms-race   # 5 seeds, 3 rounds on the grid\n"
+    "robotsim arms-race --predator-reward capture --rounds 5 --out results/arms-race-capture\n"
+    "robotsim arms-race --backend ray --address auto --out results/arms-race",
     "agreement": "robotsim agreement --quick --out results/agreement\n"
     "robotsim agreement --map forest --seed 1 --out results/agreement-forest\n"
     "robotsim agreement --pace --out results/pace",
@@ -498,6 +504,35 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_rob.set_defaults(func=cmd_robustness)
 
+    p_arms = sub.add_parser(
+        "arms-race",
+        help="the prey brain against PPO predators that learn, round by round",
+        description="Per world and seed: the prey learns against the scripted chase, then each "
+        "round PPO trains a predator against the frozen prey, the prey is measured against the "
+        "chase and every predator so far, learns against the new one and is measured again. "
+        "Writes arms_race.png, .md, .json and .csv (95%% intervals over the seeds); resumes an "
+        "interrupted race round by round. The full race (2 worlds x 5 seeds x 3 rounds) takes "
+        "about an hour on 2 cores; --quick about 2 minutes. Example: robotsim arms-race "
+        "--worlds hex --seeds 5 --out results/arms-race",
+    )
+    p_arms.add_argument("--config", help="ArmsRaceConfig TOML (flags below override it)")
+    p_arms.add_argument("--quick", action="store_true",
+                        help="a smoke scale: 2 seeds, 2 rounds, a tenth of the training")  # fmt: skip
+    p_arms.add_argument("--worlds", choices=["hex", "physics", "both"],
+                        help="where to race (default: the config's, both worlds)")  # fmt: skip
+    config_option(p_arms, "--seeds", ArmsRaceConfig, "seeds")
+    config_option(p_arms, "--rounds", ArmsRaceConfig, "rounds")
+    config_option(p_arms, "--prey-episodes", ArmsRaceConfig, "prey_episodes")
+    config_option(p_arms, "--predator-steps", ArmsRaceConfig, "predator_steps")
+    config_option(p_arms, "--eval-episodes", ArmsRaceConfig, "eval_episodes")
+    config_option(p_arms, "--predator-reward", ArmsRaceConfig, "predator_reward")
+    p_arms.add_argument("--backend", choices=["local", "ray"], default="local",
+                        help="where the races execute")  # fmt: skip
+    p_arms.add_argument("--address", help="Ray cluster address (with --backend ray)")
+    p_arms.add_argument("--workers", type=_WORKERS, help="worker processes (default: all cores)")
+    p_arms.add_argument("--out", default="results/arms-race", help="output folder (resumable)")
+    p_arms.set_defaults(func=cmd_arms_race)
+
     p_agree = sub.add_parser(
         "agreement",
         help="how closely the physics world follows the hex world: one decision, contacts, transfer",
@@ -585,11 +620,11 @@ INTERRUPTED: list[int] = []
 
 
 #: Commands whose --out folder is locked for the run by :func:`main`.
-LOCKED_COMMANDS = frozenset({"train", "evolve", "demo", "agreement", "depth-study"})
+LOCKED_COMMANDS = frozenset({"train", "evolve", "demo", "agreement", "depth-study", "arms-race"})
 
 
 #: Commands whose finished work survives an interrupt (rerunning them resumes).
-RESUMABLE = frozenset({"paper", "readings", "reliability", "robustness", "evolve", "sweep"})
+RESUMABLE = frozenset({"paper", "readings", "reliability", "robustness", "evolve", "sweep", "arms-race"})
 
 
 def _resume_hint(args: argparse.Namespace) -> str:

@@ -34,6 +34,8 @@ from robotsim.hexworld import WorldConfig
 from robotsim.physics import FaultConfig, PhysicsConfig
 from robotsim.render import map_picture
 from robotsim.style import RenderStyle
+from scenarios.arms.config import ArmsRaceConfig
+from scenarios.arms.race import run_arms_race
 from scenarios.check.run import CheckOptions, check
 from scenarios.config_examples import FOLDER
 from scenarios.demo import run_demo
@@ -509,6 +511,34 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         refresh_report(parent)
         print(f"report with the 'Beyond the paper' section: {parent / 'report.html'}")
     return 0
+
+
+def cmd_arms_race(args: argparse.Namespace) -> int:
+    """``robotsim arms-race``: returns the exit code."""
+
+    cfg = ArmsRaceConfig.from_toml(args.config) if args.config else ArmsRaceConfig()
+    if args.worlds:
+        cfg = dataclasses.replace(cfg, worlds=("hex", "physics") if args.worlds == "both" else (args.worlds,))
+    if args.quick:
+        cfg = cfg.quick()
+    cfg = dataclasses.replace(cfg, **given(args, args.config_options, ArmsRaceConfig))
+    importlib.util.find_spec("stable_baselines3") or _no_sb3()
+    out = Path(args.out)
+    check_writable(out / "arms_race.json")
+    print(f"arms race: {' and '.join(cfg.worlds)} x {plural(cfg.seeds, 'seed')} x "
+          f"{plural(cfg.rounds, 'round')} (the prey {cfg.prey_episodes} episodes per round, a "
+          f"predator {cfg.predator_steps} PPO decisions) into {out}")  # fmt: skip
+    t0 = time.perf_counter()
+    _, paths = run_arms_race(cfg, out, args.backend, args.workers, args.address)
+    print(f"done in {(time.perf_counter() - t0) / 60:.1f} min")
+    text = (out / "arms_race.md").read_text()
+    print(text.split("## Every measurement")[0].split("\n\n", 2)[-1].rstrip())
+    print(f"wrote {', '.join(str(p) for p in paths)}")
+    return 0
+
+
+def _no_sb3() -> bool:
+    raise ValueError("robotsim arms-race trains predators with Stable-Baselines3: pip install -e '.[rl]'")
 
 
 def cmd_agreement(args: argparse.Namespace) -> int:

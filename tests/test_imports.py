@@ -25,6 +25,7 @@ LAYERS = {
     "scenarios.analysis": 4,
     "scenarios.paper": 5,
     "scenarios.studies": 5,
+    "scenarios.arms": 5,
     "scenarios.video": 5,
     "scenarios.train": 6,
     "scenarios.check": 6,

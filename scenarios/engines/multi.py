@@ -19,7 +19,7 @@ from typing import Any
 
 import gymnasium as gym
 
-from controllers.agent import agent_rngs
+from controllers.agent import Agent, agent_rngs
 from controllers.base import Controller, Transition
 from robotsim.multi.env import PREY, PredatorPreyEnv
 from robotsim.multi.policies import Policy
@@ -97,7 +97,7 @@ class PredatorView(gym.Env[Any, Any]):
     stream, the prey the brain's), so the same seed and actions give the same episodes
     whatever was played before, as Gymnasium's checker asks."""
 
-    def __init__(self, env: PredatorPreyEnv, prey: Controller, learner: str = "predator_0",
+    def __init__(self, env: PredatorPreyEnv, prey: Agent | Controller, learner: str = "predator_0",
                  others: Mapping[str, Policy] | None = None) -> None:  # fmt: skip
         if learner not in env.possible_agents or learner == PREY:
             raise ValueError(f"learner must be one of the env's predator agents, got {learner!r}"

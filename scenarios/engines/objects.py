@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -26,6 +27,16 @@ from robotsim.hexworld import HexWorld
 from robotsim.percept import Percept
 from robotsim.physics import PhysicsWorld
 from scenarios.engines.tables import DrawLog, EpisodeTable, StepTable
+
+
+class EpisodeWorld(Protocol):
+    """What the loop needs of a world: :class:`~robotsim.hexworld.HexWorld`,
+    :class:`~robotsim.physics.world.PhysicsWorld`, or a view such as
+    :class:`scenarios.engines.multi.PreyView` (the prey among policy-played predators)."""
+
+    def reset(self, start: Any = None) -> Percept: ...
+
+    def step(self, action: int) -> Percept: ...
 
 
 class StepHook:
@@ -48,7 +59,7 @@ class StepHook:
 
 def play_objects(
     controller: Agent | Controller,
-    world: HexWorld | PhysicsWorld,
+    world: HexWorld | PhysicsWorld | EpisodeWorld,
     episodes: int,
     *,
     learn: bool = True,
@@ -63,6 +74,9 @@ def play_objects(
     predator)`` tile pair per episode instead of the world's random starts.
     ``log_steps``: also return the agent's per-step log (agents only)."""
     agent = controller if isinstance(controller, Agent) else None
+    real = world if isinstance(world, HexWorld | PhysicsWorld) else None
+    if hook is not None and real is None:
+        raise TypeError(f"play_objects: a hook needs a HexWorld or a PhysicsWorld, got {type(world).__name__}")
     if starts is not None and len(starts) != episodes:
         raise ValueError(f"play_objects: {len(starts)} starts for {episodes} episodes")
     if log_steps:
@@ -81,7 +95,8 @@ def play_objects(
         if agent is not None:
             agent.episode_start()
         if hook is not None:
-            hook.episode_start(world, p)
+            assert real is not None
+            hook.episode_start(real, p)
         while not p.done:
             a = controller.act(p)
             system = int(agent.last_system) if agent is not None else -1
@@ -103,7 +118,8 @@ def play_objects(
         if isinstance(world, PhysicsWorld) and world.physics.faults:  # when each fault struck
             draws.add(e, world.struck_times())
         if hook is not None:
-            hook.episode_end(world, p)
+            assert real is not None
+            hook.episode_end(real, p)
     log = None
     if log_steps and agent is not None and agent.log is not None:
         arr = agent.log.as_arrays()
