@@ -604,9 +604,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_ex.add_argument(
         "kind",
-        choices=("train", "style", "suite", "study", "robustness"),
+        choices=("train", "style", "suite", "study", "robustness", "arms-race"),
         help="train: train --config; style: video --style; suite: check; study (or robustness): "
-        "robustness --config",
+        "robustness --config; arms-race: arms-race --config",
     )
     p_ex.set_defaults(func=cmd_example_config)
     for name, sub_parser in _subparsers(parser).items():

@@ -90,6 +90,7 @@ class MultiHexWorld:
 
     @property
     def rng(self) -> np.random.Generator:
+        """The generator of the starts (the single-predator world's)."""
         return self.base.rng
 
     @rng.setter
@@ -98,10 +99,12 @@ class MultiHexWorld:
 
     @property
     def tables(self) -> WorldTables:
+        """The map's precomputed tables (moves, sight, percepts)."""
         return self.base.tables
 
     @property
     def grid(self) -> HexGrid:
+        """The hex tiling of the map."""
         return self.base.grid
 
     # -- episodes ----------------------------------------------------------------------

@@ -31,13 +31,19 @@ class Policy(Protocol):
     """An agent's player: ``reset`` at each episode start, ``act`` each step, ``observe``
     after it (the reward, the next observation, whether the episode ended)."""
 
-    def reset(self) -> None: ...
+    def reset(self) -> None:
+        """An episode starts."""
+        ...
 
-    def act(self, observation: Any, info: dict[str, Any]) -> Any: ...
+    def act(self, observation: Any, info: dict[str, Any]) -> Any:
+        """The agent's action from its observation and info."""
+        ...
 
     def observe(
         self, observation: Any, reward: float, terminated: bool, truncated: bool, info: dict[str, Any]
-    ) -> None: ...
+    ) -> None:
+        """What followed the action: the next observation, the reward, the episode's end."""
+        ...
 
 
 class CallablePolicy:
@@ -52,6 +58,7 @@ class CallablePolicy:
         """Nothing to reset."""
 
     def act(self, observation: Any, info: dict[str, Any]) -> Any:
+        """The function's action for the observation."""
         return self.fn(observation)
 
     def observe(self, observation: Any, reward: float, terminated: bool, truncated: bool,
@@ -70,6 +77,7 @@ class RandomPolicy:
         """Nothing to reset."""
 
     def act(self, observation: Any, info: dict[str, Any]) -> Any:
+        """A uniform sample of the action space."""
         return self.space.sample()
 
     def observe(self, observation: Any, reward: float, terminated: bool, truncated: bool,
@@ -111,6 +119,7 @@ class SB3Policy:
         """Nothing to reset (the policy is feed-forward)."""
 
     def act(self, observation: Any, info: dict[str, Any]) -> Any:
+        """The model's action (its most likely one when ``deterministic``)."""
         action, _ = self.model.predict(observation, deterministic=self.deterministic)
         return int(action) if np.ndim(action) == 0 else action
 

@@ -64,6 +64,7 @@ class MultiPhysicsWorld:
 
     @property
     def rng(self) -> np.random.Generator:
+        """The generator of the starts (the physics world's; its noise draws from a child)."""
         return self.world.rng
 
     @rng.setter
@@ -72,26 +73,32 @@ class MultiPhysicsWorld:
 
     @property
     def tables(self) -> Any:
+        """The map's hex tables at the robots' scale."""
         return self.world.tables
 
     @property
     def grid(self) -> Any:
+        """The hex tiling the robots' poses are read on."""
         return self.world.grid
 
     @property
     def percept(self) -> Percept | None:
+        """The prey's last percept (``None`` before the first reset)."""
         return self.world.percept
 
     @property
     def steps(self) -> int:
+        """Decisions taken in this episode."""
         return self.world.steps
 
     @property
     def reason(self) -> Termination:
+        """Why the episode ended (``Termination.NONE`` while it runs)."""
         return self.world.reason
 
     @property
     def prey(self) -> int:
+        """The prey's tile as it senses it (-1 before the first reset)."""
         p = self.world.percept
         return -1 if p is None else p.prey_tile
 
@@ -146,6 +153,7 @@ class MultiPhysicsWorld:
         return self.tables.percept(q, p, w.reward_of_distance(distance), distance, w.reason, w.steps)
 
     def distance_to(self, i: int) -> float:
+        """Distance (m) between the body centres of the prey and predator ``i``."""
         p = self.world.percept
         return float("nan") if p is None else p.distance
 

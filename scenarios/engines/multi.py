@@ -116,6 +116,7 @@ class PredatorView(gym.Env[Any, Any]):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[Any, dict[str, Any]]:  # fmt: skip
+        """A new episode: the learner's observation and info (see the class on seeding)."""
         super().reset(seed=seed)
         if seed is not None:
             self.prey = copy.deepcopy(self._pristine)
@@ -131,6 +132,7 @@ class PredatorView(gym.Env[Any, Any]):
         return self._obs[self.learner], self._infos[self.learner]
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        """The learner's action, the prey's and the others' with it: the learner's step."""
         p = self.env.world.percept
         assert p is not None
         a = self.prey.act(p)

@@ -34,9 +34,13 @@ class EpisodeWorld(Protocol):
     :class:`~robotsim.physics.world.PhysicsWorld`, or a view such as
     :class:`scenarios.engines.multi.PreyView` (the prey among policy-played predators)."""
 
-    def reset(self, start: Any = None) -> Percept: ...
+    def reset(self, start: Any = None) -> Percept:
+        """A new episode (at ``start`` when given): the first percept."""
+        ...
 
-    def step(self, action: int) -> Percept: ...
+    def step(self, action: int) -> Percept:
+        """One decision: the next percept."""
+        ...
 
 
 class StepHook:
