@@ -46,6 +46,7 @@ from scenarios.commands import (
     cmd_view,
     default_out,
 )
+from scenarios.engines.multi import PredatorConfig
 from scenarios.flags import config_option, flag_error, options_of
 from scenarios.paper.readings import READINGS
 from scenarios.runs.backends import RunsFailed, ray_session
@@ -308,6 +309,8 @@ def build_parser() -> argparse.ArgumentParser:
     config_option(p_train, "--max-steps", WorldConfig, "max_steps")
     config_option(p_train, "--seed", TrainConfig, "seed")
     config_option(p_train, "--pavlovian", PavlovianConfig, "weights")
+    config_option(p_train, "--predator", PredatorConfig, "policy", metavar="chase|brain|random|PATH.zip")
+    config_option(p_train, "--predators", PredatorConfig, "count")
     _robot_flag(p_train)
     p_train.add_argument("--out", required=True, help="output folder")
     p_train.set_defaults(func=cmd_train)

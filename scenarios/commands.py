@@ -39,6 +39,7 @@ from scenarios.arms.race import run_arms_race
 from scenarios.check.run import CheckOptions, check
 from scenarios.config_examples import FOLDER
 from scenarios.demo import run_demo
+from scenarios.engines.multi import PredatorConfig
 from scenarios.flags import given
 from scenarios.paper.physics import fig8_window, markdown, run_physics_paper
 from scenarios.paper.readings import QUICK_BANNER, parse_only, run_readings
@@ -112,7 +113,9 @@ def cmd_train(args: argparse.Namespace) -> int:
         pavlovian=dataclasses.replace(brain.pavlovian, **given(args, options, PavlovianConfig)),
     )
     world = dataclasses.replace(cfg.world, **given(args, options, WorldConfig))
-    cfg = dataclasses.replace(cfg, world=world, brain=brain, **given(args, options, TrainConfig))
+    predator = dataclasses.replace(cfg.predator, **given(args, options, PredatorConfig))
+    cfg = dataclasses.replace(cfg, world=world, brain=brain, predator=predator,
+                              **given(args, options, TrainConfig))  # fmt: skip
     if args.robot:
         if args.world == "hex":
             raise ValueError(f"--robot {args.robot} is a robot of the physics world: drop --world hex")

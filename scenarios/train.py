@@ -30,7 +30,8 @@ from robotsim.percept import Termination
 from robotsim.physics import PhysicsConfig, PhysicsWorld
 from robotsim.progress import bar as tqdm
 from scenarios.analysis.tables import CSV_FIELDS
-from scenarios.engines.play import HexTables, fresh_brain, play
+from scenarios.engines.multi import PredatorConfig, PreyView
+from scenarios.engines.play import HexTables, fresh_brain, play, split_seed
 from scenarios.engines.tables import EpisodeTable, StepTable
 
 
@@ -53,6 +54,9 @@ class TrainConfig:
     called directly."""
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     """The robots, time steps and noise of the physics world."""
+    predator: PredatorConfig = field(default_factory=PredatorConfig)
+    """Who the prey learns against: the paper's scripted chase by default, or predators
+    played by a policy (the brain, a random one, a PPO model; 1..4 on the grid)."""
 
     def __post_init__(self) -> None:
         check_nested(self)
@@ -133,11 +137,15 @@ def train(
     parts: list[tuple[EpisodeTable, StepTable | None]] = []
     desc = progress if isinstance(progress, str) else "train"
     bar = tqdm(total=cfg.episodes, desc=desc, unit="ep", disable=not progress, leave=False)
-    world: HexWorld | PhysicsWorld = (
-        PhysicsWorld(cfg.world, cfg.physics, rng)
-        if cfg.backend == "physics"
-        else HexWorld(cfg.world, rng)
-    )
+    world: HexWorld | PhysicsWorld | PreyView
+    if not cfg.predator.scripted:  # predators played by policies: the objects loop
+        world = cfg.predator.prey_view(cfg.backend, cfg.world,
+                                       cfg.physics if cfg.backend == "physics" else None, rng,
+                                       split_seed(cfg.seed, extra=1)[2])  # fmt: skip
+    elif cfg.backend == "physics":
+        world = PhysicsWorld(cfg.world, cfg.physics, rng)
+    else:
+        world = HexWorld(cfg.world, rng)
     tables = HexTables(agent, cfg.world) if isinstance(world, HexWorld) and cfg.engine == "fused" else None
     done = 0
     while done < cfg.episodes:

@@ -318,3 +318,22 @@ def test_a_brain_predator_sees_the_prey_as_the_prey_sees_a_predator() -> None:
     assert 0 not in systems  # System.PAVLOVIAN
     with pytest.raises(ValueError, match="needs the discrete observation"):
         percept_of(np.zeros(49, np.float32), infos["predator_0"], 0)
+
+
+def test_robotsim_train_learns_against_played_predators_and_repeats_itself(tmp_path: Path) -> None:
+    """``robotsim train --predator brain --predators 2``: a run against two brain predators
+    (captures among its episodes' reasons), the same numbers on a rerun, and its
+    config.toml runs again to the same table."""
+    from scenarios.cli import main
+    from scenarios.engines.multi import PredatorConfig
+    from scenarios.train import TrainConfig, train
+
+    cfg = TrainConfig(episodes=60, predator=PredatorConfig(policy="brain", count=2))
+    a, b = train(cfg).rows(), train(cfg).rows()
+    assert a == b and {r["reason"] for r in a} & {"captured"}
+    assert main(["train", "--episodes", "60", "--predator", "brain", "--predators", "2",
+                 "--out", str(tmp_path / "t")]) == 0  # fmt: skip
+    assert main(["train", "--config", str(tmp_path / "t" / "config.toml"), "--out", str(tmp_path / "u")]) == 0
+    assert (tmp_path / "t" / "episodes.csv").read_text() == (tmp_path / "u" / "episodes.csv").read_text()
+    assert main(["train", "--predator", str(tmp_path / "none.zip"), "--out", str(tmp_path / "v")]) == 2
+    assert main(["train", "--predators", "2", "--world", "physics", "--out", str(tmp_path / "w")]) == 2

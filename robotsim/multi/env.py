@@ -223,10 +223,17 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
     # -- the API -----------------------------------------------------------------------------
     @property
     def np_random(self) -> np.random.Generator:
-        """The env's generator (the starts, and on the robots the noise), as Gymnasium's."""
+        """The env's generator (the starts, and on the robots the noise), as Gymnasium's;
+        set it to draw from a generator of your own (``reset(seed=...)`` replaces it)."""
         if self._np_random is None:
             self._np_random, self.np_random_seed = seeding.np_random()
         return self._np_random
+
+    @np_random.setter
+    def np_random(self, rng: np.random.Generator) -> None:
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"np_random must be a numpy.random.Generator, got {type(rng).__name__}")
+        self._np_random, self.np_random_seed = rng, None
 
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None

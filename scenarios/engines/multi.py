@@ -15,16 +15,86 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Mapping, Sequence
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, Literal
 
 import gymnasium as gym
+import numpy as np
 
-from controllers.agent import Agent, agent_rngs
+from controllers.agent import Agent, BrainConfig, agent_rngs
 from controllers.base import Controller, Transition
+from controllers.predator import BrainPredator
+from robotsim.config import ConfigError, check_nested, check_range
+from robotsim.files import check_input_file
+from robotsim.hexworld import WorldConfig
 from robotsim.multi.env import PREY, PredatorPreyEnv
-from robotsim.multi.policies import Policy
+from robotsim.multi.hex import MAX_PREDATORS
+from robotsim.multi.policies import Policy, RandomPolicy, SB3Policy
 from robotsim.percept import Percept
+from robotsim.physics import PhysicsConfig
 from scenarios.engines.play import split_seed
+
+
+@dataclass(frozen=True)
+class PredatorConfig:
+    """Who the prey plays against (``[predator]`` of a config; ``--predator``, ``--predators``)."""
+
+    policy: str = "chase"
+    """``chase`` (the paper's scripted chase), ``brain`` (the three-system brain hunting on
+    closeness, :class:`controllers.predator.BrainPredator`), ``random`` or the path of a
+    Stable-Baselines3 PPO model zip trained on this world's predator (``PredatorView``)."""
+    count: int = 1
+    """Predators (1..4 on the hex grid; 1 on the robots)."""
+    action: str = ""
+    """A played predator's actions: ``hex`` or ``area`` on the grid, ``area`` or ``wheels``
+    on the robots; empty: the brain's ``area``, else the world's default (``hex``, ``area``)."""
+    reward: Literal["closeness", "capture"] = "closeness"
+    """What a played predator is paid (a PPO model's training reward; the brain's is the
+    closeness whatever this says)."""
+    capture: bool = True
+    """A predator on the prey's tile (robots: touching it) ends the episode as a capture."""
+    brain: BrainConfig = field(default_factory=BrainConfig)
+    """The brain of a ``brain`` predator."""
+
+    def __post_init__(self) -> None:
+        check_nested(self)
+        if not isinstance(self.policy, str) or not self.policy.strip():
+            raise ConfigError(f"PredatorConfig.policy must be chase, brain, random or a .zip path, got {self.policy!r}")
+        if self.policy not in ("chase", "brain", "random"):
+            check_input_file(self.policy, "PredatorConfig.policy: predator model", ConfigError)
+        check_range(self, "count", 1, MAX_PREDATORS)
+        if self.policy == "brain" and self.action not in ("", "area"):
+            raise ConfigError(f"PredatorConfig.action: a brain predator takes area actions, got {self.action!r}")
+        if self.reward not in ("closeness", "capture"):
+            raise ConfigError(f"PredatorConfig.reward must be closeness or capture, got {self.reward!r}")
+
+    @property
+    def scripted(self) -> bool:
+        """The paper's case: one scripted predator (the worlds' own chase, their fused engines)."""
+        return self.policy == "chase" and self.count == 1
+
+    def prey_view(self, backend: str, world: WorldConfig, physics: PhysicsConfig | None,
+                  rng: np.random.Generator, seed: np.random.SeedSequence) -> PreyView:  # fmt: skip
+        """The prey's world against these predators: the env drawing from ``rng``, each
+        played predator's policy from its own stream of ``seed``."""
+        action = self.action or ("area" if self.policy == "brain" else None)
+        env = PredatorPreyEnv(
+            backend=backend, predators=self.count, predator="chase" if self.policy == "chase" else "agent",
+            world=world, physics=physics, predator_action=action, predator_reward=self.reward,
+            capture=self.capture, max_steps=world.max_steps,
+        )  # fmt: skip
+        env.np_random = rng
+        policies: dict[str, Policy] = {}
+        streams = seed.spawn(self.count)
+        for i, name in enumerate(a for a in env.possible_agents if a != PREY):
+            if self.policy == "brain":
+                policies[name] = BrainPredator(Agent(self.brain, agent_rngs(streams[i]), record=False))
+            elif self.policy == "random":
+                policies[name] = RandomPolicy(env.action_space(name), int(streams[i].generate_state(1)[0]))
+            else:
+                policies[name] = SB3Policy.load(self.policy, env.observation_space(name), env.action_space(name),
+                                                where="PredatorConfig.policy: predator model")  # fmt: skip
+        return PreyView(env, policies)
 
 
 def _seats(env: PredatorPreyEnv, policies: Mapping[str, Policy], skip: str = "") -> dict[str, Policy]:

@@ -155,8 +155,9 @@ def _episode(
 
 
 def supported(world: PhysicsWorld) -> bool:
-    """Whether the fused loop can run this world (direct Chipmunk calls, no per-tick hook)."""
-    return not world.python_loop and world.on_tick is None
+    """Whether the fused loop can run this world (direct Chipmunk calls, no per-tick hook,
+    the paper's chase: a predator played by a policy steps through the objects loop)."""
+    return not world.python_loop and world.on_tick is None and world.predator_control == "chase"
 
 
 def run_physics(

@@ -23,7 +23,7 @@ from robotsim import hexkernel as K
 from robotsim.hexworld import HexWorld, WorldConfig
 from robotsim.physics import PhysicsWorld
 from scenarios.engines.hex import pavlovian_table, run_hex
-from scenarios.engines.objects import StepHook, play_objects
+from scenarios.engines.objects import EpisodeWorld, StepHook, play_objects
 from scenarios.engines.physics import run_physics
 from scenarios.engines.physics import supported as physics_fused
 from scenarios.engines.tables import EpisodeTable, StepTable
@@ -60,7 +60,7 @@ class HexTables:
 
 def play(
     agent: Agent,
-    world: HexWorld | PhysicsWorld,
+    world: HexWorld | PhysicsWorld | EpisodeWorld,
     episodes: int,
     *,
     log_steps: bool = False,
@@ -81,6 +81,6 @@ def play(
                 tables = HexTables(agent, world.config)
             return run_hex(agent, world.config, world.rng, episodes, log_steps,
                            kernel=tables.kernel, pav_table=tables.pav_table)  # fmt: skip
-        if physics_fused(world):
+        if isinstance(world, PhysicsWorld) and physics_fused(world):
             return run_physics(agent, world, episodes, log_steps)
     return play_objects(agent, world, episodes, log_steps=log_steps, hook=hook)
