@@ -36,7 +36,7 @@ _EXTERNAL = (
     r"(numpy|np|numba|torch|gymnasium|gym|pymunk|cv2|matplotlib|ray|tqdm|imageio|argparse"
     r"|pathlib|collections|typing|typing_extensions|enum|dataclasses|types|io|os|concurrent"
     r"|multiprocessing|contextlib|abc|tomllib|json|subprocess|signal|re|array|ast|pytest|_pytest"
-    r"|xml|stable_baselines3)(\..*)?"
+    r"|xml|stable_baselines3|pettingzoo|spaces)(\..*)?"
 )
 nitpick_ignore_regex = [
     (r"py:.*", _EXTERNAL),

@@ -513,7 +513,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Per world and seed: the prey learns against the scripted chase, then each "
         "round PPO trains a predator against the frozen prey, the prey is measured against the "
         "chase and every predator so far, learns against the new one and is measured again. "
-        "Writes arms_race.png, .md, .json and .csv (95%% intervals over the seeds); resumes an "
+        "Writes arms_race.png, .md, .json and .csv (95% intervals over the seeds); resumes an "
         "interrupted race round by round. The full race (2 worlds x 5 seeds x 3 rounds) takes "
         "about an hour on 2 cores; --quick about 2 minutes. Example: robotsim arms-race "
         "--worlds hex --seeds 5 --out results/arms-race",

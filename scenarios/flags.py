@@ -113,6 +113,8 @@ def config_option(
     option = ConfigOption(flag, cls, field)
     text = help if help is not None else plain(field_docs(cls).get(field, ""))
     text = text.rstrip(".")
+    if help is None:  # a docstring's "95%" is no format: argparse %-formats help strings
+        text = text.replace("%", "%%")
     kwargs: dict[str, Any] = {"default": None}
     if hint is bool:
         action = parser.add_argument(flag, action="store_const", const=True, help=text or None, **kwargs)

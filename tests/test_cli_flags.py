@@ -18,6 +18,7 @@ from scenarios.flags import ConfigOption, options_of, plain
 #: before the config is built).
 REQUIRED = {
     "train": ["--out", "{tmp}/out"],
+    "arms-race": ["--out", "{tmp}/out"],
     "evolve": ["--out", "{tmp}/out"],
     "video": ["--out", "{tmp}/out.mp4"],
     "view": [],

@@ -5,19 +5,19 @@
 ``predator="chase"`` the predators are the paper's scripted chase inside the env and
 ``prey`` is the only agent (then the prey's stream is the Gymnasium env's, bit for bit).
 
-=================  ==========================================================================
-agent              action space
-=================  ==========================================================================
-prey               ``Discrete(9)``: head for an area of its Moore neighbourhood (the
-                   Gymnasium env's area actions), on both worlds
-predator_i, hex    ``Discrete(7)``: the six neighbour tiles (:data:`~robotsim.multi.hex.HEX_MOVES`,
-                   counter-clockwise from east), 6 = stay; a blocked move stays
-                   (``predator_action="hex"``, the default there), or ``Discrete(9)``
-                   area actions as the prey's, one tile toward that area (``"area"``)
-predator_i, robots ``Discrete(9)`` area actions (one tile per decision toward that area,
-                   ``predator_action="area"``) or ``Box(2)`` in [-1, 1], its wheel speeds as
-                   fractions of their limit held for the decision (``"wheels"``)
-=================  ==========================================================================
+==================  ==========================================================================
+agent               action space
+==================  ==========================================================================
+prey                ``Discrete(9)``: head for an area of its Moore neighbourhood (the
+                    Gymnasium env's area actions), on both worlds
+predator_i, hex     ``Discrete(7)``: the six neighbour tiles (:data:`~robotsim.multi.hex.HEX_MOVES`,
+                    counter-clockwise from east), 6 = stay; a blocked move stays
+                    (``predator_action="hex"``, the default there), or ``Discrete(9)``
+                    area actions as the prey's, one tile toward that area (``"area"``)
+predator_i, robots  ``Discrete(9)`` area actions (one tile per decision toward that area,
+                    ``predator_action="area"``) or ``Box(2)`` in [-1, 1], its wheel speeds as
+                    fractions of their limit held for the decision (``"wheels"``)
+==================  ==========================================================================
 
 **Observations**, from each agent's point of view: ``observation="discrete"`` (both
 worlds) gives the Gymnasium env's ``Dict(state, neighbourhood)``, for a predator read from
