@@ -2,8 +2,7 @@
 
 One step is every agent acting once (uniform random actions, sampled before the clock
 starts). robotsim: the prey and k predators on the hex grid (k = 1, 4) and on the robots
-(k = 1; more predators are not supported there yet), the robots also in simulated
-seconds per wall second (a step is one 1.5 s decision). MPE2: ``simple_tag_v4`` with 1
+(k = 1, 4), the robots also in simulated seconds per wall second (a step is one 1.5 s decision). MPE2: ``simple_tag_v4`` with 1
 good agent, k adversaries and its 2 obstacles, discrete actions, in simulated seconds too
 (its world steps 0.1 s).
 
@@ -91,9 +90,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     rows: list[dict[str, Any]] = []
     for backend, k in (("hex", 1), ("hex", 4), ("physics", 1), ("physics", 4)):
         n = args.steps if backend == "hex" else max(50, args.steps // 10)
-        ours = None
-        if backend == "hex" or k == 1:
-            ours = float(np.median([robotsim_rate(backend, k, n) for _ in range(args.repeats)]))
+        ours = float(np.median([robotsim_rate(backend, k, n) for _ in range(args.repeats)]))
         mpe = mpe2_rate(args.mpe2_python, k, args.steps)
         if mpe is not None and args.repeats > 1:
             mpe = float(np.median([mpe, *(mpe2_rate(args.mpe2_python, k, args.steps) or 0.0
@@ -120,7 +117,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if not args.mpe2_python:
         print("MPE2 not measured: give --mpe2-python (an interpreter with mpe2; see "
               "python -m benchmarks.multi --help and the module's docstring)")  # fmt: skip
-    print("robots, 4 predators: not supported yet (the robots take one predator)")
     return {"rows": rows}
 
 

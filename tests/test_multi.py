@@ -183,7 +183,6 @@ def test_a_wheeled_predator_driving_at_the_prey_captures_it() -> None:
     [
         ({"predators": 0}, "predators must be an integer in 1..4"),
         ({"predators": 5}, "predators must be an integer in 1..4"),
-        ({"backend": "physics", "predators": 2}, "the robots take one predator"),
         ({"predator": "brain"}, "unknown predator 'brain'"),
         ({"predator_action": "wheels"}, "needs the robots"),
         ({"observation": "vector"}, "needs the robots"),
@@ -336,4 +335,52 @@ def test_robotsim_train_learns_against_played_predators_and_repeats_itself(tmp_p
     assert main(["train", "--config", str(tmp_path / "t" / "config.toml"), "--out", str(tmp_path / "u")]) == 0
     assert (tmp_path / "t" / "episodes.csv").read_text() == (tmp_path / "u" / "episodes.csv").read_text()
     assert main(["train", "--predator", str(tmp_path / "none.zip"), "--out", str(tmp_path / "v")]) == 2
-    assert main(["train", "--predators", "2", "--world", "physics", "--out", str(tmp_path / "w")]) == 2
+    assert main(["train", "--predators", "2", "--world", "physics", "--episodes", "5",
+                 "--out", str(tmp_path / "w")]) == 0  # fmt: skip
+
+
+# -- several predators on the robots ---------------------------------------------------------
+@pytest.mark.parametrize("action", ["chase", "area", "wheels"])
+def test_the_k_robot_world_with_one_predator_is_the_physics_world(action: str) -> None:
+    """MultiRobotWorld's own kernel, at k = 1, gives the physics world's episodes bit for
+    bit: the scripted chase against PhysicsWorld, area and wheels actions against the
+    physics world driven by the same actions (captures off: the reference has none)."""
+    from robotsim.multi.robots import MultiPhysicsWorld, MultiRobotWorld
+    from robotsim.physics import PhysicsConfig
+
+    cfg, ph = WorldConfig(), PhysicsConfig()
+    scripted = (action == "chase",)
+    kind = "area" if action == "chase" else action
+    ref = MultiPhysicsWorld(cfg, ph, np.random.default_rng(3), 1, scripted, kind, capture=False)
+    new = MultiRobotWorld(cfg, ph, np.random.default_rng(3), 1, scripted, kind, capture=False)
+    rng = np.random.default_rng(0)
+    steps = 0
+    for _ in range(40):
+        if steps >= 150:
+            break
+        assert data_equivalence(tuple(ref.reset()), tuple(new.reset()), exact=True)
+        while not ref.reason:
+            a = int(rng.integers(9))
+            move = [] if scripted[0] else [int(rng.integers(9))] if kind == "area" else [rng.uniform(-1, 1, 2)]
+            p, q = ref.step(a, move), new.step(a, move)
+            assert data_equivalence(tuple(p), tuple(q), exact=True), (p, q)
+            steps += 1
+        assert ref.world.prey.pose() == new.prey_robot.pose()
+    assert steps >= 150
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"predators": 2}, {"predators": 4, "predator_action": "wheels", "observation": "vector"},
+    {"predators": 3, "predator": "chase"},
+], ids=["2-area", "4-wheels-vector", "3-chase"])
+def test_several_predators_on_the_robots_pass_pettingzoo_s_tests(kwargs: dict[str, Any]) -> None:
+    kwargs = {"backend": "physics", **kwargs}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        parallel_api_test(parallel_env(**kwargs), num_cycles=100)
+        parallel_seed_test(lambda: parallel_env(**kwargs), num_cycles=100)
+
+
+def test_several_predators_on_the_robots_refuse_noise_by_name() -> None:
+    with pytest.raises(ValueError, match=r"physics\.noise is not supported with more than one predator"):
+        parallel_env(backend="physics", predators=2, physics=NOISY).reset(seed=0)

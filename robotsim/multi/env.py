@@ -55,7 +55,7 @@ from robotsim.env import percept_info, vector_observation
 from robotsim.hexworld import WorldConfig
 from robotsim.multi.hex import HEX_MOVES, MAX_PREDATORS, MultiHexWorld
 from robotsim.multi.hex import PREDATOR_ACTIONS as HEX_ACTIONS
-from robotsim.multi.robots import PREDATOR_ACTIONS, MultiPhysicsWorld
+from robotsim.multi.robots import PREDATOR_ACTIONS, MultiPhysicsWorld, MultiRobotWorld
 from robotsim.percept import Percept, Termination
 from robotsim.physics import PhysicsConfig
 from robotsim.physics.step import vector_bounds
@@ -96,10 +96,8 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
     ) -> None:
         if backend not in ("hex", "physics"):
             raise ValueError(f"unknown backend {backend!r}; choose one of hex, physics")
-        limit = MAX_PREDATORS if backend == "hex" else 1
-        if isinstance(predators, bool) or not isinstance(predators, int) or not 1 <= predators <= limit:
-            more = " (the robots take one predator for now)" if backend == "physics" else ""
-            raise ValueError(f"predators must be an integer in 1..{limit}{more}, got {predators!r}")
+        if isinstance(predators, bool) or not isinstance(predators, int) or not 1 <= predators <= MAX_PREDATORS:
+            raise ValueError(f"predators must be an integer in 1..{MAX_PREDATORS}, got {predators!r}")
         if predator not in PREDATOR_CONTROLS:
             raise ValueError(
                 f"unknown predator {predator!r}; choose one of {', '.join(PREDATOR_CONTROLS)} "
@@ -180,7 +178,7 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
         self.possible_agents = [PREY] + ([] if scripted else [predator_name(i) for i in range(predators)])
         self.agents: list[str] = []
         self._scripted = (scripted,) * predators
-        self._world: MultiHexWorld | MultiPhysicsWorld | None = None
+        self._world: MultiHexWorld | MultiPhysicsWorld | MultiRobotWorld | None = None
         self._np_random: np.random.Generator | None = None
         self.np_random_seed: int | None = None
         side = cfg.arena.side * (self.physics_config.arena_scale if self.physics_config else 1.0)
@@ -254,7 +252,8 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
                                             self._scripted, self.predator_action)  # fmt: skip
             else:
                 assert self.physics_config is not None
-                self._world = MultiPhysicsWorld(
+                kind = MultiPhysicsWorld if self.k == 1 else MultiRobotWorld
+                self._world = kind(
                     self.world_config, self.physics_config, self.np_random, self.k,
                     self._scripted, self.predator_action, self.capture,
                 )  # fmt: skip
@@ -311,6 +310,8 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
             return None
         if isinstance(self._world, MultiPhysicsWorld):
             return render_rgb(self._world.world)
+        if isinstance(self._world, MultiRobotWorld):
+            raise RuntimeError("render: more than one predator on the robots is not drawn yet")
         return render_rgb(self._world.view())
 
     def close(self) -> None:
@@ -324,7 +325,7 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
 
     # -- helpers -----------------------------------------------------------------------------
     @property
-    def world(self) -> MultiHexWorld | MultiPhysicsWorld:
+    def world(self) -> MultiHexWorld | MultiPhysicsWorld | MultiRobotWorld:
         """The current world (after ``reset``)."""
         if self._world is None:
             raise RuntimeError("call reset() first")
@@ -339,15 +340,18 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
         assert w is not None
         p = percept if agent == PREY else w.percept_of(int(agent.rsplit("_", 1)[1]))
         if self.observation_mode == "vector":
+            if isinstance(w, MultiRobotWorld):
+                who = -1 if agent == PREY else int(agent.rsplit("_", 1)[1])
+                return w.vector(who, p.neighbourhood, self._lo, self._hi)
             assert isinstance(w, MultiPhysicsWorld)
-            who = "prey" if agent == PREY else "predator"
-            return vector_observation(w.world, p.neighbourhood, self._lo, self._hi, who)
+            return vector_observation(w.world, p.neighbourhood, self._lo, self._hi,
+                                      "prey" if agent == PREY else "predator")  # fmt: skip
         return {"state": np.int64(p.state), "neighbourhood": p.neighbourhood.astype(np.int8)}
 
     def _info(self, agent: str, percept: Percept) -> dict[str, Any]:
         w = self._world
         assert w is not None
-        physics = w.world if isinstance(w, MultiPhysicsWorld) else None
+        physics = w.world if isinstance(w, MultiPhysicsWorld) else w if isinstance(w, MultiRobotWorld) else None
         if agent == PREY:
             info = percept_info(percept, physics)
             if self.k > 1:

@@ -171,14 +171,8 @@ class MultiHexWorld:
         if self.prey < 0:
             raise RuntimeError("call reset() before step()")
         t, grid = self.tables, self.grid
-        prey, predators = self.prey, self.predators
-        target = t.py_target[t.py_tile_area[prey] * 9 + action]
-        taken = set(predators)
-        for _ in range(self.base.prey_moves):
-            nxt = t.py_prey_step[prey * 81 + target]
-            if nxt in taken:
-                nxt = self._move_around(prey, target, taken)
-            prey = nxt
+        predators = self.predators
+        prey = prey_path(t, self.prey, set(predators), action, self.base.prey_moves)[-1]
         steps = self.steps + 1
         if not self._alternating or self.steps & 1:
             given = dict(zip(agents, moves, strict=True))
@@ -220,18 +214,6 @@ class MultiHexWorld:
         return b
 
     # -- internals ------------------------------------------------------------------------
-    def _move_around(self, prey: int, target: int, taken: set[int]) -> int:
-        """The prey's next best free neighbour toward ``target`` off every predator's tile."""
-        grid = self.grid
-        nbr = grid.neighbours[prey]
-        for slot in self.tables.prey_order[prey, target]:
-            if slot < 0:
-                break
-            tile = int(nbr[slot])
-            if tile >= 0 and tile not in taken and not grid.obstacle[tile]:
-                return tile
-        return prey
-
     def _judge(self) -> Termination:
         t, prey = self.tables, self.prey
         if prey in self.predators:
@@ -252,3 +234,27 @@ class MultiHexWorld:
         t, prey, q = self.tables, self.prey, self.predators[self.nearest]
         reward = self._levels[t.py_fear_band[prey * t.n_tiles + q]]
         return t.percept(prey, q, reward, d[self.nearest], reason, self.steps)
+
+
+def prey_path(tables: WorldTables, prey: int, taken: set[int], action: int, moves: int) -> list[int]:
+    """The tiles the prey visits in one decision toward Moore cell ``action`` of its area,
+    stepping around every tile of ``taken`` (the predators'): with one predator,
+    :meth:`WorldTables.prey_path <robotsim.hexworld.WorldTables.prey_path>`."""
+    t, grid = tables, tables.grid
+    target = t.py_target[t.py_tile_area[prey] * 9 + action]
+    path = []
+    for _ in range(moves):
+        nxt = t.py_prey_step[prey * 81 + target]
+        if nxt in taken:  # the next best free neighbour off every predator's tile, else stay
+            nxt = prey
+            nbr = grid.neighbours[prey]
+            for slot in t.prey_order[prey, target]:
+                if slot < 0:
+                    break
+                tile = int(nbr[slot])
+                if tile >= 0 and tile not in taken and not grid.obstacle[tile]:
+                    nxt = tile
+                    break
+        prey = nxt
+        path.append(prey)
+    return path

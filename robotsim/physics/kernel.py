@@ -182,7 +182,7 @@ class KernelState:
 
 
 @numba.njit(cache=True)
-def _obstacle_gap(x: float, y: float, r: float, edges: np.ndarray) -> float:
+def obstacle_gap(x: float, y: float, r: float, edges: np.ndarray) -> float:
     """Distance between a disc's rim and the nearest obstacle edge (m; inf without any)."""
     d = math.inf
     for k in range(edges.shape[0]):
@@ -236,7 +236,7 @@ def tick(
     # Tallies of the state the period starts from, computed here rather than in a
     # Chipmunk collision callback: a Python callback from inside the compiled kernel
     # would swallow a KeyboardInterrupt that arrives while it runs.
-    on_obstacle = _obstacle_gap(px, py, p.r0, edges) < CONTACT_GAP
+    on_obstacle = obstacle_gap(px, py, p.r0, edges) < CONTACT_GAP
     on_wall = min(px, p.side - px, py, p.side - py) - p.r0 < CONTACT_GAP
     if on_obstacle or on_wall:
         acc[0] += p.ctrl_dt

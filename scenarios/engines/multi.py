@@ -44,7 +44,7 @@ class PredatorConfig:
     closeness, :class:`controllers.predator.BrainPredator`), ``random`` or the path of a
     Stable-Baselines3 PPO model zip trained on this world's predator (``PredatorView``)."""
     count: int = 1
-    """Predators (1..4 on the hex grid; 1 on the robots)."""
+    """Predators (1..4; on the robots more than one needs a world without noise or faults)."""
     action: str = ""
     """A played predator's actions: ``hex`` or ``area`` on the grid, ``area`` or ``wheels``
     on the robots; empty: the brain's ``area``, else the world's default (``hex``, ``area``)."""
