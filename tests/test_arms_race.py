@@ -63,3 +63,12 @@ def test_a_race_writes_its_report_and_resumes_to_the_same_numbers(tmp_path: Path
 def test_bad_settings_are_named(fields: dict[str, object], message: str) -> None:
     with pytest.raises(ConfigError, match=message):
         ArmsRaceConfig(**fields)  # type: ignore[arg-type]
+
+
+def test_a_race_on_ray_measures_what_local_processes_measure(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    tiny = ArmsRaceConfig(worlds=("hex",), seeds=2, rounds=1, prey_episodes=10, predator_steps=64,
+                          eval_episodes=4, ppo=PPOConfig(n_steps=32, batch_size=16, n_epochs=1))  # fmt: skip
+    run_arms_race(tiny, tmp_path / "local", workers=2)
+    run_arms_race(tiny, tmp_path / "ray", backend="ray", workers=2)
+    assert (tmp_path / "local" / "arms_race.csv").read_bytes() == (tmp_path / "ray" / "arms_race.csv").read_bytes()

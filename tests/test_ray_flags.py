@@ -21,6 +21,7 @@ COMMANDS = {
     "paper": ["paper", "--quick", "--only", "fig4"],
     "readings": ["readings", "--quick"],
     "robustness": ["robustness", "--quick"],
+    "arms-race": ["arms-race", "--quick"],
     "sweep": ["sweep", "--param", "arbitrator.rho", "--values", "0.1,0.2"],
 }
 
