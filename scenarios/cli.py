@@ -515,7 +515,7 @@ def build_parser() -> argparse.ArgumentParser:
         "chase and every predator so far, learns against the new one and is measured again. "
         "Writes arms_race.png, .md, .json and .csv (95% intervals over the seeds); resumes an "
         "interrupted race round by round. The full race (2 worlds x 5 seeds x 3 rounds) takes "
-        "about an hour on 2 cores; --quick about 2 minutes. Example: robotsim arms-race "
+        "about 20 minutes on 2 cores; --quick about 3 minutes. Example: robotsim arms-race "
         "--worlds hex --seeds 5 --out results/arms-race",
     )
     p_arms.add_argument("--config", help="ArmsRaceConfig TOML (flags below override it)")

@@ -32,7 +32,7 @@ def run_decision(
 ) -> None:  # fmt: skip
     """One decision period (``p.ticks`` control periods). ``h``: the space, then body and
     control body of the prey and of each predator; ``fns``: the kernel's Chipmunk
-    functions (:data:`robotsim.physics.kernel.FUNCTIONS`). Row 0 of ``wheels``,
+    functions (``robotsim.physics.kernel.FUNCTIONS``). Row 0 of ``wheels``,
     ``waypoints``, ``n_waypoints``, ``index`` is the prey's, row 1 + i predator i's;
     ``command[2 + 2 i : 4 + 2 i]``: predator i's wheel speeds when ``commanded``;
     ``estimate``: the prey's dead-reckoned pose; ``pose``: scratch, ``(k, 3)``."""

@@ -204,8 +204,8 @@ class MultiRobotWorld:
     (``area`` actions) or its wheel command; then the percept of the nearest predator, the
     escape rule of :class:`~robotsim.multi.hex.MultiHexWorld` on the true poses (a
     predator out of sight when an obstacle cuts the line between the centres) and, with
-    ``capture``, a touch with any predator. With ``k = 1`` it is :class:`PhysicsWorld`'s
-    episode, bit for bit (``tests/test_multi.py``).
+    ``capture``, a touch with any predator. With ``k = 1`` it is
+    :class:`~robotsim.physics.world.PhysicsWorld`'s episode, bit for bit (``tests/test_multi.py``).
     """
 
     def __init__(
