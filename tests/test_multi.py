@@ -187,6 +187,7 @@ def test_a_wheeled_predator_driving_at_the_prey_captures_it() -> None:
         ({"predator_action": "wheels"}, "needs the robots"),
         ({"observation": "vector"}, "needs the robots"),
         ({"predator_reward": "capture", "capture": False}, "could never earn it"),
+        ({"predator_reward": "capture", "predator": "chase"}, "the scripted chase stops short"),
         ({"capture_reward": float("nan")}, "capture_reward must be a finite number"),
         ({"max_steps": 0}, "max_steps must be an integer"),
     ],

@@ -130,6 +130,11 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
             raise ValueError(
                 "predator_reward='capture' with capture=False: the predators could never earn it"
             )
+        if predator_reward == "capture" and predator == "chase":
+            raise ValueError(
+                "predator_reward='capture' with predator='chase': the scripted chase stops short of "
+                "the prey and is no agent to pay (use predator='agent')"
+            )
         if (
             isinstance(capture_reward, bool)
             or not isinstance(capture_reward, int | float)
