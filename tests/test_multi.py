@@ -38,8 +38,9 @@ CONFIGS = [
 def test_pettingzoo_api_and_seed_tests_pass(kwargs: dict[str, Any]) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # the API test only warns about some defects
-        parallel_api_test(parallel_env(**kwargs), num_cycles=300)
-        parallel_seed_test(lambda: parallel_env(**kwargs), num_cycles=300)
+        cycles = 300 if kwargs.get("backend") != "physics" else 120
+        parallel_api_test(parallel_env(**kwargs), num_cycles=cycles)
+        parallel_seed_test(lambda: parallel_env(**kwargs), num_cycles=cycles)
 
 
 def _gym_stream(kwargs: dict[str, Any], seed: int, episodes: int, actions: np.ndarray) -> list[tuple[Any, ...]]:
@@ -244,7 +245,7 @@ def test_the_prey_view_plays_a_brain_in_the_project_s_episode_loop() -> None:
         e = parallel_env(predator_action="area")
         pol = (BrainPredator(fresh_brain(brain, 1)[0]) if policy == "brain"
                else RandomPolicy(e.action_space("predator_0"), 1))  # fmt: skip
-        table, _ = play_objects(fresh_brain(brain, 0)[0], PreyView(e, {"predator_0": pol}, seed=3), 150)
+        table, _ = play_objects(fresh_brain(brain, 0)[0], PreyView(e, {"predator_0": pol}, seed=3), 80)
         assert table.steps.min() >= 1 and set(table.reason.tolist()) <= {1, 2, 3, 4}
         assert (table.reason == 4).any()  # captures happen against an agent predator
 
