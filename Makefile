@@ -64,9 +64,16 @@ media: $(STAMP)
 	  --max-steps 30 --title "What the planner adds" --size 1280x720 \
 	  --out media/compare_planner.mp4 --still media/compare_frame.png
 
-bench: $(STAMP)
-	$(BIN)/python -m pip install --quiet -e '.[bench]'
-	$(BIN)/python -m benchmarks.run_all
+# MPE2 (timed beside the worlds) in a virtual environment of its own: it installs
+# pygame-ce, which would overwrite the project's pygame (benchmarks/mpe.py).
+MPE2_VENV := .venv-mpe2
+$(MPE2_VENV)/.installed-stamp:
+	test -x $(MPE2_VENV)/bin/python || $(PYTHON) -m venv $(MPE2_VENV)
+	$(MPE2_VENV)/bin/python -m pip install --quiet "mpe2>=1.1,<2"
+	touch $@
+
+bench: $(STAMP) $(MPE2_VENV)/.installed-stamp
+	ROBOTSIM_MPE2_PYTHON=$(MPE2_VENV)/bin/python $(BIN)/python -m benchmarks.run_all
 
 clean:
-	rm -rf $(VENV) results .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) $(MPE2_VENV) results .pytest_cache .mypy_cache .ruff_cache

@@ -6,47 +6,22 @@ starts). robotsim: the prey and k predators on the hex grid (k = 1, 4) and on th
 good agent, k adversaries and its 2 obstacles, discrete actions, in simulated seconds too
 (its world steps 0.1 s).
 
-MPE2 installs ``pygame-ce``, which overwrites ``pygame``'s files in the environment it is
-installed into (the project's live viewer uses ``pygame``), so it is measured in an
-interpreter of its own: ``--mpe2-python PATH`` (or ``ROBOTSIM_MPE2_PYTHON``), e.g.
-``python3.11 -m venv /tmp/mpe2 && /tmp/mpe2/bin/pip install mpe2``, then
-``python -m benchmarks.multi --mpe2-python /tmp/mpe2/bin/python``. Without one the
-MPE2 rows say how to get them.
+MPE2 is timed in an interpreter of its own (:mod:`benchmarks.mpe`: ``make bench`` makes
+one; by hand ``--mpe2-python PATH`` or ``ROBOTSIM_MPE2_PYTHON``); without one its columns
+are empty.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
 import time
 from typing import Any
 
 import numpy as np
 
+from benchmarks import mpe
 from robotsim.multi import parallel_env
-
-#: MPE2's world step (``World.dt`` of its ``core``), seconds.
-MPE2_DT = 0.1
-
-MPE2_CODE = """
-import json, sys, time
-import numpy as np
-from mpe2 import simple_tag_v4
-k, steps = int(sys.argv[1]), int(sys.argv[2])
-env = simple_tag_v4.parallel_env(num_good=1, num_adversaries=k, num_obstacles=2, max_cycles=200)
-env.reset(seed=0)
-rng = np.random.default_rng(1)
-n = {a: env.action_space(a).n for a in env.possible_agents}
-acts = [{a: int(rng.integers(n[a])) for a in env.possible_agents} for _ in range(steps)]
-t0 = time.perf_counter()
-for a in acts:
-    env.step({x: a[x] for x in env.agents})
-    if not env.agents:
-        env.reset()
-print(json.dumps({"steps_per_s": steps / (time.perf_counter() - t0)}))
-"""
 
 
 def robotsim_rate(backend: str, k: int, steps: int) -> float:
@@ -70,19 +45,14 @@ def robotsim_rate(backend: str, k: int, steps: int) -> float:
 
 def mpe2_rate(python: str | None, k: int, steps: int) -> float | None:
     """MPE2's ``simple_tag`` steps per second, in ``python`` (None: not measured)."""
-    if not python:
-        return None
-    done = subprocess.run([python, "-c", MPE2_CODE, str(k), str(steps)], capture_output=True, text=True)
-    if done.returncode != 0:
-        raise RuntimeError(f"MPE2 in {python}: {done.stderr.strip().splitlines()[-1]}")
-    return float(json.loads(done.stdout.strip().splitlines()[-1])["steps_per_s"])
+    return mpe.steps_per_s(k, steps, python) if python else None
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--steps", type=int, default=2000, help="steps per measurement (robots: a tenth)")
     p.add_argument("--repeats", type=int, default=3, help="measurements per row (the median is shown)")
-    p.add_argument("--mpe2-python", default=os.environ.get("ROBOTSIM_MPE2_PYTHON"),
+    p.add_argument("--mpe2-python", default=mpe.interpreter(),
                    help="an interpreter with mpe2 installed (see the module's docstring)")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     args = p.parse_args(argv)
@@ -91,14 +61,14 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     for backend, k in (("hex", 1), ("hex", 4), ("physics", 1), ("physics", 4)):
         n = args.steps if backend == "hex" else max(50, args.steps // 10)
         ours = float(np.median([robotsim_rate(backend, k, n) for _ in range(args.repeats)]))
-        mpe = mpe2_rate(args.mpe2_python, k, args.steps)
-        if mpe is not None and args.repeats > 1:
-            mpe = float(np.median([mpe, *(mpe2_rate(args.mpe2_python, k, args.steps) or 0.0
-                                          for _ in range(args.repeats - 1))]))  # fmt: skip
+        theirs = mpe2_rate(args.mpe2_python, k, args.steps)
+        if theirs is not None and args.repeats > 1:
+            theirs = float(np.median([theirs, *(mpe2_rate(args.mpe2_python, k, args.steps) or 0.0
+                                                for _ in range(args.repeats - 1))]))  # fmt: skip
         rows.append({
             "world": backend, "predators": k, "robotsim_steps_per_s": ours,
             "robotsim_sim_s_per_s": ours * decision if (ours and backend == "physics") else None,
-            "mpe2_steps_per_s": mpe, "mpe2_sim_s_per_s": mpe * MPE2_DT if mpe else None,
+            "mpe2_steps_per_s": theirs, "mpe2_sim_s_per_s": theirs * mpe.DT if theirs else None,
         })  # fmt: skip
     if args.json:
         print(json.dumps(rows, indent=1))
@@ -106,14 +76,14 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     print(f"{'world':8s} {'k':>2s} {'robotsim steps/s':>17s} {'sim s/s':>9s} {'MPE2 steps/s':>13s} "
           f"{'sim s/s':>9s} {'robotsim/MPE2 steps':>20s}")  # fmt: skip
     for r in rows:
-        ours, mpe = r["robotsim_steps_per_s"], r["mpe2_steps_per_s"]
+        ours, theirs = r["robotsim_steps_per_s"], r["mpe2_steps_per_s"]
 
         def f(v: float | None, w: int, fmt: str = ",.0f") -> str:
             return f"{v:{w}{fmt}}" if v is not None else f"{'-':>{w}s}"
 
-        ratio = f"{ours / mpe:20.2f}" if ours and mpe else f"{'-':>20s}"
+        ratio = f"{ours / theirs:20.2f}" if ours and theirs else f"{'-':>20s}"
         print(f"{r['world']:8s} {r['predators']:2d} {f(ours, 17)} {f(r['robotsim_sim_s_per_s'], 9)} "
-              f"{f(mpe, 13)} {f(r['mpe2_sim_s_per_s'], 9)} {ratio}")  # fmt: skip
+              f"{f(theirs, 13)} {f(r['mpe2_sim_s_per_s'], 9)} {ratio}")  # fmt: skip
     if not args.mpe2_python:
         print("MPE2 not measured: give --mpe2-python (an interpreter with mpe2; see "
               "python -m benchmarks.multi --help and the module's docstring)")  # fmt: skip

@@ -35,6 +35,7 @@ import gymnasium as gym
 import numpy as np
 
 import robotsim
+from benchmarks import mpe
 from robotsim import WorldConfig
 from robotsim.physics import CT_PREDATOR, CT_PREY, PhysicsConfig, PhysicsWorld, Robot, build_space
 
@@ -317,25 +318,12 @@ def print_rl(res: dict[str, float]) -> None:
 
 
 def mpe_rate(steps: int) -> tuple[float, str]:
-    """MPE2 simple_tag, 1 prey vs 1 predator, 2 obstacles: simulated seconds per wall second."""
-    import importlib
-
-    for module in ("mpe2.simple_tag_v4", "mpe2.simple_tag_v3", "pettingzoo.mpe.simple_tag_v3"):
-        try:
-            simple_tag_v3 = importlib.import_module(module)
-            break
-        except ImportError:
-            continue
-    else:  # not installed (pip install -e '.[bench]'): use the quoted figure
-        return MPE_QUOTED_STEPS * MPE_DT, "quoted; mpe2 not installed"
-    env = simple_tag_v3.parallel_env(
-        num_good=1, num_adversaries=1, num_obstacles=2, max_cycles=10**9
-    )
-    env.reset(seed=0)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        env.step({a: env.action_space(a).sample() for a in env.agents})
-    return steps * MPE_DT / (time.perf_counter() - t0), "measured"
+    """MPE2 simple_tag, 1 prey vs 1 predator, 2 obstacles: simulated seconds per wall second
+    (in MPE2's own interpreter, :mod:`benchmarks.mpe`; the quoted figure without one)."""
+    rate = mpe.steps_per_s(1, steps)
+    if rate is None:
+        return MPE_QUOTED_STEPS * MPE_DT, "quoted; no ROBOTSIM_MPE2_PYTHON (make bench makes one)"
+    return rate * MPE_DT, "measured"
 
 
 def main(argv: list[str] | None = None) -> dict[str, float | str]:
@@ -363,7 +351,7 @@ def main(argv: list[str] | None = None) -> dict[str, float | str]:
     fused_sim, fused_dec = max(learning_rate(40, True) for _ in range(k))
     obj_sim, obj_dec = max(learning_rate(40, False) for _ in range(k))
     env = best(lambda: env_rate(n), k)
-    mpe, how = max(mpe_rate(20000) for _ in range(k))
+    theirs, how = max(mpe_rate(20000) for _ in range(k))
     res: dict[str, float | str] = {
         "raw_sim_s_per_s": raw,
         "stepping_floor_sim_s_per_s": floor,
@@ -373,11 +361,11 @@ def main(argv: list[str] | None = None) -> dict[str, float | str]:
         "world_python_loop_sim_s_per_s": py_sim,
         "world_python_loop_decisions_per_s": py_dec,
         "env_sim_s_per_s": env,
-        "mpe_sim_s_per_s": mpe,
+        "mpe_sim_s_per_s": theirs,
         "mpe_source": how,
         "raw_over_world": raw / world_sim,
         "floor_over_world": floor / world_sim,
-        "env_over_mpe": env / mpe,
+        "env_over_mpe": env / theirs,
         "sim_over_recorded": world_sim / RECORDED_SIM,
         "kernel_over_python_loop": world_sim / py_sim,
         "learning_fused_sim_s_per_s": fused_sim,
@@ -401,12 +389,12 @@ def main(argv: list[str] | None = None) -> dict[str, float | str]:
         f"{'PhysicsWorld (pymunk Python API loop)':40s} {py_sim:10,.0f} {unit}  ({py_dec:,.0f} decisions/s)"
     )
     print(f"{'Gymnasium env, backend=physics':40s} {env:10,.0f} {unit}")
-    print(f"{'MPE2 simple_tag 1v1, 2 obstacles (' + how + ')':40s} {mpe:10,.0f} {unit}")
+    print(f"{'MPE2 simple_tag 1v1, 2 obstacles (' + how + ')':40s} {theirs:10,.0f} {unit}")
     print(f"{'raw pymunk / PhysicsWorld':40s} {raw / world_sim:10.2f} x   (target <= 1.5)")
     print(
         f"{'stepping alone / PhysicsWorld':40s} {floor / world_sim:10.2f} x   (what is not Chipmunk)"
     )
-    print(f"{'env / MPE2':40s} {env / mpe:10.2f} x   (target >= 3)")
+    print(f"{'env / MPE2':40s} {env / theirs:10.2f} x   (target >= 3)")
     print(
         f"{'simulated s / recorded 1,607 (5a06333)':40s} {world_sim / RECORDED_SIM:10.2f} x   (target >= 2)"
     )
