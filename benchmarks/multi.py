@@ -56,6 +56,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                    help="an interpreter with mpe2 installed (see the module's docstring)")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     args = p.parse_args(argv)
+    if args.steps < 100 or args.repeats < 1:
+        p.error("--steps must be at least 100 and --repeats at least 1")
+    if args.mpe2_python:  # a wrong interpreter is said in one line, before any timing
+        try:
+            mpe.steps_per_s(1, 10, args.mpe2_python)
+        except (RuntimeError, OSError) as exc:
+            p.error(f"--mpe2-python {args.mpe2_python}: {exc}")
     decision = parallel_env(backend="physics").physics_config.decision_dt  # type: ignore[union-attr]
     rows: list[dict[str, Any]] = []
     for backend, k in (("hex", 1), ("hex", 4), ("physics", 1), ("physics", 4)):

@@ -14,7 +14,7 @@ import subprocess
 from pathlib import Path
 from typing import Any
 
-from benchmarks import brain, evolution, hexworld, physics, render
+from benchmarks import brain, evolution, hexworld, multi, physics, render
 
 OUT = Path(__file__).resolve().parent / "RESULTS.md"
 
@@ -35,7 +35,7 @@ def _cpu() -> str:
 
 
 def main() -> None:
-    print("benchmarks: hexworld, brain, evolution, physics, render (a few minutes)")
+    print("benchmarks: hexworld, brain, evolution, physics, render, multi (a few minutes)")
     res: dict[str, Any] = {}
     for name, mod, argv in (
         ("hexworld", hexworld, ["--json"]),
@@ -43,6 +43,7 @@ def main() -> None:
         ("evolution", evolution, ["--json"]),
         ("physics", physics, ["--json"]),
         ("render", render, ["--json"]),
+        ("multi", multi, ["--json"]),
     ):
         print(f"  {name} ...", flush=True)
         res[name] = _quiet(mod.main, argv)
@@ -82,6 +83,13 @@ def main() -> None:
     for size, v in r.items():
         lines.append(
             f"| render + H.264 encode {size} (`render.py`) | {v['both']:.0f} frames/s end to end | render alone {v['render']:.0f}, encode alone {v['encode']:.0f} | both/encode {v['both'] / v['encode']:.2f} | {'>= 300 at 640x640' if size == '640x640' else ''} |"
+        )
+    for row in res["multi"]["rows"]:
+        ours, theirs = row["robotsim_steps_per_s"], row["mpe2_steps_per_s"]
+        sim = f" ({row['robotsim_sim_s_per_s']:,.0f} simulated s per wall s)" if row["robotsim_sim_s_per_s"] else ""
+        base = f"MPE2 simple_tag {theirs:,.0f} steps/s ({row['mpe2_sim_s_per_s']:,.0f} simulated s per wall s)" if theirs else "MPE2 not measured"
+        lines.append(
+            f"| multi-agent ParallelEnv, {row['world']}, prey + {row['predators']} predator(s) (`multi.py`) | {ours:,.0f} steps/s{sim} | {base} | {f'{ours / theirs:.2f}x steps' if theirs else ''} | |"
         )
     lines += [
         "",

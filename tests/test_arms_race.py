@@ -4,6 +4,7 @@ numbers, and its bad input."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import shutil
 from pathlib import Path
@@ -45,6 +46,9 @@ def test_a_race_writes_its_report_and_resumes_to_the_same_numbers(tmp_path: Path
     shutil.rmtree(out / "runs" / "hex" / "seed0")  # and one never started
     run_arms_race(TINY, out, workers=1)
     assert (out / "arms_race.csv").read_text() == before
+    # other settings in the same folder are refused by name, before any work
+    with pytest.raises(ValueError, match=r"other settings \(predator_steps 128 -> 256\)"):
+        run_arms_race(dataclasses.replace(TINY, predator_steps=256), out, workers=1)
 
 
 @pytest.mark.parametrize(

@@ -191,6 +191,9 @@ def test_a_wheeled_predator_driving_at_the_prey_captures_it() -> None:
         ({"predator_reward": "capture", "predator": "chase"}, "the scripted chase stops short"),
         ({"capture_reward": float("nan")}, "capture_reward must be a finite number"),
         ({"max_steps": 0}, "max_steps must be an integer"),
+        ({"predator": "chase", "predator_action": "area"}, "the scripted chase takes no actions"),
+        ({"world": {"max_steps": 50}, "max_steps": 100}, "disagree; give the limit once"),
+        ({"backend": "physics", "predators": 2, "physics": NOISY}, "not supported with more than one"),
     ],
 )
 def test_bad_settings_are_named(kwargs: dict[str, Any], message: str) -> None:
@@ -386,3 +389,14 @@ def test_several_predators_on_the_robots_pass_pettingzoo_s_tests(kwargs: dict[st
 def test_several_predators_on_the_robots_refuse_noise_by_name() -> None:
     with pytest.raises(ValueError, match=r"physics\.noise is not supported with more than one predator"):
         parallel_env(backend="physics", predators=2, physics=NOISY).reset(seed=0)
+
+
+def test_the_world_s_step_limit_is_the_env_s() -> None:
+    env = parallel_env(world={"max_steps": 5})
+    env.reset(seed=0)
+    steps = 0
+    while env.agents:
+        *_, infos = env.step({a: 6 if a != PREY else 4 for a in env.agents})
+        steps += 1
+    assert steps <= 5 and (infos[PREY]["reason"] != "timeout" or steps == 5)
+    assert env.max_steps == 5 and parallel_env().max_steps == 200

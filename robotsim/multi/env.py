@@ -91,7 +91,7 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
         predator_reward: str = "closeness",
         capture_reward: float = 10.0,
         capture: bool = True,
-        max_steps: int = DEFAULT_MAX_STEPS,
+        max_steps: int | None = None,
         render_mode: str | None = None,
     ) -> None:
         if backend not in ("hex", "physics"):
@@ -107,6 +107,11 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
             raise ValueError(f"unknown observation {observation!r}; choose discrete or vector")
         if observation == "vector" and backend != "physics":
             raise ValueError("observation='vector' needs the robots: add backend='physics'")
+        if predator == "chase" and predator_action is not None:
+            raise ValueError(
+                f"predator_action={predator_action!r} with predator='chase': the scripted chase "
+                "takes no actions (use predator='agent')"
+            )
         if predator_action is None:
             predator_action = "hex" if backend == "hex" else "area"
         kinds = HEX_ACTIONS if backend == "hex" else PREDATOR_ACTIONS
@@ -141,7 +146,9 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
             or not math.isfinite(capture_reward)
         ):
             raise ValueError(f"capture_reward must be a finite number, got {capture_reward!r}")
-        if isinstance(max_steps, bool) or not isinstance(max_steps, int) or not 1 <= max_steps <= 10**6:
+        if max_steps is not None and (
+            isinstance(max_steps, bool) or not isinstance(max_steps, int) or not 1 <= max_steps <= 10**6
+        ):
             raise ValueError(f"max_steps must be an integer in 1..1000000, got {max_steps!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; use None or 'rgb_array'")
@@ -154,6 +161,12 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
         cfg = world or WorldConfig()
         if map is not None:
             cfg = dataclasses.replace(cfg, map=str(map))
+        if max_steps is None:  # the world's limit when it gives one, else the Gymnasium env's
+            max_steps = cfg.max_steps if world is not None and cfg.max_steps > 0 else DEFAULT_MAX_STEPS
+        elif world is not None and cfg.max_steps not in (WorldConfig().max_steps, max_steps):
+            raise ValueError(
+                f"max_steps={max_steps} and world.max_steps={cfg.max_steps} disagree; give the limit once"
+            )
         cfg = dataclasses.replace(cfg, max_steps=max_steps)
         if backend == "hex" and physics is not None:
             raise ValueError("physics=... needs the robots: add backend='physics'")
@@ -168,6 +181,9 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
             self.physics_config: PhysicsConfig | None = physics or PhysicsConfig()
         else:
             self.physics_config = None
+        if backend == "physics" and predators > 1:
+            assert self.physics_config is not None
+            MultiRobotWorld.check_physics(self.physics_config, predators)  # refused now, by name
         self.backend = backend
         self.world_config = cfg
         self.k = predators

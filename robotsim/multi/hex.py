@@ -151,9 +151,12 @@ class MultiHexWorld:
         """One decision: the prey heads for Moore cell ``prey_action`` (0..8), then each
         predator moves (``predator_actions``: one 0..6 per agent predator, in index order;
         scripted ones take none)."""
-        action = as_action(prey_action)
+        try:
+            action = as_action(prey_action)
+        except ValueError:
+            action = -1
         if not 0 <= action < 9:
-            raise ValueError(f"prey action must be an integer in 0..8 (a Moore cell), got {action!r}")
+            raise ValueError(f"prey action must be an integer in 0..8 (a Moore cell), got {prey_action!r}")
         agents = [i for i in range(self.k) if not self.scripted[i]]
         moves = list(predator_actions)
         if len(moves) != len(agents):

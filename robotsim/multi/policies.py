@@ -136,6 +136,15 @@ def check_spaces(
     for what, mine, theirs in (("observation", model_obs, obs), ("action", model_act, act)):
         if mine != theirs:
             raise ValueError(
-                f"{where}: its {what} space {mine} is not this agent's {theirs} (trained on "
-                "another env: check backend, observation and predator_action)"
+                f"{where}: its {what} space {brief(mine)} is not this agent's {brief(theirs)} "
+                "(trained on another env: check backend, observation and predator_action)"
             )
+
+
+def brief(space: spaces.Space[Any]) -> str:
+    """A space in a few words (a Box's bounds are arrays of hundreds of numbers)."""
+    if isinstance(space, spaces.Box):
+        return f"Box(shape={space.shape}, dtype={space.dtype})"
+    if isinstance(space, spaces.Dict):
+        return "Dict(" + ", ".join(f"{k}={brief(v)}" for k, v in space.spaces.items()) + ")"
+    return str(space)

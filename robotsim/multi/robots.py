@@ -131,7 +131,12 @@ class MultiPhysicsWorld:
     def step(self, prey_action: int, predator_actions: Sequence[Any] = ()) -> Percept:
         """One decision: the prey's area action and, for a predator played by a policy, its
         action (an area 0..8, or a wheels pair in [-1, 1])."""
-        action = as_action(prey_action)
+        try:
+            action = as_action(prey_action)
+        except ValueError:
+            action = -1
+        if not 0 <= action < 9:
+            raise ValueError(f"prey action must be an integer in 0..8 (a Moore cell), got {prey_action!r}")
         moves = list(predator_actions)
         want = 0 if self.scripted[0] else 1
         if len(moves) != want:
@@ -215,16 +220,7 @@ class MultiRobotWorld:
     ) -> None:  # fmt: skip
         if isinstance(n_predators, bool) or not isinstance(n_predators, int) or not 1 <= n_predators <= MAX_PREDATORS:
             raise ValueError(f"predators must be an integer in 1..{MAX_PREDATORS}, got {n_predators!r}")
-        unsupported = [name for name, on in (
-            ("physics.noise", physics.noise != NoiseConfig()),
-            ("physics.faults, calibration or randomise", physics.disturbed),
-            ("a latency the controller predicts (control.assumed_latency_s)", physics.assumed_latency_periods > 0),
-        ) if on]  # fmt: skip
-        if unsupported:
-            raise ValueError(
-                f"predators={n_predators} on the robots: {', '.join(unsupported)} is not supported with "
-                "more than one predator (one predator takes them all)"
-            )
+        self.check_physics(physics, n_predators)
         if predator_action not in PREDATOR_ACTIONS:
             raise ValueError(f"unknown predator_action {predator_action!r}; choose one of {', '.join(PREDATOR_ACTIONS)}")
         self.config, self.physics, self.k = config, physics, n_predators
@@ -261,6 +257,21 @@ class MultiRobotWorld:
         self.percept: Percept | None = None
         self._destination = -1
         self._touch = 0.0
+
+    @staticmethod
+    def check_physics(physics: PhysicsConfig, n_predators: int) -> None:
+        """Refuse, by name, what this world does not model (noise, faults, per-episode
+        draws, a predicted latency), which a single predator's physics world does."""
+        unsupported = [name for name, on in (
+            ("physics.noise", physics.noise != NoiseConfig()),
+            ("physics.faults, calibration or randomise", physics.disturbed),
+            ("a latency the controller predicts (control.assumed_latency_s)", physics.assumed_latency_periods > 0),
+        ) if on]  # fmt: skip
+        if unsupported and n_predators > 1:
+            raise ValueError(
+                f"predators={n_predators} on the robots: {', '.join(unsupported)} is not supported with "
+                "more than one predator (one predator takes them all)"
+            )
 
     @property
     def rng(self) -> np.random.Generator:
@@ -364,9 +375,12 @@ class MultiRobotWorld:
     def step(self, prey_action: int, predator_actions: Sequence[Any] = ()) -> Percept:
         """One decision: the prey's area action, each played predator's action (an area
         0..8 or a wheels pair in [-1, 1]; none for scripted ones)."""
-        action = as_action(prey_action)
+        try:
+            action = as_action(prey_action)
+        except ValueError:
+            action = -1
         if not 0 <= action < 9:
-            raise ValueError(f"prey action must be an integer in 0..8 (a Moore cell), got {action!r}")
+            raise ValueError(f"prey action must be an integer in 0..8 (a Moore cell), got {prey_action!r}")
         agents = [i for i in range(self.k) if not self.scripted[i]]
         moves = list(predator_actions)
         if len(moves) != len(agents):

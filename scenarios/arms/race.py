@@ -9,7 +9,7 @@ from robotsim.config import to_mapping
 from robotsim.progress import bar as tqdm
 from scenarios.arms.analyse import write_outputs
 from scenarios.arms.config import ArmsRaceConfig
-from scenarios.arms.run import race, race_seconds
+from scenarios.arms.run import check_settings, race, race_seconds
 from scenarios.runs.backends import RunReport, RunsFailed, run_calls
 
 
@@ -19,6 +19,9 @@ def run_arms_race(config: ArmsRaceConfig, out: Path, backend: str = "local", wor
     the measurement rows and the files written. A failed job is reported after the
     others finish (its finished rounds are kept)."""
     jobs = [(w, s) for w in config.worlds for s in range(config.seeds)]
+    for w, s in jobs:  # a folder of other settings is refused here, before any work
+        if (out / "runs" / w / f"seed{s}" / "settings.json").exists():
+            check_settings(config, out / "runs" / w / f"seed{s}")
     rows: list[dict[str, Any]] = []
     failed: dict[str, str] = {}
     bar = tqdm(total=len(jobs), desc="arms race (world x seed)", unit="race")

@@ -20,6 +20,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from controllers.agent import Agent, agent_rngs, load_tables, save_tables
+from robotsim.config import to_mapping
 from robotsim.files import atomic_path, write_text_atomic
 from robotsim.hexworld import HexWorld
 from robotsim.multi import PredatorPreyEnv
@@ -149,8 +150,11 @@ def train_prey(config: ArmsRaceConfig, world: str, seed: int, round_: int,
 
 def race(config: ArmsRaceConfig, world: str, seed: int, folder: Path,
          say: Callable[[str], None] | None = None) -> list[dict[str, Any]]:  # fmt: skip
-    """One world's race for one seed, resumed from ``folder``; its measurement rows."""
+    """One world's race for one seed, resumed from ``folder``; its measurement rows. A
+    folder made with other settings (any but the seeds, worlds and rounds, which add or
+    drop whole races and rounds) is refused by name: its rounds would not be this race's."""
     folder.mkdir(parents=True, exist_ok=True)
+    check_settings(config, folder)
     say = say or (lambda _: None)
     rows: list[dict[str, Any]] = []
     prey0 = folder / "prey0.npz"
@@ -188,6 +192,42 @@ def race(config: ArmsRaceConfig, world: str, seed: int, folder: Path,
         write_text_atomic(done, json.dumps({"rows": got, "seconds": seconds}))
         rows += got
     return [{k: row[k] for k in ROW_FIELDS} for row in rows]
+
+
+def settings(config: ArmsRaceConfig) -> dict[str, Any]:
+    """What a race's numbers depend on: the config but its seeds, worlds and rounds, flat."""
+    flat: dict[str, Any] = {}
+
+    def walk(value: Any, prefix: str) -> None:
+        if isinstance(value, dict):
+            for k, v in value.items():
+                walk(v, f"{prefix}{k}.")
+        else:
+            flat[prefix.rstrip(".")] = value
+
+    mapping = to_mapping(config)
+    for key in ("seeds", "worlds", "rounds"):
+        mapping.pop(key)
+    walk(mapping, "")
+    return json.loads(json.dumps(flat))  # as JSON reads it back (tuples as lists)
+
+
+def check_settings(config: ArmsRaceConfig, folder: Path) -> None:
+    """Write ``folder/settings.json`` on a race's first run; refuse a later run whose
+    settings differ, naming them."""
+    path = folder / "settings.json"
+    mine = settings(config)
+    if not path.exists():
+        write_text_atomic(path, json.dumps(mine, indent=1, sort_keys=True))
+        return
+    theirs = json.loads(path.read_text())
+    changed = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
+    if changed:
+        shown = ", ".join(f"{k} {theirs.get(k)!r} -> {mine.get(k)!r}" for k in changed[:4])
+        raise ValueError(
+            f"{folder} holds a race run with other settings ({shown}"
+            f"{', ...' if len(changed) > 4 else ''}): give another --out, or remove {folder.parent.parent}"
+        )
 
 
 def race_seconds(folder: Path) -> float:

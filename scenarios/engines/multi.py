@@ -61,6 +61,10 @@ class PredatorConfig:
         if not isinstance(self.policy, str) or not self.policy.strip():
             raise ConfigError(f"PredatorConfig.policy must be chase, brain, random or a .zip path, got {self.policy!r}")
         if self.policy not in ("chase", "brain", "random"):
+            if not self.policy.endswith(".zip"):
+                raise ConfigError(
+                    f"PredatorConfig.policy must be chase, brain, random or a PPO model .zip, got {self.policy!r}"
+                )
             check_input_file(self.policy, "PredatorConfig.policy: predator model", ConfigError)
         check_range(self, "count", 1, MAX_PREDATORS)
         if self.policy == "brain" and self.action not in ("", "area"):
@@ -77,7 +81,7 @@ class PredatorConfig:
                   rng: np.random.Generator, seed: np.random.SeedSequence) -> PreyView:  # fmt: skip
         """The prey's world against these predators: the env drawing from ``rng``, each
         played predator's policy from its own stream of ``seed``."""
-        action = self.action or ("area" if self.policy == "brain" else None)
+        action = (self.action or ("area" if self.policy == "brain" else None)) if self.policy != "chase" else None
         env = PredatorPreyEnv(
             backend=backend, predators=self.count, predator="chase" if self.policy == "chase" else "agent",
             world=world, physics=physics, predator_action=action, predator_reward=self.reward,
