@@ -108,10 +108,20 @@ def verdicts(rows: Sequence[dict[str, Any]], rounds: int, worlds: Sequence[str])
 
 
 def _ci_text(ci: tuple[float, float, float] | None, pct: bool = True) -> str:
+    """A difference with its interval (signed; percentage points when ``pct``)."""
     if ci is None:
         return "n/a"
     k = 100.0 if pct else 1.0
     return fmt_ci(ci[0] * k, ci[1] * k, ci[2] * k, digits=1 if pct else 3)
+
+
+def _rate_text(ci: tuple[float, float, float]) -> str:
+    """A rate in percent with its interval, clipped to 0..100 (a t interval over a few
+    seeds can reach past the bounds a rate cannot)."""
+    m, lo, hi = (100.0 * v for v in ci)
+    if not np.isfinite(lo):
+        return f"{m:.1f}%"
+    return f"{m:.1f}% [{max(lo, 0.0):.1f}, {min(hi, 100.0):.1f}]"
 
 
 def markdown(config: dict[str, Any], verdict_rows: list[dict[str, Any]], summ: list[dict[str, Any]],
@@ -136,8 +146,8 @@ def markdown(config: dict[str, Any], verdict_rows: list[dict[str, Any]], summ: l
     lines += ["", "## Every measurement (mean over seeds, 95% interval)", "",
               "| world | round | phase | opponent | escape rate | capture rate | mean fear |", "|---|---|---|---|---|---|---|"]  # fmt: skip
     for e in summ:
-        lines.append(f"| {e['world']} | {e['round']} | {e['phase']} | {e['opponent']} | {_ci_text(tuple(e['escape_rate']))} "
-                     f"| {_ci_text(tuple(e['capture_rate']))} | {_ci_text(tuple(e['mean_fear']), pct=False)} |")  # fmt: skip
+        lines.append(f"| {e['world']} | {e['round']} | {e['phase']} | {e['opponent']} | {_rate_text(tuple(e['escape_rate']))} "
+                     f"| {_rate_text(tuple(e['capture_rate']))} | {_ci_text(tuple(e['mean_fear']), pct=False)} |")  # fmt: skip
     lines += ["", "Wall time per world (the jobs' own seconds, summed over seeds): "
               + ", ".join(f"{w} {s / 60:.1f} min" for w, s in seconds.items()), ""]  # fmt: skip
     return "\n".join(lines)
