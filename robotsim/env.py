@@ -212,15 +212,7 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
         self.observation_mode = observation
         self.hold_ticks = 1
         if backend == "physics":
-
-            if physics is not None and not isinstance(physics, PhysicsConfig):
-                if not isinstance(physics, Mapping):
-                    raise ValueError(
-                        "physics must be a PhysicsConfig or a mapping of its fields (as under "
-                        f"[physics] in a TOML file), got {type(physics).__name__}"
-                    )
-                physics = from_mapping(PhysicsConfig, physics, where="physics")
-            ph = physics or PhysicsConfig()
+            ph = physics_config_of(physics)
             self.physics_config = ph
             if hold_time is not None:
                 self.hold_ticks = _hold_ticks(hold_time, ph.ctrl_dt)
@@ -437,6 +429,21 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
 
     def _info(self, p: Percept) -> dict[str, Any]:
         return percept_info(p, self._world if self.backend == "physics" else None)
+
+
+def physics_config_of(physics: Any) -> PhysicsConfig:
+    """``physics`` as a :class:`~robotsim.physics.config.PhysicsConfig`: one, a mapping of
+    its fields (as under ``[physics]`` in a TOML file), or None for the defaults."""
+    if physics is None:
+        return PhysicsConfig()
+    if isinstance(physics, PhysicsConfig):
+        return physics
+    if not isinstance(physics, Mapping):
+        raise ValueError(
+            "physics must be a PhysicsConfig or a mapping of its fields (as under "
+            f"[physics] in a TOML file), got {type(physics).__name__}"
+        )
+    return from_mapping(PhysicsConfig, physics, where="physics")
 
 
 def vector_observation(

@@ -51,7 +51,7 @@ from pettingzoo import ParallelEnv
 
 from robotsim import areas as A
 from robotsim.config import from_mapping
-from robotsim.env import percept_info, vector_observation
+from robotsim.env import percept_info, physics_config_of, vector_observation
 from robotsim.hexworld import WorldConfig
 from robotsim.multi.hex import HEX_MOVES, MAX_PREDATORS, MultiHexWorld
 from robotsim.multi.hex import PREDATOR_ACTIONS as HEX_ACTIONS
@@ -171,14 +171,7 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
         if backend == "hex" and physics is not None:
             raise ValueError("physics=... needs the robots: add backend='physics'")
         if backend == "physics":
-            if physics is not None and not isinstance(physics, PhysicsConfig):
-                if not isinstance(physics, Mapping):
-                    raise ValueError(
-                        "physics must be a PhysicsConfig or a mapping of its fields, got "
-                        f"{type(physics).__name__}"
-                    )
-                physics = from_mapping(PhysicsConfig, physics, where="physics")
-            self.physics_config: PhysicsConfig | None = physics or PhysicsConfig()
+            self.physics_config: PhysicsConfig | None = physics_config_of(physics)
         else:
             self.physics_config = None
         if backend == "physics" and predators > 1:

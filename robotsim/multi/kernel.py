@@ -21,7 +21,7 @@ import numpy as np
 
 from robotsim.physics import chipmunk as C
 from robotsim.physics.drive import follow, limit_twist, twist_wheels, wheels_to_twist
-from robotsim.physics.kernel import CONTACT_GAP, Params, obstacle_gap
+from robotsim.physics.kernel import CONTACT_GAP, Params, brake, obstacle_gap
 
 
 @numba.njit(cache=True)
@@ -74,25 +74,7 @@ def run_decision(
             p.gain, p.turn_in_place, p.reach, p.arrive, p.reverse, p.turn_accel0, p.ctrl_dt,
         )  # fmt: skip
         index[0] = j
-        if p.odometry:
-            dh = ph - sh0
-            mx, my = ex - sx0, ey - sy0
-            ex = px + mx * math.cos(dh) - my * math.sin(dh)
-            ey = py + mx * math.sin(dh) + my * math.cos(dh)
-            eh = ph + (eh - sh0)
-        fx, fy = qx - ex, qy - ey
-        fd = math.sqrt(fx * fx + fy * fy)
-        he = eh + om * p.ctrl_dt
-        toward = max(
-            v * (fx * math.cos(eh) + fy * math.sin(eh)),
-            v * (fx * math.cos(he) + fy * math.sin(he)),
-            pvx * fx + pvy * fy,
-        ) / max(fd, 1e-9)
-        if p.brake_gap > 0.0 and toward > 0.0:
-            free = max(0.0, min(gap, fd - p.r0 - p.r1) - p.brake_gap)
-            room = min(math.sqrt(2.0 * p.decel0 * free), free / p.ctrl_dt)
-            if abs(v) > room:
-                v = math.copysign(room, v)
+        v = brake(v, om, ex, ey, eh, sx0, sy0, sh0, px, py, ph, pvx, pvy, qx, qy, gap, p)
         wl, wr = twist_wheels(v, om, p.model_r0, p.model_base0, p.wmax0)
         wheels[0, 0], wheels[0, 1] = limit_twist(
             wl, wr, wheels[0, 0], wheels[0, 1], p.model_r0, p.model_base0, p.wmax0, p.accel0, p.ctrl_dt

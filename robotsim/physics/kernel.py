@@ -195,6 +195,44 @@ def obstacle_gap(x: float, y: float, r: float, edges: np.ndarray) -> float:
     return d - r
 
 
+@numba.njit(cache=True, inline="always")
+def brake(
+    v: float, om: float, ex: float, ey: float, eh: float, sx0: float, sy0: float, sh0: float,
+    px: float, py: float, ph: float, pvx: float, pvy: float, qx: float, qy: float, gap: float,
+    p: Params,
+) -> float:  # fmt: skip
+    """The prey's forward speed after the brake: moving toward the predator at ``(qx, qy)``
+    (along the heading at either end of the period, as the robot turns in it, or as the
+    body actually moves), it must be able to stop ``brake_gap`` short. A proximity reflex:
+    on odometry it reads where the predator is relative to the body (as a range sensor
+    does), not the pose estimate ``(ex, ey, eh)`` (which started the period at ``(sx0,
+    sy0, sh0)``); the motion the latency predicts is carried over, turned into the body's
+    frame. ``(px, py, ph)``, ``(pvx, pvy)``: the body's pose and velocity; ``gap``: the gap
+    between the bodies."""
+    if p.odometry:
+        dh = ph - sh0
+        mx, my = ex - sx0, ey - sy0
+        ex = px + mx * math.cos(dh) - my * math.sin(dh)
+        ey = py + mx * math.sin(dh) + my * math.cos(dh)
+        eh = ph + (eh - sh0)
+    fx, fy = qx - ex, qy - ey
+    fd = math.sqrt(fx * fx + fy * fy)
+    he = eh + om * p.ctrl_dt
+    toward = max(
+        v * (fx * math.cos(eh) + fy * math.sin(eh)),
+        v * (fx * math.cos(he) + fy * math.sin(he)),
+        pvx * fx + pvy * fy,  # the body's own motion: sliding along a wall counts
+    ) / max(fd, 1e-9)
+    if p.brake_gap > 0.0 and toward > 0.0:
+        free = max(0.0, min(gap, fd - p.r0 - p.r1) - p.brake_gap)
+        room = min(math.sqrt(2.0 * p.decel0 * free), free / p.ctrl_dt)
+        # the whole speed, not only its part toward the predator: a robot that turns
+        # as it passes would otherwise swing its speed toward it faster than it brakes
+        if abs(v) > room:
+            v = math.copysign(room, v)
+    return v
+
+
 @numba.njit(cache=True)
 def tick(
     px: float,
@@ -278,27 +316,7 @@ def tick(
         # the predator is relative to the body (as a range sensor does), not the pose
         # estimate; the motion the latency predicts is carried over, turned into the
         # body's frame.
-        if p.odometry:
-            dh = ph - sh0
-            mx, my = ex - sx0, ey - sy0
-            ex = px + mx * math.cos(dh) - my * math.sin(dh)
-            ey = py + mx * math.sin(dh) + my * math.cos(dh)
-            eh = ph + (eh - sh0)
-        fx, fy = qx - ex, qy - ey
-        fd = math.sqrt(fx * fx + fy * fy)
-        he = eh + om * p.ctrl_dt
-        toward = max(
-            v * (fx * math.cos(eh) + fy * math.sin(eh)),
-            v * (fx * math.cos(he) + fy * math.sin(he)),
-            pvx * fx + pvy * fy,  # the body's own motion: sliding along a wall counts
-        ) / max(fd, 1e-9)
-        if p.brake_gap > 0.0 and toward > 0.0:
-            free = max(0.0, min(gap, fd - p.r0 - p.r1) - p.brake_gap)
-            room = min(math.sqrt(2.0 * p.decel0 * free), free / p.ctrl_dt)
-            # the whole speed, not only its part toward the predator: a robot that turns
-            # as it passes would otherwise swing its speed toward it faster than it brakes
-            if abs(v) > room:
-                v = math.copysign(room, v)
+        v = brake(v, om, ex, ey, eh, sx0, sy0, sh0, px, py, ph, pvx, pvy, qx, qy, gap, p)
         wl, wr = twist_wheels(v, om, p.model_r0, p.model_base0, p.wmax0)
     latency = p.latency
     if p.spikes:  # a latency spike the controller does not know of
