@@ -97,6 +97,11 @@ class Frame:
     faults: tuple[str, ...] = ()
     """The faults acting now, each a short line (``wheel_authority since 3 s``), drawn
     as a banner on the map."""
+    others: tuple[Robot, ...] = ()
+    """The other predators, with several (``predator`` is the nearest: the prey's percept's),
+    drawn as it is."""
+    other_tiles: tuple[int, ...] = ()
+    """Their tiles (outlined on a hex-world frame)."""
     clock: float | None = None
     """Simulated seconds since the episode's start, said in the fault banner."""
     layout_label: str = ""
@@ -361,10 +366,14 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
         _dashed(img, hit, prey, (200, 200, 200), t, max(4, 4 * t))
         cv2.drawMarker(img, hit, (40, 40, 230), cv2.MARKER_TILTED_CROSS, max(8, 6 * t), 2 * t)
     if frame.hex_world:  # the tiles the agents are on: the discrete state
+        for tile in frame.other_tiles:
+            _tile_outline(img, lay, grid, tile, style.predator)
         _tile_outline(img, lay, grid, frame.predator_tile, style.predator)
         _tile_outline(img, lay, grid, frame.prey_tile, style.prey)
     if frame.ghost is not None:  # where the prey believes it is: a hollow outline
         _ghost(img, lay, grid, frame.ghost, style)
+    for other in frame.others:
+        _robot(img, lay, grid, other, style, predator=True)
     _robot(img, lay, grid, frame.predator, style, predator=True)
     _robot(img, lay, grid, frame.prey, style, predator=False)
     if frame.faults or frame.ghost is not None:
@@ -376,7 +385,7 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
         _fault_banner(img, lay, tuple(notes), style)
     if frame.card:
         robots = tuple((*_px(lay, grid, r.x, r.y), 2 * robot_radius(lay, grid, r, style))
-                       for r in (frame.prey, frame.predator))  # fmt: skip
+                       for r in (frame.prey, frame.predator, *frame.others))  # fmt: skip
         _card(img, lay, frame.card, style, robots)
     if style.hud and lay.boxes:
         _hud(img, lay, frame, style)
@@ -677,10 +686,11 @@ def _first_obstacle(
     return on[0] if on else None
 
 
-def render_rgb(world: Any, size: int = 480) -> np.ndarray:
-    """RGB image of a world without HUD (Gymnasium's ``rgb_array``)."""
+def render_rgb(world: Any, size: int = 480, **fields: Any) -> np.ndarray:
+    """RGB image of a world without HUD (Gymnasium's ``rgb_array``); ``fields``: frame
+    fields beside the world's (e.g. ``others``, the other predators)."""
     style = _env_style(size)
-    return cv2.cvtColor(render(frame_of(world), style), cv2.COLOR_BGR2RGB)
+    return cv2.cvtColor(render(frame_of(world, **fields), style), cv2.COLOR_BGR2RGB)
 
 
 @functools.lru_cache(maxsize=4)

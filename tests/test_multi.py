@@ -400,3 +400,32 @@ def test_the_world_s_step_limit_is_the_env_s() -> None:
         steps += 1
     assert steps <= 5 and (infos[PREY]["reason"] != "timeout" or steps == 5)
     assert env.max_steps == 5 and parallel_env().max_steps == 200
+
+
+@pytest.mark.parametrize("backend", ["hex", "physics"])
+def test_every_predator_is_drawn(backend: str) -> None:
+    """render() draws each predator: the frame of the prey and the nearest predator gains a
+    shape per other predator, each where that one stands (the pixels they change are the
+    union of what each changes alone, apart)."""
+    from robotsim.render import render_rgb
+
+    env = parallel_env(backend=backend, predators=3, render_mode="rgb_array")
+    env.reset(seed=1)
+    env.step({a: 4 if a == PREY else (6 if backend == "hex" else 4) for a in env.agents})
+    w = env.world
+    base = w.view() if isinstance(w, MultiHexWorld) else w
+    fields = w.frame_fields()
+    others, tiles = fields["others"], fields.get("other_tiles", ())
+    assert len(others) == 2
+    alone = render_rgb(base)
+
+    def changed(i: tuple[int, ...]) -> np.ndarray:
+        extra = {"others": tuple(others[j] for j in i)}
+        if tiles:
+            extra["other_tiles"] = tuple(tiles[j] for j in i)
+        return np.any(render_rgb(base, **extra) != alone, axis=2)
+
+    one, two, both = changed((0,)), changed((1,)), changed((0, 1))
+    assert one.sum() > 20 and two.sum() > 20 and not (one & two).any()
+    assert np.array_equal(both, one | two)
+    assert np.array_equal(np.any(env.render() != alone, axis=2), both)

@@ -322,11 +322,12 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
         """The frame (``render_mode="rgb_array"``) as the single env draws it."""
         if self.render_mode is None or self._world is None:
             return None
-        if isinstance(self._world, MultiPhysicsWorld):
-            return render_rgb(self._world.world)
-        if isinstance(self._world, MultiRobotWorld):
-            raise RuntimeError("render: more than one predator on the robots is not drawn yet")
-        return render_rgb(self._world.view())
+        w = self._world
+        if isinstance(w, MultiPhysicsWorld):
+            return render_rgb(w.world)
+        if isinstance(w, MultiRobotWorld):
+            return render_rgb(w, **w.frame_fields())
+        return render_rgb(w.view(), **w.frame_fields())
 
     def close(self) -> None:
         """Nothing to release (no window)."""

@@ -29,12 +29,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from robotsim.hexgrid import HexGrid
 from robotsim.hexworld import HexWorld, WorldConfig, WorldTables, as_action
 from robotsim.percept import Percept, Termination
+from robotsim.render import Robot
 
 #: A predator's actions on the grid: the six neighbour slots of ``HexGrid.neighbours``
 #: (counter-clockwise from east), then stay.
@@ -208,6 +210,14 @@ class MultiHexWorld:
         """Distance (m) between the prey's and predator ``i``'s tile centres."""
         t, q, p = self.tables, self.predators[i], self.prey
         return math.hypot(t.py_cx[p] - t.py_cx[q], t.py_cy[p] - t.py_cy[q])
+
+    def frame_fields(self) -> dict[str, Any]:
+        """The other predators for a frame (``others``, ``other_tiles``; the nearest is the
+        view's predator)."""
+        c = self.grid.centres
+        tiles = [q for i, q in enumerate(self.predators) if i != self.nearest]
+        return {"others": tuple(Robot(float(c[q, 0]), float(c[q, 1])) for q in tiles),
+                "other_tiles": tuple(tiles)}  # fmt: skip
 
     def view(self) -> HexWorld:
         """The single-predator world of the prey and the nearest predator (for drawing)."""

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from robotsim import areas as A
 from robotsim.hexworld import WorldConfig, as_action
 from robotsim.maps import MapError
 from robotsim.multi.hex import MAX_PREDATORS, prey_path
@@ -36,8 +37,11 @@ from robotsim.physics import PhysicsConfig, PhysicsWorld
 from robotsim.physics import chipmunk as C
 from robotsim.physics import kernel as K
 from robotsim.physics.config import NoiseConfig
+from robotsim.physics.drive import wrap_angle
 from robotsim.physics.sensors import range_readings
 from robotsim.physics.space import CT_PREDATOR, CT_PREY, OBSTACLE_FILTER, Robot, build_space
+from robotsim.physics.world import RobotState
+from robotsim.render import Robot as FrameRobot
 
 PREDATOR_ACTIONS = ("area", "wheels")
 
@@ -257,6 +261,7 @@ class MultiRobotWorld:
         self.percept: Percept | None = None
         self._destination = -1
         self._touch = 0.0
+        self._target = (0.0, 0.0)
 
     @staticmethod
     def check_physics(physics: PhysicsConfig, n_predators: int) -> None:
@@ -369,6 +374,7 @@ class MultiRobotWorld:
         self.acc[K.ACC_MIN_GAP] = math.inf
         self.estimate[:] = 0.0
         self.steps, self.reason, self._destination, self._touch = 0, Termination.NONE, -1, 0.0
+        self._target = (px, py)
         self.percept = self._observe(check_end=False)
         return self.percept
 
@@ -391,6 +397,7 @@ class MultiRobotWorld:
             raise RuntimeError("the episode has ended; call reset() before step()")
         p = self.percept
         assert p is not None and self.prey_robot is not None
+        self._target = A.action_target(p.prey_area, action, self.grid.side)
         path = prey_path(self.tables, p.prey_tile, set(self.predators), action, self.base.prey_moves)
         aim, n = self.base.geometry.aim, 0
         for tile in path:
@@ -516,3 +523,39 @@ class MultiRobotWorld:
         ranges = range_readings(self.base.geometry.space, x, y, h, self.physics.sensor)
         head = [vx * c + vy * s, me.body.angular_velocity, d, bc, bs, closing]
         return np.clip(np.concatenate([head, neighbourhood, ranges]).astype(np.float32), lo, hi)
+
+    # -- what a frame reads (robotsim.render.frame_of) ------------------------------------
+    pose_faults = False
+    """No pose fault holds the prey's fix back in this world."""
+
+    @property
+    def target(self) -> tuple[float, float]:
+        """The point the prey's last area action headed for (its start before one)."""
+        return self._target
+
+    def robot_states(self) -> tuple[RobotState, RobotState]:
+        """Pose and wheel speeds of the prey and of the nearest predator."""
+        assert self.prey_robot is not None
+        (x, y, h), (qx, qy, qh) = self.prey_robot.pose(), self.predator_robots[self.nearest].pose()
+        w, r = self.wheels, 1 + self.nearest
+        return (RobotState(x, y, wrap_angle(h), float(w[0, 0]), float(w[0, 1])),
+                RobotState(qx, qy, wrap_angle(qh), float(w[r, 0]), float(w[r, 1])))  # fmt: skip
+
+    def sight_blocked_at(self) -> tuple[float, float] | None:
+        """Where an obstacle first cuts the line from the nearest predator's centre to the
+        prey's, or ``None`` when it sees the prey."""
+        assert self.prey_robot is not None
+        (x, y, _), (qx, qy, _) = self.prey_robot.pose(), self.predator_robots[self.nearest].pose()
+        hit = self.base.geometry.space.segment_query_first((qx, qy), (x, y), 0.0, OBSTACLE_FILTER)
+        return None if hit is None else (float(hit.point.x), float(hit.point.y))
+
+    def frame_fields(self) -> dict[str, Any]:
+        """The other predators for a frame (:class:`robotsim.render.Frame` ``others``)."""
+        ph, others = self.physics, []
+        for i, r in enumerate(self.predator_robots):
+            if i != self.nearest:
+                x, y, h = r.pose()
+                w = self.wheels[1 + i]
+                others.append(FrameRobot(x, y, wrap_angle(h), (float(w[0]), float(w[1])),
+                                         ph.predator.radius, ph.prey.max_wheel_speed))  # fmt: skip
+        return {"others": tuple(others)}
