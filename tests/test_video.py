@@ -587,3 +587,19 @@ def test_each_episode_ends_on_its_outcome_card_for_about_1_5_s(
         assert held[0][0] in OUTCOME_TEXT.values() and held[0][1].startswith("after ")
         word = held[0][0].split(":")[0].replace("-", "")  # "escaped" / "timeout"
         assert word in outcome.replace("_", "").replace(" ", ""), (held[0], outcome)
+
+
+def test_the_hud_shares_are_each_episode_s_own() -> None:
+    """The HUD's shares of control restart at each recorded episode (they carried the
+    previous episode's over), while the video's totals keep every episode."""
+    from scenarios.video.episodes import Recorder, play_candidate, train_brain
+
+    cfg = VideoConfig(world="hex", train_episodes=30, episodes=2, max_steps=12)
+    agent = train_brain(cfg, cfg.brains[0].config, progress=False)
+    rec = Recorder(cfg, agent, [])
+    _, first = play_candidate(cfg, agent, 0, rec, shown=1)
+    counted = rec.counts.copy()
+    _, second = play_candidate(cfg, agent, 1, rec, shown=2)
+    assert counted.sum() > 0 and first[-1].shares != (0.0, 0.0, 0.0)
+    assert second[0].shares == (0.0, 0.0, 0.0) and second[0].system is None
+    assert np.array_equal(rec.video_counts, counted)

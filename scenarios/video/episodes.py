@@ -48,6 +48,9 @@ class Recorder:
         self.cfg, self.agent, self.sinks = cfg, agent, sinks
         self.episode = 0
         self.counts = np.zeros(3, dtype=np.int64)
+        """Decisions each system has controlled in this episode (the HUD's shares)."""
+        self.video_counts = np.zeros(3, dtype=np.int64)
+        """The same over the episodes recorded before this one."""
         self.trail_prey: deque[tuple[float, float]] = deque(maxlen=max(1, cfg.style.trail))
         self.trail_pred: deque[tuple[float, float]] = deque(maxlen=max(1, cfg.style.trail))
         self.label = label or f"{cfg.world} world, map {cfg.map}"
@@ -57,8 +60,11 @@ class Recorder:
         self.frames = 0
 
     def new_episode(self, episode: int) -> None:
-        """Start episode ``episode``: clear the trails."""
+        """Start episode ``episode``: clear the trails and the HUD's shares (they are the
+        episode's own: ``video_counts`` keeps the video's)."""
         self.episode = episode
+        self.video_counts += self.counts
+        self.counts = np.zeros(3, dtype=np.int64)
         self.trail_prey.clear()
         self.trail_pred.clear()
 

@@ -164,7 +164,7 @@ def record(
         "outcomes": outcomes[0],
         "cards": said[0],
         "candidates": [c.candidate for c in chosen],
-        "shares": (recs[0].counts / max(1, recs[0].counts.sum())).tolist(),
+        "shares": ((total := recs[0].video_counts + recs[0].counts) / max(1, total.sum())).tolist(),
     }
     if cfg.grid:
         result["panels"] = {b.name: o for b, o in zip(brains, outcomes, strict=True)}
