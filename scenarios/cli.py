@@ -248,6 +248,8 @@ def _video_flags(p_vid: argparse.ArgumentParser) -> None:
         "trigger=close: from when the predator closes in); repeat for more",
     )  # fmt: skip
     config_option(p_vid, "--fault-compare", VideoConfig, "fault_compare")
+    config_option(p_vid, "--predator", PredatorConfig, "policy", metavar="chase|brain|random|PATH.zip")
+    config_option(p_vid, "--predators", PredatorConfig, "count")
 
 
 def _robot_flag(p: argparse.ArgumentParser) -> None:

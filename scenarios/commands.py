@@ -228,7 +228,8 @@ def video_config(args: argparse.Namespace) -> VideoConfig:
             physics = dataclasses.replace(physics, faults=tuple(parse_fault(text) for text in args.fault))
         except ConfigError as exc:  # two faults that contradict: say which flags
             raise ConfigError(f"--fault: {exc}".replace("PhysicsConfig.faults", "the --fault flags")) from None
-    return VideoConfig(**given(args, options, VideoConfig), style=style, physics=physics)
+    predator = PredatorConfig(**given(args, options, PredatorConfig))
+    return VideoConfig(**given(args, options, VideoConfig), style=style, physics=physics, predator=predator)
 
 
 def parse_fault(text: str) -> FaultConfig:

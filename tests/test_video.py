@@ -603,3 +603,24 @@ def test_the_hud_shares_are_each_episode_s_own() -> None:
     assert counted.sum() > 0 and first[-1].shares != (0.0, 0.0, 0.0)
     assert second[0].shares == (0.0, 0.0, 0.0) and second[0].system is None
     assert np.array_equal(rec.video_counts, counted)
+
+
+@pytest.mark.parametrize("world", ["hex", "physics"])
+def test_a_video_among_several_predators_draws_each_of_them(world: str) -> None:
+    """``--predator random --predators 3``: every frame of the episode holds the nearest
+    predator and the two others (interpolated on the grid, every control period on the
+    robots), and the HUD says who the predators are."""
+    from scenarios.engines.multi import PredatorConfig
+    from scenarios.video.episodes import Recorder, episode_frames, play_candidate, train_brain
+
+    cfg = VideoConfig(world=world, train_episodes=30, episodes=1, max_steps=6,
+                      predator=PredatorConfig(policy="random", count=3))  # fmt: skip
+    agent = train_brain(cfg, cfg.brains[0].config, progress=False)
+    rec = Recorder(cfg, agent, [])
+    out, frames = play_candidate(cfg, agent, 0, rec, shown=1)
+    assert len(frames) == episode_frames(cfg, out.steps)
+    assert all(len(f.others) == 2 for f in frames)
+    assert "3 random predators" in rec.label
+    last = frames[-1]
+    xs = {(round(r.x, 6), round(r.y, 6)) for r in (last.predator, *last.others)}
+    assert len(xs) >= 2  # distinct robots, not one drawn three times

@@ -340,6 +340,11 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
 
     # -- helpers -----------------------------------------------------------------------------
     @property
+    def has_world(self) -> bool:
+        """Whether the first ``reset`` has made the world (it is kept across episodes)."""
+        return self._world is not None
+
+    @property
     def world(self) -> MultiHexWorld | MultiPhysicsWorld | MultiRobotWorld:
         """The current world (after ``reset``)."""
         if self._world is None:

@@ -26,18 +26,19 @@ from robotsim.physics.kernel import CONTACT_GAP, Params, brake, obstacle_gap
 
 @numba.njit(cache=True)
 def run_decision(
-    h: np.ndarray, fns: np.ndarray, p: Params, k: int, wheels: np.ndarray, waypoints: np.ndarray,
+    h: np.ndarray, fns: np.ndarray, first: int, n: int, p: Params, k: int, wheels: np.ndarray, waypoints: np.ndarray,
     n_waypoints: np.ndarray, index: np.ndarray, command: np.ndarray, commanded: bool,
     acc: np.ndarray, edges: np.ndarray, estimate: np.ndarray, pose: np.ndarray,
 ) -> None:  # fmt: skip
-    """One decision period (``p.ticks`` control periods). ``h``: the space, then body and
+    """Control periods ``first .. first + n - 1`` of a decision period (``p.ticks`` in all:
+    a whole decision is ``first = 0, n = p.ticks``). ``h``: the space, then body and
     control body of the prey and of each predator; ``fns``: the kernel's Chipmunk
     functions (``robotsim.physics.kernel.FUNCTIONS``). Row 0 of ``wheels``,
     ``waypoints``, ``n_waypoints``, ``index`` is the prey's, row 1 + i predator i's;
     ``command[2 + 2 i : 4 + 2 i]``: predator i's wheel speeds when ``commanded``;
     ``estimate``: the prey's dead-reckoned pose; ``pose``: scratch, ``(k, 3)``."""
     f_step, f_pos, f_angle, f_vel, f_omega, f_get_vel = fns[0], fns[1], fns[2], fns[3], fns[4], fns[5]
-    for t in range(p.ticks):
+    for t in range(first, first + n):
         time_left = (p.ticks - t) * p.ctrl_dt
         px, py = C.call_get_vec(f_pos, h[1])
         pvx, pvy = C.call_get_vec(f_get_vel, h[1])

@@ -262,6 +262,9 @@ class MultiRobotWorld:
         self._destination = -1
         self._touch = 0.0
         self._target = (0.0, 0.0)
+        self.on_tick: Any = None
+        """Called after every control period (e.g. to record video frames); must not
+        change the world."""
 
     @staticmethod
     def check_physics(physics: PhysicsConfig, n_predators: int) -> None:
@@ -411,9 +414,14 @@ class MultiRobotWorld:
         move_now = self.config.schedule != "alternating" or self.steps & 1
         for i, r in enumerate(self.predator_robots):
             self._plan(i, r, given.get(i), bool(move_now))
-        K_run(self._handles, K.FUNCTIONS, self.params, self.k, self.wheels, self.waypoints, self.n_waypoints,
-              self.index, self.command, self.predator_action == "wheels" and not self.scripted[0],
-              self.acc, self.base.geometry.edges, self.estimate, self._pose)  # fmt: skip
+        commanded = self.predator_action == "wheels" and not self.scripted[0]
+        ticks, hook = self.params.ticks, self.on_tick
+        for first, n in ((0, ticks),) if hook is None else ((t, 1) for t in range(ticks)):
+            K_run(self._handles, K.FUNCTIONS, first, n, self.params, self.k, self.wheels, self.waypoints,
+                  self.n_waypoints, self.index, self.command, commanded, self.acc,
+                  self.base.geometry.edges, self.estimate, self._pose)  # fmt: skip
+            if hook is not None:
+                hook(self)
         self.steps += 1
         self.percept = self._observe(check_end=True)
         return self.percept
@@ -559,3 +567,20 @@ class MultiRobotWorld:
                 others.append(FrameRobot(x, y, wrap_angle(h), (float(w[0]), float(w[1])),
                                          ph.predator.radius, ph.prey.max_wheel_speed))  # fmt: skip
         return {"others": tuple(others)}
+
+    # -- how plainly the prey is hidden (the video's choice of episodes reads these) -------
+    def _judge(self) -> PhysicsWorld:
+        """The base world with this world's prey and nearest predator in its robots' places
+        (its sight tests read only their poses and the map)."""
+        self.base.prey, self.base.predator = self.prey_robot, self.predator_robots[self.nearest]
+        return self.base
+
+    def hidden_share(self, lines: int = 5, spread: float = 1.0, from_body: bool = False) -> float:
+        """:meth:`PhysicsWorld.hidden_share <robotsim.physics.world.PhysicsWorld.hidden_share>`
+        from the nearest predator."""
+        return self._judge().hidden_share(lines, spread, from_body)
+
+    def sight_depth(self, lines: int = 5) -> float:
+        """:meth:`PhysicsWorld.sight_depth <robotsim.physics.world.PhysicsWorld.sight_depth>`
+        from the nearest predator."""
+        return self._judge().sight_depth(lines)

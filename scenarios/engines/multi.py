@@ -28,8 +28,9 @@ from robotsim.config import ConfigError, check_nested, check_range
 from robotsim.files import check_input_file
 from robotsim.hexworld import WorldConfig
 from robotsim.multi.env import PREY, PredatorPreyEnv
-from robotsim.multi.hex import MAX_PREDATORS
+from robotsim.multi.hex import MAX_PREDATORS, MultiHexWorld
 from robotsim.multi.policies import Policy, RandomPolicy, SB3Policy
+from robotsim.multi.robots import MultiPhysicsWorld, MultiRobotWorld
 from robotsim.percept import Percept
 from robotsim.physics import PhysicsConfig
 from scenarios.engines.play import split_seed
@@ -128,6 +129,54 @@ class PreyView:
         self._seed = seed
         self._obs: dict[str, Any] = {}
         self._infos: dict[str, Any] = {}
+        self._on_tick: Any = None
+
+    # -- what a recording reads (scenarios.video) -----------------------------------------
+    @property
+    def on_tick(self) -> Any:
+        """Called after every control period of the robots with the world that moved (the
+        physics world, or the k-robot world), e.g. to record frames; ``None``: not."""
+        return self._on_tick
+
+    @on_tick.setter
+    def on_tick(self, hook: Any) -> None:
+        if hook is not None and self.env.backend != "physics":
+            raise ValueError("on_tick: the hex grid has no control periods")
+        self._on_tick = hook
+        if self.env.has_world:
+            self._hook()
+
+    def _hook(self) -> None:
+        w = self.env.world
+        if isinstance(w, MultiPhysicsWorld):
+            w.world.on_tick = self._on_tick
+        elif isinstance(w, MultiRobotWorld):
+            w.on_tick = self._on_tick
+
+    def drawable(self) -> tuple[Any, dict[str, Any]]:
+        """The world a frame is drawn from (a single-predator world of the prey and the
+        nearest predator) and the frame's other predators (``Frame.others``)."""
+        w = self.env.world
+        if isinstance(w, MultiHexWorld):
+            return w.view(), w.frame_fields()
+        if isinstance(w, MultiPhysicsWorld):
+            return w.world, {}
+        return w, w.frame_fields()
+
+    def hidden_share(self, lines: int = 5, spread: float = 1.0, from_body: bool = False) -> float:
+        """How much of the prey obstacles hide from the nearest predator (the worlds'
+        ``hidden_share``)."""
+        return float(self.drawable()[0].hidden_share(lines, spread, from_body))
+
+    def sight_depth(self, lines: int = 5) -> float:
+        """How plainly obstacles stand between the prey and the nearest predator."""
+        return float(self.drawable()[0].sight_depth(lines))
+
+    @property
+    def hex_world(self) -> MultiHexWorld | None:
+        """The multi-predator hex world (``None`` on the robots)."""
+        w = self.env.world
+        return w if isinstance(w, MultiHexWorld) else None
 
     def reset(self, start: Sequence[int] | None = None) -> Percept:
         """The next episode (the tiles ``start`` when given, prey first)."""
@@ -135,6 +184,8 @@ class PreyView:
         self._obs, self._infos = self.env.reset(
             seed=seed, options=None if start is None else {"start": tuple(start)}
         )
+        if self._on_tick is not None:
+            self._hook()
         for p in self.policies.values():
             p.reset()
         percept = self.env.world.percept

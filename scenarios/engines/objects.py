@@ -46,8 +46,10 @@ class EpisodeWorld(Protocol):
 class StepHook:
     """What a caller may do inside the loop; every method is a no-op here (subclass it)."""
 
-    def episode_start(self, world: HexWorld | PhysicsWorld, first: Percept) -> None:
-        """After the reset (and the agent's ``episode_start``), before the first decision."""
+    def episode_start(self, world: Any, first: Percept) -> None:
+        """After the reset (and the agent's ``episode_start``), before the first decision
+        (``world``: the one played, a :class:`~robotsim.hexworld.HexWorld`,
+        :class:`~robotsim.physics.world.PhysicsWorld` or a view such as ``PreyView``)."""
 
     def before_step(self, percept: Percept, action: int, system: int) -> None:
         """After the brain chose ``action`` (``system``: who chose it; -1 for a plain
@@ -57,7 +59,7 @@ class StepHook:
         """After the world moved and the brain learned (``delta``: the TD error; 0.0 for a
         plain controller or when not learning)."""
 
-    def episode_end(self, world: HexWorld | PhysicsWorld, last: Percept) -> None:
+    def episode_end(self, world: Any, last: Percept) -> None:
         """After the last decision of an episode (``last.done`` is true)."""
 
 
@@ -78,9 +80,6 @@ def play_objects(
     predator)`` tile pair per episode instead of the world's random starts.
     ``log_steps``: also return the agent's per-step log (agents only)."""
     agent = controller if isinstance(controller, Agent) else None
-    real = world if isinstance(world, HexWorld | PhysicsWorld) else None
-    if hook is not None and real is None:
-        raise TypeError(f"play_objects: a hook needs a HexWorld or a PhysicsWorld, got {type(world).__name__}")
     if starts is not None and len(starts) != episodes:
         raise ValueError(f"play_objects: {len(starts)} starts for {episodes} episodes")
     if log_steps:
@@ -99,8 +98,7 @@ def play_objects(
         if agent is not None:
             agent.episode_start()
         if hook is not None:
-            assert real is not None
-            hook.episode_start(real, p)
+            hook.episode_start(world, p)
         while not p.done:
             a = controller.act(p)
             system = int(agent.last_system) if agent is not None else -1
@@ -122,8 +120,7 @@ def play_objects(
         if isinstance(world, PhysicsWorld) and world.physics.faults:  # when each fault struck
             draws.add(e, world.struck_times())
         if hook is not None:
-            assert real is not None
-            hook.episode_end(real, p)
+            hook.episode_end(world, p)
     log = None
     if log_steps and agent is not None and agent.log is not None:
         arr = agent.log.as_arrays()

@@ -23,6 +23,7 @@ from robotsim.files import check_input_file
 from robotsim.hexworld import WorldConfig
 from robotsim.physics import PhysicsConfig
 from robotsim.style import RenderStyle
+from scenarios.engines.multi import PredatorConfig
 
 #: Named brains for ``compare``: the prey of Fig. 8, healthy and "OCD" (its raised
 #: kappa_modb_pos, scenarios/paper/fig8.toml).
@@ -142,9 +143,15 @@ class VideoConfig:
     judges the panel without the fault."""
     style: RenderStyle = field(default_factory=RenderStyle)
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    predator: PredatorConfig = field(default_factory=PredatorConfig)
+    """Who the prey meets in the recorded episodes: the paper's chase by default, or
+    predators played by a policy (``--predator``, ``--predators``; the prey is trained, or
+    loaded, as without them)."""
 
     def __post_init__(self) -> None:
         check_nested(self)
+        if not self.predator.scripted and self.fault_compare:
+            raise ConfigError("--fault-compare shows the paper's chase; drop --predator / --predators")
         if self.fault_compare:
             if not self.physics.faults:
                 raise ConfigError("--fault-compare needs a fault: give --fault kind=...,...")

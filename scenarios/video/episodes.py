@@ -26,10 +26,12 @@ import numpy as np
 from controllers.agent import Agent, BrainConfig, load_tables
 from controllers.arbitration import ReliabilityArbitrator
 from robotsim.hexworld import HexWorld, WorldConfig
+from robotsim.multi.hex import prey_path
 from robotsim.percept import Termination
 from robotsim.physics import PhysicsWorld
 from robotsim.progress import bar as tqdm
 from robotsim.render import Frame, Robot, frame_of, render
+from scenarios.engines.multi import PreyView
 from scenarios.engines.objects import StepHook, play_objects
 from scenarios.engines.play import fresh_brain, play
 from scenarios.video.config import (
@@ -53,7 +55,7 @@ class Recorder:
         """The same over the episodes recorded before this one."""
         self.trail_prey: deque[tuple[float, float]] = deque(maxlen=max(1, cfg.style.trail))
         self.trail_pred: deque[tuple[float, float]] = deque(maxlen=max(1, cfg.style.trail))
-        self.label = label or f"{cfg.world} world, map {cfg.map}"
+        self.label = label or f"{cfg.world} world, map {cfg.map}{predators_label(cfg)}"
         self.layout_label = ""
         """The label the HUD is laid out for (a grid's longest: its panels alike)."""
         self.prev_area: int | None = None
@@ -84,6 +86,11 @@ class Recorder:
         }
         if isinstance(arb, ReliabilityArbitrator):
             hud["reliability"] = (arb.p_mb, arb.chi_mb, arb.chi_mf)
+        if isinstance(world, PreyView):  # the prey among predators: the nearest's world, the others
+            world, others = world.drawable()
+            hud.update(others)
+        elif hasattr(world, "frame_fields"):  # a k-robot world filming itself per control period
+            hud.update(world.frame_fields())
         if isinstance(world, HexWorld):
             hud["prev_area"] = self.prev_area
         f = frame_of(world, **hud)
@@ -143,6 +150,7 @@ OUTCOME_TEXT = {
     Termination.ESCAPED_HIDDEN: "escaped: hid behind an obstacle",
     Termination.ESCAPED_DISTANCE: "escaped: out of reach",
     Termination.TIMEOUT: "time-out: still within reach",
+    Termination.CAPTURED: "caught: a predator reached it",
 }
 
 
@@ -152,6 +160,7 @@ OUTCOME_TEXT_REVERSED = {
     Termination.ESCAPED_HIDDEN: "escaped anyway: hid behind an obstacle",
     Termination.ESCAPED_DISTANCE: "escaped anyway: went out of reach",
     Termination.TIMEOUT: "time-out: stayed within reach",
+    Termination.CAPTURED: "caught: a predator reached it",
 }
 
 
@@ -167,6 +176,8 @@ def hud_status(reason: Termination, hidden: float, reversal: bool) -> str:
         return f"{head}: " + ("hidden" if hidden >= 1.0 else "at a corner")
     if reason == Termination.ESCAPED_DISTANCE:
         return f"{head}: out of reach"
+    if reason == Termination.CAPTURED:
+        return "caught"
     return "time-out" if reason == Termination.TIMEOUT else reason.label.replace("_", " ")
 
 
@@ -258,14 +269,29 @@ class Outcome:
         return (1, False, 0.0, 0.0, 0.0, 0.0, -self.mean_fear, 0.0)
 
 
-def _world(cfg: VideoConfig, candidate: int) -> HexWorld | PhysicsWorld:
+def _world(cfg: VideoConfig, candidate: int) -> HexWorld | PhysicsWorld | PreyView:
     return panel_world(cfg, candidate, len(cfg.brains) - 1)
 
 
-def panel_world(cfg: VideoConfig, candidate: int, panel: int) -> HexWorld | PhysicsWorld:
+def predators_label(cfg: VideoConfig) -> str:
+    """The HUD label's words for predators other than the paper's one chase."""
+    p = cfg.predator
+    if p.scripted:
+        return ""
+    who = {"chase": "chasing", "brain": "brain", "random": "random"}.get(p.policy, "PPO")
+    return f", {p.count} {who} predator{'s' if p.count > 1 else ''}"
+
+
+def panel_world(cfg: VideoConfig, candidate: int, panel: int) -> HexWorld | PhysicsWorld | PreyView:
     """Candidate ``candidate``'s world for panel ``panel`` (the panels of a
-    ``fault_compare`` differ in their faults alone: the same start and noise draws)."""
+    ``fault_compare`` differ in their faults alone: the same start and noise draws); with
+    predators played by policies, the prey's view among them (each candidate's policies
+    seeded by ``(seed, 78, candidate)``)."""
     rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 77, candidate]))
+    if not cfg.predator.scripted:
+        physics = cfg.physics_of(panel) if cfg.world == "physics" else None
+        return cfg.predator.prey_view(cfg.world, cfg.world_config(), physics, rng,
+                                      np.random.SeedSequence([cfg.seed, 78, candidate]))  # fmt: skip
     if cfg.world == "physics":
         return PhysicsWorld(cfg.world_config(), cfg.physics_of(panel), rng)
     return HexWorld(cfg.world_config(), rng)
@@ -275,16 +301,18 @@ class _Filming(StepHook):
     """The recorder's view of an episode: the HUD's counts before each step, the frames
     of a hex decision after it (a physics world films itself through ``on_tick``)."""
 
-    def __init__(self, cfg: VideoConfig, world: HexWorld | PhysicsWorld, rec: Recorder | None,
+    def __init__(self, cfg: VideoConfig, world: HexWorld | PhysicsWorld | PreyView, rec: Recorder | None,
                  frames: list[Frame]) -> None:  # fmt: skip
         self.world, self.rec, self.frames = world, rec, frames
+        self.before: tuple[int, list[int]] = (-1, [])
+        """The prey's and the predators' tiles before a hex decision (several predators)."""
         self.k = frames_per_decision(cfg)
         self.headings = [math.pi / 2, math.pi / 2]
         self.fear = 0.0
         self.start_fear = math.nan
         self.last: Any = None
 
-    def episode_start(self, world: HexWorld | PhysicsWorld, first: Any) -> None:
+    def episode_start(self, world: Any, first: Any) -> None:
         self.start_fear = first.reward
         if self.rec is not None:
             self.frames.append(self.rec.snap(world))
@@ -293,20 +321,26 @@ class _Filming(StepHook):
         if self.rec is not None:
             self.rec.prev_area = percept.prey_area
             self.rec.counts[system] += 1
+            hexes = self.world.hex_world if isinstance(self.world, PreyView) else None
+            if hexes is not None:
+                self.before = (hexes.prey, list(hexes.predators))
 
     def after_step(self, percept: Any, action: int, nxt: Any, delta: float) -> None:
         self.fear += nxt.reward
         if self.rec is not None and isinstance(self.world, HexWorld):
             self.frames += _interpolated(self.rec, self.world, percept, action, nxt, self.k,
                                          self.headings)  # fmt: skip
+        elif self.rec is not None and isinstance(self.world, PreyView) and self.world.hex_world is not None:
+            self.frames += _interpolated_among(self.rec, self.world, self.before, action, self.k,
+                                               self.headings)  # fmt: skip
 
-    def episode_end(self, world: HexWorld | PhysicsWorld, last: Any) -> None:
+    def episode_end(self, world: Any, last: Any) -> None:
         self.last = last
 
 
 def play_candidate(
     cfg: VideoConfig, agent: Agent, candidate: int, rec: Recorder | None = None, shown: int = 0,
-    world: HexWorld | PhysicsWorld | None = None,
+    world: HexWorld | PhysicsWorld | PreyView | None = None,
 ) -> tuple[Outcome, list[Frame]]:  # fmt: skip
     """Play candidate episode ``candidate`` with a copy of ``agent`` (which learns within
     the episode); with a recorder, also the frames of it, interpolated in the hex world,
@@ -319,13 +353,13 @@ def play_candidate(
     if rec is not None:
         rec.agent = agent
         rec.new_episode(shown or candidate)
-        if isinstance(world, PhysicsWorld):
+        if isinstance(world, PhysicsWorld) or (isinstance(world, PreyView) and cfg.world == "physics"):
             world.on_tick = lambda w: frames.append(rec.snap(w))
     filming = _Filming(cfg, world, rec, frames)
     play_objects(agent, world, 1, hook=filming)
     p = filming.last
     assert p is not None
-    if isinstance(world, PhysicsWorld):
+    if isinstance(world, PhysicsWorld) or (isinstance(world, PreyView) and cfg.world == "physics"):
         world.on_tick = None
         if rec is not None:  # the state after the last decision (its step and fear)
             frames.append(rec.snap(world))
@@ -365,6 +399,39 @@ def _interpolated(rec: Recorder, world: HexWorld, p: Any, action: int, nxt: Any,
             robots.append(Robot(float(x0 + (x1 - x0) * u), float(y0 + (y1 - y0) * u), headings[j]))
         extra = {} if i == k else {"blocked_at": None}  # sight is tested where the moves end
         out.append(rec.snap(world, prey=robots[0], predator=robots[1], **extra))
+    return out
+
+
+def _interpolated_among(rec: Recorder, view: PreyView, before: tuple[int, list[int]], action: int,
+                        k: int, headings: list[float]) -> list[Frame]:  # fmt: skip
+    """``k`` frames of one hex decision among several predators: the prey along the tiles
+    it crossed (around every predator's tile), each predator from its tile to the next."""
+    w = view.hex_world
+    assert w is not None
+    c = w.grid.centres
+    prey0, preds0 = before
+    path = [prey0, *prey_path(w.tables, prey0, set(preds0), action, w.base.prey_moves)]
+    if path[-1] != w.prey:  # (never expected) fall back to the straight line
+        path = [prey0, w.prey]
+    tracks = [path, *([q0, q1] for q0, q1 in zip(preds0, w.predators, strict=True))]
+    while len(headings) < len(tracks):
+        headings.append(math.pi / 2)
+    out = []
+    for i in range(1, k + 1):
+        t = i / k
+        robots = []
+        for j, tiles in enumerate(tracks):
+            seg = min(int(t * (len(tiles) - 1)), len(tiles) - 2)
+            u = t * (len(tiles) - 1) - seg
+            (x0, y0), (x1, y1) = c[tiles[seg]], c[tiles[seg + 1]]
+            if (x1, y1) != (x0, y0):
+                headings[j] = math.atan2(y1 - y0, x1 - x0)
+            robots.append(Robot(float(x0 + (x1 - x0) * u), float(y0 + (y1 - y0) * u), headings[j]))
+        near = w.nearest
+        extra: dict[str, Any] = {} if i == k else {"blocked_at": None}
+        frame = rec.snap(view, prey=robots[0], predator=robots[1 + near],
+                         others=tuple(r for j, r in enumerate(robots[1:]) if j != near), **extra)  # fmt: skip
+        out.append(frame)
     return out
 
 

@@ -37,6 +37,7 @@ from scenarios.video.episodes import (
     outcome_card,
     panel_world,
     play_candidate,
+    predators_label,
     train_brain,
     video_fps,
 )
@@ -87,7 +88,8 @@ def record(
     brains = cfg.brains
     chosen = chosen if chosen is not None else choose(cfg, agents, progress)
     style = panel_style(cfg)
-    world_label = f"{cfg.world} world, map {cfg.map}" + (", reward reversed" if cfg.reversal else "")
+    world_label = (f"{cfg.world} world, map {cfg.map}{predators_label(cfg)}"
+                   + (", reward reversed" if cfg.reversal else ""))  # fmt: skip
     # a comparison's panels are labelled by brain (the world is on the title card)
     recs = [Recorder(cfg, a, [], b.name if cfg.grid else world_label)
             for a, b in zip(agents, brains, strict=True)]  # fmt: skip
