@@ -620,7 +620,7 @@ def test_a_video_among_several_predators_draws_each_of_them(world: str) -> None:
     out, frames = play_candidate(cfg, agent, 0, rec, shown=1)
     assert len(frames) == episode_frames(cfg, out.steps)
     assert all(len(f.others) == 2 for f in frames)
-    assert "3 random predators" in rec.label
+    assert rec.label == f"{world}, 3 random predators"
     last = frames[-1]
     xs = {(round(r.x, 6), round(r.y, 6)) for r in (last.predator, *last.others)}
     assert len(xs) >= 2  # distinct robots, not one drawn three times

@@ -55,7 +55,7 @@ class Recorder:
         """The same over the episodes recorded before this one."""
         self.trail_prey: deque[tuple[float, float]] = deque(maxlen=max(1, cfg.style.trail))
         self.trail_pred: deque[tuple[float, float]] = deque(maxlen=max(1, cfg.style.trail))
-        self.label = label or f"{cfg.world} world, map {cfg.map}{predators_label(cfg)}"
+        self.label = label or world_label(cfg)
         self.layout_label = ""
         """The label the HUD is laid out for (a grid's longest: its panels alike)."""
         self.prev_area: int | None = None
@@ -273,13 +273,17 @@ def _world(cfg: VideoConfig, candidate: int) -> HexWorld | PhysicsWorld | PreyVi
     return panel_world(cfg, candidate, len(cfg.brains) - 1)
 
 
-def predators_label(cfg: VideoConfig) -> str:
-    """The HUD label's words for predators other than the paper's one chase."""
+def world_label(cfg: VideoConfig) -> str:
+    """The HUD's label: the world and the map, or with predators other than the paper's
+    one chase the world and who they are (the label has room for about 26 characters
+    at 640 px: the map gives way)."""
     p = cfg.predator
     if p.scripted:
-        return ""
-    who = {"chase": "chasing", "brain": "brain", "random": "random"}.get(p.policy, "PPO")
-    return f", {p.count} {who} predator{'s' if p.count > 1 else ''}"
+        label = f"{cfg.world} world, map {cfg.map}"
+    else:
+        who = {"chase": "chasing", "brain": "brain", "random": "random"}.get(p.policy, "PPO")
+        label = f"{cfg.world}, {p.count} {who} predator{'s' if p.count > 1 else ''}"
+    return label + (", reward reversed" if cfg.reversal else "")
 
 
 def panel_world(cfg: VideoConfig, candidate: int, panel: int) -> HexWorld | PhysicsWorld | PreyView:

@@ -37,9 +37,9 @@ from scenarios.video.episodes import (
     outcome_card,
     panel_world,
     play_candidate,
-    predators_label,
     train_brain,
     video_fps,
+    world_label,
 )
 
 
@@ -88,10 +88,9 @@ def record(
     brains = cfg.brains
     chosen = chosen if chosen is not None else choose(cfg, agents, progress)
     style = panel_style(cfg)
-    world_label = (f"{cfg.world} world, map {cfg.map}{predators_label(cfg)}"
-                   + (", reward reversed" if cfg.reversal else ""))  # fmt: skip
+    label = world_label(cfg)
     # a comparison's panels are labelled by brain (the world is on the title card)
-    recs = [Recorder(cfg, a, [], b.name if cfg.grid else world_label)
+    recs = [Recorder(cfg, a, [], b.name if cfg.grid else label)
             for a, b in zip(agents, brains, strict=True)]  # fmt: skip
     if cfg.grid:  # every panel laid out for the longest label: the same map size and text
         longest = max((r.label for r in recs), key=len)
