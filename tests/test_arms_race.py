@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import importlib.util
 import json
 import shutil
 from pathlib import Path
@@ -23,8 +24,12 @@ TINY = ArmsRaceConfig(worlds=("hex",), seeds=2, rounds=2, prey_episodes=20, pred
 
 
 def test_a_race_writes_its_report_and_resumes_to_the_same_numbers(tmp_path: Path) -> None:
+    """A race on Ray (when installed) writes the report; killed in its last round, with a
+    seed never started, and run again on local processes, it ends with the same numbers
+    (so Ray's jobs measure what local ones measure)."""
     out = tmp_path / "race"
-    rows, paths = run_arms_race(TINY, out, workers=1)
+    backend = "ray" if importlib.util.find_spec("ray") else "local"
+    rows, paths = run_arms_race(TINY, out, backend=backend, workers=2)
     assert {p.name for p in paths} == {"arms_race.png", "arms_race.md", "arms_race.json", "arms_race.csv"}
     assert all(p.stat().st_size > 0 for p in paths)
     # per seed: round 0 against the chase, then per round r both phases against the chase
@@ -67,12 +72,3 @@ def test_a_race_writes_its_report_and_resumes_to_the_same_numbers(tmp_path: Path
 def test_bad_settings_are_named(fields: dict[str, object], message: str) -> None:
     with pytest.raises(ConfigError, match=message):
         ArmsRaceConfig(**fields)  # type: ignore[arg-type]
-
-
-def test_a_race_on_ray_measures_what_local_processes_measure(tmp_path: Path) -> None:
-    pytest.importorskip("ray")
-    tiny = ArmsRaceConfig(worlds=("hex",), seeds=2, rounds=1, prey_episodes=10, predator_steps=64,
-                          eval_episodes=4, ppo=PPOConfig(n_steps=32, batch_size=16, n_epochs=1))  # fmt: skip
-    run_arms_race(tiny, tmp_path / "local", workers=2)
-    run_arms_race(tiny, tmp_path / "ray", backend="ray", workers=2)
-    assert (tmp_path / "local" / "arms_race.csv").read_bytes() == (tmp_path / "ray" / "arms_race.csv").read_bytes()
