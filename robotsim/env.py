@@ -188,12 +188,8 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
             raise ValueError(
                 f"unknown render_mode {render_mode!r}; use None, 'rgb_array' or 'human'"
             )
-        if world is not None and not isinstance(world, WorldConfig):
-            if not isinstance(world, Mapping):
-                raise ValueError(
-                    f"world must be a WorldConfig or a mapping of its fields, got {type(world).__name__}"
-                )
-            world = from_mapping(WorldConfig, world, where="world")
+        if world is not None:
+            world = world_config_of(world)
         cfg = world or WorldConfig()
         # Time limits belong to the TimeLimit wrapper (max_episode_steps), not the world.
         cfg = dataclasses.replace(cfg, max_steps=0)
@@ -429,6 +425,16 @@ class PredatorAvoidanceEnv(gym.Env[Any, Any]):
 
     def _info(self, p: Percept) -> dict[str, Any]:
         return percept_info(p, self._world if self.backend == "physics" else None)
+
+
+def world_config_of(world: Any) -> WorldConfig:
+    """``world`` as a :class:`~robotsim.hexworld.WorldConfig`: one, or a mapping of its
+    fields (as under ``[world]`` in a TOML file)."""
+    if isinstance(world, WorldConfig):
+        return world
+    if not isinstance(world, Mapping):
+        raise ValueError(f"world must be a WorldConfig or a mapping of its fields, got {type(world).__name__}")
+    return from_mapping(WorldConfig, world, where="world")
 
 
 def physics_config_of(physics: Any) -> PhysicsConfig:

@@ -50,8 +50,7 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from robotsim import areas as A
-from robotsim.config import from_mapping
-from robotsim.env import percept_info, physics_config_of, vector_observation
+from robotsim.env import percept_info, physics_config_of, vector_observation, world_config_of
 from robotsim.hexworld import WorldConfig
 from robotsim.multi.hex import HEX_MOVES, MAX_PREDATORS, MultiHexWorld
 from robotsim.multi.hex import PREDATOR_ACTIONS as HEX_ACTIONS
@@ -152,12 +151,8 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
             raise ValueError(f"max_steps must be an integer in 1..1000000, got {max_steps!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; use None or 'rgb_array'")
-        if world is not None and not isinstance(world, WorldConfig):
-            if not isinstance(world, Mapping):
-                raise ValueError(
-                    f"world must be a WorldConfig or a mapping of its fields, got {type(world).__name__}"
-                )
-            world = from_mapping(WorldConfig, world, where="world")
+        if world is not None:
+            world = world_config_of(world)
         cfg = world or WorldConfig()
         if map is not None:
             cfg = dataclasses.replace(cfg, map=str(map))

@@ -21,7 +21,7 @@ import numpy as np
 
 from robotsim.physics import chipmunk as C
 from robotsim.physics.drive import follow, limit_twist, twist_wheels, wheels_to_twist
-from robotsim.physics.kernel import CONTACT_GAP, Params, brake, obstacle_gap
+from robotsim.physics.kernel import Params, brake, tally
 
 
 @numba.njit(cache=True)
@@ -53,16 +53,7 @@ def run_decision(
                 near, d = i, di
         qx, qy = pose[near, 0], pose[near, 1]
         gap = d - p.r0 - p.r1
-        on_obstacle = obstacle_gap(px, py, p.r0, edges) < CONTACT_GAP
-        on_wall = min(px, p.side - px, py, p.side - py) - p.r0 < CONTACT_GAP
-        if on_obstacle or on_wall:
-            acc[0] += p.ctrl_dt
-        if on_obstacle and acc[3] == 0.0:
-            acc[4] += 1.0
-        acc[3] = 1.0 if on_obstacle else 0.0
-        if gap < CONTACT_GAP:
-            acc[1] += p.ctrl_dt
-        acc[2] = min(acc[2], gap)
+        tally(px, py, gap, p, edges, acc)
         # the prey: its waypoints (steering from dead reckoning on odometry), then the
         # brake for the nearest predator, read from the body (tick's, without latency)
         if p.odometry:

@@ -196,6 +196,25 @@ def obstacle_gap(x: float, y: float, r: float, edges: np.ndarray) -> float:
 
 
 @numba.njit(cache=True, inline="always")
+def tally(px: float, py: float, gap: float, p: Params, edges: np.ndarray, acc: np.ndarray) -> None:
+    """The episode's tallies (``acc``) of the state a control period starts from: the
+    prey at ``(px, py)`` touching a wall or an obstacle, coming into contact with one,
+    touching the predator (``gap``: between the bodies), the smallest gap. Computed here
+    rather than in a Chipmunk collision callback: a Python callback from inside the
+    compiled kernel would swallow a KeyboardInterrupt that arrives while it runs."""
+    on_obstacle = obstacle_gap(px, py, p.r0, edges) < CONTACT_GAP
+    on_wall = min(px, p.side - px, py, p.side - py) - p.r0 < CONTACT_GAP
+    if on_obstacle or on_wall:
+        acc[0] += p.ctrl_dt
+    if on_obstacle and acc[3] == 0.0:
+        acc[4] += 1.0
+    acc[3] = 1.0 if on_obstacle else 0.0
+    if gap < CONTACT_GAP:
+        acc[1] += p.ctrl_dt
+    acc[2] = min(acc[2], gap)
+
+
+@numba.njit(cache=True, inline="always")
 def brake(
     v: float, om: float, ex: float, ey: float, eh: float, sx0: float, sy0: float, sh0: float,
     px: float, py: float, ph: float, pvx: float, pvy: float, qx: float, qy: float, gap: float,
@@ -271,19 +290,7 @@ def tick(
                 faults[k, F.F_TRIGGER] = 0.0
                 faults[k, F.F_START] = period + faults[k, F.F_DELAY]
                 faults[k, F.F_END] = faults[k, F.F_START] + faults[k, F.F_LENGTH]
-    # Tallies of the state the period starts from, computed here rather than in a
-    # Chipmunk collision callback: a Python callback from inside the compiled kernel
-    # would swallow a KeyboardInterrupt that arrives while it runs.
-    on_obstacle = obstacle_gap(px, py, p.r0, edges) < CONTACT_GAP
-    on_wall = min(px, p.side - px, py, p.side - py) - p.r0 < CONTACT_GAP
-    if on_obstacle or on_wall:
-        acc[0] += p.ctrl_dt
-    if on_obstacle and acc[3] == 0.0:
-        acc[4] += 1.0
-    acc[3] = 1.0 if on_obstacle else 0.0
-    if gap < CONTACT_GAP:
-        acc[1] += p.ctrl_dt
-    acc[2] = min(acc[2], gap)
+    tally(px, py, gap, p, edges, acc)
 
     # the prey: its waypoints (or a direct wheel command), the brake, latency
     if use_command:
