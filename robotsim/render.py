@@ -372,10 +372,14 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
         _tile_outline(img, lay, grid, frame.prey_tile, style.prey)
     if frame.ghost is not None:  # where the prey believes it is: a hollow outline
         _ghost(img, lay, grid, frame.ghost, style)
+    caught = frame.status in ("caught", "captured")  # the captor on the prey: drawn over it
+    if caught:
+        _robot(img, lay, grid, frame.prey, style, predator=False)
     for other in frame.others:
         _robot(img, lay, grid, other, style, predator=True)
     _robot(img, lay, grid, frame.predator, style, predator=True)
-    _robot(img, lay, grid, frame.prey, style, predator=False)
+    if not caught:
+        _robot(img, lay, grid, frame.prey, style, predator=False)
     if frame.faults or frame.ghost is not None:
         notes = [f"FAULT: {line}" for line in frame.faults]
         if frame.faults and frame.clock is not None:

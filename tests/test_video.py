@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 import pytest
 
-from robotsim import HexWorld, WorldConfig, hex_grid
+from robotsim import HexWorld, Termination, WorldConfig, hex_grid
 from robotsim.config import ConfigError
 from robotsim.layout import layout
 from robotsim.maps import Map
@@ -620,7 +620,32 @@ def test_a_video_among_several_predators_draws_each_of_them(world: str) -> None:
     out, frames = play_candidate(cfg, agent, 0, rec, shown=1)
     assert len(frames) == episode_frames(cfg, out.steps)
     assert all(len(f.others) == 2 for f in frames)
-    assert rec.label == f"{world}, 3 random predators"
+    assert rec.label == f"{'robots' if world == 'physics' else 'hex'}, 3 random predators"
     last = frames[-1]
     xs = {(round(r.x, 6), round(r.y, 6)) for r in (last.predator, *last.others)}
     assert len(xs) >= 2  # distinct robots, not one drawn three times
+
+
+def test_select_captures_records_a_catch_with_the_captor_drawn_on_the_prey() -> None:
+    """``--select captures`` picks an episode a played predator ends by catching the prey;
+    its last frames are "caught" and draw the captor over the prey; the paper's chase, which
+    never catches, is refused by name."""
+    from robotsim.render import render
+    from scenarios.engines.multi import PredatorConfig
+    from scenarios.video.episodes import Recorder, choose, play_candidate, train_brain
+
+    cfg = VideoConfig(world="hex", train_episodes=100, episodes=1, max_steps=40, select="captures",
+                      pool=60, predator=PredatorConfig(policy="random", count=4))  # fmt: skip
+    agent = train_brain(cfg, cfg.brains[0].config, progress=False)
+    (picked,) = choose(cfg, [agent], progress=False)
+    assert picked.reason == Termination.CAPTURED
+    out, frames = play_candidate(cfg, agent, picked.candidate, Recorder(cfg, agent, []), shown=1)
+    last = frames[-1]
+    assert out.reason == Termination.CAPTURED and last.status == "caught"
+    captor = min((last.predator, *last.others), key=lambda r: (r.x - last.prey.x) ** 2 + (r.y - last.prey.y) ** 2)
+    assert (captor.x, captor.y) == (last.prey.x, last.prey.y)
+    on_top = render(last, cfg.style)
+    under = render(dataclasses.replace(last, status="running"), cfg.style)
+    assert not np.array_equal(on_top, under)  # the drawing order changed where they overlap
+    with pytest.raises(ConfigError, match="never catches"):
+        VideoConfig(select="captures")

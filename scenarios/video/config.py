@@ -114,10 +114,11 @@ class VideoConfig:
     fps: float = 0.0
     """Frames per second; 0 = real time in physics (30), 30 in the hex world (each
     decision interpolated over 8 frames)."""
-    select: Literal["all", "escapes", "timeouts", "contrast"] = "all"
-    """Which candidate episodes are recorded: all, only escapes, only time-outs (of the
-    first brain), or with ``compare`` only ``contrast``: those where the first brain
-    escapes and none of the others does (the clip of what a system adds)."""
+    select: Literal["all", "escapes", "timeouts", "captures", "contrast"] = "all"
+    """Which candidate episodes are recorded: all, only escapes, only time-outs, only
+    captures (of the first brain; captures need predators played by a policy, the chase
+    stops short of the prey), or with ``compare`` only ``contrast``: those where the first
+    brain escapes and none of the others does (the clip of what a system adds)."""
     best: int = 0
     """Record the N best of the selected candidates instead of the first N (0: off): escapes of 4 decisions or more first, whole-body hides before
     corner hides, the prey most hidden from the predator's whole body and with the most
@@ -174,7 +175,12 @@ class VideoConfig:
         if self.world not in ("hex", "physics"):
             raise ConfigError(f"VideoConfig.world must be 'hex' or 'physics', got {self.world!r}")
         check_choice(self, "arbitrator", ("paper", "reliability"))
-        check_choice(self, "select", ("all", "escapes", "timeouts", "contrast"))
+        check_choice(self, "select", ("all", "escapes", "timeouts", "captures", "contrast"))
+        if self.select == "captures" and self.predator.policy == "chase":
+            raise ConfigError(
+                "--select captures: the paper's chase stops short of the prey and never catches "
+                "it; give --predator brain, random or a PPO model"
+            )
         if self.select == "contrast" and not self.compare:
             raise ConfigError(
                 "--select contrast needs --compare: it keeps the episodes where the first "

@@ -281,8 +281,10 @@ def world_label(cfg: VideoConfig) -> str:
     if p.scripted:
         label = f"{cfg.world} world, map {cfg.map}"
     else:
-        who = {"chase": "chasing", "brain": "brain", "random": "random"}.get(p.policy, "PPO")
-        label = f"{cfg.world}, {p.count} {who} predator{'s' if p.count > 1 else ''}"
+        world = "robots" if cfg.world == "physics" else "hex"
+        s = "s" if p.count > 1 else ""
+        who = {"chase": f"chaser{s}", "brain": f"brain predator{s}", "random": f"random predator{s}"}
+        label = f"{world}, {p.count} {who.get(p.policy, f'PPO predator{s}')}"
     return label + (", reward reversed" if cfg.reversal else "")
 
 
@@ -449,6 +451,7 @@ def choose(cfg: VideoConfig, agents: list[Agent], progress: bool = True) -> list
     keep: dict[str, Callable[[list[Outcome]], bool]] = {
         "all": lambda outs: True,
         "escapes": lambda outs: outs[0].reason.escaped,
+        "captures": lambda outs: outs[0].reason == Termination.CAPTURED,
         "timeouts": lambda outs: not outs[0].reason.escaped,
         "contrast": lambda outs: outs[0].reason.escaped
         and not any(o.reason.escaped for o in outs[1:]),
@@ -473,9 +476,11 @@ def choose(cfg: VideoConfig, agents: list[Agent], progress: bool = True) -> list
             what = (f"no episode where {cfg.compare[0]} escapes and "
                     f"{' and '.join(cfg.compare[1:])} do not")  # fmt: skip
         else:
-            what = {"escapes": "no escape", "timeouts": "no time-out", "all": "no episode"}[cfg.select]
+            what = {"escapes": "no escape", "timeouts": "no time-out", "captures": "no capture",
+                    "all": "no episode"}[cfg.select]  # fmt: skip
         hint = {"escapes": "a larger --max-steps (now {m}), more --train-episodes",
                 "timeouts": "a smaller --max-steps (now {m}), fewer --train-episodes",
+                "captures": "more --predators, a larger --max-steps (now {m}), fewer --train-episodes",
                 "contrast": "another --train-episodes or --max-steps (now {m})",
                 "all": "a larger --pool"}[cfg.select].format(m=cfg.max_steps)  # fmt: skip
         raise NoEpisodeFound(
