@@ -394,18 +394,24 @@ def _interpolated(rec: Recorder, world: HexWorld, p: Any, action: int, nxt: Any,
     pred = [p.predator_tile, nxt.predator_tile]
     out = []
     for i in range(1, k + 1):
-        t = i / k
-        robots = []
-        for j, tiles in enumerate((path, pred)):
-            seg = min(int(t * (len(tiles) - 1)), len(tiles) - 2)
-            u = t * (len(tiles) - 1) - seg
-            (x0, y0), (x1, y1) = c[tiles[seg]], c[tiles[seg + 1]]
-            if (x1, y1) != (x0, y0):
-                headings[j] = math.atan2(y1 - y0, x1 - x0)
-            robots.append(Robot(float(x0 + (x1 - x0) * u), float(y0 + (y1 - y0) * u), headings[j]))
+        robots = _along(c, (path, pred), i / k, headings)
         extra = {} if i == k else {"blocked_at": None}  # sight is tested where the moves end
         out.append(rec.snap(world, prey=robots[0], predator=robots[1], **extra))
     return out
+
+
+def _along(c: np.ndarray, tracks: Any, t: float, headings: list[float]) -> list[Robot]:
+    """The robots a fraction ``t`` of the way along their tracks (tile lists, centres
+    ``c``), each heading where it moves (``headings``, one per track, kept when it stays)."""
+    robots = []
+    for j, tiles in enumerate(tracks):
+        seg = min(int(t * (len(tiles) - 1)), len(tiles) - 2)
+        u = t * (len(tiles) - 1) - seg
+        (x0, y0), (x1, y1) = c[tiles[seg]], c[tiles[seg + 1]]
+        if (x1, y1) != (x0, y0):
+            headings[j] = math.atan2(y1 - y0, x1 - x0)
+        robots.append(Robot(float(x0 + (x1 - x0) * u), float(y0 + (y1 - y0) * u), headings[j]))
+    return robots
 
 
 def _interpolated_among(rec: Recorder, view: PreyView, before: tuple[int, list[int]], action: int,
@@ -424,15 +430,7 @@ def _interpolated_among(rec: Recorder, view: PreyView, before: tuple[int, list[i
         headings.append(math.pi / 2)
     out = []
     for i in range(1, k + 1):
-        t = i / k
-        robots = []
-        for j, tiles in enumerate(tracks):
-            seg = min(int(t * (len(tiles) - 1)), len(tiles) - 2)
-            u = t * (len(tiles) - 1) - seg
-            (x0, y0), (x1, y1) = c[tiles[seg]], c[tiles[seg + 1]]
-            if (x1, y1) != (x0, y0):
-                headings[j] = math.atan2(y1 - y0, x1 - x0)
-            robots.append(Robot(float(x0 + (x1 - x0) * u), float(y0 + (y1 - y0) * u), headings[j]))
+        robots = _along(c, tracks, i / k, headings)
         near = w.nearest
         extra: dict[str, Any] = {} if i == k else {"blocked_at": None}
         frame = rec.snap(view, prey=robots[0], predator=robots[1 + near],
