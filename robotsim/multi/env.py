@@ -269,8 +269,9 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
         self._world.rng = self.np_random
         percept = self._world.reset(start)
         self.agents = list(self.possible_agents)
-        obs = {a: self._observe(a, percept) for a in self.agents}
-        return obs, {a: self._info(a, percept) for a in self.agents}
+        seen = self._percepts(self.agents, percept)
+        obs = {a: self._observe(a, seen[a]) for a in self.agents}
+        return obs, {a: self._info(a, seen[a], percept) for a in self.agents}
 
     def step(
         self, actions: Mapping[str, Any]
@@ -293,7 +294,8 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
         moves = [actions[predator_name(i)] for i in range(self.k) if not self._scripted[i]]
         percept = self._world.step(actions[PREY], moves)
         agents = self.agents
-        obs = {a: self._observe(a, percept) for a in agents}
+        seen = self._percepts(agents, percept)
+        obs = {a: self._observe(a, seen[a]) for a in agents}
         fear = float(percept.reward)
         captured = percept.reason == Termination.CAPTURED
         rewards: dict[str, float] = {}
@@ -308,7 +310,7 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
         truncated = percept.reason == Termination.TIMEOUT
         terms = dict.fromkeys(agents, terminated)
         truncs = dict.fromkeys(agents, truncated)
-        infos = {a: self._info(a, percept) for a in agents}
+        infos = {a: self._info(a, seen[a], percept) for a in agents}
         if terminated or truncated:
             self.agents = []
         return obs, rewards, terms, truncs, infos
@@ -350,10 +352,16 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
         if agent not in self.possible_agents:
             raise ValueError(f"unknown agent {agent!r} (agents: {', '.join(self.possible_agents)})")
 
-    def _observe(self, agent: str, percept: Percept) -> Any:
+    def _percepts(self, agents: list[str], percept: Percept) -> dict[str, Percept]:
+        """Each agent's percept, read once per step (a predator's sensing may draw noise:
+        its observation and its info must be of one reading)."""
         w = self._world
         assert w is not None
-        p = percept if agent == PREY else w.percept_of(int(agent.rsplit("_", 1)[1]))
+        return {a: percept if a == PREY else w.percept_of(int(a.rsplit("_", 1)[1])) for a in agents}
+
+    def _observe(self, agent: str, p: Percept) -> Any:
+        w = self._world
+        assert w is not None
         if self.observation_mode == "vector":
             if isinstance(w, MultiRobotWorld):
                 who = -1 if agent == PREY else int(agent.rsplit("_", 1)[1])
@@ -363,7 +371,7 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
                                       "prey" if agent == PREY else "predator")  # fmt: skip
         return {"state": np.int64(p.state), "neighbourhood": p.neighbourhood.astype(np.int8)}
 
-    def _info(self, agent: str, percept: Percept) -> dict[str, Any]:
+    def _info(self, agent: str, mine: Percept, percept: Percept) -> dict[str, Any]:
         w = self._world
         assert w is not None
         physics = w.world if isinstance(w, MultiPhysicsWorld) else w if isinstance(w, MultiRobotWorld) else None
@@ -373,8 +381,6 @@ class PredatorPreyEnv(ParallelEnv[str, Any, Any]):
                 info["nearest_predator"] = w.nearest
                 info["predator_tiles"] = list(w.predators)
             return info
-        i = int(agent.rsplit("_", 1)[1])
-        mine = w.percept_of(i)
         # the predator's own view: its distance to the prey, the prey's fear (its
         # closeness is the negative), the tiles as it senses them
         return {"distance": mine.distance, "fear": mine.reward, "reason": percept.reason.label,

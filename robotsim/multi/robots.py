@@ -339,10 +339,12 @@ class MultiRobotWorld:
             else:  # pragma: no cover - only on maps with almost no valid start
                 raise MapError(f"map {grid.map.name!r}: could not draw a start in sight")
             heading = float(rng.uniform(-math.pi, math.pi))
-            rest = [int(t) for t in cand if t != first and self._in_sight(prey, int(t))]
-            if len(rest) < self.k - 1:
-                raise ValueError(f"tile {prey} has too few valid starts in sight for {self.k} predators")
-            tiles = [prey, first, *(int(t) for t in rng.choice(rest, self.k - 1, replace=False))] if self.k > 1 else [prey, first]
+            tiles = [prey, first]
+            if self.k > 1:  # the others among the prey's other partners in sight (one query each)
+                rest = [int(t) for t in cand if t != first and self._in_sight(prey, int(t))]
+                if len(rest) < self.k - 1:
+                    raise ValueError(f"tile {prey} has too few valid starts in sight for {self.k} predators")
+                tiles += [int(t) for t in rng.choice(rest, self.k - 1, replace=False)]
         else:
             tiles = [int(t) for t in start]
             if len(tiles) != self.k + 1:
