@@ -130,6 +130,14 @@ class ActorCritic:
         check_percept(percept, "ActorCritic.act")
         return int(epsilon_greedy(self.pref[percept.state], self.config.epsilon, self.rng))
 
+    def probabilities(self, state: int) -> np.ndarray:
+        """The probability :meth:`act` takes each action in ``state``: epsilon spread over
+        the nine, the rest shared by the actions tied at the highest preference."""
+        row = self.pref[state]
+        eps = self.config.epsilon
+        best = row == row.max()
+        return eps / len(row) + (1.0 - eps) * best / best.sum()
+
     def td_error(self, transition: Transition) -> float:
         """Eq. 1 for ``transition`` (no update)."""
         p, nxt = transition.percept, transition.next_percept

@@ -202,6 +202,81 @@ def plan(
     return 0  # unreachable
 
 
+#: A slot of :func:`imagine`'s paths past the rollout's end.
+NO_STATE = -2
+
+
+@numba.njit(cache=True)
+def imagine(
+    mem_next: np.ndarray,
+    mem_r: np.ndarray,
+    mem_n: np.ndarray,
+    greedy: np.ndarray,
+    s: int,
+    rollouts: int,
+    horizon: int,
+    epsilon_m: float,
+    epsilon_g: float,
+    gamma_m: float,
+    rs: np.ndarray,
+    values: np.ndarray,
+    paths: np.ndarray,
+) -> int:
+    """:func:`plan` with the same draws, recording the simulations: ``paths[a, k]`` is the
+    states rollout ``k`` of first action ``a`` imagined, step by step (``TERMINAL`` where
+    it imagined the episode's end, :data:`NO_STATE` after its last step; all
+    :data:`NO_STATE` when the epsilon_G draw chose at random, or the pair was never
+    explored). Given a copy of the generator state ``plan`` started from, it returns the
+    action ``plan`` returned and the same ``values``: the rollouts the planner imagined
+    for that decision (what a video draws)."""
+    paths[:] = NO_STATE
+    if uniform(rs) < epsilon_g:
+        values[:] = np.nan
+        return below(rs, N_ACTIONS)
+    for a in range(N_ACTIONS):
+        if mem_n[s, a] == 0:
+            values[a] = 0.0
+            continue
+        total = 0.0
+        for k in range(rollouts):
+            state, action, disc, ret = s, a, 1.0, 0.0
+            for i in range(horizon):
+                if i > 0:
+                    if uniform(rs) < epsilon_m:
+                        action = below(rs, N_ACTIONS)
+                    else:
+                        count = greedy[state, 0]
+                        pick = below(rs, count) if count > 1 else 0
+                        action = greedy[state, 1 + pick]
+                n = mem_n[state, action]
+                if n == 0:
+                    break
+                j = below(rs, n) if n > 1 else 0
+                ret += disc * mem_r[state, action, j]
+                nxt = mem_next[state, action, j]
+                if k < paths.shape[1] and i < paths.shape[2]:
+                    paths[a, k, i] = nxt
+                if nxt < 0:
+                    break
+                state = nxt
+                disc *= gamma_m
+            total += ret
+        values[a] = total / rollouts
+    best, count = values[0], 1
+    for a in range(1, N_ACTIONS):
+        if values[a] > best:
+            best, count = values[a], 1
+        elif values[a] == best:
+            count += 1
+    pick = below(rs, count) if count > 1 else 0
+    for a in range(N_ACTIONS):
+        if values[a] == best:
+            if pick == 0:
+                return a
+            pick -= 1
+    return 0  # unreachable
+
+
 class MonteCarloPlanner:
     """Model-based control by Monte-Carlo rollouts over the last L outcomes (Sec. III-D)."""
 
@@ -226,12 +301,18 @@ class MonteCarloPlanner:
         (:func:`refresh_greedy`); derived from ``mem_mean``, never stored."""
         self.values = np.zeros(N_ACTIONS, dtype=np.float64)
         """Scores of the first actions at the last decision (NaN after a random one)."""
+        self.watched: np.ndarray | None = None
+        """``None``: off. Set it to an array (e.g. ``np.empty(0)``) and :meth:`act` keeps in
+        it a copy of the generator state each decision starts from, so that
+        :meth:`imagined` can replay that decision's rollouts (a video's planner layer)."""
 
     def act(self, percept: Percept) -> int:
         """Plan from the percept's state (:func:`plan`); the first actions' scores stay in
         ``values``."""
         check_percept(percept, "MonteCarloPlanner.act")
         c = self.config
+        if self.watched is not None:
+            self.watched = self.rng_state.copy()
         return int(
             plan(
                 self.mem_next, self.mem_r, self.mem_n, self.greedy, percept.state,
@@ -239,6 +320,19 @@ class MonteCarloPlanner:
                 self.values,
             )
         )  # fmt: skip
+
+    def imagined(self, state: int, rng_state: np.ndarray) -> tuple[int, np.ndarray]:
+        """The rollouts :meth:`act` imagined in ``state`` when its generator was at
+        ``rng_state`` (a copy taken before it acted; not advanced): the action it chose
+        and the imagined states ``(9, K, M)`` (:func:`imagine`). The planner itself is
+        not touched."""
+        c = self.config
+        paths = np.empty((N_ACTIONS, c.rollouts, c.horizon), dtype=np.int32)
+        values = np.empty(N_ACTIONS, dtype=np.float64)
+        action = imagine(self.mem_next, self.mem_r, self.mem_n, self.greedy, state, c.rollouts,
+                         c.horizon, c.epsilon_m, c.epsilon_g, c.gamma_m, rng_state.copy(), values,
+                         paths)  # fmt: skip
+        return int(action), paths
 
     def observe(self, transition: Transition) -> None:
         """Store the transition's outcome (next state or ``TERMINAL``, reward) in the memory

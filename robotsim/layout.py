@@ -24,12 +24,14 @@ FONT = cv2.FONT_HERSHEY_SIMPLEX
 #: layout stays put while the numbers change.
 TEMPLATES = {
     "episode": "episode 99999   step 99999",
+    "clock": "t 9999.9 s",
     "status": "escaped anyway: out of reach",
     "fear": "reward -99",
     "system": "model-based",
     "pct": "100%",
     "signal": "chi_MB +999.99",
-    "band_head": "ep 99999  step 99999",
+    "band_head": "ep 99999  step 99999  t 9999.9 s",
+    "simple_system": "planning (model-based)",
     "band_signals": "P_MB 0.00 chiMB 0.00 chiMF 0.00",
 }
 
@@ -118,7 +120,8 @@ def text_size(text: str, scale: float, thickness: int = 1) -> tuple[int, int, in
 
 
 # A HUD element before placement: (name, kind, text or "", size multiplier). Kinds:
-# "text" (measured), "bar" (takes the row's free width), "swatch" (a legend symbol).
+# "text" (measured), "bar" (takes the row's free width), "plot" (the same, ``mult`` text
+# lines high), "swatch" (a legend symbol).
 _Item = tuple[str, str, str, float]
 
 
@@ -136,8 +139,11 @@ def _row_boxes(
         else:
             th = text_size("Ag", f)[1]
             side = round(th * 1.5) + 2
-            sizes.append((side, side) if kind == "swatch" else (0, th + 2))
-    bars = sum(1 for it in items if it[1] == "bar")
+            if kind == "plot":
+                sizes.append((0, round(mult * (th + 2))))
+            else:
+                sizes.append((side, side) if kind == "swatch" else (0, th + 2))
+    bars = sum(1 for it in items if it[1] in ("bar", "plot"))
     fixed = sum(w for w, _ in sizes) + gap * (len(items) - 1)
     free = width - fixed
     min_bar = max(8, round(60 * f))
@@ -146,7 +152,7 @@ def _row_boxes(
     row_h = max(h for _, h in sizes)
     boxes, x = [], x0
     for (name, kind, _, _), (w, h) in zip(items, sizes, strict=True):
-        if kind == "bar":
+        if kind in ("bar", "plot"):
             w = free // bars
         boxes.append(Box(name, x, y0 + (row_h - h) // 2, w, h))
         x += w + gap
@@ -189,14 +195,33 @@ def fit_label(label: str, f: float, width: int) -> str:
     return label + "..." if label else ""
 
 
-def _side_rows(label: str, reliability: bool) -> list[list[_Item] | float]:
+#: The timeline's height, in text lines.
+TIMELINE_LINES = 2.5
+
+
+def _side_rows(label: str, reliability: bool, preset: str = "full") -> list[list[_Item] | float]:
     """The side panel's rows, top to bottom; a float is a vertical gap in line heights."""
     T = TEMPLATES
     rows: list[list[_Item] | float] = []
     if label:
         rows.append([("label", "text", label, 1.0)])
+    if preset == "simple":  # for lay audiences: who is in control, fear, a clock
+        return [
+            *rows,
+            [("clock", "text", T["clock"], 1.5)],
+            [("status", "text", T["status"], 1.0)],
+            0.6,
+            [("control_title", "text", "in control:", 1.0)],
+            [("system", "text", T["simple_system"], 1.5)],
+            0.6,
+            [("fear", "text", T["fear"], 1.0), ("fear_bar", "bar", "", 1.0)],
+            0.6,
+            [("timeline_title", "text", "who chose each move, and the fear", 1.0)],
+            [("timeline", "plot", "", TIMELINE_LINES)],
+        ]
     rows += [
         [("episode", "text", T["episode"], 1.0)],
+        [("clock", "text", T["clock"], 1.0)],
         [("status", "text", T["status"], 1.0)],
         [("fear", "text", T["fear"], 1.0), ("fear_bar", "bar", "", 1.0)],
         0.6,
@@ -208,6 +233,8 @@ def _side_rows(label: str, reliability: bool) -> list[list[_Item] | float]:
     for k in range(3):
         rows.append([(f"share{k}_name", "text", T["system"], 1.0), (f"share{k}_bar", "bar", "", 1.0),
                      (f"share{k}_pct", "text", T["pct"], 1.0)])  # fmt: skip
+    rows += [0.6, [("timeline_title", "text", "timeline: system, reward", 1.0)],
+             [("timeline", "plot", "", TIMELINE_LINES)]]
     rows += [0.6, [("filters_title", "text", "surprise filters, Eq. 4", 1.0)]]
     for name in ("d_pos", "d_neg"):
         rows.append([(name, "text", T["signal"], 1.0), (f"{name}_bar", "bar", "", 1.0)])
@@ -219,25 +246,35 @@ def _side_rows(label: str, reliability: bool) -> list[list[_Item] | float]:
 
 
 def _panel_boxes(
-    style: RenderStyle, f: float, label: str, reliability: bool, px: int, py: int, pw: int, ph: int
-) -> tuple[list[Box], str] | None:
+    style: RenderStyle, f: float, label: str, reliability: bool, px: int, py: int, pw: int, ph: int,
+    columns: int = 1,
+) -> tuple[list[Box], str] | None:  # fmt: skip
     """The full HUD's rows (:func:`_side_rows` and the legend) in the panel at ``(px, py)``
-    of ``pw`` x ``ph`` pixels, with the label as it fits; ``None`` when they do not fit."""
+    of ``pw`` x ``ph`` pixels, in one or two ``columns`` (the rows split at the gap
+    nearest their middle; the legend below across the panel), with the label as it fits;
+    ``None`` when they do not fit."""
     pad = max(4, round(16 * f))
     vgap = max(1, round(6 * f))
     line = text_size("Ag", f)[1] + text_size("Ag", f)[2] + vgap
-    label = fit_label(label, f, pw - 2 * pad)
+    col_w = (pw - (columns + 1) * pad) // columns
+    label = fit_label(label, f, col_w)
+    rows = _side_rows(label, reliability, style.hud_preset)
+    parts = [rows] if columns == 1 else _halves(rows)
     boxes: list[Box] = []
-    y = py + pad
-    for row in _side_rows(label, reliability):
-        if isinstance(row, float):
-            y += round(row * line)
-            continue
-        placed = _row_boxes(row, px + pad, y, pw - 2 * pad, f)
-        if placed is None:
-            return None
-        boxes += placed[0]
-        y += placed[1] + vgap
+    bottom = py + pad
+    for c, part in enumerate(parts):
+        x, y = px + pad + c * (col_w + pad), py + pad
+        for row in part:
+            if isinstance(row, float):
+                y += round(row * line)
+                continue
+            placed = _row_boxes(row, x, y, col_w, f)
+            if placed is None:
+                return None
+            boxes += placed[0]
+            y += placed[1] + vgap
+        bottom = max(bottom, y)
+    y = bottom
     if style.legend:
         y += round(0.6 * line)
         flow = _flow_boxes(_legend_groups(), px + pad, y, pw - 2 * pad, f)
@@ -248,6 +285,15 @@ def _panel_boxes(
     if y + pad > py + ph:
         return None
     return boxes, label
+
+
+def _halves(rows: list[list[_Item] | float]) -> list[list[list[_Item] | float]]:
+    """The rows in two columns, split at the gap (a float row) nearest their middle."""
+    gaps = [i for i, r in enumerate(rows) if isinstance(r, float)]
+    if not gaps:
+        return [rows]
+    cut = min(gaps, key=lambda i: abs(2 * i - len(rows)))
+    return [rows[:cut], rows[cut + 1 :]]
 
 
 def _try_layout(style: RenderStyle, f: float, label: str, reliability: bool) -> Layout | None:
@@ -263,6 +309,8 @@ def _try_layout(style: RenderStyle, f: float, label: str, reliability: bool) -> 
         return Layout(m, m, h - 2 * m, h, 0, w - h, h, f, tuple(panel[0]), panel[1], m)
     if h - w >= 220:  # a portrait frame: the panel below the map, else the band on top
         panel = _panel_boxes(style, f, label, reliability, 0, w, w, h - w)
+        if panel is None:  # two columns, if the rows do not fit in one
+            panel = _panel_boxes(style, f, label, reliability, 0, w, w, h - w, columns=2)
         if panel is not None:
             m = map_margin(style, w)
             return Layout(m, m, w - 2 * m, 0, w, w, h - w, f, tuple(panel[0]), panel[1], m)
@@ -270,12 +318,15 @@ def _try_layout(style: RenderStyle, f: float, label: str, reliability: bool) -> 
     T = TEMPLATES
     inner = w - 2 * pad
     label = fit_label(label, f, max(0, inner // 3))
+    simple = style.hud_preset == "simple"
     rows: list[list[_Item]] = [
-        [("episode", "text", T["band_head"], 1.0)]
+        [("clock" if simple else "episode", "text", T["clock" if simple else "band_head"], 1.0)]
         + ([("label", "text", label, 1.0)] if label else [])
-        + [("system", "text", T["system"], 1.2)],
-        [("fear", "text", T["fear"], 1.0), ("fear_bar", "bar", "", 1.0),
-         ("signals", "text", T["band_signals"] if reliability else "d_pos +99.9 d_neg -99.9", 1.0)],
+        + [("system", "text", T["simple_system" if simple else "system"], 1.2)],
+        [("fear", "text", T["fear"], 1.0), ("fear_bar", "bar", "", 1.0)]
+        + ([] if simple else [("signals", "text", T["band_signals"] if reliability
+                               else "d_pos +99.9 d_neg -99.9", 1.0)]),
+        [("timeline", "plot", "", 2.0)],
     ]  # fmt: skip
     boxes = []
     y = pad // 2
@@ -285,9 +336,10 @@ def _try_layout(style: RenderStyle, f: float, label: str, reliability: bool) -> 
             return None
         boxes += placed[0]
         y += placed[1] + vgap
-    stack_h = max(3, round(10 * f))
-    boxes.append(Box("share_stack", pad, y, inner, stack_h))
-    y += stack_h + vgap
+    if not simple:
+        stack_h = max(3, round(10 * f))
+        boxes.append(Box("share_stack", pad, y, inner, stack_h))
+        y += stack_h + vgap
     if style.legend:
         flow = _flow_boxes(_legend_groups(), pad, y, inner, f)
         if flow is None:

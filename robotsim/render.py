@@ -107,6 +107,32 @@ class Frame:
     layout_label: str = ""
     """Lay the HUD out as for this label (the longest of a grid's panels, so that every
     panel is laid out alike) and write ``label`` in it."""
+    history: tuple[tuple[int, float], ...] = ()
+    """The episode's decisions so far: the system in control and the reward earned (the
+    HUD's timeline)."""
+    horizon: int = 0
+    """The episode's decision limit (the timeline's length; 0: no timeline)."""
+    badge: str = ""
+    """The video's speed, drawn in a corner of the map ("0.5x, slow motion"; empty: none)."""
+    decision_area: int = -1
+    """The prey's area when it took the current decision (where the ``policy`` and
+    ``percept`` layers are drawn; -1: none)."""
+    policy: tuple[float, ...] = ()
+    """The actor's probability of each of the nine actions at that decision (the
+    ``policy`` layer: a heat overlay on the nine areas; empty: not drawn)."""
+    percept_cells: tuple[int, ...] = ()
+    """The category of each of the prey's nine neighbouring areas as it perceived them
+    at that decision (:class:`robotsim.areas.Category`; the ``percept`` layer; empty:
+    not drawn)."""
+    imagined: tuple[tuple[bool, bool, tuple[tuple[float, float], ...]], ...] = ()
+    """The planner's rollouts of that decision (the ``planner`` layer): per rollout,
+    whether it began with the action taken, whether it imagined an escape, and its
+    points (m: the prey, then the centre of each imagined state's area)."""
+    switch_label: str = ""
+    """A note by the prey while control has just switched ("planner takes over")."""
+    sight: bool = False
+    """Draw the predator's line of sight to the prey (the ``sight`` layer): clear, or cut
+    where an obstacle stops it."""
 
 
 @functools.lru_cache(maxsize=16)
@@ -252,11 +278,40 @@ def robot_radius(lay: Layout, grid: HexGrid, r: Robot, style: RenderStyle) -> in
     return max(2, math.ceil(style.robot_scale * max(true, 0.015 * lay.map_size)))
 
 
+#: How far the drawn shapes reach from their centre, in drawn radii: the prey's disc (its
+#: heading line, thin, reaches 1.4) and the predator's triangle (its tip).
+_PREY_REACH, _PREDATOR_REACH = 1.0, 1.7
+
+
+def drawn_radii(lay: Layout, grid: HexGrid, frame: Frame, style: RenderStyle) -> tuple[int, list[int]]:
+    """The drawn radii (px) of the prey and of each predator (``frame.predator``, then
+    ``frame.others``): :func:`robot_radius`, shrunk near each other so that two robots
+    whose bodies do not touch are never drawn overlapping (the enlarged markers of two
+    robots a body apart would otherwise cover each other, and the audience would see a
+    collision that did not happen). Robots that touch (a capture) keep their size."""
+    prey = robot_radius(lay, grid, frame.prey, style)
+    preds = (frame.predator, *frame.others)
+    radii = [robot_radius(lay, grid, q, style) for q in preds]
+    scale = lay.map_size / grid.side
+    prey_f = 1.0
+    for i, q in enumerate(preds):
+        d = math.hypot(q.x - frame.prey.x, q.y - frame.prey.y)
+        if d <= frame.prey.radius + q.radius:  # they touch: drawn as they are
+            continue
+        reach = _PREY_REACH * prey + _PREDATOR_REACH * radii[i]
+        f = min(1.0, max(0.0, d * scale - 2.0) / reach)
+        if f < 1.0:
+            prey_f = min(prey_f, f)
+            radii[i] = max(2, math.floor(radii[i] * f))
+    return max(2, math.floor(prey * prey_f)), radii
+
+
 def _robot(
-    img: np.ndarray, lay: Layout, grid: HexGrid, r: Robot, style: RenderStyle, predator: bool
-) -> None:
+    img: np.ndarray, lay: Layout, grid: HexGrid, r: Robot, style: RenderStyle, predator: bool,
+    rad: int | None = None,
+) -> None:  # fmt: skip
     c = _px(lay, grid, r.x, r.y)
-    rad = robot_radius(lay, grid, r, style)
+    rad = robot_radius(lay, grid, r, style) if rad is None else rad
     if predator:
         _predator_shape(img, c, rad, r.heading, style.predator, (200, 200, 200))
     else:
@@ -354,12 +409,23 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
         mx = min(max(mx, lay.map_x + m), lay.map_x + lay.map_size - 1 - m)
         my = min(max(my, lay.map_y + m), lay.map_y + lay.map_size - 1 - m)
         cv2.drawMarker(img, (mx, my), style.prey, cv2.MARKER_CROSS, size, thick)
+    _layers(img, lay, frame, style)
     if style.trail:
         _trail(img, lay, grid, frame.trail_predator[-style.trail :], (20, 20, 20))
         _trail(img, lay, grid, frame.trail_prey[-style.trail :], style.prey)
-    if frame.blocked_at is not None:  # a hidden escape: the predator's sight, cut
+    blocked_at = frame.blocked_at
+    clear_sight = False
+    if blocked_at is None and frame.sight:  # the sight layer: the line throughout the chase
+        src, dst = (frame.predator.x, frame.predator.y), (frame.prey.x, frame.prey.y)
+        blocked_at = _first_obstacle(grid, src, dst) if frame.hex_world else sight_cut(grid, src, dst)
+        clear_sight = blocked_at is None
+    if clear_sight:
         q = _px(lay, grid, frame.predator.x, frame.predator.y)
-        hit = _px(lay, grid, *frame.blocked_at)
+        t = max(1, round(lay.map_size / 300))
+        _dashed(img, q, _px(lay, grid, frame.prey.x, frame.prey.y), (255, 255, 255), t, max(4, 2 * t))
+    if blocked_at is not None:  # a hidden escape (or the sight layer): the predator's sight, cut
+        q = _px(lay, grid, frame.predator.x, frame.predator.y)
+        hit = _px(lay, grid, *blocked_at)
         prey = _px(lay, grid, frame.prey.x, frame.prey.y)
         t = max(1, round(lay.map_size / 300))
         cv2.line(img, q, hit, (255, 255, 255), t, cv2.LINE_AA)
@@ -373,13 +439,14 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
     if frame.ghost is not None:  # where the prey believes it is: a hollow outline
         _ghost(img, lay, grid, frame.ghost, style)
     caught = frame.status in ("caught", "captured")  # the captor on the prey: drawn over it
+    prey_rad, pred_rads = drawn_radii(lay, grid, frame, style)
     if caught:
-        _robot(img, lay, grid, frame.prey, style, predator=False)
-    for other in frame.others:
-        _robot(img, lay, grid, other, style, predator=True)
-    _robot(img, lay, grid, frame.predator, style, predator=True)
+        _robot(img, lay, grid, frame.prey, style, False, prey_rad)
+    for other, rad in zip(frame.others, pred_rads[1:], strict=True):
+        _robot(img, lay, grid, other, style, True, rad)
+    _robot(img, lay, grid, frame.predator, style, True, pred_rads[0])
     if not caught:
-        _robot(img, lay, grid, frame.prey, style, predator=False)
+        _robot(img, lay, grid, frame.prey, style, False, prey_rad)
     if frame.faults or frame.ghost is not None:
         notes = [f"FAULT: {line}" for line in frame.faults]
         if frame.faults and frame.clock is not None:
@@ -387,13 +454,122 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
         if frame.ghost is not None:
             notes.append("hollow disc: where the prey senses it is")
         _fault_banner(img, lay, tuple(notes), style)
+    if frame.switch_label:
+        _switch_note(img, lay, frame, style, prey_rad)
+    if frame.badge:
+        _badge(img, lay, frame.badge, style)
     if frame.card:
-        robots = tuple((*_px(lay, grid, r.x, r.y), 2 * robot_radius(lay, grid, r, style))
-                       for r in (frame.prey, frame.predator, *frame.others))  # fmt: skip
+        robots = tuple((*_px(lay, grid, r.x, r.y), 2 * rad)
+                       for r, rad in zip((frame.prey, frame.predator, *frame.others),
+                                         (prey_rad, *pred_rads), strict=True))  # fmt: skip
         _card(img, lay, frame.card, style, robots)
     if style.hud and lay.boxes:
         _hud(img, lay, frame, style)
     return img
+
+
+def sight_cut(grid: HexGrid, a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float] | None:
+    """Where the segment from ``a`` to ``b`` first enters one of the map's obstacle
+    polygons (m), or ``None`` when it crosses none (the robots' sight test, drawn)."""
+    (ax, ay), (bx, by) = a, b
+    dx, dy = bx - ax, by - ay
+    best = math.inf
+    for poly in grid.map.obstacles:
+        n = len(poly)
+        for i in range(n):
+            (px, py), (qx, qy) = poly[i], poly[(i + 1) % n]
+            ex, ey = qx - px, qy - py
+            den = dx * ey - dy * ex
+            if abs(den) < 1e-12:
+                continue
+            t = ((px - ax) * ey - (py - ay) * ex) / den
+            u = ((px - ax) * dy - (py - ay) * dx) / den
+            if 0.0 <= t <= 1.0 and 0.0 <= u <= 1.0:
+                best = min(best, t)
+    return None if best == math.inf else (ax + dx * best, ay + dy * best)
+
+
+def _cell_rect(lay: Layout, area: int) -> tuple[tuple[int, int], tuple[int, int]] | None:
+    """The pixel rectangle of area ``area`` (``None`` off the 7x7 grid)."""
+    if not 0 <= area < A.N_AREAS:
+        return None
+    return _area_rect(lay, area % 7, area // 7)
+
+
+def _neighbours(area: int) -> list[int]:
+    """The nine areas of the Moore neighbourhood of ``area``, in action order (-1 off
+    the map)."""
+    ax, ay = area % 7, area // 7
+    out = []
+    for dx, dy in A.MOORE_OFFSETS:
+        x, y = ax + dx, ay + dy
+        out.append(y * 7 + x if 0 <= x < 7 and 0 <= y < 7 else -1)
+    return out
+
+
+#: The percept layer's letter for each area category.
+CATEGORY_LETTERS = {int(A.Category.OBSTACLE): "O", int(A.Category.PREDATOR): "P",
+                    int(A.Category.EMPTY): "E"}  # fmt: skip
+
+
+def _layers(img: np.ndarray, lay: Layout, frame: Frame, style: RenderStyle) -> None:
+    """The brain at work: the actor's action probabilities as a heat over the nine areas
+    (``policy``), the prey's percept of those areas (``percept``) and the planner's
+    imagined rollouts (``planner``)."""
+    unit = _line_unit(lay.map_size)
+    scale = lay.font * 0.75
+    if frame.policy and frame.decision_area >= 0:
+        top = max(frame.policy)
+        for area, p in zip(_neighbours(frame.decision_area), frame.policy, strict=True):
+            rect = _cell_rect(lay, area)
+            if rect is None or p <= 0:
+                continue
+            (x0, y0), (x1, y1) = rect
+            roi = img[y0 + unit : y1 - unit, x0 + unit : x1 - unit]
+            alpha = 0.65 * p / max(top, 1e-9)
+            roi[:] = (roi * (1 - alpha) + np.array(style.model_free) * alpha).astype(np.uint8)
+            text = f"{p:.0%}"
+            w, h, _ = text_size(text, scale)
+            cv2.putText(img, text, (x1 - w - 3 * unit, y1 - 3 * unit), FONT, scale, (255, 255, 255), 1,
+                        cv2.LINE_AA)  # fmt: skip
+    if frame.percept_cells and frame.decision_area >= 0:
+        cells = _neighbours(frame.decision_area)
+        for area, cat in zip(cells, frame.percept_cells, strict=True):
+            rect = _cell_rect(lay, area)
+            if rect is None:
+                continue
+            (x0, y0), _ = rect
+            _, h, _ = text_size("O", scale * 1.3)
+            cv2.putText(img, CATEGORY_LETTERS.get(cat, "?"), (x0 + 3 * unit, y0 + 3 * unit + h), FONT,
+                        scale * 1.3, (255, 255, 255), max(1, unit), cv2.LINE_AA)  # fmt: skip
+        ax, ay = frame.decision_area % 7, frame.decision_area // 7
+        (a0, _), (_, b1) = _area_rect(lay, max(ax - 1, 0), max(ay - 1, 0))
+        (_, b0), (a1, _) = _area_rect(lay, min(ax + 1, 6), min(ay + 1, 6))
+        cv2.rectangle(img, (a0 + unit, b0 + unit), (a1 - unit - 1, b1 - unit - 1), style.prey, 2 * unit)
+    if frame.imagined:
+        over = img.copy()
+        grid = frame.grid
+        for chosen, escaped, pts in sorted(frame.imagined, key=lambda r: r[0]):  # the chosen on top
+            px = np.array([_px(lay, grid, x, y) for x, y in pts], np.int32)
+            colour = style.model_based if chosen else (230, 230, 230)
+            cv2.polylines(over, [px], False, colour, 2 * unit if chosen else unit, cv2.LINE_AA)
+            if escaped:
+                cv2.circle(over, tuple(px[-1]), 4 * unit, colour, unit, cv2.LINE_AA)
+        img[:] = cv2.addWeighted(over, 0.6, img, 0.4, 0)
+
+
+def _switch_note(img: np.ndarray, lay: Layout, frame: Frame, style: RenderStyle, rad: int) -> None:
+    """The switch's note beside the prey, in the new system's colour, kept on the map."""
+    scale = lay.font
+    w, h, base = text_size(frame.switch_label, scale)
+    pad = max(2, round(3 * lay.font / 0.5))
+    x, y = _px(lay, frame.grid, frame.prey.x, frame.prey.y)
+    x0 = min(max(x + 2 * rad, lay.map_x), lay.map_x + lay.map_size - w - 2 * pad)
+    y0 = min(max(y - 2 * rad - h - 2 * pad, lay.map_y), lay.map_y + lay.map_size - h - base - 2 * pad)
+    colour = style.system_colours[frame.system] if frame.system is not None else style.text
+    cv2.rectangle(img, (x0, y0), (x0 + w + 2 * pad, y0 + h + base + 2 * pad), (25, 25, 25), -1)
+    cv2.rectangle(img, (x0, y0), (x0 + w + 2 * pad, y0 + h + base + 2 * pad), colour, 1)
+    cv2.putText(img, frame.switch_label, (x0 + pad, y0 + pad + h), FONT, scale, colour, 1, cv2.LINE_AA)
 
 
 def _put(
@@ -449,10 +625,14 @@ def _legend(img: np.ndarray, lay: Layout, style: RenderStyle) -> None:
 
 
 def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
-    names, cols, text = SYSTEM_NAMES, style.system_colours, style.text
+    simple = style.hud_preset == "simple"
+    band = lay.hud_x == 0 and lay.hud_y == 0  # the band on top (else a side or bottom panel)
+    cols, text = style.system_colours, style.text
+    names = SIMPLE_NAMES if simple else SYSTEM_NAMES
     fear_frac = min(1.0, abs(f.fear) / 5.0)
     sys_colour = cols[f.system] if f.system is not None else text
     sys_name = names[f.system] if f.system is not None else "-"
+    clock = f"t {f.clock:.1f} s" if f.clock is not None else ""
     if lay.label:
         _put(img, lay, "label", lay.label, text)
     # the reward of the last decision: fear (-5 with the predator adjacent .. 0) or, with
@@ -460,7 +640,8 @@ def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
     word = "reward" if f.fear > 0 else "fear"
     _put(img, lay, "fear", f"{word} {_clip(f.fear, 99.0, 0):+.0f}", text)
     _bar(img, lay, "fear_bar", fear_frac, (80, 190, 60) if f.fear > 0 else (40, 40, 230))
-    if lay.box("share_stack") is None:  # the side panel
+    _put(img, lay, "clock", clock, text, 1.5 if simple and not band else 1.0)
+    if not band:
         _put(img, lay, "episode", f"episode {f.episode}   step {f.step}", text)
         if f.status and f.status != "running":
             _put(img, lay, "status", STATUS_TEXT.get(f.status, f.status.replace("_", " ")),
@@ -468,17 +649,20 @@ def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
         _put(img, lay, "control_title", "in control:", text)
         if f.system is not None:
             _put(img, lay, "system", sys_name, sys_colour, 1.5)
-        _put(img, lay, "shares_title", "share of steps so far", text)
-        for k in range(3):
-            _put(img, lay, f"share{k}_name", names[k], cols[k])
-            _bar(img, lay, f"share{k}_bar", f.shares[k], cols[k])
-            _put(img, lay, f"share{k}_pct", f"{f.shares[k]:4.0%}", text)
-        _put(img, lay, "filters_title", "surprise filters, Eq. 4", text)
-        _put(img, lay, "d_pos", f"d_pos {_clip(f.d_pos):+7.2f}", text)
-        _bar(img, lay, "d_pos_bar", f.d_pos / 3.0, (80, 190, 60))
-        _put(img, lay, "d_neg", f"d_neg {_clip(f.d_neg):+7.2f}", text)
-        _bar(img, lay, "d_neg_bar", -f.d_neg / 10.0, (60, 60, 230))
-        if f.reliability is not None:  # the reliability-based arbitrator (Lee et al. 2014)
+        _put(img, lay, "timeline_title", "who chose each move, and the fear" if simple
+             else "timeline: system, reward", text)  # fmt: skip
+        if not simple:
+            _put(img, lay, "shares_title", "share of steps so far", text)
+            for k in range(3):
+                _put(img, lay, f"share{k}_name", names[k], cols[k])
+                _bar(img, lay, f"share{k}_bar", f.shares[k], cols[k])
+                _put(img, lay, f"share{k}_pct", f"{f.shares[k]:4.0%}", text)
+            _put(img, lay, "filters_title", "surprise filters, Eq. 4", text)
+            _put(img, lay, "d_pos", f"d_pos {_clip(f.d_pos):+7.2f}", text)
+            _bar(img, lay, "d_pos_bar", f.d_pos / 3.0, (80, 190, 60))
+            _put(img, lay, "d_neg", f"d_neg {_clip(f.d_neg):+7.2f}", text)
+            _bar(img, lay, "d_neg_bar", -f.d_neg / 10.0, (60, 60, 230))
+        if f.reliability is not None and not simple:  # the reliability-based arbitrator (Lee et al. 2014)
             _put(img, lay, "reliability_title", "reliability, Lee et al.", text)
             for name, value, colour in zip(
                 ("P_MB", "chi_MB", "chi_MF"), f.reliability, (cols[2], cols[2], cols[1]), strict=True
@@ -486,7 +670,7 @@ def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
                 _put(img, lay, name, f"{name} {_clip(value):5.2f}", text)
                 _bar(img, lay, f"{name}_bar", value, colour)
     else:  # the band on top
-        _put(img, lay, "episode", f"ep {f.episode}  step {f.step}", text)
+        _put(img, lay, "episode", f"ep {f.episode}  step {f.step}  {clock}", text)
         _put(img, lay, "system", sys_name, sys_colour, 1.2)
         signals = f"d_pos {_clip(f.d_pos, 99.9, 1):+.1f} d_neg {_clip(f.d_neg, 99.9, 1):+.1f}"
         if f.reliability is not None:
@@ -494,15 +678,86 @@ def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
             signals = f"P_MB {p_mb:.2f} chiMB {c_mb:.2f} chiMF {c_mf:.2f}"
         _put(img, lay, "signals", signals, text)
         box = lay.box("share_stack")
-        assert box is not None
-        bx = box.x
-        for k in range(3):  # stacked share bar
-            seg = min(round(f.shares[k] * box.w), box.x + box.w - bx)
-            if seg > 0:
-                cv2.rectangle(img, (bx, box.y), (bx + seg - 1, box.y + box.h - 1), cols[k], -1)
-            bx += seg
+        if box is not None:
+            bx = box.x
+            for k in range(3):  # stacked share bar
+                seg = min(round(f.shares[k] * box.w), box.x + box.w - bx)
+                if seg > 0:
+                    cv2.rectangle(img, (bx, box.y), (bx + seg - 1, box.y + box.h - 1), cols[k], -1)
+                bx += seg
+    _timeline(img, lay, f, style)
     if style.legend:
         _legend(img, lay, style)
+
+
+#: Short names of the systems, for the timeline's switch labels.
+SHORT_NAMES = ("Pav", "MF", "MB")
+
+
+#: The systems in plain words (the simple HUD, for lay audiences).
+SIMPLE_NAMES = ("reflex (Pavlovian)", "habit (model-free)", "planning (model-based)")
+
+
+#: The size of the rewards the timeline's trace spans: fear -5..0 below its zero line at
+#: the top, a reversed reward 0..5 above its zero line at the bottom.
+_TRACE_RANGE = 5.0
+
+
+def _timeline(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
+    """The episode so far along its decision limit: a strip coloured by the system that
+    chose each decision, with a mark and a short label where control switched, and above
+    it the reward of each decision as a trace (fear down from a zero line at the top, a
+    reversed reward up from one at the bottom, 5 the full height), so that two panels
+    that earn differently look different."""
+    box = lay.box("timeline")
+    if box is None or f.horizon <= 0:
+        return
+    cols = style.system_colours
+    strip = max(2, round(box.h * 0.3))
+    top, bottom = box.y, box.y + box.h - 1
+    sy = bottom - strip + 1  # the strip's top
+    cv2.rectangle(img, (box.x, top), (box.x + box.w - 1, bottom), (90, 90, 90), 1)
+    per = (box.w - 2) / f.horizon
+    thick = max(1, round(lay.font / 0.5))
+    reversed_ = f.fear > 0 or any(r > 0 for _, r in f.history)
+    inset = 2 + thick  # the trace's line stays inside the box
+    span = sy - top - 2 * inset
+    zero, span = (sy - inset, -span) if reversed_ else (top + inset, span)
+    pts = []
+    label_end = -(10**6)
+    scale = lay.font * 0.8
+    for i, (system, reward) in enumerate(f.history[: f.horizon]):
+        x0 = box.x + 1 + round(i * per)
+        x1 = max(x0, box.x + round((i + 1) * per))
+        cv2.rectangle(img, (x0, sy), (x1, bottom - 1), cols[system], -1)
+        r = max(-_TRACE_RANGE, min(_TRACE_RANGE, reward)) if math.isfinite(reward) else 0.0
+        pts.append(((x0 + x1) // 2, round(zero + abs(r) / _TRACE_RANGE * span)))
+        if i > 0 and system != f.history[i - 1][0]:  # a switch: a mark, and its label if room
+            cv2.rectangle(img, (x0, top + 1), (min(x0 + thick - 1, box.x + box.w - 2), bottom - 1),
+                          cols[system], -1)  # fmt: skip
+            w, h, _ = text_size(SHORT_NAMES[system], scale)
+            if x0 + 2 >= label_end and x0 + 2 + w < box.x + box.w and h + 2 < sy - top:
+                cv2.putText(img, SHORT_NAMES[system], (x0 + 2, top + 1 + h), FONT, scale,
+                            cols[system], 1, cv2.LINE_AA)  # fmt: skip
+                label_end = x0 + 2 + w + 3
+    if len(pts) >= 2:
+        cv2.polylines(img, [np.array(pts, np.int32)], False, style.text, thick, cv2.LINE_AA)
+    elif pts:
+        cv2.circle(img, pts[0], 1, style.text, -1)
+
+
+def _badge(img: np.ndarray, lay: Layout, text: str, style: RenderStyle) -> None:
+    """The video's speed in the map's top right corner, on a dark box."""
+    scale = lay.font * 0.9
+    pad = max(2, round(4 * lay.font / 0.5))
+    w, h, base = text_size(text, scale)
+    w = min(w, lay.map_size - 4 * pad)
+    x1, y0 = lay.map_x + lay.map_size - pad, lay.map_y + pad
+    x0 = x1 - w - 2 * pad
+    cv2.rectangle(img, (x0, y0), (x1, y0 + h + base + 2 * pad), (25, 25, 25), -1)
+    _, tw = text, text_size(text, scale)[0]
+    k = scale * min(1.0, w / max(tw, 1))
+    cv2.putText(img, text, (x0 + pad, y0 + pad + h), FONT, k, style.text, 1, cv2.LINE_AA)
 
 
 def _clip(v: float, limit: float = 999.99, digits: int = 2) -> float:

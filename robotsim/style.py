@@ -12,6 +12,10 @@ from robotsim.config import ConfigError, check_range, from_mapping, load_toml
 BGR = tuple[int, int, int]
 
 
+#: The HUD's presets (``RenderStyle.hud_preset``).
+HUD_PRESETS = ("full", "simple")
+
+
 @dataclass(frozen=True)
 class RenderStyle:
     """Size and look of the frames (BGR colours)."""
@@ -59,6 +63,11 @@ class RenderStyle:
     draws them true to size); 2 twice that (0.25..5)."""
     legend: bool = True
     """Draw a legend in the HUD: the prey, the predator, the prey's target, the predator's area."""
+    hud_preset: str = "full"
+    """What the HUD shows: ``full`` (the episode, step and clock, fear, the system in
+    control with the shares so far, the timeline, the surprise filters) or ``simple``, for
+    lay audiences (the clock, who is in control in plain words, fear, the timeline; no
+    equations)."""
 
     def __post_init__(self) -> None:
         check_range(self, "width", 64, 8192)
@@ -66,6 +75,10 @@ class RenderStyle:
         check_range(self, "trail", 0, 10000)
         check_range(self, "font_scale", 0.1, 10.0)
         check_range(self, "robot_scale", 0.25, 5.0)
+        if self.hud_preset not in HUD_PRESETS:
+            raise ConfigError(
+                f"RenderStyle.hud_preset must be one of {', '.join(HUD_PRESETS)}, got {self.hud_preset!r}"
+            )
         for name in ("free", "obstacle", "prey", "predator", "tile_edge", "background", "text",
                      "pavlovian", "model_free", "model_based"):  # fmt: skip
             c = getattr(self, name)

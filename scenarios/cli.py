@@ -231,12 +231,23 @@ def _video_flags(p_vid: argparse.ArgumentParser) -> None:
     for flag, name in (("--world", "world"), ("--systems", "systems"), ("--arbitrator", "arbitrator"),
                        ("--map", "map"), ("--train-episodes", "train_episodes"), ("--tables", "tables"),
                        ("--episodes", "episodes"), ("--select", "select"), ("--best", "best"),
-                       ("--pool", "pool"), ("--title", "title")):  # fmt: skip
+                       ("--pool", "pool"), ("--title", "title"),
+                       ("--clear-distance", "clear_distance")):  # fmt: skip
         config_option(p_vid, flag, VideoConfig, name)
     config_option(p_vid, "--compare", VideoConfig, "compare", nargs="+", metavar="BRAIN")
     for flag, name in (("--reversal", "reversal"), ("--reversal-episodes", "reversal_episodes"),
-                       ("--max-steps", "max_steps"), ("--seed", "seed"), ("--fps", "fps")):  # fmt: skip
+                       ("--max-steps", "max_steps"), ("--seed", "seed"), ("--fps", "fps"),
+                       ("--slow-motion", "slow_motion"), ("--hex-pace", "hex_pace"),
+                       ("--freeze", "freeze"), ("--title-seconds", "title_seconds"),
+                       ("--outcome-seconds", "outcome_seconds")):  # fmt: skip
         config_option(p_vid, flag, VideoConfig, name)
+    config_option(p_vid, "--show", VideoConfig, "show", metavar="LAYERS",
+                  help="the brain at work, comma-separated: planner (its imagined rollouts), "
+                  "policy (the actor's move probabilities), percept (the 3x3 areas it sees), "
+                  "switches (a note when control passes), sight (the line of sight throughout)")  # fmt: skip
+    p_vid.add_argument("--hud", choices=["full", "simple"],
+                       help="the HUD: full (default) or simple, for lay audiences (who is in control, "
+                       "fear, a clock; no equations)")  # fmt: skip
     p_vid.add_argument("--size", help="frame size WxH, e.g. 1280x720 (default 640x640; "
                        "1920x1080 with --compare or --fault-compare)")  # fmt: skip
     p_vid.add_argument("--style", help="RenderStyle TOML file")

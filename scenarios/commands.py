@@ -215,6 +215,8 @@ def video_config(args: argparse.Namespace) -> VideoConfig:
         keys = load_toml(args.style, "style file") if args.style else {}
         if "width" not in keys and "height" not in keys:
             style = dataclasses.replace(style, width=1920, height=1080)
+    if getattr(args, "hud", None):
+        style = dataclasses.replace(style, hud_preset=args.hud)
     if args.best and args.episodes is not None:
         raise ValueError("give --episodes N (the first N chosen) or --best N, not both")
     options = args.config_options
@@ -274,8 +276,10 @@ def cmd_video(args: argparse.Namespace) -> int:
         where += (", " if where else "") + f"{res['frames_dir']}/ (PNG frames)"
     print(f"{res['frames']} frames at {res['fps']:g} fps; wrote {where}")
     cards = res.get("panel_cards", {"": res["cards"]})
+    measures = res.get("panel_measures", {"": res["measures"]})
     for n, cand in enumerate(res["candidates"]):
-        said = "; ".join(f"{name}: {c[n]}" if name else c[n] for name, c in cards.items())
+        said = "; ".join(f"{name}: {c[n]} ({measures[name][n]})" if name else f"{c[n]} ({measures[name][n]})"
+                         for name, c in cards.items())  # fmt: skip
         print(f"  episode {n + 1} (candidate {cand}): {said}")
     return 0
 

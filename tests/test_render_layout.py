@@ -12,7 +12,7 @@ from robotsim import HexWorld, WorldConfig
 from robotsim.layout import layout
 from robotsim.physics import PhysicsConfig, PhysicsWorld
 from robotsim.render import Frame, Robot, frame_of, render, robot_radius, static_layer
-from robotsim.style import RenderStyle
+from robotsim.style import HUD_PRESETS, RenderStyle
 
 SIZES = [(640, 360), (640, 480), (640, 640), (800, 600), (960, 540), (960, 1080), (1024, 768),
          (1280, 720), (1920, 1080), (2560, 1440), (3840, 2160),
@@ -26,13 +26,15 @@ LEGEND = ["legend_prey", "legend_predator", "legend_target", "legend_area"]
 def test_no_two_hud_elements_overlap_and_none_leaves_the_frame(
     size: tuple[int, int], font: float
 ) -> None:
-    for label, reliability in itertools.product(LABELS, (False, True)):
-        style = RenderStyle(width=size[0], height=size[1], font_scale=font)
+    for label, reliability, preset in itertools.product(LABELS, (False, True), HUD_PRESETS):
+        style = RenderStyle(width=size[0], height=size[1], font_scale=font, hud_preset=preset)
         lay = layout(style, label, reliability)
         boxes = [*lay.boxes, lay.map_box]
         names = {b.name for b in lay.boxes}
-        assert {"episode", "system", "fear", "fear_bar", *LEGEND} <= names, names
-        assert ("P_MB" in names or "signals" in names) if reliability else "P_MB" not in names
+        assert {"system", "fear", "fear_bar", "timeline", *LEGEND} <= names, names
+        assert ("clock" in names) if preset == "simple" else {"episode"} <= names, names
+        if preset == "full":
+            assert ("P_MB" in names or "signals" in names) if reliability else "P_MB" not in names
         for b in boxes:
             assert b.w > 0 and b.h > 0, b
             assert b.inside(*size), (b, size)
@@ -49,11 +51,13 @@ def test_nothing_is_drawn_outside_the_boxes_the_layout_returns(
 ) -> None:
     world = HexWorld(WorldConfig(), np.random.default_rng(0))
     world.reset()
-    style = RenderStyle(width=size[0], height=size[1], font_scale=font)
-    for rel in (None, (0.999, 0.999, 0.999)):
-        # the widest values the HUD shows
+    for rel, preset in itertools.product((None, (0.999, 0.999, 0.999)), HUD_PRESETS):
+        style = RenderStyle(width=size[0], height=size[1], font_scale=font, hud_preset=preset)
+        # the widest values the HUD shows, a timeline full of switches
+        history = tuple((k % 3, -5.0 + k % 6) for k in range(60))
         f = frame_of(world, label="physics world, map paper", episode=99999, system=2,
-                     shares=(1.0, 1.0, 1.0), d_pos=-999.99, d_neg=-999.99, reliability=rel)  # fmt: skip
+                     shares=(1.0, 1.0, 1.0), d_pos=-999.99, d_neg=-999.99, reliability=rel,
+                     clock=9999.9, history=history, horizon=60)  # fmt: skip
         f = Frame(**{**f.__dict__, "step": 99999, "fear": -99.0, "status": "escaped_distance"})
         img = render(f, style)
         lay = layout(style, f.label, rel is not None)

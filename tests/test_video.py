@@ -85,9 +85,7 @@ def test_hud_names_the_system_that_acted(system: int) -> None:
     _, xs = np.nonzero(label)
     assert xs.min() >= lay.hud_x  # in the HUD, not on the map
     # the label's width matches the rendered name of the system
-    (w, _), _ = cv2.getTextSize(
-        SYSTEM_LABELS[system], cv2.FONT_HERSHEY_SIMPLEX, style.font_scale * 1.5, 1
-    )
+    (w, _), _ = cv2.getTextSize(SYSTEM_LABELS[system], cv2.FONT_HERSHEY_SIMPLEX, lay.font * 1.5, 1)
     assert abs((xs.max() - xs.min() + 1) - w) <= 4
     # and it differs from the same frame with another system in control
     f2, _ = tiny_frame((system + 1) % 3)

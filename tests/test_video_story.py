@@ -17,6 +17,8 @@ from scenarios.video.episodes import (
     choose,
     frames_per_decision,
     play_candidate,
+    playback_speed,
+    speed_badge,
     train_brain,
     video_fps,
 )
@@ -43,8 +45,12 @@ def test_select_escapes_records_the_first_escapes_of_the_pool_and_replays_them(w
     cfg = _cfg(world=world, select="escapes", episodes=2, pool=12)
     agent = train_brain(cfg, cfg.brains[0].config, progress=False)
     pool = [play_candidate(cfg, agent, k)[0] for k in range(cfg.pool)]
-    escapes = [o.candidate for o in pool if o.reason.escaped][:2]
-    assert escapes, "the test needs a pool with escapes"
+    escapes = [o.candidate for o in pool if o.clear][:2]  # clear escapes only
+    assert escapes, "the test needs a pool with clear escapes"
+    for o in pool:  # clear: out of reach, or wholly hidden at least clear_distance away
+        assert o.clear == (o.reason.label == "escaped_distance" or (
+            o.reason.label == "escaped_hidden" and o.hidden >= 1.0 and o.distance >= cfg.clear_distance))
+        assert o.near == (o.reason.escaped and not o.clear and o.reason.label != "escaped_distance")
     chosen = choose(cfg, [agent], progress=False)
     assert [o.candidate for o in chosen] == escapes
     res = record(cfg, agent, [], progress=False, chosen=chosen)
@@ -80,7 +86,9 @@ def test_best_n_takes_the_best_ranked_and_timeouts_select_timeouts() -> None:
     cfg = _cfg(best=2, pool=15)
     agent = train_brain(cfg, cfg.brains[0].config, progress=False)
     pool = [play_candidate(cfg, agent, k)[0] for k in range(cfg.pool)]
-    best = sorted(sorted(pool, key=lambda o: o.rank)[:2], key=lambda o: o.candidate)
+    # --best never records an escape that ends near the predator without hiding wholly
+    best = sorted(sorted([o for o in pool if not o.near], key=lambda o: o.rank)[:2],
+                  key=lambda o: o.candidate)  # fmt: skip
     assert [o.candidate for o in choose(cfg, [agent], progress=False)] == [o.candidate for o in best]
     # escapes rank first: the prey most hidden at the end first, then the one that began
     # in the most danger
@@ -91,7 +99,10 @@ def test_best_n_takes_the_best_ranked_and_timeouts_select_timeouts() -> None:
     ranked = sorted(pool, key=lambda o: o.rank)
     esc = [o for o in ranked if o.reason.escaped]
     assert ranked[: len(esc)] == esc
-    # escapes long enough to show the brain at work first
+    # clear escapes first, then, among each, escapes long enough to show the brain at work
+    clear = [o.clear for o in esc]
+    assert clear == sorted(clear, reverse=True)
+    esc = [o for o in esc if o.clear] or esc
     long = [o.steps >= STORY_DECISIONS for o in esc]
     assert long == sorted(long, reverse=True)
     esc = [o for o in esc if o.steps >= STORY_DECISIONS]
@@ -121,9 +132,11 @@ def test_a_selection_that_finds_nothing_is_an_error_and_writes_no_file(tmp_path:
     agent = train_brain(cfg, cfg.brains[0].config, progress=False)
     first = play_candidate(cfg, agent, 0)[0]
     missing = "timeouts" if first.reason.escaped else "escapes"  # the one candidate is not that
+    if missing == "timeouts" and not first.clear:
+        missing = "escapes"
     bad = dataclasses.replace(cfg, select=missing)
     out = tmp_path / "v.mp4"
-    word = "no time-out" if missing == "timeouts" else "no escape"
+    word = "no time-out" if missing == "timeouts" else "no clear escape"
     with pytest.raises(ValueError, match=f"--select {missing}: {word} among the 1 candidate"):
         make_video(bad, out, gif=tmp_path / "v.gif", frames_dir=tmp_path / "frames", progress=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == []  # no partial file or folder
@@ -145,8 +158,11 @@ def test_the_title_card_opens_the_video() -> None:
 def test_hex_motion_is_interpolated_between_tiles() -> None:
     from robotsim import HexWorld, WorldConfig
 
-    cfg = _cfg(episodes=1, max_steps=10, select="all")
+    # by default a hex decision lasts the robots' decision_dt on screen: 1.5 s, 45 frames
+    assert frames_per_decision(_cfg()) == 45 and playback_speed(_cfg()) == 1.0
+    cfg = _cfg(episodes=1, max_steps=10, select="all", hex_pace=3.75)  # 3.75 a second: 8 frames
     assert video_fps(cfg) == 30 and frames_per_decision(cfg) == 8
+    assert playback_speed(cfg) == 5.625 and speed_badge(cfg) == "hex grid: 1 decision = 1.5 s, 5.6x"
     agent = train_brain(cfg, cfg.brains[0].config, progress=False)
     from scenarios.video.episodes import Recorder
 
@@ -191,7 +207,7 @@ def test_select_contrast_keeps_the_starts_where_only_the_first_brain_escapes() -
                train_episodes=150, max_steps=10, style=RenderStyle(width=384, height=160))  # fmt: skip
     agents = [train_brain(cfg, b.config, progress=False) for b in cfg.brains]
     pool = [[play_candidate(cfg, a, k)[0] for a in agents] for k in range(cfg.pool)]
-    want = [k for k, (a, b) in enumerate(pool) if a.reason.escaped and not b.reason.escaped][:2]
+    want = [k for k, (a, b) in enumerate(pool) if a.clear and not b.reason.escaped][:2]
     assert want, "the test needs a pool where the planner escapes and model-free does not"
     chosen = choose(cfg, agents, progress=False)
     assert [o.candidate for o in chosen] == want
@@ -199,7 +215,7 @@ def test_select_contrast_keeps_the_starts_where_only_the_first_brain_escapes() -
     assert all(o.startswith("escaped") for o in res["panels"]["Pav + MF + MB"])
     assert not any(o.startswith("escaped") for o in res["panels"]["MF"])
     same = dataclasses.replace(cfg, compare=("mf", "mf"), pool=5)  # the same brain twice: never
-    with pytest.raises(ValueError, match="no episode where mf escapes and mf do not"):
+    with pytest.raises(ValueError, match="no episode where mf escapes clearly and mf do not escape"):
         choose(same, [agents[1], agents[1]], progress=False)
 
 

@@ -44,16 +44,29 @@ MAX_PANELS = 4
 REVERSAL_ESCAPE = 0.25
 
 
-#: How long the title card stays on screen (s).
+#: The choices of ``VideoConfig.select``.
+SELECTIONS = ("all", "escapes", "any-escape", "timeouts", "captures", "contrast")
+
+
+#: How long the title card stays on screen by default (s).
 TITLE_SECONDS = 2.5
 
 
-#: Frames per second of hex-world videos; each decision is interpolated over
-#: ``round(HEX_FPS / HEX_DECISIONS_PER_S)`` frames.
+#: How long each episode's outcome card stays on screen by default (s).
+OUTCOME_SECONDS = 1.5
+
+
+#: Frames per second of hex-world videos; each decision's moves are interpolated over
+#: the frames of its time on screen (:func:`scenarios.video.episodes.frames_per_decision`).
 HEX_FPS = 30.0
 
 
-HEX_DECISIONS_PER_S = 4.0
+#: The layers ``VideoConfig.show`` may draw: the brain at work.
+LAYERS = ("planner", "policy", "percept", "switches", "sight")
+
+
+#: The most a video may be slowed down (``slow_motion``).
+MAX_SLOW_MOTION = 16.0
 
 
 @dataclass(frozen=True)
@@ -112,13 +125,50 @@ class VideoConfig:
     tables: str = ""
     """Load learned tables (from ``robotsim train``) instead of training."""
     fps: float = 0.0
-    """Frames per second; 0 = real time in physics (30), 30 in the hex world (each
-    decision interpolated over 8 frames)."""
-    select: Literal["all", "escapes", "timeouts", "captures", "contrast"] = "all"
-    """Which candidate episodes are recorded: all, only escapes, only time-outs, only
-    captures (of the first brain; captures need predators played by a policy, the chase
-    stops short of the prey), or with ``compare`` only ``contrast``: those where the first
-    brain escapes and none of the others does (the clip of what a system adds)."""
+    """Frames per second; 0: 30 (in the physics world one frame per control period, real
+    time). A rate other than the control rate plays faster or slower than real time, and
+    the video's speed badge says so."""
+    slow_motion: float = 1.0
+    """Play this many times slower than real time (1..16): in the physics world frames are
+    interpolated between the control periods, in the hex world each decision's moves are
+    drawn over that many more frames; no frame is skipped, and a badge on the map says
+    the speed ("0.5x, slow motion")."""
+    hex_pace: float = 0.0
+    """Decisions per second a hex-world video shows at real time; 0: the robots' pace,
+    one decision per ``physics.decision_dt`` (1.5 s), so that a hex and a robot video of
+    the same brain run at the same speed. The hex world has no time of its own: its clock
+    counts ``physics.decision_dt`` per decision, and its badge says so."""
+    show: tuple[str, ...] = ()
+    """Layers that show the brain at work (comma-separated on the command line):
+    ``planner`` the planner's imagined rollouts of the current decision (faint paths from
+    the prey over the areas its memory predicts; those of the action taken in its colour,
+    a ring where one imagined an escape), ``policy`` the actor's probability of each of
+    the nine moves as a heat over their areas, ``percept`` what the prey perceives (its
+    3x3 areas framed, each marked O obstacle, P predator or E empty), ``switches`` a note
+    by the prey when control passes to another system ("planner takes over"; the HUD's
+    timeline marks every switch anyway), ``sight`` the predator's line of sight to the
+    prey throughout (dashed while clear, cut where an obstacle stops it)."""
+    freeze: float = 0.0
+    """Seconds to hold the moment of an escape (its last frame, with the cut sight line)
+    before the outcome card appears (0: none)."""
+    title_seconds: float = TITLE_SECONDS
+    """How long the title card stays on screen (s)."""
+    outcome_seconds: float = OUTCOME_SECONDS
+    """How long each episode's outcome card stays on screen (s)."""
+    select: Literal["all", "escapes", "any-escape", "timeouts", "captures", "contrast"] = "all"
+    """Which candidate episodes are recorded: all, only clear escapes (the prey ends
+    out of reach, or with its whole body hidden behind an obstacle, at least
+    ``clear_distance`` from the predator), any escape (a corner graze near the predator
+    included), only time-outs, only captures (of the first brain; captures need predators
+    played by a policy, the chase stops short of the prey), or with ``compare`` only
+    ``contrast``: those where the first brain escapes clearly and none of the others
+    escapes (the clip of what a system adds; with ``reversal``, Fig. 8's: the first prey
+    flees and hides, the others stay near the predator)."""
+    clear_distance: float = 2.0
+    """The least distance (m) between the prey and the predator at the end of a *clear*
+    escape: 2 m is a fifth of the paper's 10 m arena, ten robot radii, so the two bodies
+    stand well apart on screen at any drawing scale. ``--best`` never records an escape
+    that ends nearer (it reads as a capture, whatever the sight-line test says)."""
     best: int = 0
     """Record the N best of the selected candidates instead of the first N (0: off): escapes of 4 decisions or more first, whole-body hides before
     corner hides, the prey most hidden from the predator's whole body and with the most
@@ -167,6 +217,17 @@ class VideoConfig:
         check_range(self, "episodes", 1, 10_000)
         check_range(self, "max_steps", 1, MAX_STEPS)
         check_range(self, "fps", 0.0, 240.0)
+        check_range(self, "slow_motion", 1.0, MAX_SLOW_MOTION)
+        check_range(self, "hex_pace", 0.0, 60.0)
+        check_range(self, "freeze", 0.0, 60.0)
+        bad = [name for name in self.show if name not in LAYERS]
+        if bad or len(set(self.show)) != len(self.show):
+            raise ConfigError(
+                f"--show: {', '.join(bad) or 'a layer named twice'} is not a layer; name any of "
+                f"{', '.join(LAYERS)}, comma-separated (e.g. --show planner,policy)"
+            )
+        check_range(self, "title_seconds", 0.0, 60.0)
+        check_range(self, "outcome_seconds", 0.0, 60.0)
         check_range(self, "best", 0, 10_000)
         check_range(self, "pool", 0, 100_000)
         check_range(self, "reversal_episodes", 0, MAX_EPISODES)
@@ -175,7 +236,8 @@ class VideoConfig:
         if self.world not in ("hex", "physics"):
             raise ConfigError(f"VideoConfig.world must be 'hex' or 'physics', got {self.world!r}")
         check_choice(self, "arbitrator", ("paper", "reliability"))
-        check_choice(self, "select", ("all", "escapes", "timeouts", "captures", "contrast"))
+        check_choice(self, "select", SELECTIONS)
+        check_range(self, "clear_distance", 0.0, 1000.0)
         if self.select == "captures" and self.predator.policy == "chase":
             raise ConfigError(
                 "--select captures: the paper's chase stops short of the prey and never catches "

@@ -27,9 +27,8 @@ from robotsim.render import Frame, render, title_card
 from robotsim.style import RenderStyle
 from robotsim.video import GifWriter, VideoWriter, check_output_path, write_still
 from robotsim.viewer import Viewer
-from scenarios.video.config import TITLE_SECONDS, Brain, VideoConfig
+from scenarios.video.config import Brain, VideoConfig
 from scenarios.video.episodes import (
-    OUTCOME_SECONDS,
     Outcome,
     Recorder,
     choose,
@@ -98,9 +97,10 @@ def record(
             r.layout_label = longest
     _note_fit(style, recs[0].label, cfg.arbitrator == "reliability")
     fps = video_fps(cfg)
-    hold = max(1, round(OUTCOME_SECONDS * fps))  # the outcome card's frames
-    budget = episode_frames(cfg, cfg.max_steps) + hold  # the most frames of an episode
-    title = max(1, round(TITLE_SECONDS * fps)) if cfg.title else 0
+    hold = round(cfg.outcome_seconds * fps)  # the outcome card's frames
+    freeze = round(cfg.freeze * fps)  # the moment of an escape, held before its card
+    budget = episode_frames(cfg, cfg.max_steps) + freeze + hold  # the most frames of an episode
+    title = round(cfg.title_seconds * fps) if cfg.title else 0
     # The bar counts frames (one long episode moves it too). An episode whose length the
     # dry run of the pool measured counts its own frames; any other counts its most
     # frames (exact for a --select contrast grid, whose other brains timed out) until it
@@ -109,7 +109,7 @@ def record(
     def planned_frames(o: Outcome) -> int:
         if o.reason == Termination.NONE or cfg.grid:  # unmeasured, or a grid
             return budget
-        return episode_frames(cfg, o.steps) + hold
+        return episode_frames(cfg, o.steps) + (freeze if o.reason.escaped else 0) + hold
 
     planned = [planned_frames(o) for o in chosen]
     bar = tqdm(total=title + sum(planned), desc=desc, unit="frame",
@@ -129,6 +129,8 @@ def record(
         bar.update(title)
     outcomes: list[list[str]] = [[] for _ in brains]
     said: list[list[str]] = [[] for _ in brains]
+    measures: list[list[str]] = [[] for _ in brains]
+    clear: list[bool] = []  # the first brain's episodes: clear escapes
     for n, cand in enumerate(chosen):
         world = world_of(cand.candidate) if world_of is not None else None
         shown = cand.candidate + 1 if world_of is not None else n + 1
@@ -137,17 +139,20 @@ def record(
                   for i, (a, r) in enumerate(zip(agents, recs, strict=True))]  # fmt: skip
         if trajectory is not None:
             trajectory.append(played[0][1])
-        length = max(len(fr) for _, fr in played)
         cards = [outcome_card(out.reason, out.steps, cfg, out.hidden) for out, _ in played]
+        # an escape's last frame is held (frozen) before its card shows
+        held = [len(fr) + (freeze if out.reason.escaped else 0) for out, fr in played]
+        length = max(held)
         planned[n] = length + hold
         done = title + sum(planned[:n])
         bar.total = title + sum(planned)
         bar.refresh()
         for t in range(length + hold):
             imgs = []
-            for (_, fr), lines in zip(played, cards, strict=True):
-                # a panel whose episode has ended holds its last frame under its card
-                f = fr[t] if t < len(fr) else dataclasses.replace(fr[-1], card=lines)
+            for (_, fr), lines, end in zip(played, cards, held, strict=True):
+                # a panel whose episode has ended holds its last frame (frozen, then
+                # under its card)
+                f = fr[t] if t < len(fr) else fr[-1] if t < end else dataclasses.replace(fr[-1], card=lines)
                 imgs.append(render(f, style))
             emit(imgs[0] if not cfg.grid else
                  compose(imgs, cfg.style.width, cfg.style.height, cfg.style.background))  # fmt: skip
@@ -156,6 +161,8 @@ def record(
         for i, ((out, _), lines) in enumerate(zip(played, cards, strict=True)):
             outcomes[i].append(out.reason.label)
             said[i].append(f"{lines[0]}, {lines[1]}")
+            measures[i].append(out.describe(cfg))
+        clear.append(played[0][0].clear)
         bar.set_postfix_str(f"episode {n + 1}/{len(chosen)}: {cards[0][0]}")
         bar.update(done + planned[n] - bar.n)
     bar.refresh()
@@ -164,12 +171,15 @@ def record(
         "frames": frames,
         "outcomes": outcomes[0],
         "cards": said[0],
+        "measures": measures[0],
+        "clear": clear,
         "candidates": [c.candidate for c in chosen],
         "shares": ((total := recs[0].video_counts + recs[0].counts) / max(1, total.sum())).tolist(),
     }
     if cfg.grid:
         result["panels"] = {b.name: o for b, o in zip(brains, outcomes, strict=True)}
         result["panel_cards"] = {b.name: o for b, o in zip(brains, said, strict=True)}
+        result["panel_measures"] = {b.name: o for b, o in zip(brains, measures, strict=True)}
     return result
 
 
