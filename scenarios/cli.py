@@ -367,6 +367,8 @@ def build_parser() -> argparse.ArgumentParser:
     p_vid.add_argument("--frames", help="also write every frame as PNG into this folder")
     p_vid.add_argument("--still", help="also write the last frame (the last outcome card) as a "
                        "small PNG, for slides")  # fmt: skip
+    p_vid.add_argument("--subtitles", help="also write subtitles timed to the video: the episodes, "
+                       "who takes control, fear changes, the outcomes; WebVTT (.vtt) or SRT (.srt)")  # fmt: skip
     p_vid.set_defaults(func=cmd_video)
 
     p_view = sub.add_parser(
@@ -379,6 +381,7 @@ def build_parser() -> argparse.ArgumentParser:
     _video_flags(p_view)
     p_view.add_argument("--speed", type=_float_in(1 / 16, 64.0), default=1.0,
                         help="playback speed to start at (1 = real time; + and - change it)")  # fmt: skip
+    p_view.add_argument("--subtitles", help=argparse.SUPPRESS)  # refused by name: robotsim video's
     p_view.set_defaults(func=cmd_view)
 
     p_paper = sub.add_parser(
@@ -650,7 +653,7 @@ def check_output_flags(args: argparse.Namespace) -> None:
     file where a folder is), or that lies under a file, before anything is made."""
     command = " ".join(filter(None, (args.command, getattr(args, "map_command", None))))
     for name, is_file in (("out", command in FILE_OUT), ("junit", True), ("gif", True),
-                          ("still", True), ("frames", False)):  # fmt: skip
+                          ("still", True), ("subtitles", True), ("frames", False)):  # fmt: skip
         value = getattr(args, name, None)
         if not value:
             continue
@@ -682,8 +685,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line on ``argv``; returns the exit code (0 done, 1 a check failed,
     runs failed or an internal error, 2 bad input, 130 interrupted)."""
     args = parse(argv)
-    for name in ("out", "junit", "gif", "frames", "still", "config", "style", "tables", "weights",
-                 "baseline", "artifacts"):
+    for name in ("out", "junit", "gif", "frames", "still", "subtitles", "config", "style", "tables",
+                 "weights", "baseline", "artifacts"):
         if getattr(args, name, None) == "":
             print(f"robotsim: error: --{name} must not be empty", file=sys.stderr)
             return 2

@@ -259,6 +259,9 @@ def parse_fault(text: str) -> FaultConfig:
 def cmd_view(args: argparse.Namespace) -> int:
     """``robotsim view``: returns the exit code."""
 
+    if args.subtitles is not None:
+        raise ValueError("--subtitles is robotsim video's: view plays the frames live, with no "
+                         "video file for subtitles to be timed to")  # fmt: skip
     res = view(video_config(args), speed=args.speed)
     print(f"{res['frames']} frames shown" + (" (quit)" if res.get("quit") else ""))
     return 0
@@ -268,8 +271,9 @@ def cmd_video(args: argparse.Namespace) -> int:
     """``robotsim video``: returns the exit code."""
 
     cfg = video_config(args)
-    res = make_video(cfg, args.out, gif=args.gif, frames_dir=args.frames, still=args.still)
-    where = ", ".join(str(res[k]) for k in ("mp4", "gif", "still") if k in res)
+    res = make_video(cfg, args.out, gif=args.gif, frames_dir=args.frames, still=args.still,
+                     subtitles=args.subtitles)  # fmt: skip
+    where = ", ".join(str(res[k]) for k in ("mp4", "gif", "still", "subtitles") if k in res)
     if "frames_dir" in res:
         where += (", " if where else "") + f"{res['frames_dir']}/ (PNG frames)"
     print(f"{res['frames']} frames at {res['fps']:g} fps; wrote {where}")

@@ -25,6 +25,9 @@ from robotsim.physics.presets import PRESET_NAMES
 from robotsim.progress import bar as tqdm
 from robotsim.render import Frame, render, title_card
 from robotsim.style import RenderStyle
+from robotsim.subtitles import Track
+from robotsim.subtitles import check_path as check_subtitles
+from robotsim.subtitles import write as write_subtitles
 from robotsim.video import GifWriter, VideoWriter, check_output_path, write_still
 from robotsim.viewer import Viewer
 from scenarios.video.config import TITLE_SECONDS, Brain, VideoConfig
@@ -76,12 +79,15 @@ def record(
     chosen: list[Outcome] | None = None, desc: str = "record",
     world_of: Callable[[int], HexWorld | PhysicsWorld] | None = None,
     trajectory: list[list[Frame]] | None = None, notes: tuple[str, ...] = (),
+    observe: Callable[[int, tuple[Frame, ...] | None], None] | None = None,
 ) -> dict[str, Any]:  # fmt: skip
     """Play the chosen candidates with every brain and send each (composed) frame to the
     sinks (``desc``: the progress bar's name; ``world_of(candidate)``: the world to play a
     candidate in, instead of its own, one brain only, the HUD then numbering the episode
     ``candidate + 1``; ``trajectory``: receives the first brain's frames of each candidate,
-    the data of what was drawn; ``notes``: more lines for the title card)."""
+    the data of what was drawn; ``notes``: more lines for the title card; ``observe``:
+    called once per emitted frame with its index in the video and the panel frames it
+    shows, ``None`` for a title-card frame: what the subtitles are timed by)."""
     if world_of is not None and (cfg.grid or not isinstance(agents, Agent)):
         raise ValueError("record: world_of plays one brain's episodes")
     agents = [agents] if isinstance(agents, Agent) else agents
@@ -116,10 +122,12 @@ def record(
                disable=not progress, leave=False)  # fmt: skip
     frames = 0
 
-    def emit(img: np.ndarray) -> None:
+    def emit(img: np.ndarray, shown: tuple[Frame, ...] | None = None) -> None:
         nonlocal frames
         for sink in sinks:
             sink(img)
+        if observe is not None:
+            observe(frames, shown)
         frames += 1
 
     if title:
@@ -144,13 +152,15 @@ def record(
         bar.total = title + sum(planned)
         bar.refresh()
         for t in range(length + hold):
-            imgs = []
+            imgs, showing = [], []
             for (_, fr), lines in zip(played, cards, strict=True):
                 # a panel whose episode has ended holds its last frame under its card
                 f = fr[t] if t < len(fr) else dataclasses.replace(fr[-1], card=lines)
                 imgs.append(render(f, style))
+                showing.append(f)
             emit(imgs[0] if not cfg.grid else
-                 compose(imgs, cfg.style.width, cfg.style.height, cfg.style.background))  # fmt: skip
+                 compose(imgs, cfg.style.width, cfg.style.height, cfg.style.background),
+                 tuple(showing))  # fmt: skip
             if t % 10 == 0:
                 bar.update(done + t + 1 - bar.n)
         for i, ((out, _), lines) in enumerate(zip(played, cards, strict=True)):
@@ -207,17 +217,19 @@ def _subtitle(cfg: VideoConfig, brains: tuple[Brain, ...]) -> tuple[str, ...]:
 
 def make_video(
     cfg: VideoConfig, out: str | Path | None, gif: str | Path | None = None, frames_dir: str | Path | None = None,
-    progress: bool = True, still: str | Path | None = None,
+    progress: bool = True, still: str | Path | None = None, subtitles: str | Path | None = None,
 ) -> dict[str, Any]:  # fmt: skip
     """Train or load, choose the episodes, then record to an MP4 (``out``), a GIF, PNG
-    frames and/or a ``still`` (the last frame: the last outcome card, as a small PNG).
-    Paths and names are checked first; nothing is written until the episodes are
-    chosen, and a failure leaves no partial file."""
-    if out is None and gif is None and frames_dir is None and still is None:
-        raise ValueError("nothing to write: give an MP4 path, --gif, --frames or --still")
+    frames, a ``still`` (the last frame: the last outcome card, as a small PNG) and/or
+    ``subtitles`` (the events in words on the video's clock, .vtt or .srt:
+    :mod:`robotsim.subtitles`). Paths and names are checked first; nothing is written
+    until the episodes are chosen, and a failure leaves no partial file."""
+    if out is None and gif is None and frames_dir is None and still is None and subtitles is None:
+        raise ValueError("nothing to write: give an MP4 path, --gif, --frames, --still or --subtitles")
     mp4 = check_output_path(out, name="--out") if out is not None else None
     gif_path = check_output_path(gif, (".gif",), "--gif") if gif is not None else None
     still_path = check_output_path(still, (".png",), "--still") if still is not None else None
+    subs_path = check_subtitles(subtitles, "--subtitles") if subtitles is not None else None
     frames_path = Path(frames_dir) if frames_dir is not None else None
     frames_tmp: Path | None = None
     if frames_path is not None:
@@ -247,6 +259,7 @@ def make_video(
         if gif_path is not None else None
     )  # fmt: skip
     last: list[np.ndarray] = []  # the last frame, for the still
+    track = Track(fps, cfg.title) if subs_path is not None else None  # the subtitles' events
     try:
         if frames_tmp is not None:  # PNGs go to a hidden sibling, renamed into place when done
 
@@ -266,7 +279,7 @@ def make_video(
         if frames_path is not None:
             assert frames_tmp is not None
             sinks.append(_png_sink(frames_tmp, frames_path))
-        result = record(cfg, agents, sinks, progress, chosen)
+        result = record(cfg, agents, sinks, progress, chosen, observe=track)
     except BaseException:
         if writer is not None:
             writer.abort()
@@ -284,6 +297,8 @@ def make_video(
         result["gif"] = str(gif_writer.close())
     if still_path is not None and last:
         result["still"] = str(write_still(still_path, last[-1]))
+    if track is not None and subs_path is not None:
+        result["subtitles"] = str(write_subtitles(subs_path, track.cues()))
     result["fps"] = fps
     return result
 
