@@ -719,11 +719,12 @@ def choose(cfg: VideoConfig, agents: list[Agent], progress: bool = True) -> list
 
 def _contrast_rank(outs: list[Outcome]) -> tuple[Any, ...]:
     """Sort key of a kept candidate, best first: the first brain's :attr:`Outcome.rank`;
-    with other brains judged (``--select contrast``), after its clearness, those where the
-    others stayed nearest the predator (the largest mean size of their reward, fear or,
-    reversed, the reward of its closeness), so that the contrast shows on screen."""
+    with other brains judged (``--select contrast``), after its clearness and length,
+    those where the others stayed nearest the predator (the largest mean size of their
+    reward: fear or, reversed, the reward of its closeness), so that the contrast shows
+    on screen."""
     first = outs[0].rank
     if len(outs) == 1:
         return first
     stayed = min(abs(o.mean_fear) for o in outs[1:])
-    return (first[0], -round(stayed, 1), *first[1:])
+    return (*first[:2], -round(stayed, 1), *first[2:])
