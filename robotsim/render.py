@@ -122,24 +122,17 @@ def _hex_corners(grid: HexGrid, size: int) -> np.ndarray:
     return out
 
 
-#: The colour of the hatching over obstacle areas.
-HATCH: BGR = (40, 40, 40)
-
-
-#: The colour of the obstacle polygons' outlines.
-OUTLINE: BGR = (50, 50, 50)
-
-
 @functools.lru_cache(maxsize=16)
 def static_layer(grid: HexGrid, size: int, style: RenderStyle | None = None) -> np.ndarray:
     """The map drawn once (``size`` x ``size``): tiles, obstacles, static area overlay (read-only).
 
     Areas that count as ``obstacle`` (20% of their tiles or more, Sec. III-A) are
-    hatched with dark diagonal lines; the 7x7 grid is drawn in white.
+    hatched with dark diagonal lines; the 7x7 grid is drawn in white (the style's
+    ``hatch`` and ``grid_line``).
     """
     style = style or RenderStyle()
     scale = size / grid.side
-    img = np.full((size, size, 3), 255, dtype=np.uint8)
+    img = np.full((size, size, 3), style.map_paper, dtype=np.uint8)
     corners = _hex_corners(grid, size)
     for mask, colour in ((~grid.obstacle, style.free), (grid.obstacle, style.obstacle)):
         polys = list(corners[mask])
@@ -160,19 +153,20 @@ def static_layer(grid: HexGrid, size: int, style: RenderStyle | None = None) -> 
             roi = hatch[y0:y1, x0:x1]  # lines drawn into the cell's view are clipped to it
             n = x1 - x0
             for k in range(-n, n, spacing):
-                cv2.line(roi, (k, y1 - y0), (k + (y1 - y0), 0), HATCH, thick, cv2.LINE_AA)
+                cv2.line(roi, (k, y1 - y0), (k + (y1 - y0), 0), style.hatch, thick, cv2.LINE_AA)
         img = np.asarray(cv2.addWeighted(hatch, 0.6, img, 0.4, 0), dtype=np.uint8)
         grid_line = _line_unit(size)
         for i in range(1, A.AREAS_PER_SIDE):
             p = round(i * cell)
-            cv2.line(img, (p, 0), (p, size), (255, 255, 255), grid_line, cv2.LINE_AA)
-            cv2.line(img, (0, p), (size, p), (255, 255, 255), grid_line, cv2.LINE_AA)
+            cv2.line(img, (p, 0), (p, size), style.grid_line, grid_line, cv2.LINE_AA)
+            cv2.line(img, (0, p), (size, p), style.grid_line, grid_line, cv2.LINE_AA)
     # the map's obstacle polygons, which the robots collide with and sight is tested
     # against (the grey tiles are their discretisation)
     polys = [np.round(np.array([(x * scale, size - y * scale) for x, y in poly]) * 16).astype(np.int32)
              for poly in grid.map.obstacles]  # fmt: skip
     if polys:
-        cv2.polylines(img, polys, True, OUTLINE, max(1, round(size / 400)), cv2.LINE_AA, shift=4)
+        thick = max(1, round(size / 400))
+        cv2.polylines(img, polys, True, style.outline, thick, cv2.LINE_AA, shift=4)
     img.setflags(write=False)
     return img
 
@@ -207,7 +201,8 @@ def _area_rect(lay: Layout, area_x: int, area_y: int) -> tuple[tuple[int, int], 
 
 
 def _trail(
-    img: np.ndarray, lay: Layout, grid: HexGrid, pts: tuple[tuple[float, float], ...], colour: BGR
+    img: np.ndarray, lay: Layout, grid: HexGrid, pts: tuple[tuple[float, float], ...], colour: BGR,
+    fade: BGR,
 ) -> None:
     n = len(pts)
     if n < 2:
@@ -215,8 +210,10 @@ def _trail(
     px = [_px(lay, grid, x, y) for x, y in pts]
     thick = 2 * _line_unit(lay.map_size)
     for i in range(1, n):
-        f = i / n  # older segments fade toward the background
-        c = tuple(int(v * f + 255 * (1 - f) * 0.6) for v in colour)
+        f = i / n  # older segments fade toward ``fade`` (written so that the default, a mid
+        # grey, gives exactly the earlier 0.6 x 255 x (1 - f))
+        c = tuple(int(v * f + u / 153 * 255 * (1 - f) * 0.6)
+                  for v, u in zip(colour, fade, strict=True))  # fmt: skip
         cv2.line(img, px[i - 1], px[i], c, thick, cv2.LINE_AA)
 
 
@@ -258,9 +255,9 @@ def _robot(
     c = _px(lay, grid, r.x, r.y)
     rad = robot_radius(lay, grid, r, style)
     if predator:
-        _predator_shape(img, c, rad, r.heading, style.predator, (200, 200, 200))
+        _predator_shape(img, c, rad, r.heading, style.predator, style.predator_edge)
     else:
-        _prey_shape(img, c, rad, r.heading, style.prey, (0, 0, 0))
+        _prey_shape(img, c, rad, r.heading, style.prey, style.prey_edge)
     if r.wheels is not None and r.heading is not None:  # an arrow per wheel, length ~ speed
         hx, hy = math.cos(r.heading), math.sin(r.heading)
         off = rad * 0.7 / (lay.map_size / grid.side)  # in metres, so the arrows sit on the shape
@@ -268,7 +265,7 @@ def _robot(
             base = _px(lay, grid, r.x - hy * side * off, r.y + hx * side * off)
             length = rad * 1.6 * w / max(r.max_wheel_speed, 1e-9)
             end = (round(base[0] + hx * length), round(base[1] - hy * length))
-            cv2.arrowedLine(img, base, end, (40, 40, 220), max(1, rad // 10), cv2.LINE_AA,
+            cv2.arrowedLine(img, base, end, style.wheel, max(1, rad // 10), cv2.LINE_AA,
                             tipLength=0.35)  # fmt: skip
 
 
@@ -283,10 +280,6 @@ def _ghost(img: np.ndarray, lay: Layout, grid: HexGrid, r: Robot, style: RenderS
         cv2.line(img, c, tip, style.prey, t, cv2.LINE_AA)
 
 
-#: The colour of the fault banner's text (red, on a dark box).
-FAULT_TEXT: BGR = (60, 60, 255)
-
-
 def _fault_banner(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: RenderStyle) -> None:
     """The active faults (and what the ghost is), a line each, in a dark box at the map's
     top left corner."""
@@ -297,10 +290,11 @@ def _fault_banner(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: R
     w = min(max(sz[0] for sz in sizes) + 2 * pad, lay.map_size - 2 * pad)
     line_h = max(sz[1] + sz[2] for sz in sizes) + pad
     x0, y0 = lay.map_x + pad, lay.map_y + pad
-    cv2.rectangle(img, (x0, y0), (x0 + w, y0 + line_h * len(texts) + pad), (25, 25, 25), -1)
+    cv2.rectangle(img, (x0, y0), (x0 + w, y0 + line_h * len(texts) + pad), style.banner_box, -1)
     for i, (t, sz) in enumerate(zip(texts, sizes, strict=True)):
         k = scale * min(1.0, (w - 2 * pad) / max(sz[0], 1))
-        cv2.putText(img, t, (x0 + pad, y0 + pad + sz[1] + i * line_h), FONT, k, FAULT_TEXT, 1, cv2.LINE_AA)
+        cv2.putText(img, t, (x0 + pad, y0 + pad + sz[1] + i * line_h), FONT, k, style.banner_text,
+                    1, cv2.LINE_AA)  # fmt: skip
 
 
 def _dashed(img: np.ndarray, a: tuple[int, int], b: tuple[int, int], colour: BGR, thick: int,
@@ -355,16 +349,17 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
         my = min(max(my, lay.map_y + m), lay.map_y + lay.map_size - 1 - m)
         cv2.drawMarker(img, (mx, my), style.prey, cv2.MARKER_CROSS, size, thick)
     if style.trail:
-        _trail(img, lay, grid, frame.trail_predator[-style.trail :], (20, 20, 20))
-        _trail(img, lay, grid, frame.trail_prey[-style.trail :], style.prey)
+        _trail(img, lay, grid, frame.trail_predator[-style.trail :], style.predator_trail,
+               style.trail_fade)  # fmt: skip
+        _trail(img, lay, grid, frame.trail_prey[-style.trail :], style.prey, style.trail_fade)
     if frame.blocked_at is not None:  # a hidden escape: the predator's sight, cut
         q = _px(lay, grid, frame.predator.x, frame.predator.y)
         hit = _px(lay, grid, *frame.blocked_at)
         prey = _px(lay, grid, frame.prey.x, frame.prey.y)
         t = max(1, round(lay.map_size / 300))
-        cv2.line(img, q, hit, (255, 255, 255), t, cv2.LINE_AA)
-        _dashed(img, hit, prey, (200, 200, 200), t, max(4, 4 * t))
-        cv2.drawMarker(img, hit, (40, 40, 230), cv2.MARKER_TILTED_CROSS, max(8, 6 * t), 2 * t)
+        cv2.line(img, q, hit, style.sight, t, cv2.LINE_AA)
+        _dashed(img, hit, prey, style.sight_rest, t, max(4, 4 * t))
+        cv2.drawMarker(img, hit, style.cut_mark, cv2.MARKER_TILTED_CROSS, max(8, 6 * t), 2 * t)
     if frame.hex_world:  # the tiles the agents are on: the discrete state
         for tile in frame.other_tiles:
             _tile_outline(img, lay, grid, tile, style.predator)
@@ -411,14 +406,14 @@ def _put(
     cv2.putText(img, text, (box.x, box.y + 1 + h), FONT, scale, colour, 1, cv2.LINE_AA)
 
 
-def _bar(img: np.ndarray, lay: Layout, name: str, frac: float, colour: BGR) -> None:
+def _bar(img: np.ndarray, lay: Layout, name: str, frac: float, colour: BGR, edge: BGR) -> None:
     """A horizontal bar filled to ``frac`` (0..1) inside the box ``name``, vertically centred."""
     box = lay.box(name)
     if box is None:
         return
     bh = max(3, round(box.h * 0.6))
     y = box.y + (box.h - bh) // 2
-    cv2.rectangle(img, (box.x, y), (box.x + box.w - 1, y + bh - 1), (90, 90, 90), 1)
+    cv2.rectangle(img, (box.x, y), (box.x + box.w - 1, y + bh - 1), edge, 1)
     fill = round(max(0.0, min(1.0, frac)) * (box.w - 2))
     if fill > 0:
         cv2.rectangle(img, (box.x + 1, y + 1), (box.x + fill, y + bh - 2), colour, -1)
@@ -437,9 +432,9 @@ def _legend(img: np.ndarray, lay: Layout, style: RenderStyle) -> None:
         # outline (r / 8 wide) beyond
         c, r = (x0 + s // 2, y0 + s // 2), max(1, int((s // 2 - 1) / 1.85))
         if key == "prey":
-            _prey_shape(img, c, r, math.pi / 2, style.prey, (0, 0, 0))
+            _prey_shape(img, c, r, math.pi / 2, style.prey, style.prey_edge)
         elif key == "predator":
-            _predator_shape(img, c, r, math.pi / 2, style.predator, (200, 200, 200))
+            _predator_shape(img, c, r, math.pi / 2, style.predator, style.predator_edge)
         elif key == "target":
             cv2.rectangle(img, (x0 + 1, y0 + 1), (x0 + s - 2, y0 + s - 2), style.prey, 1)
             cv2.drawMarker(img, c, style.prey, cv2.MARKER_CROSS, max(3, s // 2), 1)
@@ -449,7 +444,7 @@ def _legend(img: np.ndarray, lay: Layout, style: RenderStyle) -> None:
 
 
 def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
-    names, cols, text = SYSTEM_NAMES, style.system_colours, style.text
+    names, cols, text, edge = SYSTEM_NAMES, style.system_colours, style.text, style.bar_edge
     fear_frac = min(1.0, abs(f.fear) / 5.0)
     sys_colour = cols[f.system] if f.system is not None else text
     sys_name = names[f.system] if f.system is not None else "-"
@@ -459,32 +454,32 @@ def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
     # the reward reversed, a positive reward (a green bar)
     word = "reward" if f.fear > 0 else "fear"
     _put(img, lay, "fear", f"{word} {_clip(f.fear, 99.0, 0):+.0f}", text)
-    _bar(img, lay, "fear_bar", fear_frac, (80, 190, 60) if f.fear > 0 else (40, 40, 230))
+    _bar(img, lay, "fear_bar", fear_frac, style.reward_bar if f.fear > 0 else style.fear_bar, edge)
     if lay.box("share_stack") is None:  # the side panel
         _put(img, lay, "episode", f"episode {f.episode}   step {f.step}", text)
         if f.status and f.status != "running":
             _put(img, lay, "status", STATUS_TEXT.get(f.status, f.status.replace("_", " ")),
-                 (80, 220, 255))  # fmt: skip
+                 style.status)  # fmt: skip
         _put(img, lay, "control_title", "in control:", text)
         if f.system is not None:
             _put(img, lay, "system", sys_name, sys_colour, 1.5)
         _put(img, lay, "shares_title", "share of steps so far", text)
         for k in range(3):
             _put(img, lay, f"share{k}_name", names[k], cols[k])
-            _bar(img, lay, f"share{k}_bar", f.shares[k], cols[k])
+            _bar(img, lay, f"share{k}_bar", f.shares[k], cols[k], edge)
             _put(img, lay, f"share{k}_pct", f"{f.shares[k]:4.0%}", text)
         _put(img, lay, "filters_title", "surprise filters, Eq. 4", text)
         _put(img, lay, "d_pos", f"d_pos {_clip(f.d_pos):+7.2f}", text)
-        _bar(img, lay, "d_pos_bar", f.d_pos / 3.0, (80, 190, 60))
+        _bar(img, lay, "d_pos_bar", f.d_pos / 3.0, style.d_pos_bar, edge)
         _put(img, lay, "d_neg", f"d_neg {_clip(f.d_neg):+7.2f}", text)
-        _bar(img, lay, "d_neg_bar", -f.d_neg / 10.0, (60, 60, 230))
+        _bar(img, lay, "d_neg_bar", -f.d_neg / 10.0, style.d_neg_bar, edge)
         if f.reliability is not None:  # the reliability-based arbitrator (Lee et al. 2014)
             _put(img, lay, "reliability_title", "reliability, Lee et al.", text)
             for name, value, colour in zip(
                 ("P_MB", "chi_MB", "chi_MF"), f.reliability, (cols[2], cols[2], cols[1]), strict=True
             ):
                 _put(img, lay, name, f"{name} {_clip(value):5.2f}", text)
-                _bar(img, lay, f"{name}_bar", value, colour)
+                _bar(img, lay, f"{name}_bar", value, colour, edge)
     else:  # the band on top
         _put(img, lay, "episode", f"ep {f.episode}  step {f.step}", text)
         _put(img, lay, "system", sys_name, sys_colour, 1.2)
@@ -553,12 +548,12 @@ def _card(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: RenderSty
     y0 = min(places, key=covered)  # the first place with the fewest robots under it
     y1 = y0 + height
     roi = img[y0:y1, x0:x1]
-    roi[:] = (roi * 0.25 + np.array(style.background) * 0.75).astype(np.uint8)
-    cv2.rectangle(img, (x0, y0), (x1 - 1, y1 - 1), style.prey, 2)
-    y = y0 + gap
+    roi[:] = (roi * 0.25 + np.array(style.colour("card_box")) * 0.75).astype(np.uint8)
+    cv2.rectangle(img, (x0, y0), (x1 - 1, y1 - 1), style.colour("card_edge"), 2)
+    y, ink = y0 + gap, style.colour("card_text")
     for text, sc, (w, h) in zip(lines, scales, sizes, strict=True):
         y += h
-        cv2.putText(img, text, (cx - w // 2, y), font, sc, style.text, 2, cv2.LINE_AA)
+        cv2.putText(img, text, (cx - w // 2, y), font, sc, ink, 2, cv2.LINE_AA)
         y += gap
 
 
@@ -596,7 +591,7 @@ def title_card(style: RenderStyle, title: str, lines: tuple[str, ...] = ()) -> n
     img = np.full((h, w, 3), style.background, dtype=np.uint8)
     base = text_scale(style)
     title_rows, title_scale = _title_lines(title, base * 3.0, 0.9 * w)
-    texts = [(t, title_scale, 2, style.prey) for t in title_rows]
+    texts = [(t, title_scale, 2, style.colour("title")) for t in title_rows]
     texts += [(t, base * 1.4, 1, style.text) for t in lines]
     fitted = []
     for text, scale, thick, colour in texts:
@@ -721,10 +716,10 @@ def map_picture(grid: HexGrid, size: int = 640, style: RenderStyle | None = None
             (x, y),
             cv2.FONT_HERSHEY_SIMPLEX,
             0.32 * size / 480,
-            (255, 255, 255),
+            style.map_label,
             1,
             cv2.LINE_AA,
         )
     cv2.putText(img, f"{grid.map.name}: O = obstacle area (>= 20% obstacle tiles), E = empty", (6, 14),
-                cv2.FONT_HERSHEY_SIMPLEX, 0.4 * size / 480, (255, 255, 255), 1, cv2.LINE_AA)  # fmt: skip
+                FONT, 0.4 * size / 480, style.map_label, 1, cv2.LINE_AA)  # fmt: skip
     return img
