@@ -1,4 +1,6 @@
-"""How frames look: :class:`RenderStyle`, the renderer's one config (size, colours, scales).
+"""How frames look: :class:`RenderStyle`, the renderer's one config (size, colours, scales),
+its presets (:data:`PRESETS`: ``dark``, the default, and ``light``) and the WCAG 2.x
+contrast ratio its colours are checked with (:func:`contrast`).
 """
 
 from __future__ import annotations
@@ -6,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from robotsim.config import ConfigError, check_range, from_mapping, load_toml
@@ -134,6 +137,8 @@ class RenderStyle:
                 raise ConfigError(
                     f"RenderStyle.{name} must be three integers 0..255 (B, G, R), got {c}"
                 )
+            if isinstance(c, list):  # a tuple, so the style stays hashable (a cache key)
+                object.__setattr__(self, name, tuple(c))
 
     def colour(self, name: str) -> BGR:
         """The colour key ``name``, or the key it follows where it is not set (``title``:
@@ -147,13 +152,103 @@ class RenderStyle:
         return (self.pavlovian, self.model_free, self.model_based)
 
     @classmethod
+    def preset(cls, name: str, **overrides: Any) -> RenderStyle:
+        """The style of preset ``name`` (:data:`PRESETS`: ``dark``, the default look, or
+        ``light``), with ``overrides`` (keyword arguments of this class) replacing its keys."""
+        return dataclasses.replace(from_mapping(cls, {"preset": name}, where="style"), **overrides)
+
+    @classmethod
+    def expand_mapping(cls, data: Mapping[str, Any], key: str) -> Mapping[str, Any]:
+        """What :func:`robotsim.config.from_mapping` builds from ``data``: with a ``preset``
+        key (``preset = "light"`` in a style file), the preset's keys with ``data``'s laid
+        over them (``key``: how an error names the preset key)."""
+        if "preset" not in data:
+            return data
+        name = data["preset"]
+        if not isinstance(name, str) or name not in PRESETS:
+            raise ConfigError(f"{key} must be one of {', '.join(map(repr, PRESETS))}; got {name!r}")
+        return {**PRESETS[name], **{k: v for k, v in data.items() if k != "preset"}}
+
+    @classmethod
     def load(cls, source: str | Mapping[str, Any]) -> RenderStyle:
-        """A style from a TOML file or a mapping; unknown keys are an error naming them."""
-        data = load_toml(source, "style file") if isinstance(source, str) else dict(source)
-        return from_mapping(cls, data, where=str(source) if isinstance(source, str) else "style")
+        """A style from a preset's name (``dark``, ``light``), a TOML file or a mapping
+        (either may name a ``preset`` and change its keys); unknown keys are an error
+        naming them, and so is a name that is neither a preset nor a file."""
+        if isinstance(source, str) and source in PRESETS:
+            return cls.preset(source)
+        if isinstance(source, str):
+            path = Path(source)
+            if not path.suffix and not path.exists():  # a name, not a file's path
+                raise ConfigError(
+                    f"style {source!r} is neither a preset ({', '.join(PRESETS)}) nor a style file"
+                )
+            return from_mapping(cls, load_toml(source, "style file"), where=source)
+        return from_mapping(cls, dict(source), where="style")
 
 
 #: The names of the colour keys (every ``BGR`` field), in order.
 COLOUR_KEYS = tuple(
     f.name for f in dataclasses.fields(RenderStyle) if f.type in ("BGR", "BGR | None")
 )
+
+
+#: The named looks, each the keys it changes from the defaults: ``dark`` is the default
+#: look (the paper's Fig. 2 colours on a dark background), ``light`` one for light
+#: slides and print, dark text and lines on a white background and light tiles (every
+#: text at least 4.5:1 against what it is drawn on, every line and mark at least 3:1,
+#: WCAG 2.x AA; a test checks this).
+PRESETS: dict[str, dict[str, Any]] = {
+    "dark": {},
+    "light": {
+        "background": (250, 248, 246),
+        "text": (40, 32, 28),
+        "free": (245, 225, 190),
+        "obstacle": (175, 175, 175),
+        "tile_edge": (225, 200, 160),
+        "prey": (0, 80, 210),
+        "pavlovian": (30, 30, 200),
+        "model_free": (30, 120, 20),
+        "model_based": (200, 100, 20),
+        "map_paper": (255, 255, 255),
+        "hatch": (70, 70, 70),
+        "grid_line": (140, 100, 60),
+        "outline": (60, 60, 60),
+        "sight": (20, 20, 20),
+        "sight_rest": (80, 80, 80),
+        "cut_mark": (0, 0, 180),
+        "predator_edge": (200, 200, 200),
+        "predator_trail": (20, 20, 20),
+        "trail_fade": (210, 210, 210),
+        "wheel": (0, 0, 200),
+        "map_label": (30, 30, 30),
+        "status": (0, 90, 170),
+        "bar_edge": (130, 130, 130),
+        "fear_bar": (30, 30, 200),
+        "reward_bar": (30, 120, 20),
+        "d_pos_bar": (30, 120, 20),
+        "d_neg_bar": (30, 30, 200),
+        "banner_text": (0, 0, 170),
+        "banner_box": (245, 245, 245),
+        "title": (0, 70, 190),
+        "card_box": (255, 255, 255),
+    },
+}
+
+
+def luminance(colour: BGR) -> float:
+    """The relative luminance of a BGR colour, WCAG 2.x (0 black .. 1 white; the sRGB
+    channels linearised, https://www.w3.org/TR/WCAG21/#dfn-relative-luminance)."""
+
+    def linear(v: int) -> float:
+        c = v / 255
+        return c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4
+
+    b, g, r = colour
+    return 0.2126 * linear(r) + 0.7152 * linear(g) + 0.0722 * linear(b)
+
+
+def contrast(a: BGR, b: BGR) -> float:
+    """The WCAG 2.x contrast ratio of two colours, 1 (none) .. 21 (black on white): at least
+    4.5 for text, 3 for lines and marks (AA, https://www.w3.org/TR/WCAG21/#dfn-contrast-ratio)."""
+    la, lb = sorted((luminance(a), luminance(b)))
+    return (lb + 0.05) / (la + 0.05)

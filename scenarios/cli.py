@@ -239,7 +239,7 @@ def _video_flags(p_vid: argparse.ArgumentParser) -> None:
         config_option(p_vid, flag, VideoConfig, name)
     p_vid.add_argument("--size", help="frame size WxH, e.g. 1280x720 (default 640x640; "
                        "1920x1080 with --compare or --fault-compare)")  # fmt: skip
-    p_vid.add_argument("--style", help="RenderStyle TOML file")
+    p_vid.add_argument("--style", help="the look: a preset (dark, light) or a RenderStyle TOML file")
     _robot_flag(p_vid)
     p_vid.add_argument(
         "--fault", action="append", metavar="SPEC",

@@ -33,7 +33,7 @@ from robotsim.files import atomic_path, check_writable, write_text_atomic
 from robotsim.hexworld import WorldConfig
 from robotsim.physics import FaultConfig, PhysicsConfig
 from robotsim.render import map_picture
-from robotsim.style import RenderStyle
+from robotsim.style import PRESETS, RenderStyle
 from scenarios.arms.config import ArmsRaceConfig
 from scenarios.arms.race import run_arms_race
 from scenarios.check.run import CheckOptions, check
@@ -212,7 +212,7 @@ def video_config(args: argparse.Namespace) -> VideoConfig:
         style = dataclasses.replace(style, width=w, height=h)
     elif args.compare or args.fault_compare:  # a comparison grid is for a talk: 1080p, unless the style sizes it
 
-        keys = load_toml(args.style, "style file") if args.style else {}
+        keys = load_toml(args.style, "style file") if args.style and args.style not in PRESETS else {}
         if "width" not in keys and "height" not in keys:
             style = dataclasses.replace(style, width=1920, height=1080)
     if args.best and args.episodes is not None:

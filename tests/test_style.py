@@ -6,13 +6,15 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from pathlib import Path
 
 import numpy as np
+import pytest
 
 from robotsim import HexWorld, WorldConfig
 from robotsim.physics import PhysicsConfig, PhysicsWorld
 from robotsim.render import Frame, Robot, frame_of, map_picture, render, title_card
-from robotsim.style import COLOUR_KEYS, FOLLOWS, RenderStyle
+from robotsim.style import BGR, COLOUR_KEYS, FOLLOWS, PRESETS, RenderStyle, contrast
 
 
 @functools.lru_cache(maxsize=1)
@@ -65,3 +67,102 @@ def test_unset_colour_keys_follow_another() -> None:
     assert [style.colour(k) for k in FOLLOWS] == [getattr(style, FOLLOWS[k]) for k in FOLLOWS]
     assert RenderStyle(title=(10, 20, 30)).colour("title") == (10, 20, 30)
     hash(RenderStyle(title=(10, 20, 30)))  # an lru_cache key
+
+
+def _card_blend(style: RenderStyle) -> tuple[BGR, BGR]:
+    """The outcome card's box as drawn, over the darkest and the lightest map (black and
+    white under it: any map's blend lies between): roi * 0.25 + card_box * 0.75."""
+    box = np.array(style.colour("card_box"))
+    return tuple(  # type: ignore[return-value]
+        tuple(int(v) for v in (np.full(3, under) * 0.25 + box * 0.75).astype(np.uint8))
+        for under in (0, 255)
+    )
+
+
+def _hatched(style: RenderStyle, tile: BGR) -> BGR:
+    """A tile under a hatch line, as the static layer blends them (60% hatch)."""
+    return tuple(round(0.6 * h + 0.4 * t) for h, t in zip(style.hatch, tile, strict=True))  # type: ignore[return-value]
+
+
+def contrast_pairs(style: RenderStyle) -> list[tuple[str, str, float, float]]:
+    """Every text colour against what it is drawn on, and every line and mark against the
+    map colours it is drawn over: (what, on what, WCAG 2.x contrast ratio, the ratio
+    required: 4.5 for text, 3 for lines and marks, AA)."""
+    bg, free, obst = style.background, style.free, style.obstacle
+    out: list[tuple[str, str, float, float]] = []
+
+    def pair(what: str, colour: BGR, on: str, under: BGR, need: float) -> None:
+        out.append((what, on, contrast(colour, under), need))
+
+    # text (4.5:1): the HUD (and its legend), the title card, the card, the banner, map labels
+    for what, colour in (("HUD text", style.text), ("status", style.status),
+                         ("Pavlovian (HUD)", style.pavlovian), ("model-free (HUD)", style.model_free),
+                         ("model-based (HUD)", style.model_based),
+                         ("title", style.colour("title"))):  # fmt: skip
+        pair(what, colour, "background", bg, 4.5)
+    for under, on in zip(_card_blend(style), ("card over black", "card over white"), strict=True):
+        pair("card text", style.colour("card_text"), on, under, 4.5)
+    pair("banner text", style.banner_text, "banner box", style.banner_box, 4.5)
+    for on, under in (("free tile", free), ("obstacle tile", obst)):
+        pair("map label", style.map_label, on, under, 4.5)
+    # lines and marks (3:1) over the map
+    for on, under in (("free tile", free), ("obstacle tile", obst)):
+        pair("sight line", style.sight, on, under, 3.0)
+        pair("sight's rest", style.sight_rest, on, under, 3.0)
+        pair("cut mark", style.cut_mark, on, under, 3.0)
+        pair("obstacle outline", style.outline, on, under, 3.0)
+    pair("grid line", style.grid_line, "free tile", free, 3.0)
+    pair("target", style.prey, "free tile", free, 3.0)
+    pair("predator's area", style.predator, "free tile", free, 3.0)
+    # the HUD's bars (3:1) on the background
+    for what, colour in (("fear bar", style.fear_bar), ("reward bar", style.reward_bar),
+                         ("d_pos bar", style.d_pos_bar), ("d_neg bar", style.d_neg_bar),
+                         ("bar outline", style.bar_edge)):  # fmt: skip
+        pair(what, colour, "background", bg, 3.0)
+    return out
+
+
+#: Where the default (dark) look falls short, kept as it is: the paper's figures and the
+#: committed media use it (the light preset meets them all).
+DARK_SHORT = {("Pavlovian (HUD)", "background"), ("map label", "obstacle tile"),
+              ("sight's rest", "free tile"), ("sight's rest", "obstacle tile"),
+              ("cut mark", "free tile"), ("cut mark", "obstacle tile"),
+              ("obstacle outline", "free tile"), ("bar outline", "background")}  # fmt: skip
+
+
+@pytest.mark.parametrize("name", ["dark", "light"])
+def test_text_and_lines_contrast_with_what_they_are_drawn_on(name: str) -> None:
+    short = {(w, on) for w, on, ratio, need in contrast_pairs(RenderStyle.preset(name)) if ratio < need}
+    assert short == (DARK_SHORT if name == "dark" else set()), short
+
+
+def test_presets_by_name_file_and_flag(tmp_path: Path) -> None:
+    from robotsim.config import ConfigError
+    from scenarios.cli import parse
+    from scenarios.commands import video_config
+
+    assert RenderStyle.preset("dark") == RenderStyle() == RenderStyle.load("dark")
+    light = RenderStyle.preset("light")
+    assert light != RenderStyle() and light == RenderStyle.load("light")
+    assert light.free == PRESETS["light"]["free"] and light.width == 640
+    assert RenderStyle.preset("light", width=1280).width == 1280
+    # a style file names a preset and changes some of its keys (a list read as a tuple)
+    (tmp_path / "s.toml").write_text('preset = "light"\nwidth = 800\nprey = [0, 200, 255]\n')
+    mine = RenderStyle.load(str(tmp_path / "s.toml"))
+    assert mine == dataclasses.replace(light, width=800, prey=(0, 200, 255))
+    hash(mine)
+    # an unknown name is an error naming the presets, in a file or on the command line
+    (tmp_path / "t.toml").write_text('preset = "lite"\n')
+    with pytest.raises(ConfigError, match=r"t\.toml: preset must be one of 'dark', 'light'; got 'lite'"):
+        RenderStyle.load(str(tmp_path / "t.toml"))
+    with pytest.raises(ConfigError, match=r"'lite' is neither a preset \(dark, light\) nor a style file"):
+        RenderStyle.load("lite")
+
+    def cfg(*argv: str) -> RenderStyle:
+        return video_config(parse(["video", *argv, "--out", "x.mp4"])).style
+
+    assert cfg("--style", "light") == light
+    assert cfg("--style", "light", "--size", "1280x720") == dataclasses.replace(light, width=1280, height=720)
+    assert cfg("--style", "light", "--compare", "mf", "mb").width == 1920  # a grid: 1080p
+    with pytest.raises(ConfigError, match="neither a preset"):
+        cfg("--style", "lite")
