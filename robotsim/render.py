@@ -506,14 +506,44 @@ def _clip(v: float, limit: float = 999.99, digits: int = 2) -> float:
     return round(max(-limit, min(limit, v)), digits) + 0.0 if math.isfinite(v) else 0.0
 
 
-def _card(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: RenderStyle,
-          avoid: tuple[tuple[int, int, int], ...] = ()) -> None:  # fmt: skip
-    """An outcome card: the lines centred on a dark box over the map, the first larger;
-    the box is sized to the text, kept inside the map and placed where it covers none of
-    the ``avoid`` circles (the robots: x, y, radius in px) if it can: the map's centre,
-    else higher or lower."""
+@dataclass(frozen=True)
+class Card:
+    """Where an outcome card goes on the map (:func:`card_layout`): its box ``x0..x1`` x
+    ``y0..y1`` (pixels, ends excluded) and its lines, each with its font scale and size
+    (width, height above the baseline), centred on ``cx``, ``gap`` px apart."""
+
+    x0: int
+    y0: int
+    x1: int
+    y1: int
+    cx: int
+    gap: int
+    lines: tuple[str, ...]
+    scales: tuple[float, ...]
+    sizes: tuple[tuple[int, int], ...]
+
+
+def card_scale(lay: Layout, style: RenderStyle) -> float:
+    """The font scale an outcome card's text is set at before it is fitted to the map (its
+    first line twice this, the others 1.3 times): the HUD's (:attr:`Layout.font`, set
+    smaller where the HUD would not fit, so a large ``font_scale`` grows the cards only as
+    far as it grows the HUD); in a frame drawn without a HUD, the HUD's that the frame
+    would have; :func:`text_scale`'s where no HUD fits."""
+    if not lay.boxes and not style.hud:
+        lay = layout(dataclasses.replace(style, hud=True))
+    return lay.font if lay.boxes else text_scale(style)
+
+
+def card_layout(lay: Layout, lines: tuple[str, ...], style: RenderStyle,
+                avoid: tuple[tuple[int, int, int], ...] = ()) -> Card:  # fmt: skip
+    """An outcome card's place and text (:class:`Card`): the lines at :func:`card_scale`,
+    the first larger; set smaller where the widest would pass 90% of the map's width (or
+    the first line broken after its colon, where it would shrink below 80%); the box is
+    sized to the text, kept inside the map and placed where it covers none of the
+    ``avoid`` circles (the robots: x, y, radius in px) if it can: the map's centre, else
+    higher or lower."""
     font = cv2.FONT_HERSHEY_SIMPLEX
-    base = text_scale(style)
+    base = card_scale(lay, style)
 
     def sized(rows: tuple[str, ...], big: int) -> tuple[list[float], list[tuple[int, int]], float]:
         scales = [base * 2.0] * big + [base * 1.3] * (len(rows) - big)
@@ -546,15 +576,21 @@ def _card(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: RenderSty
     places = [lay.map_y + (lay.map_size - height) // 2]  # the centre, then up or down
     places += [round(top + (bottom - top) * f) for f in (0.25, 0.75, 0.08, 0.92)]
     y0 = min(places, key=covered)  # the first place with the fewest robots under it
-    y1 = y0 + height
-    roi = img[y0:y1, x0:x1]
+    return Card(x0, y0, x1, y0 + height, cx, gap, tuple(lines), tuple(scales), tuple(sizes))
+
+
+def _card(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: RenderStyle,
+          avoid: tuple[tuple[int, int, int], ...] = ()) -> None:  # fmt: skip
+    """An outcome card (:func:`card_layout`): the lines centred on a dark box over the map."""
+    c = card_layout(lay, lines, style, avoid)
+    roi = img[c.y0 : c.y1, c.x0 : c.x1]
     roi[:] = (roi * 0.25 + np.array(style.colour("card_box")) * 0.75).astype(np.uint8)
-    cv2.rectangle(img, (x0, y0), (x1 - 1, y1 - 1), style.colour("card_edge"), 2)
-    y, ink = y0 + gap, style.colour("card_text")
-    for text, sc, (w, h) in zip(lines, scales, sizes, strict=True):
+    cv2.rectangle(img, (c.x0, c.y0), (c.x1 - 1, c.y1 - 1), style.colour("card_edge"), 2)
+    y, ink = c.y0 + c.gap, style.colour("card_text")
+    for text, sc, (w, h) in zip(c.lines, c.scales, c.sizes, strict=True):
         y += h
-        cv2.putText(img, text, (cx - w // 2, y), font, sc, ink, 2, cv2.LINE_AA)
-        y += gap
+        cv2.putText(img, text, (c.cx - w // 2, y), FONT, sc, ink, 2, cv2.LINE_AA)
+        y += c.gap
 
 
 def _wrap(text: str, scale: float, thick: int, width: float) -> list[str] | None:

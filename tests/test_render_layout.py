@@ -11,7 +11,16 @@ import pytest
 from robotsim import HexWorld, WorldConfig
 from robotsim.layout import layout
 from robotsim.physics import PhysicsConfig, PhysicsWorld
-from robotsim.render import Frame, Robot, frame_of, render, robot_radius, static_layer
+from robotsim.render import (
+    Frame,
+    Robot,
+    card_layout,
+    card_scale,
+    frame_of,
+    render,
+    robot_radius,
+    static_layer,
+)
 from robotsim.style import RenderStyle
 
 SIZES = [(640, 360), (640, 480), (640, 640), (800, 600), (960, 540), (960, 1080), (1024, 768),
@@ -20,6 +29,10 @@ SIZES = [(640, 360), (640, 480), (640, 640), (800, 600), (960, 540), (960, 1080)
 FONTS = [0.5, 0.75, 1.0, 1.5, 2.0]
 LABELS = ["", "physics world, map paper", "hex world, map /a/very/long/path/to/some/map_file.toml"]
 LEGEND = ["legend_prey", "legend_predator", "legend_target", "legend_area"]
+#: The outcome cards' widest lines (a reversal's corner hide is the longest first line).
+CARDS = [("escaped anyway: out of sight at an obstacle's corner", "after 150.0 s, 100 decisions"),
+         ("time-out: still within reach", "after 15.0 s, 30 decisions"),
+         ("caught: a predator reached it", "after 3 decisions")]  # fmt: skip
 
 
 @pytest.mark.parametrize(("size", "font"), list(itertools.product(SIZES, FONTS)))
@@ -39,6 +52,18 @@ def test_no_two_hud_elements_overlap_and_none_leaves_the_frame(
         for a, b in itertools.combinations(boxes, 2):
             assert not a.overlaps(b), (a, b, size, font)
         assert lay.font > 0.2 and lay.map_size >= 0.6 * min(size)  # still legible, map first
+        # the outcome cards are set at the HUD's scale (fitted with it), inside the map, and
+        # cover under 45% of it and under half its height: more than half the map (the
+        # chase, the hiding place) stays in view, and the card's place above or below the
+        # centre leaves half the map's height clear for the robots (at font_scale 2, the
+        # cards at text_scale covered up to 48% of the map and 48% of its height)
+        assert card_scale(lay, style) == lay.font
+        for card in CARDS:
+            c = card_layout(lay, card, style)
+            assert lay.map_x <= c.x0 < c.x1 <= lay.map_x + lay.map_size, (c, size, font)
+            assert lay.map_y <= c.y0 < c.y1 <= lay.map_y + lay.map_size, (c, size, font)
+            assert (c.x1 - c.x0) * (c.y1 - c.y0) <= 0.45 * lay.map_size**2, (c, size, font)
+            assert c.y1 - c.y0 <= 0.5 * lay.map_size, (c, size, font)
 
 
 @pytest.mark.parametrize(("size", "font"), [((640, 360), 2.0), ((640, 640), 0.9), ((1280, 720), 0.9),

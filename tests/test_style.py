@@ -166,3 +166,18 @@ def test_presets_by_name_file_and_flag(tmp_path: Path) -> None:
     assert cfg("--style", "light", "--compare", "mf", "mb").width == 1920  # a grid: 1080p
     with pytest.raises(ConfigError, match="neither a preset"):
         cfg("--style", "lite")
+
+
+def test_cards_without_a_hud_are_set_as_the_hud_would_be() -> None:
+    from robotsim.layout import layout
+    from robotsim.render import card_layout, card_scale
+
+    card = ("escaped anyway: out of sight at an obstacle's corner", "after 150.0 s, 100 decisions")
+    for size in ((640, 640), (1280, 720), (1920, 1080)):
+        for font in (0.5, 2.0):
+            style = RenderStyle(width=size[0], height=size[1], font_scale=font)
+            bare = dataclasses.replace(style, hud=False)
+            assert card_scale(layout(bare), bare) == layout(style).font
+            lay = layout(bare)
+            c = card_layout(lay, card, bare)
+            assert (c.x1 - c.x0) * (c.y1 - c.y0) <= 0.45 * lay.map_size**2, (size, font)
