@@ -173,13 +173,55 @@ def static_layer(grid: HexGrid, size: int, style: RenderStyle | None = None) -> 
 
 @functools.lru_cache(maxsize=16)
 def _base(grid: HexGrid, style: RenderStyle, lay: Layout) -> np.ndarray:
-    """The whole static frame: background, map layer in place, HUD panel background."""
+    """The whole static frame: background, map layer in place (with its scale bar), HUD
+    panel background."""
     img = np.full((style.height, style.width, 3), style.background, dtype=np.uint8)
     img[lay.map_y : lay.map_y + lay.map_size, lay.map_x : lay.map_x + lay.map_size] = static_layer(
         grid, lay.map_size, style
     )
+    if style.scale_bar:
+        _scale_bar(img, lay, grid, style)
     img.setflags(write=False)
     return img
+
+
+def scale_bar_length(side: float) -> float:
+    """The length (m) of the scale bar on a map ``side`` metres wide: the largest round
+    length (1, 2, 3 or 5 times a power of ten) at most 20% of the side, so 10-20% of it
+    (2 m on the paper's 10 m map)."""
+    most = 0.2 * side * (1 + 1e-9)
+    k = math.floor(math.log10(most))
+    return max(c * 10.0**j for j in (k - 1, k) for c in (1, 2, 3, 5) if c * 10.0**j <= most)
+
+
+def scale_bar_label(metres: float) -> str:
+    """``2 m``; under a metre in centimetres (``50 cm``)."""
+    return f"{metres:g} m" if metres >= 1 else f"{metres * 100:.3g} cm"
+
+
+def _scale_bar(img: np.ndarray, lay: Layout, grid: HexGrid, style: RenderStyle) -> None:
+    """A bar of :func:`scale_bar_length` metres at the map's bottom left, its length written
+    beside it (the HUD's text colour, on a box of the background's)."""
+    metres = scale_bar_length(grid.side)
+    length = round(metres * lay.map_size / grid.side)
+    label = scale_bar_label(metres)
+    f = 0.9 * hud_font(lay, style)
+    tw, th, _ = text_size(label, f)
+    unit = _line_unit(lay.map_size)
+    pad = max(3, round(8 * f))
+    tick = max(3, th // 2)
+    h = max(th, 2 * tick) + 2 * pad
+    thick = max(1, 2 * unit)
+    w = pad + length + thick + pad + tw + pad
+    x0 = lay.map_x + 2 * unit
+    y1 = lay.map_y + lay.map_size - 2 * unit
+    cv2.rectangle(img, (x0, y1 - h), (x0 + w - 1, y1 - 1), style.background, -1)
+    y = y1 - h // 2
+    a, b = x0 + pad, x0 + pad + length
+    cv2.line(img, (a, y), (b, y), style.text, thick)
+    for x in (a, b):
+        cv2.line(img, (x, y - tick), (x, y + tick), style.text, thick)
+    cv2.putText(img, label, (b + thick + pad, y + th // 2), FONT, f, style.text, 1, cv2.LINE_AA)
 
 
 def _line_unit(map_size: int) -> int:
@@ -523,12 +565,13 @@ class Card:
     sizes: tuple[tuple[int, int], ...]
 
 
-def card_scale(lay: Layout, style: RenderStyle) -> float:
-    """The font scale an outcome card's text is set at before it is fitted to the map (its
-    first line twice this, the others 1.3 times): the HUD's (:attr:`Layout.font`, set
-    smaller where the HUD would not fit, so a large ``font_scale`` grows the cards only as
-    far as it grows the HUD); in a frame drawn without a HUD, the HUD's that the frame
-    would have; :func:`text_scale`'s where no HUD fits."""
+def hud_font(lay: Layout, style: RenderStyle) -> float:
+    """The HUD's font scale (:attr:`Layout.font`: set smaller where the HUD would not fit),
+    or in a frame drawn without a HUD the one its HUD would have; :func:`text_scale`'s
+    where no HUD fits. Text on the map is set relative to it (an outcome card's first
+    line at twice this, its others at 1.3 times, before fitting them to the map; the
+    scale bar's length at 0.9 times), so a large ``font_scale`` grows them only as far
+    as it grows the HUD."""
     if not lay.boxes and not style.hud:
         lay = layout(dataclasses.replace(style, hud=True))
     return lay.font if lay.boxes else text_scale(style)
@@ -536,14 +579,14 @@ def card_scale(lay: Layout, style: RenderStyle) -> float:
 
 def card_layout(lay: Layout, lines: tuple[str, ...], style: RenderStyle,
                 avoid: tuple[tuple[int, int, int], ...] = ()) -> Card:  # fmt: skip
-    """An outcome card's place and text (:class:`Card`): the lines at :func:`card_scale`,
-    the first larger; set smaller where the widest would pass 90% of the map's width (or
+    """An outcome card's place and text (:class:`Card`): the lines at 1.3 times
+    :func:`hud_font`, the first at twice it; set smaller where the widest would pass 90% of the map's width (or
     the first line broken after its colon, where it would shrink below 80%); the box is
     sized to the text, kept inside the map and placed where it covers none of the
     ``avoid`` circles (the robots: x, y, radius in px) if it can: the map's centre, else
     higher or lower."""
     font = cv2.FONT_HERSHEY_SIMPLEX
-    base = card_scale(lay, style)
+    base = hud_font(lay, style)
 
     def sized(rows: tuple[str, ...], big: int) -> tuple[list[float], list[tuple[int, int]], float]:
         scales = [base * 2.0] * big + [base * 1.3] * (len(rows) - big)

@@ -66,6 +66,10 @@ class RenderStyle:
     draws them true to size); 2 twice that (0.25..5)."""
     legend: bool = True
     """Draw a legend in the HUD: the prey, the predator, the prey's target, the predator's area."""
+    scale_bar: bool = True
+    """Draw a scale bar at the map's bottom left: a round number of metres (1, 2, 3 or 5
+    times a power of ten, 10-20% of the map's width: 2 m on the paper's 10 m map), in
+    the HUD's text colour on a box of the background colour."""
     # -- the map's other colours (defaults: the look of the paper's figures) ------------------
     map_paper: BGR = (255, 255, 255)
     """Colour of the map's square behind the tiles (it shows between the half tiles at its rim)."""

@@ -15,8 +15,8 @@ from robotsim.render import (
     Frame,
     Robot,
     card_layout,
-    card_scale,
     frame_of,
+    hud_font,
     render,
     robot_radius,
     static_layer,
@@ -57,7 +57,7 @@ def test_no_two_hud_elements_overlap_and_none_leaves_the_frame(
         # chase, the hiding place) stays in view, and the card's place above or below the
         # centre leaves half the map's height clear for the robots (at font_scale 2, the
         # cards at text_scale covered up to 48% of the map and 48% of its height)
-        assert card_scale(lay, style) == lay.font
+        assert hud_font(lay, style) == lay.font
         for card in CARDS:
             c = card_layout(lay, card, style)
             assert lay.map_x <= c.x0 < c.x1 <= lay.map_x + lay.map_size, (c, size, font)

@@ -170,14 +170,39 @@ def test_presets_by_name_file_and_flag(tmp_path: Path) -> None:
 
 def test_cards_without_a_hud_are_set_as_the_hud_would_be() -> None:
     from robotsim.layout import layout
-    from robotsim.render import card_layout, card_scale
+    from robotsim.render import card_layout, hud_font
 
     card = ("escaped anyway: out of sight at an obstacle's corner", "after 150.0 s, 100 decisions")
     for size in ((640, 640), (1280, 720), (1920, 1080)):
         for font in (0.5, 2.0):
             style = RenderStyle(width=size[0], height=size[1], font_scale=font)
             bare = dataclasses.replace(style, hud=False)
-            assert card_scale(layout(bare), bare) == layout(style).font
+            assert hud_font(layout(bare), bare) == layout(style).font
             lay = layout(bare)
             c = card_layout(lay, card, bare)
             assert (c.x1 - c.x0) * (c.y1 - c.y0) <= 0.45 * lay.map_size**2, (size, font)
+
+
+def test_a_scale_bar_of_round_metres_at_the_maps_bottom_left() -> None:
+    from robotsim.layout import layout
+    from robotsim.render import scale_bar_label, scale_bar_length
+
+    assert [scale_bar_length(s) for s in (10.0, 7.0, 22.0, 3.7, 1.0)] == [2.0, 1.0, 3.0, 0.5, 0.2]
+    assert [scale_bar_label(m) for m in (2.0, 0.5, 0.2, 20.0)] == ["2 m", "50 cm", "20 cm", "20 m"]
+    hexf, physf = _frames()
+    assert hexf.grid.side == physf.grid.side == 10.0  # the hex world's videos: the same metres
+    for size in ((640, 640), (1920, 1080)):
+        style = RenderStyle(width=size[0], height=size[1])
+        lay = layout(style, hexf.label, False)
+        for f in (hexf, physf):
+            img = render(f, style)
+            bare = render(f, dataclasses.replace(style, scale_bar=False))
+            ys, xs = np.nonzero(np.any(img != bare, axis=2))
+            assert xs.size and xs.max() < lay.map_x + 0.35 * lay.map_size, size
+            assert ys.min() > lay.map_y + 0.85 * lay.map_size, size
+            # the bar: the longest run of the text colour in a row, 20% of the map (2 m of
+            # 10), and the end ticks' width (up to 4 px at 1080p)
+            ink = np.all(img == np.array(style.text, np.uint8), axis=2)
+            runs = [max((len(r) for r in "".join("x" if v else " " for v in row).split()), default=0)
+                    for row in ink[ys.min() : ys.max() + 1]]  # fmt: skip
+            assert -1 <= max(runs) - 0.2 * lay.map_size <= 6, (size, max(runs), lay.map_size)
