@@ -40,8 +40,21 @@ STATUS_TEXT = {"escaped_hidden": "escaped: hidden", "escaped_distance": "escaped
                "timeout": "time-out"}  # fmt: skip
 
 
+#: The legend's entries, in order: (key, words). Those of the 7x7 areas are shown with
+#: the areas (``show_areas``), the target's with it (``show_target``) and the wheel
+#: speeds' in the physics world (:func:`legend_entries`).
 LEGEND = (("prey", "prey"), ("predator", "predator"), ("target", "prey's target"),
-           ("area", "predator's area"))  # fmt: skip
+          ("area", "predator's area"), ("hatch", "obstacle area"), ("grid", "7x7 areas"),
+          ("cut", "sight cut"), ("wheels", "wheel speeds"))  # fmt: skip
+
+
+def legend_entries(style: RenderStyle, wheels: bool = False) -> tuple[tuple[str, str], ...]:
+    """The :data:`LEGEND` entries a frame of this style shows (``wheels``: the robots have
+    wheel-speed arrows, the physics world)."""
+    hide = {"area", "hatch", "grid"} if not style.show_areas else set()
+    hide |= {"target"} if not style.show_target else set()
+    hide |= {"wheels"} if not wheels else set()
+    return tuple((k, t) for k, t in LEGEND if k not in hide)
 
 
 @dataclass(frozen=True)
@@ -175,9 +188,9 @@ def _flow_boxes(
     return boxes, y + row_h - y0
 
 
-def _legend_groups() -> list[list[_Item]]:
+def _legend_groups(style: RenderStyle, wheels: bool) -> list[list[_Item]]:
     return [[(f"legend_{k}", "swatch", "", 1.0), (f"legend_{k}_text", "text", t, 1.0)]
-            for k, t in LEGEND]  # fmt: skip
+            for k, t in legend_entries(style, wheels)]  # fmt: skip
 
 
 def fit_label(label: str, f: float, width: int) -> str:
@@ -219,8 +232,9 @@ def _side_rows(label: str, reliability: bool) -> list[list[_Item] | float]:
 
 
 def _panel_boxes(
-    style: RenderStyle, f: float, label: str, reliability: bool, px: int, py: int, pw: int, ph: int
-) -> tuple[list[Box], str] | None:
+    style: RenderStyle, f: float, label: str, reliability: bool, wheels: bool,
+    px: int, py: int, pw: int, ph: int,
+) -> tuple[list[Box], str] | None:  # fmt: skip
     """The full HUD's rows (:func:`_side_rows` and the legend) in the panel at ``(px, py)``
     of ``pw`` x ``ph`` pixels, with the label as it fits; ``None`` when they do not fit."""
     pad = max(4, round(16 * f))
@@ -240,7 +254,7 @@ def _panel_boxes(
         y += placed[1] + vgap
     if style.legend:
         y += round(0.6 * line)
-        flow = _flow_boxes(_legend_groups(), px + pad, y, pw - 2 * pad, f)
+        flow = _flow_boxes(_legend_groups(style, wheels), px + pad, y, pw - 2 * pad, f)
         if flow is None:
             return None
         boxes += flow[0]
@@ -250,19 +264,21 @@ def _panel_boxes(
     return boxes, label
 
 
-def _try_layout(style: RenderStyle, f: float, label: str, reliability: bool) -> Layout | None:
+def _try_layout(
+    style: RenderStyle, f: float, label: str, reliability: bool, wheels: bool
+) -> Layout | None:
     """The layout at font scale ``f``, or ``None`` when the HUD does not fit."""
     w, h = style.width, style.height
     pad = max(4, round(16 * f))
     vgap = max(1, round(6 * f))
     if w - h >= 220:  # a side panel right of the map
-        panel = _panel_boxes(style, f, label, reliability, h, 0, w - h, h)
+        panel = _panel_boxes(style, f, label, reliability, wheels, h, 0, w - h, h)
         if panel is None:
             return None
         m = map_margin(style, h)
         return Layout(m, m, h - 2 * m, h, 0, w - h, h, f, tuple(panel[0]), panel[1], m)
     if h - w >= 220:  # a portrait frame: the panel below the map, else the band on top
-        panel = _panel_boxes(style, f, label, reliability, 0, w, w, h - w)
+        panel = _panel_boxes(style, f, label, reliability, wheels, 0, w, w, h - w)
         if panel is not None:
             m = map_margin(style, w)
             return Layout(m, m, w - 2 * m, 0, w, w, h - w, f, tuple(panel[0]), panel[1], m)
@@ -289,7 +305,7 @@ def _try_layout(style: RenderStyle, f: float, label: str, reliability: bool) -> 
     boxes.append(Box("share_stack", pad, y, inner, stack_h))
     y += stack_h + vgap
     if style.legend:
-        flow = _flow_boxes(_legend_groups(), pad, y, inner, f)
+        flow = _flow_boxes(_legend_groups(style, wheels), pad, y, inner, f)
         if flow is None:
             return None
         boxes += flow[0]
@@ -315,11 +331,14 @@ _MIN_FONT = 0.12
 
 
 @functools.lru_cache(maxsize=64)
-def layout(style: RenderStyle, label: str = "", reliability: bool = False) -> Layout:
+def layout(
+    style: RenderStyle, label: str = "", reliability: bool = False, wheels: bool = False
+) -> Layout:
     """Where the map and the HUD's elements go in a frame of this style (see :class:`Layout`).
 
-    ``label`` is the HUD's free text and ``reliability`` whether the reliability-based
-    arbitrator's rows are shown; both change what must fit. The font scale is
+    ``label`` is the HUD's free text, ``reliability`` whether the reliability-based
+    arbitrator's rows are shown and ``wheels`` whether the legend names the wheel-speed
+    arrows (the physics world's); all change what must fit. The font scale is
     :func:`text_scale`'s. Where the HUD does not fit at that scale its
     text is set at the largest scale that fits, to 1% (found on fixed ladders, so a larger
     ``font_scale`` never gives text more than 1% smaller); a frame too small for any
@@ -328,7 +347,7 @@ def layout(style: RenderStyle, label: str = "", reliability: bool = False) -> La
     w, h = style.width, style.height
     if style.hud:
         want = text_scale(style)
-        lay = _try_layout(style, want, label, reliability)
+        lay = _try_layout(style, want, label, reliability, wheels)
         if lay is not None:
             return lay
         # The largest scale that fits, on fixed ladders (so that a larger ``want`` never
@@ -338,11 +357,12 @@ def layout(style: RenderStyle, label: str = "", reliability: bool = False) -> La
         # monotone in ``want``.)
         k = math.floor(math.log(want / _MIN_FONT) / math.log(1.08)) if want > _MIN_FONT else -1
         while k >= 0:
-            lay = _try_layout(style, _MIN_FONT * 1.08**k, label, reliability)
+            lay = _try_layout(style, _MIN_FONT * 1.08**k, label, reliability, wheels)
             if lay is not None:
                 f = _MIN_FONT * 1.08**k
                 for _ in range(8):
-                    up = _try_layout(style, f * 1.01, label, reliability) if f * 1.01 < want else None
+                    up = (_try_layout(style, f * 1.01, label, reliability, wheels)
+                          if f * 1.01 < want else None)  # fmt: skip
                     if up is None:
                         break
                     f, lay = f * 1.01, up

@@ -307,8 +307,16 @@ def _robot(
             base = _px(lay, grid, r.x - hy * side * off, r.y + hx * side * off)
             length = rad * 1.6 * w / max(r.max_wheel_speed, 1e-9)
             end = (round(base[0] + hx * length), round(base[1] - hy * length))
-            cv2.arrowedLine(img, base, end, style.wheel, max(1, rad // 10), cv2.LINE_AA,
+            if end == base:  # a wheel at rest: no arrow (not a dot on the body)
+                continue
+            cv2.arrowedLine(img, base, end, style.wheel, _wheel_thickness(rad), cv2.LINE_AA,
                             tipLength=0.35)  # fmt: skip
+
+
+def _wheel_thickness(rad: int) -> int:
+    """The width (px) of a robot's wheel-speed arrows at drawn radius ``rad``: a fifth of
+    it (1 px up to a 640 px map, 3 px at 1080p, 6 at 4K)."""
+    return max(1, rad // 5)
 
 
 def _ghost(img: np.ndarray, lay: Layout, grid: HexGrid, r: Robot, style: RenderStyle) -> None:
@@ -361,7 +369,8 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
     """The BGR image of a frame (a fresh array; the inputs are not modified)."""
     style = style or RenderStyle()
     grid = frame.grid
-    lay = layout(style, frame.layout_label or frame.label, frame.reliability is not None)
+    lay = layout(style, frame.layout_label or frame.label, frame.reliability is not None,
+                 frame.prey.wheels is not None)  # fmt: skip
     if frame.layout_label:  # laid out for another label (a grid's panels alike): write its own
         box = lay.box("label")
         lay = dataclasses.replace(lay, label=fit_label(frame.label, lay.font, box.w) if box else "")
@@ -462,14 +471,17 @@ def _bar(img: np.ndarray, lay: Layout, name: str, frac: float, colour: BGR, edge
 
 
 def _legend(img: np.ndarray, lay: Layout, style: RenderStyle) -> None:
-    """The symbols and names of the prey, the predator, the prey's target and the
-    predator's area (each symbol on a free tile's colour, as on the map)."""
+    """The symbols and names of the prey, the predator, the prey's target, the predator's
+    area, an obstacle area (hatched), the 7x7 areas' lines, the cut line of sight and
+    the wheel-speed arrows, those the layout placed (each symbol on a free tile's
+    colour, as on the map)."""
     for key, text in LEGEND:
         box = lay.box(f"legend_{key}")
         if box is None:
             continue
         x0, y0, s = box.x, box.y, box.w
-        cv2.rectangle(img, (x0, y0), (x0 + s - 1, y0 + s - 1), style.free, -1)
+        x1, y1 = x0 + s - 1, y0 + s - 1
+        cv2.rectangle(img, (x0, y0), (x1, y1), style.free, -1)
         # the shapes reach 1.7 radii from their centre (the predator's tip), and half their
         # outline (r / 8 wide) beyond
         c, r = (x0 + s // 2, y0 + s // 2), max(1, int((s // 2 - 1) / 1.85))
@@ -480,9 +492,35 @@ def _legend(img: np.ndarray, lay: Layout, style: RenderStyle) -> None:
         elif key == "target":
             cv2.rectangle(img, (x0 + 1, y0 + 1), (x0 + s - 2, y0 + s - 2), style.prey, 1)
             cv2.drawMarker(img, c, style.prey, cv2.MARKER_CROSS, max(3, s // 2), 1)
-        else:
+        elif key == "area":
             cv2.rectangle(img, (x0 + 1, y0 + 1), (x0 + s - 2, y0 + s - 2), style.predator, 2)
+        else:  # drawn into the symbol's own view, so that lines are clipped to it
+            _legend_symbol(img[y0 : y1 + 1, x0 : x1 + 1], key, style)
         _put(img, lay, f"legend_{key}_text", text, style.text)
+
+
+def _legend_symbol(roi: np.ndarray, key: str, style: RenderStyle) -> None:
+    """The legend's symbol ``key`` of the 7x7 areas' hatching (``hatch``) and lines
+    (``grid``), the cut line of sight (``cut``) or the wheels (``wheels``), drawn into
+    ``roi``, its square."""
+    s = roi.shape[0]
+    c, t = (s // 2, s // 2), max(1, s // 14)
+    if key == "hatch":  # diagonal lines laid on at 60%, as on the map
+        lines = roi.copy()
+        for k in range(-s, s, max(3, s // 4)):
+            cv2.line(lines, (k, s), (k + s, 0), style.hatch, max(1, s // 12), cv2.LINE_AA)
+        roi[:] = cv2.addWeighted(lines, 0.6, roi, 0.4, 0)
+    elif key == "grid":  # four areas' corners meeting
+        cv2.line(roi, (c[0], 0), (c[0], s), style.grid_line, t, cv2.LINE_AA)
+        cv2.line(roi, (0, c[1]), (s, c[1]), style.grid_line, t, cv2.LINE_AA)
+    elif key == "cut":  # the line of sight from the left, cut at the centre
+        cv2.line(roi, (0, c[1]), c, style.sight, t, cv2.LINE_AA)
+        _dashed(roi, c, (s, c[1]), style.sight_rest, t, max(2, s // 8))
+        cv2.drawMarker(roi, c, style.cut_mark, cv2.MARKER_TILTED_CROSS, max(4, s // 2), max(1, s // 10))
+    else:  # the wheels: two arrows, as on a robot heading up
+        for x in (s // 4, s - 1 - s // 4):
+            cv2.arrowedLine(roi, (x, s - 1 - s // 6), (x, s // 6), style.wheel, _wheel_thickness(s // 2),
+                            cv2.LINE_AA, tipLength=0.35)  # fmt: skip
 
 
 def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:

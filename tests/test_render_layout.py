@@ -28,7 +28,8 @@ SIZES = [(640, 360), (640, 480), (640, 640), (800, 600), (960, 540), (960, 1080)
          (360, 640), (720, 1280), (1080, 1920)]  # portrait  # fmt: skip
 FONTS = [0.5, 0.75, 1.0, 1.5, 2.0]
 LABELS = ["", "physics world, map paper", "hex world, map /a/very/long/path/to/some/map_file.toml"]
-LEGEND = ["legend_prey", "legend_predator", "legend_target", "legend_area"]
+LEGEND = ["legend_prey", "legend_predator", "legend_target", "legend_area", "legend_hatch",
+          "legend_grid", "legend_cut"]  # fmt: skip
 #: The outcome cards' widest lines (a reversal's corner hide is the longest first line).
 CARDS = [("escaped anyway: out of sight at an obstacle's corner", "after 150.0 s, 100 decisions"),
          ("time-out: still within reach", "after 15.0 s, 30 decisions"),
@@ -39,12 +40,13 @@ CARDS = [("escaped anyway: out of sight at an obstacle's corner", "after 150.0 s
 def test_no_two_hud_elements_overlap_and_none_leaves_the_frame(
     size: tuple[int, int], font: float
 ) -> None:
-    for label, reliability in itertools.product(LABELS, (False, True)):
+    for label, reliability, wheels in itertools.product(LABELS, (False, True), (False, True)):
         style = RenderStyle(width=size[0], height=size[1], font_scale=font)
-        lay = layout(style, label, reliability)
+        lay = layout(style, label, reliability, wheels)
         boxes = [*lay.boxes, lay.map_box]
         names = {b.name for b in lay.boxes}
         assert {"episode", "system", "fear", "fear_bar", *LEGEND} <= names, names
+        assert ("legend_wheels" in names) == wheels  # the physics world's wheel arrows
         assert ("P_MB" in names or "signals" in names) if reliability else "P_MB" not in names
         for b in boxes:
             assert b.w > 0 and b.h > 0, b

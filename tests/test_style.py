@@ -206,3 +206,50 @@ def test_a_scale_bar_of_round_metres_at_the_maps_bottom_left() -> None:
             runs = [max((len(r) for r in "".join("x" if v else " " for v in row).split()), default=0)
                     for row in ink[ys.min() : ys.max() + 1]]  # fmt: skip
             assert -1 <= max(runs) - 0.2 * lay.map_size <= 6, (size, max(runs), lay.map_size)
+
+
+def _near(img: np.ndarray, colour: BGR, tol: int = 40) -> np.ndarray:
+    return np.abs(img.astype(int) - np.array(colour)).sum(axis=-1) < tol
+
+
+@pytest.mark.parametrize("name", ["dark", "light"])
+def test_the_legend_names_the_areas_the_cut_sight_and_the_wheels(name: str) -> None:
+    from robotsim.layout import layout
+
+    hexf, physf = _frames()
+    style = RenderStyle.preset(name, width=1280, height=720)
+    for f, wheels in ((hexf, False), (physf, True)):
+        img = render(f, style)
+        lay = layout(style, f.label, False, wheels)
+        assert (lay.box("legend_wheels") is not None) == wheels
+        # (the hatch is laid on at 60%, as on the map)
+        for key, colour in (("hatch", _hatched(style, style.free)), ("grid", style.grid_line),
+                            ("cut", style.cut_mark), ("wheels", style.wheel)):  # fmt: skip
+            b = lay.box(f"legend_{key}")
+            if b is None:
+                continue
+            ink = _near(img[b.y : b.y + b.h, b.x : b.x + b.w], colour)
+            assert ink.sum() >= 0.05 * b.w * b.h, (key, ink.sum(), b)
+    off = layout(dataclasses.replace(style, show_areas=False, show_target=False), "", False, True)
+    assert {b.name for b in off.boxes if b.name.startswith("legend_") and "_text" not in b.name} == {
+        "legend_prey", "legend_predator", "legend_cut", "legend_wheels"}  # fmt: skip
+
+
+def test_wheel_arrows_are_legible_at_1080p() -> None:
+    from robotsim.layout import layout
+    from robotsim.render import _wheel_thickness, robot_radius
+
+    _, physf = _frames()
+    style = RenderStyle(width=1920, height=1080, show_areas=False, show_target=False, trail=0)
+    lay = layout(style, physf.label, False, True)
+    still = dataclasses.replace(physf, prey=dataclasses.replace(physf.prey, wheels=None),
+                                predator=dataclasses.replace(physf.predator, wheels=None))  # fmt: skip
+    m = lay.map_box
+    arrows = render(physf, style)[m.y : m.y + m.h, m.x : m.x + m.w]
+    none = render(still, style)[m.y : m.y + m.h, m.x : m.x + m.w]
+    drawn = np.any(arrows != none, axis=2) & _near(arrows, style.wheel)
+    rad = robot_radius(lay, physf.grid, physf.prey, style)
+    assert _wheel_thickness(rad) >= 3  # 1 px before
+    # four arrows, each at least 1.6 radii x the wheel's share of its top speed long
+    # (0.4 .. 0.9 here) and 3 px wide
+    assert drawn.sum() >= 4 * 0.4 * 1.6 * rad * 3 * 0.6, (drawn.sum(), rad)
