@@ -11,9 +11,12 @@ from __future__ import annotations
 
 import functools
 import math
+import unicodedata
+import warnings
 from dataclasses import dataclass
 
 import cv2
+import numpy as np
 
 from robotsim.style import RenderStyle
 
@@ -128,6 +131,58 @@ def text_size(text: str, scale: float, thickness: int = 1) -> tuple[int, int, in
     (w, h), _ = cv2.getTextSize(text, FONT, scale, thickness)
     _, base = cv2.getTextSize("gjpqy_", FONT, scale, thickness)
     return w, h, base
+
+
+class UndrawableTextWarning(UserWarning):
+    """A title, label or card holds characters the frames' font cannot draw."""
+
+
+@functools.lru_cache(maxsize=4096)
+def _drawable(ch: str) -> bool:
+    """Whether OpenCV's font draws the character ``ch`` (not as the '?' it puts for
+    characters it has no glyph for, nor as nothing for a control character)."""
+    if " " <= ch <= "~":
+        return True
+    if unicodedata.category(ch) == "Cc":  # a newline or a tab: not a line break, nothing
+        return False
+
+    def ink(text: str) -> np.ndarray:
+        img = np.zeros((40, 200), np.uint8)
+        cv2.putText(img, text, (4, 30), FONT, 0.8, 255, 1, cv2.LINE_8)
+        return img
+
+    glyph = ink(ch)  # OpenCV 4 puts a '?' per byte of UTF-8, OpenCV 5 one per character
+    return not any(np.array_equal(glyph, ink("?" * n)) for n in {1, len(ch.encode())})
+
+
+def undrawable(text: str) -> str:
+    """The characters of ``text`` that the frames' font cannot draw, each once, in order
+    (``""``: all drawable). OpenCV's Hershey fonts draw ASCII 32..126 only and a '?' for
+    anything else (OpenCV 5 draws accented Latin letters and more, but no CJK); the test
+    is made with the OpenCV installed."""
+    if text.isascii() and text.isprintable():
+        return ""
+    return "".join(dict.fromkeys(ch for ch in text if not _drawable(ch)))
+
+
+_WARNED: set[str] = set()
+
+
+def warn_undrawable(text: str, what: str = "text") -> str:
+    """:func:`undrawable`'s characters of ``text`` (``what`` names it: "the title"), with
+    an :class:`UndrawableTextWarning` the first time a text is checked (once per text,
+    wherever it is drawn), so that a title drawn as ``???`` comes as no surprise."""
+    bad = undrawable(text)
+    if bad and text not in _WARNED:
+        _WARNED.add(text)
+        warnings.warn(
+            f"{what} {text!r}: the frames' font cannot draw {bad!r}, which would show as '?' "
+            "(OpenCV's Hershey font draws ASCII only; OpenCV 5's a few more, not these): "
+            "write it in ASCII, a transliteration ('Tokyo' for '\u6771\u4eac')",
+            UndrawableTextWarning,
+            stacklevel=2,
+        )
+    return bad
 
 
 # A HUD element before placement: (name, kind, text or "", size multiplier). Kinds:

@@ -34,6 +34,7 @@ from robotsim.layout import (
     layout,
     text_scale,
     text_size,
+    warn_undrawable,
 )
 from robotsim.percept import Termination
 from robotsim.style import BGR, RenderStyle
@@ -369,6 +370,9 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
     """The BGR image of a frame (a fresh array; the inputs are not modified)."""
     style = style or RenderStyle()
     grid = frame.grid
+    warn_undrawable(frame.label, "the HUD's label")
+    for line in frame.card:
+        warn_undrawable(line, "the outcome card's line")
     lay = layout(style, frame.layout_label or frame.label, frame.reliability is not None,
                  frame.prey.wheels is not None)  # fmt: skip
     if frame.layout_label:  # laid out for another label (a grid's panels alike): write its own
@@ -705,6 +709,9 @@ def title_card(style: RenderStyle, title: str, lines: tuple[str, ...] = ()) -> n
     it is wider than 90% of the frame) and ``lines`` below it (each set smaller where it
     would be wider than 90% of the frame); read-only."""
     w, h = style.width, style.height
+    warn_undrawable(title, "the title")
+    for line in lines:
+        warn_undrawable(line, "the title card's line")
     img = np.full((h, w, 3), style.background, dtype=np.uint8)
     base = text_scale(style)
     title_rows, title_scale = _title_lines(title, base * 3.0, 0.9 * w)
@@ -818,6 +825,7 @@ def map_picture(grid: HexGrid, size: int = 640, style: RenderStyle | None = None
     """A map with its 7x7 areas, each labelled with its category (O obstacle, E empty) and fraction."""
 
     style = style or RenderStyle()
+    warn_undrawable(grid.map.name, "the map's name")
     img = static_layer(grid, size, style).copy()
     t = world_tables(grid, 0.5, False)
     total = np.bincount(t.tile_area, minlength=A.N_AREAS)

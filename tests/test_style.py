@@ -253,3 +253,29 @@ def test_wheel_arrows_are_legible_at_1080p() -> None:
     # four arrows, each at least 1.6 radii x the wheel's share of its top speed long
     # (0.4 .. 0.9 here) and 3 px wide
     assert drawn.sum() >= 4 * 0.4 * 1.6 * rad * 3 * 0.6, (drawn.sum(), rad)
+
+
+def test_text_the_font_cannot_draw_is_warned_of_once() -> None:
+    import warnings
+
+    from robotsim.layout import UndrawableTextWarning, undrawable
+    from scenarios.video.config import VideoConfig
+
+    # OpenCV's Hershey font draws ASCII (OpenCV 5 some accented letters too) and a '?'
+    # for the rest: CJK, emoji; a newline draws nothing (it breaks no line)
+    assert undrawable("Escape! (ASCII 32..126) ~") == ""
+    assert undrawable("東京 escape 東") == "東京" and undrawable("a 🙂") == "🙂"
+    assert undrawable("two\nlines") == "\n"
+    with pytest.warns(UndrawableTextWarning, match=r"--title.*'逃走'.*Hershey.*ASCII.*transliteration"):
+        VideoConfig(title="逃走 (a test title)")
+    with warnings.catch_warnings():  # once per text: recording the video warns no more
+        warnings.simplefilter("error")
+        title_card(RenderStyle(), "逃走 (a test title)")
+        VideoConfig(title="Escape")
+    hexf, _ = _frames()
+    with pytest.warns(UndrawableTextWarning, match="HUD's label"):
+        render(dataclasses.replace(hexf, label="地図 (a test label)"), RenderStyle())
+    with pytest.warns(UndrawableTextWarning, match="outcome card"):
+        render(dataclasses.replace(hexf, card=("逃げた (a test card)",)), RenderStyle())
+    with pytest.warns(UndrawableTextWarning, match="title card's line"):
+        title_card(RenderStyle(), "title", ("脳 (a test line)",))

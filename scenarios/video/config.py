@@ -21,6 +21,7 @@ from robotsim.config import (
 )
 from robotsim.files import check_input_file
 from robotsim.hexworld import WorldConfig
+from robotsim.layout import warn_undrawable
 from robotsim.physics import PhysicsConfig
 from robotsim.style import RenderStyle
 from scenarios.engines.multi import PredatorConfig
@@ -151,6 +152,7 @@ class VideoConfig:
 
     def __post_init__(self) -> None:
         check_nested(self)
+        warn_undrawable(self.title, "the title (--title)")
         if not self.predator.scripted and self.fault_compare:
             raise ConfigError("--fault-compare shows the paper's chase; drop --predator / --predators")
         if self.fault_compare:
