@@ -608,12 +608,12 @@ class Card:
 
 
 def hud_font(lay: Layout, style: RenderStyle) -> float:
-    """The HUD's font scale (:attr:`Layout.font`: set smaller where the HUD would not fit),
-    or in a frame drawn without a HUD the one its HUD would have; :func:`text_scale`'s
-    where no HUD fits. Text on the map is set relative to it (an outcome card's first
-    line at twice this, its others at 1.3 times, before fitting them to the map; the
-    scale bar's length at 0.9 times), so a large ``font_scale`` grows them only as far
-    as it grows the HUD."""
+    """The HUD's font scale (:attr:`robotsim.layout.Layout.font`: set smaller where the HUD
+    would not fit), or in a frame drawn without a HUD the one its HUD would have;
+    :func:`robotsim.layout.text_scale`'s where no HUD fits. Text on the map is set
+    relative to it (an outcome card's first line at twice this, its others at 1.3
+    times, before fitting them to the map; the scale bar's label at 0.9 times), so a
+    large ``font_scale`` grows them only as far as it grows the HUD."""
     if not lay.boxes and not style.hud:
         lay = layout(dataclasses.replace(style, hud=True))
     return lay.font if lay.boxes else text_scale(style)

@@ -65,7 +65,9 @@ class RenderStyle:
     map's width across (on the paper's 10 m map 1.5 times their 0.2 m bodies; 0.67
     draws them true to size); 2 twice that (0.25..5)."""
     legend: bool = True
-    """Draw a legend in the HUD: the prey, the predator, the prey's target, the predator's area."""
+    """Draw a legend in the HUD: the prey, the predator, the prey's target, the predator's
+    area, an obstacle area, the 7x7 areas' lines, the cut line of sight and (in the
+    physics world) the wheel speeds."""
     scale_bar: bool = True
     """Draw a scale bar at the map's bottom left: a round number of metres (1, 2, 3 or 5
     times a power of ten, 10-20% of the map's width: 2 m on the paper's 10 m map), in
