@@ -224,23 +224,41 @@ def _row_boxes(
 def _flow_boxes(
     groups: list[list[_Item]], x0: int, y0: int, width: int, f: float
 ) -> tuple[list[Box], int] | None:
-    """Legend groups (a symbol and its name) placed in rows, wrapping at ``width``."""
+    """Legend groups (a symbol and its name) placed in rows ``width`` wide: each in the
+    first row with room for it (so a short one fills a gap an earlier row left), rows
+    added as needed."""
     gap = max(4, round(24 * f))
-    boxes: list[Box] = []
-    y, x, row_h = y0, x0, 0
+    placed = []
     for group in groups:
-        placed = _row_boxes(group, 0, 0, 10**6, f)
-        assert placed is not None
-        gb, gh = placed
+        laid = _row_boxes(group, 0, 0, 10**6, f)
+        assert laid is not None
+        gb, gh = laid
         gw = gb[-1].x + gb[-1].w
         if gw > width:
             return None
-        if x > x0 and x + gw > x0 + width:  # wrap
-            y, x, row_h = y + row_h + max(2, round(6 * f)), x0, 0
-        boxes += [Box(b.name, b.x + x, b.y + y, b.w, b.h) for b in gb]
-        x += gw + gap
-        row_h = max(row_h, gh)
-    return boxes, y + row_h - y0
+        placed.append((gb, gw, gh))
+    rows: list[list[int]] = []
+    used: list[int] = []  # each row's width so far
+    for i, (_, gw, _) in enumerate(placed):
+        r = next((r for r, u in enumerate(used) if u + gap + gw <= width), None)
+        if r is None:
+            rows.append([i])
+            used.append(gw)
+        else:
+            rows[r].append(i)
+            used[r] += gap + gw
+    boxes: list[Box] = []
+    y = y0
+    for k, row in enumerate(rows):
+        if k:
+            y += max(2, round(6 * f))
+        x = x0
+        for i in row:
+            gb, gw, _ = placed[i]
+            boxes += [Box(b.name, b.x + x, b.y + y, b.w, b.h) for b in gb]
+            x += gw + gap
+        y += max(placed[i][2] for i in row)
+    return boxes, y - y0
 
 
 def _legend_groups(style: RenderStyle, wheels: bool) -> list[list[_Item]]:
