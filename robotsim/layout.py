@@ -11,9 +11,12 @@ from __future__ import annotations
 
 import functools
 import math
+import unicodedata
+import warnings
 from dataclasses import dataclass
 
 import cv2
+import numpy as np
 
 from robotsim.style import RenderStyle
 
@@ -42,8 +45,21 @@ STATUS_TEXT = {"escaped_hidden": "escaped: hidden", "escaped_distance": "escaped
                "timeout": "time-out"}  # fmt: skip
 
 
+#: The legend's entries, in order: (key, words). Those of the 7x7 areas are shown with
+#: the areas (``show_areas``), the target's with it (``show_target``) and the wheel
+#: speeds' in the physics world (:func:`legend_entries`).
 LEGEND = (("prey", "prey"), ("predator", "predator"), ("target", "prey's target"),
-           ("area", "predator's area"))  # fmt: skip
+          ("area", "predator's area"), ("hatch", "obstacle area"), ("grid", "7x7 areas"),
+          ("cut", "sight cut"), ("wheels", "wheel speeds"))  # fmt: skip
+
+
+def legend_entries(style: RenderStyle, wheels: bool = False) -> tuple[tuple[str, str], ...]:
+    """The :data:`LEGEND` entries a frame of this style shows (``wheels``: the robots have
+    wheel-speed arrows, the physics world)."""
+    hide = {"area", "hatch", "grid"} if not style.show_areas else set()
+    hide |= {"target"} if not style.show_target else set()
+    hide |= {"wheels"} if not wheels else set()
+    return tuple((k, t) for k, t in LEGEND if k not in hide)
 
 
 @dataclass(frozen=True)
@@ -119,6 +135,58 @@ def text_size(text: str, scale: float, thickness: int = 1) -> tuple[int, int, in
     return w, h, base
 
 
+class UndrawableTextWarning(UserWarning):
+    """A title, label or card holds characters the frames' font cannot draw."""
+
+
+@functools.lru_cache(maxsize=4096)
+def _drawable(ch: str) -> bool:
+    """Whether OpenCV's font draws the character ``ch`` (not as the '?' it puts for
+    characters it has no glyph for, nor as nothing for a control character)."""
+    if " " <= ch <= "~":
+        return True
+    if unicodedata.category(ch) == "Cc":  # a newline or a tab: not a line break, nothing
+        return False
+
+    def ink(text: str) -> np.ndarray:
+        img = np.zeros((40, 200), np.uint8)
+        cv2.putText(img, text, (4, 30), FONT, 0.8, 255, 1, cv2.LINE_8)
+        return img
+
+    glyph = ink(ch)  # OpenCV 4 puts a '?' per byte of UTF-8, OpenCV 5 one per character
+    return not any(np.array_equal(glyph, ink("?" * n)) for n in {1, len(ch.encode())})
+
+
+def undrawable(text: str) -> str:
+    """The characters of ``text`` that the frames' font cannot draw, each once, in order
+    (``""``: all drawable). OpenCV's Hershey fonts draw ASCII 32..126 only and a '?' for
+    anything else (OpenCV 5 draws accented Latin letters and more, but no CJK); the test
+    is made with the OpenCV installed."""
+    if text.isascii() and text.isprintable():
+        return ""
+    return "".join(dict.fromkeys(ch for ch in text if not _drawable(ch)))
+
+
+_WARNED: set[str] = set()
+
+
+def warn_undrawable(text: str, what: str = "text") -> str:
+    """:func:`undrawable`'s characters of ``text`` (``what`` names it: "the title"), with
+    an :class:`UndrawableTextWarning` the first time a text is checked (once per text,
+    wherever it is drawn), so that a title drawn as ``???`` comes as no surprise."""
+    bad = undrawable(text)
+    if bad and text not in _WARNED:
+        _WARNED.add(text)
+        warnings.warn(
+            f"{what} {text!r}: the frames' font cannot draw {bad!r}, which would show as '?' "
+            "(OpenCV's Hershey font draws ASCII only; OpenCV 5's a few more, not these): "
+            "write it in ASCII, a transliteration ('Tokyo' for '\u6771\u4eac')",
+            UndrawableTextWarning,
+            stacklevel=2,
+        )
+    return bad
+
+
 # A HUD element before placement: (name, kind, text or "", size multiplier). Kinds:
 # "text" (measured), "bar" (takes the row's free width), "plot" (the same, ``mult`` text
 # lines high), "swatch" (a legend symbol).
@@ -162,28 +230,46 @@ def _row_boxes(
 def _flow_boxes(
     groups: list[list[_Item]], x0: int, y0: int, width: int, f: float
 ) -> tuple[list[Box], int] | None:
-    """Legend groups (a symbol and its name) placed in rows, wrapping at ``width``."""
+    """Legend groups (a symbol and its name) placed in rows ``width`` wide: each in the
+    first row with room for it (so a short one fills a gap an earlier row left), rows
+    added as needed."""
     gap = max(4, round(24 * f))
-    boxes: list[Box] = []
-    y, x, row_h = y0, x0, 0
+    placed = []
     for group in groups:
-        placed = _row_boxes(group, 0, 0, 10**6, f)
-        assert placed is not None
-        gb, gh = placed
+        laid = _row_boxes(group, 0, 0, 10**6, f)
+        assert laid is not None
+        gb, gh = laid
         gw = gb[-1].x + gb[-1].w
         if gw > width:
             return None
-        if x > x0 and x + gw > x0 + width:  # wrap
-            y, x, row_h = y + row_h + max(2, round(6 * f)), x0, 0
-        boxes += [Box(b.name, b.x + x, b.y + y, b.w, b.h) for b in gb]
-        x += gw + gap
-        row_h = max(row_h, gh)
-    return boxes, y + row_h - y0
+        placed.append((gb, gw, gh))
+    rows: list[list[int]] = []
+    used: list[int] = []  # each row's width so far
+    for i, (_, gw, _) in enumerate(placed):
+        r = next((r for r, u in enumerate(used) if u + gap + gw <= width), None)
+        if r is None:
+            rows.append([i])
+            used.append(gw)
+        else:
+            rows[r].append(i)
+            used[r] += gap + gw
+    boxes: list[Box] = []
+    y = y0
+    for k, row in enumerate(rows):
+        if k:
+            y += max(2, round(6 * f))
+        x = x0
+        for i in row:
+            gb, gw, _ = placed[i]
+            boxes += [Box(b.name, b.x + x, b.y + y, b.w, b.h) for b in gb]
+            x += gw + gap
+        y += max(placed[i][2] for i in row)
+    return boxes, y - y0
 
 
-def _legend_groups() -> list[list[_Item]]:
+def _legend_groups(style: RenderStyle, wheels: bool) -> list[list[_Item]]:
     return [[(f"legend_{k}", "swatch", "", 1.0), (f"legend_{k}_text", "text", t, 1.0)]
-            for k, t in LEGEND]  # fmt: skip
+            for k, t in legend_entries(style, wheels)]  # fmt: skip
 
 
 def fit_label(label: str, f: float, width: int) -> str:
@@ -246,8 +332,8 @@ def _side_rows(label: str, reliability: bool, preset: str = "full") -> list[list
 
 
 def _panel_boxes(
-    style: RenderStyle, f: float, label: str, reliability: bool, px: int, py: int, pw: int, ph: int,
-    columns: int = 1,
+    style: RenderStyle, f: float, label: str, reliability: bool, wheels: bool,
+    px: int, py: int, pw: int, ph: int, columns: int = 1,
 ) -> tuple[list[Box], str] | None:  # fmt: skip
     """The full HUD's rows (:func:`_side_rows` and the legend) in the panel at ``(px, py)``
     of ``pw`` x ``ph`` pixels, in one or two ``columns`` (the rows split at the gap
@@ -277,7 +363,7 @@ def _panel_boxes(
     y = bottom
     if style.legend:
         y += round(0.6 * line)
-        flow = _flow_boxes(_legend_groups(), px + pad, y, pw - 2 * pad, f)
+        flow = _flow_boxes(_legend_groups(style, wheels), px + pad, y, pw - 2 * pad, f)
         if flow is None:
             return None
         boxes += flow[0]
@@ -296,21 +382,23 @@ def _halves(rows: list[list[_Item] | float]) -> list[list[list[_Item] | float]]:
     return [rows[:cut], rows[cut + 1 :]]
 
 
-def _try_layout(style: RenderStyle, f: float, label: str, reliability: bool) -> Layout | None:
+def _try_layout(
+    style: RenderStyle, f: float, label: str, reliability: bool, wheels: bool
+) -> Layout | None:
     """The layout at font scale ``f``, or ``None`` when the HUD does not fit."""
     w, h = style.width, style.height
     pad = max(4, round(16 * f))
     vgap = max(1, round(6 * f))
     if w - h >= 220:  # a side panel right of the map
-        panel = _panel_boxes(style, f, label, reliability, h, 0, w - h, h)
+        panel = _panel_boxes(style, f, label, reliability, wheels, h, 0, w - h, h)
         if panel is None:
             return None
         m = map_margin(style, h)
         return Layout(m, m, h - 2 * m, h, 0, w - h, h, f, tuple(panel[0]), panel[1], m)
     if h - w >= 220:  # a portrait frame: the panel below the map, else the band on top
-        panel = _panel_boxes(style, f, label, reliability, 0, w, w, h - w)
+        panel = _panel_boxes(style, f, label, reliability, wheels, 0, w, w, h - w)
         if panel is None:  # two columns, if the rows do not fit in one
-            panel = _panel_boxes(style, f, label, reliability, 0, w, w, h - w, columns=2)
+            panel = _panel_boxes(style, f, label, reliability, wheels, 0, w, w, h - w, columns=2)
         if panel is not None:
             m = map_margin(style, w)
             return Layout(m, m, w - 2 * m, 0, w, w, h - w, f, tuple(panel[0]), panel[1], m)
@@ -341,7 +429,7 @@ def _try_layout(style: RenderStyle, f: float, label: str, reliability: bool) -> 
         boxes.append(Box("share_stack", pad, y, inner, stack_h))
         y += stack_h + vgap
     if style.legend:
-        flow = _flow_boxes(_legend_groups(), pad, y, inner, f)
+        flow = _flow_boxes(_legend_groups(style, wheels), pad, y, inner, f)
         if flow is None:
             return None
         boxes += flow[0]
@@ -367,11 +455,14 @@ _MIN_FONT = 0.12
 
 
 @functools.lru_cache(maxsize=64)
-def layout(style: RenderStyle, label: str = "", reliability: bool = False) -> Layout:
+def layout(
+    style: RenderStyle, label: str = "", reliability: bool = False, wheels: bool = False
+) -> Layout:
     """Where the map and the HUD's elements go in a frame of this style (see :class:`Layout`).
 
-    ``label`` is the HUD's free text and ``reliability`` whether the reliability-based
-    arbitrator's rows are shown; both change what must fit. The font scale is
+    ``label`` is the HUD's free text, ``reliability`` whether the reliability-based
+    arbitrator's rows are shown and ``wheels`` whether the legend names the wheel-speed
+    arrows (the physics world's); all change what must fit. The font scale is
     :func:`text_scale`'s. Where the HUD does not fit at that scale its
     text is set at the largest scale that fits, to 1% (found on fixed ladders, so a larger
     ``font_scale`` never gives text more than 1% smaller); a frame too small for any
@@ -380,7 +471,7 @@ def layout(style: RenderStyle, label: str = "", reliability: bool = False) -> La
     w, h = style.width, style.height
     if style.hud:
         want = text_scale(style)
-        lay = _try_layout(style, want, label, reliability)
+        lay = _try_layout(style, want, label, reliability, wheels)
         if lay is not None:
             return lay
         # The largest scale that fits, on fixed ladders (so that a larger ``want`` never
@@ -390,11 +481,12 @@ def layout(style: RenderStyle, label: str = "", reliability: bool = False) -> La
         # monotone in ``want``.)
         k = math.floor(math.log(want / _MIN_FONT) / math.log(1.08)) if want > _MIN_FONT else -1
         while k >= 0:
-            lay = _try_layout(style, _MIN_FONT * 1.08**k, label, reliability)
+            lay = _try_layout(style, _MIN_FONT * 1.08**k, label, reliability, wheels)
             if lay is not None:
                 f = _MIN_FONT * 1.08**k
                 for _ in range(8):
-                    up = _try_layout(style, f * 1.01, label, reliability) if f * 1.01 < want else None
+                    up = (_try_layout(style, f * 1.01, label, reliability, wheels)
+                          if f * 1.01 < want else None)  # fmt: skip
                     if up is None:
                         break
                     f, lay = f * 1.01, up

@@ -34,6 +34,7 @@ from robotsim.layout import (
     layout,
     text_scale,
     text_size,
+    warn_undrawable,
 )
 from robotsim.percept import Termination
 from robotsim.style import BGR, RenderStyle
@@ -148,24 +149,17 @@ def _hex_corners(grid: HexGrid, size: int) -> np.ndarray:
     return out
 
 
-#: The colour of the hatching over obstacle areas.
-HATCH: BGR = (40, 40, 40)
-
-
-#: The colour of the obstacle polygons' outlines.
-OUTLINE: BGR = (50, 50, 50)
-
-
 @functools.lru_cache(maxsize=16)
 def static_layer(grid: HexGrid, size: int, style: RenderStyle | None = None) -> np.ndarray:
     """The map drawn once (``size`` x ``size``): tiles, obstacles, static area overlay (read-only).
 
     Areas that count as ``obstacle`` (20% of their tiles or more, Sec. III-A) are
-    hatched with dark diagonal lines; the 7x7 grid is drawn in white.
+    hatched with dark diagonal lines; the 7x7 grid is drawn in white (the style's
+    ``hatch`` and ``grid_line``).
     """
     style = style or RenderStyle()
     scale = size / grid.side
-    img = np.full((size, size, 3), 255, dtype=np.uint8)
+    img = np.full((size, size, 3), style.map_paper, dtype=np.uint8)
     corners = _hex_corners(grid, size)
     for mask, colour in ((~grid.obstacle, style.free), (grid.obstacle, style.obstacle)):
         polys = list(corners[mask])
@@ -186,32 +180,75 @@ def static_layer(grid: HexGrid, size: int, style: RenderStyle | None = None) -> 
             roi = hatch[y0:y1, x0:x1]  # lines drawn into the cell's view are clipped to it
             n = x1 - x0
             for k in range(-n, n, spacing):
-                cv2.line(roi, (k, y1 - y0), (k + (y1 - y0), 0), HATCH, thick, cv2.LINE_AA)
+                cv2.line(roi, (k, y1 - y0), (k + (y1 - y0), 0), style.hatch, thick, cv2.LINE_AA)
         img = np.asarray(cv2.addWeighted(hatch, 0.6, img, 0.4, 0), dtype=np.uint8)
         grid_line = _line_unit(size)
         for i in range(1, A.AREAS_PER_SIDE):
             p = round(i * cell)
-            cv2.line(img, (p, 0), (p, size), (255, 255, 255), grid_line, cv2.LINE_AA)
-            cv2.line(img, (0, p), (size, p), (255, 255, 255), grid_line, cv2.LINE_AA)
+            cv2.line(img, (p, 0), (p, size), style.grid_line, grid_line, cv2.LINE_AA)
+            cv2.line(img, (0, p), (size, p), style.grid_line, grid_line, cv2.LINE_AA)
     # the map's obstacle polygons, which the robots collide with and sight is tested
     # against (the grey tiles are their discretisation)
     polys = [np.round(np.array([(x * scale, size - y * scale) for x, y in poly]) * 16).astype(np.int32)
              for poly in grid.map.obstacles]  # fmt: skip
     if polys:
-        cv2.polylines(img, polys, True, OUTLINE, max(1, round(size / 400)), cv2.LINE_AA, shift=4)
+        thick = max(1, round(size / 400))
+        cv2.polylines(img, polys, True, style.outline, thick, cv2.LINE_AA, shift=4)
     img.setflags(write=False)
     return img
 
 
 @functools.lru_cache(maxsize=16)
 def _base(grid: HexGrid, style: RenderStyle, lay: Layout) -> np.ndarray:
-    """The whole static frame: background, map layer in place, HUD panel background."""
+    """The whole static frame: background, map layer in place (with its scale bar), HUD
+    panel background."""
     img = np.full((style.height, style.width, 3), style.background, dtype=np.uint8)
     img[lay.map_y : lay.map_y + lay.map_size, lay.map_x : lay.map_x + lay.map_size] = static_layer(
         grid, lay.map_size, style
     )
+    if style.scale_bar:
+        _scale_bar(img, lay, grid, style)
     img.setflags(write=False)
     return img
+
+
+def scale_bar_length(side: float) -> float:
+    """The length (m) of the scale bar on a map ``side`` metres wide: the largest round
+    length (1, 2, 3 or 5 times a power of ten) at most 20% of the side, so 10-20% of it
+    (2 m on the paper's 10 m map)."""
+    most = 0.2 * side * (1 + 1e-9)
+    k = math.floor(math.log10(most))
+    return max(c * 10.0**j for j in (k - 1, k) for c in (1, 2, 3, 5) if c * 10.0**j <= most)
+
+
+def scale_bar_label(metres: float) -> str:
+    """``2 m``; under a metre in centimetres (``50 cm``)."""
+    return f"{metres:g} m" if metres >= 1 else f"{metres * 100:.3g} cm"
+
+
+def _scale_bar(img: np.ndarray, lay: Layout, grid: HexGrid, style: RenderStyle) -> None:
+    """A bar of :func:`scale_bar_length` metres at the map's bottom left, its length written
+    beside it (the HUD's text colour, on a box of the background's)."""
+    metres = scale_bar_length(grid.side)
+    length = round(metres * lay.map_size / grid.side)
+    label = scale_bar_label(metres)
+    f = 0.9 * hud_font(lay, style)
+    tw, th, _ = text_size(label, f)
+    unit = _line_unit(lay.map_size)
+    pad = max(3, round(8 * f))
+    tick = max(3, th // 2)
+    h = max(th, 2 * tick) + 2 * pad
+    thick = max(1, 2 * unit)
+    w = pad + length + thick + pad + tw + pad
+    x0 = lay.map_x + 2 * unit
+    y1 = lay.map_y + lay.map_size - 2 * unit
+    cv2.rectangle(img, (x0, y1 - h), (x0 + w - 1, y1 - 1), style.background, -1)
+    y = y1 - h // 2
+    a, b = x0 + pad, x0 + pad + length
+    cv2.line(img, (a, y), (b, y), style.text, thick)
+    for x in (a, b):
+        cv2.line(img, (x, y - tick), (x, y + tick), style.text, thick)
+    cv2.putText(img, label, (b + thick + pad, y + th // 2), FONT, f, style.text, 1, cv2.LINE_AA)
 
 
 def _line_unit(map_size: int) -> int:
@@ -233,7 +270,8 @@ def _area_rect(lay: Layout, area_x: int, area_y: int) -> tuple[tuple[int, int], 
 
 
 def _trail(
-    img: np.ndarray, lay: Layout, grid: HexGrid, pts: tuple[tuple[float, float], ...], colour: BGR
+    img: np.ndarray, lay: Layout, grid: HexGrid, pts: tuple[tuple[float, float], ...], colour: BGR,
+    fade: BGR,
 ) -> None:
     n = len(pts)
     if n < 2:
@@ -241,8 +279,10 @@ def _trail(
     px = [_px(lay, grid, x, y) for x, y in pts]
     thick = 2 * _line_unit(lay.map_size)
     for i in range(1, n):
-        f = i / n  # older segments fade toward the background
-        c = tuple(int(v * f + 255 * (1 - f) * 0.6) for v in colour)
+        f = i / n  # older segments fade toward ``fade`` (written so that the default, a mid
+        # grey, gives exactly the earlier 0.6 x 255 x (1 - f))
+        c = tuple(int(v * f + u / 153 * 255 * (1 - f) * 0.6)
+                  for v, u in zip(colour, fade, strict=True))  # fmt: skip
         cv2.line(img, px[i - 1], px[i], c, thick, cv2.LINE_AA)
 
 
@@ -313,9 +353,9 @@ def _robot(
     c = _px(lay, grid, r.x, r.y)
     rad = robot_radius(lay, grid, r, style) if rad is None else rad
     if predator:
-        _predator_shape(img, c, rad, r.heading, style.predator, (200, 200, 200))
+        _predator_shape(img, c, rad, r.heading, style.predator, style.predator_edge)
     else:
-        _prey_shape(img, c, rad, r.heading, style.prey, (0, 0, 0))
+        _prey_shape(img, c, rad, r.heading, style.prey, style.prey_edge)
     if r.wheels is not None and r.heading is not None:  # an arrow per wheel, length ~ speed
         hx, hy = math.cos(r.heading), math.sin(r.heading)
         off = rad * 0.7 / (lay.map_size / grid.side)  # in metres, so the arrows sit on the shape
@@ -323,8 +363,16 @@ def _robot(
             base = _px(lay, grid, r.x - hy * side * off, r.y + hx * side * off)
             length = rad * 1.6 * w / max(r.max_wheel_speed, 1e-9)
             end = (round(base[0] + hx * length), round(base[1] - hy * length))
-            cv2.arrowedLine(img, base, end, (40, 40, 220), max(1, rad // 10), cv2.LINE_AA,
+            if end == base:  # a wheel at rest: no arrow (not a dot on the body)
+                continue
+            cv2.arrowedLine(img, base, end, style.wheel, _wheel_thickness(rad), cv2.LINE_AA,
                             tipLength=0.35)  # fmt: skip
+
+
+def _wheel_thickness(rad: int) -> int:
+    """The width (px) of a robot's wheel-speed arrows at drawn radius ``rad``: a fifth of
+    it (1 px up to a 640 px map, 3 px at 1080p, 6 at 4K)."""
+    return max(1, rad // 5)
 
 
 def _ghost(img: np.ndarray, lay: Layout, grid: HexGrid, r: Robot, style: RenderStyle) -> None:
@@ -338,10 +386,6 @@ def _ghost(img: np.ndarray, lay: Layout, grid: HexGrid, r: Robot, style: RenderS
         cv2.line(img, c, tip, style.prey, t, cv2.LINE_AA)
 
 
-#: The colour of the fault banner's text (red, on a dark box).
-FAULT_TEXT: BGR = (60, 60, 255)
-
-
 def _fault_banner(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: RenderStyle) -> None:
     """The active faults (and what the ghost is), a line each, in a dark box at the map's
     top left corner."""
@@ -352,10 +396,11 @@ def _fault_banner(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: R
     w = min(max(sz[0] for sz in sizes) + 2 * pad, lay.map_size - 2 * pad)
     line_h = max(sz[1] + sz[2] for sz in sizes) + pad
     x0, y0 = lay.map_x + pad, lay.map_y + pad
-    cv2.rectangle(img, (x0, y0), (x0 + w, y0 + line_h * len(texts) + pad), (25, 25, 25), -1)
+    cv2.rectangle(img, (x0, y0), (x0 + w, y0 + line_h * len(texts) + pad), style.banner_box, -1)
     for i, (t, sz) in enumerate(zip(texts, sizes, strict=True)):
         k = scale * min(1.0, (w - 2 * pad) / max(sz[0], 1))
-        cv2.putText(img, t, (x0 + pad, y0 + pad + sz[1] + i * line_h), FONT, k, FAULT_TEXT, 1, cv2.LINE_AA)
+        cv2.putText(img, t, (x0 + pad, y0 + pad + sz[1] + i * line_h), FONT, k, style.banner_text,
+                    1, cv2.LINE_AA)  # fmt: skip
 
 
 def _dashed(img: np.ndarray, a: tuple[int, int], b: tuple[int, int], colour: BGR, thick: int,
@@ -380,7 +425,11 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
     """The BGR image of a frame (a fresh array; the inputs are not modified)."""
     style = style or RenderStyle()
     grid = frame.grid
-    lay = layout(style, frame.layout_label or frame.label, frame.reliability is not None)
+    warn_undrawable(frame.label, "the HUD's label")
+    for line in frame.card:
+        warn_undrawable(line, "the outcome card's line")
+    lay = layout(style, frame.layout_label or frame.label, frame.reliability is not None,
+                 frame.prey.wheels is not None)  # fmt: skip
     if frame.layout_label:  # laid out for another label (a grid's panels alike): write its own
         box = lay.box("label")
         lay = dataclasses.replace(lay, label=fit_label(frame.label, lay.font, box.w) if box else "")
@@ -411,8 +460,9 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
         cv2.drawMarker(img, (mx, my), style.prey, cv2.MARKER_CROSS, size, thick)
     _layers(img, lay, frame, style)
     if style.trail:
-        _trail(img, lay, grid, frame.trail_predator[-style.trail :], (20, 20, 20))
-        _trail(img, lay, grid, frame.trail_prey[-style.trail :], style.prey)
+        _trail(img, lay, grid, frame.trail_predator[-style.trail :], style.predator_trail,
+               style.trail_fade)  # fmt: skip
+        _trail(img, lay, grid, frame.trail_prey[-style.trail :], style.prey, style.trail_fade)
     blocked_at = frame.blocked_at
     clear_sight = False
     if blocked_at is None and frame.sight:  # the sight layer: the line throughout the chase
@@ -422,15 +472,15 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
     if clear_sight:
         q = _px(lay, grid, frame.predator.x, frame.predator.y)
         t = max(1, round(lay.map_size / 300))
-        _dashed(img, q, _px(lay, grid, frame.prey.x, frame.prey.y), (255, 255, 255), t, max(4, 2 * t))
+        _dashed(img, q, _px(lay, grid, frame.prey.x, frame.prey.y), style.sight, t, max(4, 2 * t))
     if blocked_at is not None:  # a hidden escape (or the sight layer): the predator's sight, cut
         q = _px(lay, grid, frame.predator.x, frame.predator.y)
         hit = _px(lay, grid, *blocked_at)
         prey = _px(lay, grid, frame.prey.x, frame.prey.y)
         t = max(1, round(lay.map_size / 300))
-        cv2.line(img, q, hit, (255, 255, 255), t, cv2.LINE_AA)
-        _dashed(img, hit, prey, (200, 200, 200), t, max(4, 4 * t))
-        cv2.drawMarker(img, hit, (40, 40, 230), cv2.MARKER_TILTED_CROSS, max(8, 6 * t), 2 * t)
+        cv2.line(img, q, hit, style.sight, t, cv2.LINE_AA)
+        _dashed(img, hit, prey, style.sight_rest, t, max(4, 4 * t))
+        cv2.drawMarker(img, hit, style.cut_mark, cv2.MARKER_TILTED_CROSS, max(8, 6 * t), 2 * t)
     if frame.hex_world:  # the tiles the agents are on: the discrete state
         for tile in frame.other_tiles:
             _tile_outline(img, lay, grid, tile, style.predator)
@@ -587,47 +637,76 @@ def _put(
     cv2.putText(img, text, (box.x, box.y + 1 + h), FONT, scale, colour, 1, cv2.LINE_AA)
 
 
-def _bar(img: np.ndarray, lay: Layout, name: str, frac: float, colour: BGR) -> None:
+def _bar(img: np.ndarray, lay: Layout, name: str, frac: float, colour: BGR, edge: BGR) -> None:
     """A horizontal bar filled to ``frac`` (0..1) inside the box ``name``, vertically centred."""
     box = lay.box(name)
     if box is None:
         return
     bh = max(3, round(box.h * 0.6))
     y = box.y + (box.h - bh) // 2
-    cv2.rectangle(img, (box.x, y), (box.x + box.w - 1, y + bh - 1), (90, 90, 90), 1)
+    cv2.rectangle(img, (box.x, y), (box.x + box.w - 1, y + bh - 1), edge, 1)
     fill = round(max(0.0, min(1.0, frac)) * (box.w - 2))
     if fill > 0:
         cv2.rectangle(img, (box.x + 1, y + 1), (box.x + fill, y + bh - 2), colour, -1)
 
 
 def _legend(img: np.ndarray, lay: Layout, style: RenderStyle) -> None:
-    """The symbols and names of the prey, the predator, the prey's target and the
-    predator's area (each symbol on a free tile's colour, as on the map)."""
+    """The symbols and names of the prey, the predator, the prey's target, the predator's
+    area, an obstacle area (hatched), the 7x7 areas' lines, the cut line of sight and
+    the wheel-speed arrows, those the layout placed (each symbol on a free tile's
+    colour, as on the map)."""
     for key, text in LEGEND:
         box = lay.box(f"legend_{key}")
         if box is None:
             continue
         x0, y0, s = box.x, box.y, box.w
-        cv2.rectangle(img, (x0, y0), (x0 + s - 1, y0 + s - 1), style.free, -1)
+        x1, y1 = x0 + s - 1, y0 + s - 1
+        cv2.rectangle(img, (x0, y0), (x1, y1), style.free, -1)
         # the shapes reach 1.7 radii from their centre (the predator's tip), and half their
         # outline (r / 8 wide) beyond
         c, r = (x0 + s // 2, y0 + s // 2), max(1, int((s // 2 - 1) / 1.85))
         if key == "prey":
-            _prey_shape(img, c, r, math.pi / 2, style.prey, (0, 0, 0))
+            _prey_shape(img, c, r, math.pi / 2, style.prey, style.prey_edge)
         elif key == "predator":
-            _predator_shape(img, c, r, math.pi / 2, style.predator, (200, 200, 200))
+            _predator_shape(img, c, r, math.pi / 2, style.predator, style.predator_edge)
         elif key == "target":
             cv2.rectangle(img, (x0 + 1, y0 + 1), (x0 + s - 2, y0 + s - 2), style.prey, 1)
             cv2.drawMarker(img, c, style.prey, cv2.MARKER_CROSS, max(3, s // 2), 1)
-        else:
+        elif key == "area":
             cv2.rectangle(img, (x0 + 1, y0 + 1), (x0 + s - 2, y0 + s - 2), style.predator, 2)
+        else:  # drawn into the symbol's own view, so that lines are clipped to it
+            _legend_symbol(img[y0 : y1 + 1, x0 : x1 + 1], key, style)
         _put(img, lay, f"legend_{key}_text", text, style.text)
+
+
+def _legend_symbol(roi: np.ndarray, key: str, style: RenderStyle) -> None:
+    """The legend's symbol ``key`` of the 7x7 areas' hatching (``hatch``) and lines
+    (``grid``), the cut line of sight (``cut``) or the wheels (``wheels``), drawn into
+    ``roi``, its square."""
+    s = roi.shape[0]
+    c, t = (s // 2, s // 2), max(1, s // 14)
+    if key == "hatch":  # diagonal lines laid on at 60%, as on the map
+        lines = roi.copy()
+        for k in range(-s, s, max(3, s // 4)):
+            cv2.line(lines, (k, s), (k + s, 0), style.hatch, max(1, s // 12), cv2.LINE_AA)
+        roi[:] = cv2.addWeighted(lines, 0.6, roi, 0.4, 0)
+    elif key == "grid":  # four areas' corners meeting
+        cv2.line(roi, (c[0], 0), (c[0], s), style.grid_line, t, cv2.LINE_AA)
+        cv2.line(roi, (0, c[1]), (s, c[1]), style.grid_line, t, cv2.LINE_AA)
+    elif key == "cut":  # the line of sight from the left, cut at the centre
+        cv2.line(roi, (0, c[1]), c, style.sight, t, cv2.LINE_AA)
+        _dashed(roi, c, (s, c[1]), style.sight_rest, t, max(2, s // 8))
+        cv2.drawMarker(roi, c, style.cut_mark, cv2.MARKER_TILTED_CROSS, max(4, s // 2), max(1, s // 10))
+    else:  # the wheels: two arrows, as on a robot heading up
+        for x in (s // 4, s - 1 - s // 4):
+            cv2.arrowedLine(roi, (x, s - 1 - s // 6), (x, s // 6), style.wheel, _wheel_thickness(s // 2),
+                            cv2.LINE_AA, tipLength=0.35)  # fmt: skip
 
 
 def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
     simple = style.hud_preset == "simple"
     band = lay.hud_x == 0 and lay.hud_y == 0  # the band on top (else a side or bottom panel)
-    cols, text = style.system_colours, style.text
+    cols, text, edge = style.system_colours, style.text, style.bar_edge
     names = SIMPLE_NAMES if simple else SYSTEM_NAMES
     fear_frac = min(1.0, abs(f.fear) / 5.0)
     sys_colour = cols[f.system] if f.system is not None else text
@@ -639,13 +718,13 @@ def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
     # the reward reversed, a positive reward (a green bar)
     word = "reward" if f.fear > 0 else "fear"
     _put(img, lay, "fear", f"{word} {_clip(f.fear, 99.0, 0):+.0f}", text)
-    _bar(img, lay, "fear_bar", fear_frac, (80, 190, 60) if f.fear > 0 else (40, 40, 230))
+    _bar(img, lay, "fear_bar", fear_frac, style.reward_bar if f.fear > 0 else style.fear_bar, edge)
     _put(img, lay, "clock", clock, text, 1.5 if simple and not band else 1.0)
     if not band:
         _put(img, lay, "episode", f"episode {f.episode}   step {f.step}", text)
         if f.status and f.status != "running":
             _put(img, lay, "status", STATUS_TEXT.get(f.status, f.status.replace("_", " ")),
-                 (80, 220, 255))  # fmt: skip
+                 style.status)  # fmt: skip
         _put(img, lay, "control_title", "in control:", text)
         if f.system is not None:
             _put(img, lay, "system", sys_name, sys_colour, 1.5)
@@ -655,20 +734,20 @@ def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
             _put(img, lay, "shares_title", "share of steps so far", text)
             for k in range(3):
                 _put(img, lay, f"share{k}_name", names[k], cols[k])
-                _bar(img, lay, f"share{k}_bar", f.shares[k], cols[k])
+                _bar(img, lay, f"share{k}_bar", f.shares[k], cols[k], edge)
                 _put(img, lay, f"share{k}_pct", f"{f.shares[k]:4.0%}", text)
             _put(img, lay, "filters_title", "surprise filters, Eq. 4", text)
             _put(img, lay, "d_pos", f"d_pos {_clip(f.d_pos):+7.2f}", text)
-            _bar(img, lay, "d_pos_bar", f.d_pos / 3.0, (80, 190, 60))
+            _bar(img, lay, "d_pos_bar", f.d_pos / 3.0, style.d_pos_bar, edge)
             _put(img, lay, "d_neg", f"d_neg {_clip(f.d_neg):+7.2f}", text)
-            _bar(img, lay, "d_neg_bar", -f.d_neg / 10.0, (60, 60, 230))
+            _bar(img, lay, "d_neg_bar", -f.d_neg / 10.0, style.d_neg_bar, edge)
         if f.reliability is not None and not simple:  # the reliability-based arbitrator (Lee et al. 2014)
             _put(img, lay, "reliability_title", "reliability, Lee et al.", text)
             for name, value, colour in zip(
                 ("P_MB", "chi_MB", "chi_MF"), f.reliability, (cols[2], cols[2], cols[1]), strict=True
             ):
                 _put(img, lay, name, f"{name} {_clip(value):5.2f}", text)
-                _bar(img, lay, f"{name}_bar", value, colour)
+                _bar(img, lay, f"{name}_bar", value, colour, edge)
     else:  # the band on top
         _put(img, lay, "episode", f"ep {f.episode}  step {f.step}  {clock}", text)
         _put(img, lay, "system", sys_name, sys_colour, 1.2)
@@ -766,14 +845,45 @@ def _clip(v: float, limit: float = 999.99, digits: int = 2) -> float:
     return round(max(-limit, min(limit, v)), digits) + 0.0 if math.isfinite(v) else 0.0
 
 
-def _card(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: RenderStyle,
-          avoid: tuple[tuple[int, int, int], ...] = ()) -> None:  # fmt: skip
-    """An outcome card: the lines centred on a dark box over the map, the first larger;
-    the box is sized to the text, kept inside the map and placed where it covers none of
-    the ``avoid`` circles (the robots: x, y, radius in px) if it can: the map's centre,
-    else higher or lower."""
+@dataclass(frozen=True)
+class Card:
+    """Where an outcome card goes on the map (:func:`card_layout`): its box ``x0..x1`` x
+    ``y0..y1`` (pixels, ends excluded) and its lines, each with its font scale and size
+    (width, height above the baseline), centred on ``cx``, ``gap`` px apart."""
+
+    x0: int
+    y0: int
+    x1: int
+    y1: int
+    cx: int
+    gap: int
+    lines: tuple[str, ...]
+    scales: tuple[float, ...]
+    sizes: tuple[tuple[int, int], ...]
+
+
+def hud_font(lay: Layout, style: RenderStyle) -> float:
+    """The HUD's font scale (:attr:`robotsim.layout.Layout.font`: set smaller where the HUD
+    would not fit), or in a frame drawn without a HUD the one its HUD would have;
+    :func:`robotsim.layout.text_scale`'s where no HUD fits. Text on the map is set
+    relative to it (an outcome card's first line at twice this, its others at 1.3
+    times, before fitting them to the map; the scale bar's label at 0.9 times), so a
+    large ``font_scale`` grows them only as far as it grows the HUD."""
+    if not lay.boxes and not style.hud:
+        lay = layout(dataclasses.replace(style, hud=True))
+    return lay.font if lay.boxes else text_scale(style)
+
+
+def card_layout(lay: Layout, lines: tuple[str, ...], style: RenderStyle,
+                avoid: tuple[tuple[int, int, int], ...] = ()) -> Card:  # fmt: skip
+    """An outcome card's place and text (:class:`Card`): the lines at 1.3 times
+    :func:`hud_font`, the first at twice it; set smaller where the widest would pass 90% of the map's width (or
+    the first line broken after its colon, where it would shrink below 80%); the box is
+    sized to the text, kept inside the map and placed where it covers none of the
+    ``avoid`` circles (the robots: x, y, radius in px) if it can: the map's centre, else
+    higher or lower."""
     font = cv2.FONT_HERSHEY_SIMPLEX
-    base = text_scale(style)
+    base = hud_font(lay, style)
 
     def sized(rows: tuple[str, ...], big: int) -> tuple[list[float], list[tuple[int, int]], float]:
         scales = [base * 2.0] * big + [base * 1.3] * (len(rows) - big)
@@ -806,15 +916,21 @@ def _card(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: RenderSty
     places = [lay.map_y + (lay.map_size - height) // 2]  # the centre, then up or down
     places += [round(top + (bottom - top) * f) for f in (0.25, 0.75, 0.08, 0.92)]
     y0 = min(places, key=covered)  # the first place with the fewest robots under it
-    y1 = y0 + height
-    roi = img[y0:y1, x0:x1]
-    roi[:] = (roi * 0.25 + np.array(style.background) * 0.75).astype(np.uint8)
-    cv2.rectangle(img, (x0, y0), (x1 - 1, y1 - 1), style.prey, 2)
-    y = y0 + gap
-    for text, sc, (w, h) in zip(lines, scales, sizes, strict=True):
+    return Card(x0, y0, x1, y0 + height, cx, gap, tuple(lines), tuple(scales), tuple(sizes))
+
+
+def _card(img: np.ndarray, lay: Layout, lines: tuple[str, ...], style: RenderStyle,
+          avoid: tuple[tuple[int, int, int], ...] = ()) -> None:  # fmt: skip
+    """An outcome card (:func:`card_layout`): the lines centred on a dark box over the map."""
+    c = card_layout(lay, lines, style, avoid)
+    roi = img[c.y0 : c.y1, c.x0 : c.x1]
+    roi[:] = (roi * 0.25 + np.array(style.colour("card_box")) * 0.75).astype(np.uint8)
+    cv2.rectangle(img, (c.x0, c.y0), (c.x1 - 1, c.y1 - 1), style.colour("card_edge"), 2)
+    y, ink = c.y0 + c.gap, style.colour("card_text")
+    for text, sc, (w, h) in zip(c.lines, c.scales, c.sizes, strict=True):
         y += h
-        cv2.putText(img, text, (cx - w // 2, y), font, sc, style.text, 2, cv2.LINE_AA)
-        y += gap
+        cv2.putText(img, text, (c.cx - w // 2, y), FONT, sc, ink, 2, cv2.LINE_AA)
+        y += c.gap
 
 
 def _wrap(text: str, scale: float, thick: int, width: float) -> list[str] | None:
@@ -848,10 +964,13 @@ def title_card(style: RenderStyle, title: str, lines: tuple[str, ...] = ()) -> n
     it is wider than 90% of the frame) and ``lines`` below it (each set smaller where it
     would be wider than 90% of the frame); read-only."""
     w, h = style.width, style.height
+    warn_undrawable(title, "the title")
+    for line in lines:
+        warn_undrawable(line, "the title card's line")
     img = np.full((h, w, 3), style.background, dtype=np.uint8)
     base = text_scale(style)
     title_rows, title_scale = _title_lines(title, base * 3.0, 0.9 * w)
-    texts = [(t, title_scale, 2, style.prey) for t in title_rows]
+    texts = [(t, title_scale, 2, style.colour("title")) for t in title_rows]
     texts += [(t, base * 1.4, 1, style.text) for t in lines]
     fitted = []
     for text, scale, thick, colour in texts:
@@ -961,6 +1080,7 @@ def map_picture(grid: HexGrid, size: int = 640, style: RenderStyle | None = None
     """A map with its 7x7 areas, each labelled with its category (O obstacle, E empty) and fraction."""
 
     style = style or RenderStyle()
+    warn_undrawable(grid.map.name, "the map's name")
     img = static_layer(grid, size, style).copy()
     t = world_tables(grid, 0.5, False)
     total = np.bincount(t.tile_area, minlength=A.N_AREAS)
@@ -976,10 +1096,10 @@ def map_picture(grid: HexGrid, size: int = 640, style: RenderStyle | None = None
             (x, y),
             cv2.FONT_HERSHEY_SIMPLEX,
             0.32 * size / 480,
-            (255, 255, 255),
+            style.map_label,
             1,
             cv2.LINE_AA,
         )
     cv2.putText(img, f"{grid.map.name}: O = obstacle area (>= 20% obstacle tiles), E = empty", (6, 14),
-                cv2.FONT_HERSHEY_SIMPLEX, 0.4 * size / 480, (255, 255, 255), 1, cv2.LINE_AA)  # fmt: skip
+                FONT, 0.4 * size / 480, style.map_label, 1, cv2.LINE_AA)  # fmt: skip
     return img

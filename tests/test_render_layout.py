@@ -11,7 +11,16 @@ import pytest
 from robotsim import HexWorld, WorldConfig
 from robotsim.layout import layout
 from robotsim.physics import PhysicsConfig, PhysicsWorld
-from robotsim.render import Frame, Robot, frame_of, render, robot_radius, static_layer
+from robotsim.render import (
+    Frame,
+    Robot,
+    card_layout,
+    frame_of,
+    hud_font,
+    render,
+    robot_radius,
+    static_layer,
+)
 from robotsim.style import HUD_PRESETS, RenderStyle
 
 SIZES = [(640, 360), (640, 480), (640, 640), (800, 600), (960, 540), (960, 1080), (1024, 768),
@@ -19,20 +28,27 @@ SIZES = [(640, 360), (640, 480), (640, 640), (800, 600), (960, 540), (960, 1080)
          (360, 640), (720, 1280), (1080, 1920)]  # portrait  # fmt: skip
 FONTS = [0.5, 0.75, 1.0, 1.5, 2.0]
 LABELS = ["", "physics world, map paper", "hex world, map /a/very/long/path/to/some/map_file.toml"]
-LEGEND = ["legend_prey", "legend_predator", "legend_target", "legend_area"]
+LEGEND = ["legend_prey", "legend_predator", "legend_target", "legend_area", "legend_hatch",
+          "legend_grid", "legend_cut"]  # fmt: skip
+#: The outcome cards' widest lines (a reversal's corner hide is the longest first line).
+CARDS = [("escaped anyway: out of sight at an obstacle's corner", "after 150.0 s, 100 decisions"),
+         ("time-out: still within reach", "after 15.0 s, 30 decisions"),
+         ("caught: a predator reached it", "after 3 decisions")]  # fmt: skip
 
 
 @pytest.mark.parametrize(("size", "font"), list(itertools.product(SIZES, FONTS)))
 def test_no_two_hud_elements_overlap_and_none_leaves_the_frame(
     size: tuple[int, int], font: float
 ) -> None:
-    for label, reliability, preset in itertools.product(LABELS, (False, True), HUD_PRESETS):
+    for label, reliability, wheels, preset in itertools.product(LABELS, (False, True), (False, True),
+                                                               HUD_PRESETS):  # fmt: skip
         style = RenderStyle(width=size[0], height=size[1], font_scale=font, hud_preset=preset)
-        lay = layout(style, label, reliability)
+        lay = layout(style, label, reliability, wheels)
         boxes = [*lay.boxes, lay.map_box]
         names = {b.name for b in lay.boxes}
         assert {"system", "fear", "fear_bar", "timeline", *LEGEND} <= names, names
         assert ("clock" in names) if preset == "simple" else {"episode"} <= names, names
+        assert ("legend_wheels" in names) == wheels  # the physics world's wheel arrows
         if preset == "full":
             assert ("P_MB" in names or "signals" in names) if reliability else "P_MB" not in names
         for b in boxes:
@@ -41,6 +57,18 @@ def test_no_two_hud_elements_overlap_and_none_leaves_the_frame(
         for a, b in itertools.combinations(boxes, 2):
             assert not a.overlaps(b), (a, b, size, font)
         assert lay.font > 0.2 and lay.map_size >= 0.6 * min(size)  # still legible, map first
+        # the outcome cards are set at the HUD's scale (fitted with it), inside the map, and
+        # cover under 45% of it and under half its height: more than half the map (the
+        # chase, the hiding place) stays in view, and the card's place above or below the
+        # centre leaves half the map's height clear for the robots (at font_scale 2, the
+        # cards at text_scale covered up to 48% of the map and 48% of its height)
+        assert hud_font(lay, style) == lay.font
+        for card in CARDS:
+            c = card_layout(lay, card, style)
+            assert lay.map_x <= c.x0 < c.x1 <= lay.map_x + lay.map_size, (c, size, font)
+            assert lay.map_y <= c.y0 < c.y1 <= lay.map_y + lay.map_size, (c, size, font)
+            assert (c.x1 - c.x0) * (c.y1 - c.y0) <= 0.45 * lay.map_size**2, (c, size, font)
+            assert c.y1 - c.y0 <= 0.5 * lay.map_size, (c, size, font)
 
 
 @pytest.mark.parametrize(("size", "font"), [((640, 360), 2.0), ((640, 640), 0.9), ((1280, 720), 0.9),
