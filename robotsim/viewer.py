@@ -10,6 +10,12 @@
 ``q`` ``esc``    quit (so does closing the window)
 ===============  ===========================================================
 
+Frames go to the window as a surface on their own pixels (``pygame.image.frombuffer``,
+no copy), and on X11 the viewer asks SDL for its shared-memory framebuffer
+(``SDL_FRAMEBUFFER_ACCELERATION=0``, unless that variable is set): SDL's default there
+uploads each frame as an OpenGL texture, which under Xvfb (Mesa's software OpenGL) took
+~10 ms a frame at 1920x1080, against under 1 ms (``python -m benchmarks.viewer``).
+
 It needs ``pygame`` (``pip install 'robotsim[view]'``) and a display (``DISPLAY``
 on X11; a test runs it under Xvfb). The Gymnasium env's ``render_mode="human"``
 and ``robotsim view`` draw through it.
@@ -76,6 +82,7 @@ class Viewer:
                 "the live viewer needs a display: DISPLAY is not set (on a server, run it "
                 "under Xvfb: xvfb-run robotsim view ...; or record a video instead)"
             )
+        self._env_set = False
         try:
             pg.display.init()
             driver = pg.display.get_driver()
@@ -88,8 +95,14 @@ class Viewer:
                     f"{os.environ.get('DISPLAY') or os.environ.get('WAYLAND_DISPLAY')!r} does "
                     f"not answer (SDL fell back to its {driver!r} driver, which shows nothing)"
                 )
+            if driver == "x11" and "SDL_FRAMEBUFFER_ACCELERATION" not in os.environ:
+                # X11's shared-memory framebuffer, not an OpenGL texture a frame (SDL reads
+                # the hint when a window's surface is made; restored on close)
+                os.environ["SDL_FRAMEBUFFER_ACCELERATION"] = "0"
+                self._env_set = True
             self.screen = pg.display.set_mode((width, height))
         except pg.error as exc:
+            self._restore_env()
             raise ViewerError(f"the live viewer cannot open a window: {exc}") from None
         pg.display.set_caption(title)
         self.width, self.height, self.fps, self.speed = width, height, fps, speed
@@ -141,9 +154,9 @@ class Viewer:
             stepped = self._handle(pg.event.wait(100))
         if self.quit:
             return False
-        # pygame surfaces are indexed (x, y); the frame is (y, x) and BGR
-        surface = pg.surfarray.make_surface(np.ascontiguousarray(bgr[:, :, ::-1].swapaxes(0, 1)))
-        self.screen.blit(surface, (0, 0))
+        # a surface on the frame's own pixels: no copy, no swap
+        frame = np.ascontiguousarray(bgr)
+        self.screen.blit(pg.image.frombuffer(frame, (self.width, self.height), "BGR"), (0, 0))
         pg.display.flip()
         self.frames += 1
         if self.frames % 15 == 1:
@@ -162,9 +175,15 @@ class Viewer:
         rgb = self._pg.surfarray.array3d(self._pg.display.get_surface())
         return np.ascontiguousarray(rgb.swapaxes(0, 1)[:, :, ::-1])
 
+    def _restore_env(self) -> None:
+        if self._env_set:
+            os.environ.pop("SDL_FRAMEBUFFER_ACCELERATION", None)
+            self._env_set = False
+
     def close(self) -> None:
         """Close the window."""
         self._pg.display.quit()
+        self._restore_env()
 
     def __enter__(self) -> Viewer:
         return self
