@@ -7,8 +7,17 @@
 ``right`` ``.``  one frame forward (while paused)
 ``+`` ``up``     twice as fast (up to 64x)
 ``-`` ``down``   half as fast (down to 1/16x)
+``f``            fullscreen / back to the window
 ``q`` ``esc``    quit (so does closing the window)
 ===============  ===========================================================
+
+The window shows the frame pixel for pixel. Fullscreen, on a screen of another size,
+the frame is scaled to fit (bilinear, ``cv2.resize``) and centred on black.
+
+A badge in the window's top-right corner says when playback is not plain real time:
+``paused (space: resume, right: step)`` or the speed (``2x``, ``0.5x``). At 1x nothing
+is drawn over the frame, so the window is the recorded video's frame. The badge is drawn
+in the window only, never into the frame, so a recorded video never has it.
 
 Frames go to the window as a surface on their own pixels (``pygame.image.frombuffer``,
 no copy), and on X11 the viewer asks SDL for its shared-memory framebuffer
@@ -26,12 +35,16 @@ from __future__ import annotations
 import os
 import tempfile
 import time
+import warnings
 from typing import Any
 
+import cv2
 import numpy as np
 
 #: Slowest and fastest playback, as multiples of the frame rate.
 MIN_SPEED, MAX_SPEED = 1.0 / 16.0, 64.0
+#: The badge's text while paused.
+PAUSED = "paused (space: resume, right: step)"
 
 
 class ViewerError(OSError):
@@ -62,10 +75,13 @@ def _pygame() -> Any:
 
 
 class Viewer:
-    """A window showing BGR frames at ``fps`` x ``speed``, with pause, step and speed keys.
+    """A window showing BGR frames at ``fps`` x ``speed``, with pause, step, speed and
+    fullscreen keys.
 
     :meth:`show` draws a frame and waits until it is due (or, while paused, until a
-    key steps or resumes); it returns ``False`` once the user quits.
+    key steps or resumes); it returns ``False`` once the user quits. The viewer keeps
+    the last frame (a reference, not a copy) to draw it again while paused, when a key
+    changes the badge or the fullscreen.
     """
 
     def __init__(self, width: int, height: int, fps: float = 30.0, title: str = "robotsim",
@@ -82,6 +98,23 @@ class Viewer:
                 "the live viewer needs a display: DISPLAY is not set (on a server, run it "
                 "under Xvfb: xvfb-run robotsim view ...; or record a video instead)"
             )
+        self.width, self.height, self.fps, self.speed = width, height, fps, speed
+        self.title = title
+        self.paused = False
+        self.quit = False
+        self.fullscreen = False
+        self.frames = 0
+        #: The badge drawn in the window now (``None``: nothing over the frame).
+        self.badge: str | None = None
+        #: Where the badge is in the window (a ``pygame.Rect``; ``None`` without one).
+        self.badge_rect: Any = None
+        self._frame: np.ndarray | None = None  # the last frame shown
+        self._fit: tuple[int, int, int, int] | None = None  # where a scaled frame goes
+        self._scaled: np.ndarray | None = None  # its pixels, reused frame to frame
+        self._font: Any = None
+        self._badges: dict[tuple[str, int], Any] = {}
+        self._opened = 0  # windows made (a fullscreen key makes one)
+        self._drawn: tuple[str | None, int] = (None, 0)  # the badge and window last drawn
         self._env_set = False
         try:
             pg.display.init()
@@ -100,17 +133,97 @@ class Viewer:
                 # the hint when a window's surface is made; restored on close)
                 os.environ["SDL_FRAMEBUFFER_ACCELERATION"] = "0"
                 self._env_set = True
-            self.screen = pg.display.set_mode((width, height))
+            self._open()
         except pg.error as exc:
             self._restore_env()
             raise ViewerError(f"the live viewer cannot open a window: {exc}") from None
         pg.display.set_caption(title)
-        self.width, self.height, self.fps, self.speed = width, height, fps, speed
-        self.title = title
-        self.paused = False
-        self.quit = False
-        self.frames = 0
         self._due = time.perf_counter()
+
+    # -- the window ------------------------------------------------------------------------
+    def _open(self) -> None:
+        """(Re)make the window, fullscreen or of the frame's size, and where frames go."""
+        pg = self._pg
+        if self.fullscreen:
+            self.screen = pg.display.set_mode((0, 0), pg.FULLSCREEN)
+        else:
+            self.screen = pg.display.set_mode((self.width, self.height))
+            for _ in range(3):  # leaving fullscreen, pygame's first surface can keep its size
+                if self.screen.get_size() == (self.width, self.height):
+                    break
+                self.screen = pg.display.set_mode((self.width, self.height))
+        sw, sh = self.screen.get_size()
+        self._fit, self._scaled = None, None
+        if (sw, sh) != (self.width, self.height):
+            s = min(sw / self.width, sh / self.height)
+            w, h = max(1, round(self.width * s)), max(1, round(self.height * s))
+            self._fit = ((sw - w) // 2, (sh - h) // 2, w, h)
+            self._scaled = np.empty((h, w, 3), np.uint8)
+        self.screen.fill((0, 0, 0))
+        self._badges.clear()
+        self._opened += 1
+
+    def _toggle_fullscreen(self) -> None:
+        self.fullscreen = not self.fullscreen
+        try:
+            self._open()
+        except self._pg.error as exc:
+            self.fullscreen = False
+            self._open()
+            warnings.warn(f"the live viewer cannot go fullscreen: {exc}", RuntimeWarning, stacklevel=4)
+
+    def _badge_text(self) -> str | None:
+        if self.paused:
+            return PAUSED
+        return None if self.speed == 1 else f"{self.speed:g}x"
+
+    def _badge_surface(self, text: str) -> Any:
+        """The badge, white on translucent black, sized to the window (cached)."""
+        pg = self._pg
+        sw, sh = self.screen.get_size()
+        size = max(14, min(sh // 30, sw // 40))
+        key = (text, size)
+        if key not in self._badges:
+            if self._font is None:
+                pg.font.init()
+                self._font = {}
+            while True:  # as large as fits the window's width
+                if size not in self._font:
+                    self._font[size] = pg.font.Font(None, size)
+                label = self._font[size].render(text, True, (255, 255, 255))
+                if label.get_width() + size <= sw or size <= 8:
+                    break
+                size -= 2
+            pad = max(2, size // 4)
+            box = pg.Surface((label.get_width() + 2 * pad, label.get_height() + 2 * pad), pg.SRCALPHA)
+            box.fill((0, 0, 0, 170))
+            box.blit(label, (pad, pad))
+            self._badges[key] = box
+        return self._badges[key]
+
+    def _draw(self) -> None:
+        """The last frame (scaled to fit, fullscreen) and the badge, then flip."""
+        pg = self._pg
+        frame = self._frame
+        if self._fit is not None:
+            self.screen.fill((0, 0, 0))  # the borders, and where a badge was
+        if frame is not None:
+            if self._fit is None:  # a surface on the frame's own pixels: no copy, no swap
+                self.screen.blit(pg.image.frombuffer(frame, (self.width, self.height), "BGR"), (0, 0))
+            else:
+                x, y, w, h = self._fit
+                assert self._scaled is not None
+                cv2.resize(frame, (w, h), dst=self._scaled, interpolation=cv2.INTER_LINEAR)
+                self.screen.blit(pg.image.frombuffer(self._scaled, (w, h), "BGR"), (x, y))
+        self.badge = self._badge_text()
+        self._drawn = (self.badge, self._opened)
+        self.badge_rect = None
+        if self.badge is not None:
+            box = self._badge_surface(self.badge)
+            margin = max(2, box.get_height() // 3)
+            x = max(0, self.screen.get_width() - box.get_width() - margin)
+            self.badge_rect = self.screen.blit(box, (x, margin))
+        pg.display.flip()
 
     # -- keys ------------------------------------------------------------------------------
     def _handle(self, event: Any) -> bool:
@@ -131,10 +244,12 @@ class Viewer:
                 self.speed = min(MAX_SPEED, self.speed * 2)
             elif key in (pg.K_MINUS, pg.K_KP_MINUS, pg.K_DOWN):
                 self.speed = max(MIN_SPEED, self.speed / 2)
+            elif key == pg.K_f:
+                self._toggle_fullscreen()
         return False
 
     def _caption(self) -> None:
-        state = "paused (space: resume, right: step)" if self.paused else f"{self.speed:g}x"
+        state = PAUSED if self.paused else f"{self.speed:g}x"
         self._pg.display.set_caption(f"{self.title}  [{state}]  frame {self.frames}")
 
     def show(self, bgr: np.ndarray) -> bool:
@@ -150,14 +265,14 @@ class Viewer:
         for event in pg.event.get():
             stepped |= self._handle(event)
         while self.paused and not stepped and not self.quit:  # wait for a key
+            if (self._badge_text(), self._opened) != self._drawn:
+                self._draw()  # the last frame again, in the state it is paused in
             self._caption()
             stepped = self._handle(pg.event.wait(100))
         if self.quit:
             return False
-        # a surface on the frame's own pixels: no copy, no swap
-        frame = np.ascontiguousarray(bgr)
-        self.screen.blit(pg.image.frombuffer(frame, (self.width, self.height), "BGR"), (0, 0))
-        pg.display.flip()
+        self._frame = np.ascontiguousarray(bgr)
+        self._draw()
         self.frames += 1
         if self.frames % 15 == 1:
             self._caption()
@@ -171,7 +286,8 @@ class Viewer:
         return True
 
     def read_back(self) -> np.ndarray:
-        """What the window shows now, as a BGR ``uint8`` array (for tests)."""
+        """What the window shows now, as a BGR ``uint8`` array (for tests): the frame,
+        with the badge when there is one; fullscreen, the whole screen."""
         rgb = self._pg.surfarray.array3d(self._pg.display.get_surface())
         return np.ascontiguousarray(rgb.swapaxes(0, 1)[:, :, ::-1])
 

@@ -6,8 +6,9 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -55,33 +56,122 @@ def _key(key: int) -> None:
     pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=key, mod=0, unicode="", scancode=0))
 
 
+def _outside(shown: np.ndarray, rect: object) -> np.ndarray:
+    """A mask of the window's pixels outside ``rect`` (a pygame.Rect: the badge)."""
+    import pygame
+
+    assert isinstance(rect, pygame.Rect)
+    mask = np.ones(shown.shape[:2], bool)
+    mask[rect.top : rect.bottom, rect.left : rect.right] = False
+    return mask
+
+
 def test_the_viewer_shows_frames_and_obeys_its_keys(display: str) -> None:
     import pygame
 
-    from robotsim.viewer import Viewer
+    from robotsim.viewer import PAUSED, Viewer
 
     rng = np.random.default_rng(0)
-    frames = [rng.integers(0, 256, (120, 160, 3), dtype=np.uint8) for _ in range(4)]
+    frames = [rng.integers(0, 256, (120, 160, 3), dtype=np.uint8) for _ in range(5)]
+    originals = [f.copy() for f in frames]
     with Viewer(160, 120, fps=200.0) as v:
         assert pygame.display.get_driver() == "x11"
-        assert v.show(frames[0])
+        assert v.show(frames[0]) and v.badge is None and v.badge_rect is None
         assert np.array_equal(v.read_back(), frames[0])  # the window holds the frame, BGR
         _key(pygame.K_PLUS)
         _key(pygame.K_PLUS)
         _key(pygame.K_MINUS)
         assert v.show(frames[1]) and v.speed == 2.0
+        # the speed in the window's corner, the rest of the window the frame
+        shown, rect = v.read_back(), v.badge_rect
+        assert v.badge == "2x" and rect.right <= 160 and rect.top < 20
+        outside = _outside(shown, rect)
+        assert np.array_equal(shown[outside], frames[1][outside])
+        assert not np.array_equal(shown[~outside], frames[1][~outside])
         # paused: a step key lets exactly one frame through
         _key(pygame.K_SPACE)
         _key(pygame.K_RIGHT)
-        assert v.show(frames[2]) and v.paused
-        assert np.array_equal(v.read_back(), frames[2])
+        assert v.show(frames[2]) and v.paused and v.badge == PAUSED
+        shown, outside = v.read_back(), _outside(v.read_back(), v.badge_rect)
+        assert np.array_equal(shown[outside], frames[2][outside])
         _key(pygame.K_SPACE)  # resume
-        assert v.show(frames[3]) and not v.paused
+        assert v.show(frames[3]) and not v.paused and v.badge == "2x"
+        _key(pygame.K_MINUS)  # 1x: nothing over the frame
+        assert v.show(frames[4]) and v.badge is None
+        assert np.array_equal(v.read_back(), frames[4])
         _key(pygame.K_q)
         assert not v.show(frames[0])  # quit: not drawn
-        assert np.array_equal(v.read_back(), frames[3])
+        assert np.array_equal(v.read_back(), frames[4])
         with pytest.raises(ValueError, match="shape"):
             v.show(frames[0][:10])
+    # the badge is the window's: the frames given to it are as they were
+    assert all(np.array_equal(f, o) for f, o in zip(frames, originals, strict=True))
+
+
+def _until(check: Callable[[], bool], seconds: float = 20.0) -> bool:
+    deadline = time.monotonic() + seconds
+    while not check():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+    return True
+
+
+def test_the_fullscreen_key_and_the_paused_state_drawn_while_waiting(display: str) -> None:
+    """``f`` fills the screen with the frame scaled to fit (bilinear) and goes back; the
+    window says it is paused while it waits, and redraws when a key changes its state."""
+    import cv2
+    import pygame
+
+    from robotsim.viewer import PAUSED, Viewer
+
+    rng = np.random.default_rng(1)
+    frames = [rng.integers(0, 256, (120, 160, 3), dtype=np.uint8) for _ in range(3)]
+    with Viewer(160, 120, fps=200.0) as v:
+        screen = pygame.display.get_desktop_sizes()[0]
+        assert screen == (1280, 1024)  # the fixture's Xvfb
+        # 160x120 on 1280x1024: scaled 8x to 1280x960, 32 rows of black above and below
+        fitted = cv2.resize(frames[0], (1280, 960), interpolation=cv2.INTER_LINEAR)
+        assert v.show(frames[0]) and not v.fullscreen
+        _key(pygame.K_f)
+        assert v.show(frames[0]) and v.fullscreen and v.badge is None
+        shown = v.read_back()
+        assert shown.shape == (1024, 1280, 3)
+        assert np.array_equal(shown[32:992], fitted)
+        assert not shown[:32].any() and not shown[992:].any()
+
+        # paused, waiting in show(frames[1]): the window shows frames[0] with the badge;
+        # f while waiting goes back to the window at once; right steps to frames[1]
+        seen: dict[str, tuple[np.ndarray, pygame.Rect]] = {}
+
+        def user() -> None:  # what the user sees while show() waits, and the keys pressed
+            try:
+                if _until(lambda: v.badge == PAUSED):
+                    seen["paused, fullscreen"] = (v.read_back(), v.badge_rect.copy())
+                _key(pygame.K_f)
+                if _until(lambda: v.read_back().shape == (120, 160, 3) and v.badge == PAUSED):
+                    seen["paused, window"] = (v.read_back(), v.badge_rect.copy())
+            finally:
+                _key(pygame.K_RIGHT)
+
+        _key(pygame.K_SPACE)
+        thread = threading.Thread(target=user)
+        thread.start()
+        assert v.show(frames[1]) and v.paused
+        thread.join(30)
+        full, rect = seen["paused, fullscreen"]
+        outside = _outside(full, rect)
+        assert full.shape == (1024, 1280, 3) and rect.right <= 1280 and rect.top < 64
+        assert np.array_equal(full[outside], shown[outside])  # the frame it paused on
+        assert not np.array_equal(full[~outside], shown[~outside])  # and the badge
+        window, rect = seen["paused, window"]
+        outside = _outside(window, rect)
+        assert np.array_equal(window[outside], frames[0][outside])  # redrawn, in the window
+        shown = v.read_back()  # the step: the next frame, still with the badge
+        assert np.array_equal(shown[outside], frames[1][outside]) and v.badge == PAUSED
+        _key(pygame.K_SPACE)
+        assert v.show(frames[2]) and v.badge is None
+        assert np.array_equal(v.read_back(), frames[2])
 
 
 def test_env_render_mode_human_draws_each_step_in_a_window(display: str) -> None:
