@@ -26,6 +26,7 @@ import argparse
 import json
 import os
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
@@ -33,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from benchmarks.render import drawer, snapshots
-from robotsim.viewer import NoDisplayError, Viewer, _pygame
+from robotsim.viewer import NoDisplayError, Viewer, ViewerLagWarning, _pygame
 
 W, H = 1920, 1080
 REAL_TIME = 30.0  # frames/s: one frame per control period of a physics video
@@ -151,18 +152,21 @@ def end_to_end(pg: Any, draw: Callable[[Any], np.ndarray], frames: list[Any],
         screen = pg.display.set_mode((W, H))
         old = staged(pg, screen, (draw(f) for f in frames), n, convert_old)["fps"]
         pg.display.quit()
-    with viewer(W, H, fps=REAL_TIME, speed=64.0, title="benchmarks.viewer") as v:
-        t0 = time.perf_counter()
-        for f in frames:
-            v.show(draw(f))
-        new = n / (time.perf_counter() - t0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ViewerLagWarning)  # asked 64x: it warns, rightly
+        with viewer(W, H, fps=REAL_TIME, speed=64.0, title="benchmarks.viewer") as v:
+            t0 = time.perf_counter()
+            for f in frames:
+                v.show(draw(f))
+            new = n / (time.perf_counter() - t0)
     with viewer(W, H, fps=REAL_TIME, title="benchmarks.viewer") as v:
         want = round(paced_s * REAL_TIME)
         t0 = time.perf_counter()
         for i in range(want):
             v.show(draw(frames[i % n]))
         paced = want / (time.perf_counter() - t0)
-    return {"old": old, "new": new, "paced": paced}
+        warned = v.warned
+    return {"old": old, "new": new, "paced": paced, "warned": float(warned)}
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
@@ -201,9 +205,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
           f" {'real time old':>14s} {'new':>6s}   paced 1x: reached")  # fmt: skip
     for case, r in res["cases"].items():
         e = r["end_to_end"]
+        warned = ", warned" if e["warned"] else ""
         print(f"{case:30s} {e['old']:6.1f} {e['new']:6.1f} {e['new'] / e['old']:7.1f}x"
               f" {e['old'] / REAL_TIME:13.2f}x {e['new'] / REAL_TIME:5.2f}x"
-              f"   {e['paced']:.1f} fps = {e['paced'] / REAL_TIME:.2f} of real time")  # fmt: skip
+              f"   {e['paced']:.1f} fps = {e['paced'] / REAL_TIME:.2f} of real time{warned}")  # fmt: skip
     if RETRIES:
         print(f"note: SDL fell back to its invisible driver {len(RETRIES)} time(s) and was retried")
     print(f"target: >= {REAL_TIME:g} frames/s end to end (1.00 of real time), single and grid 2")

@@ -15,9 +15,14 @@ The window shows the frame pixel for pixel. Fullscreen, on a screen of another s
 the frame is scaled to fit (bilinear, ``cv2.resize``) and centred on black.
 
 A badge in the window's top-right corner says when playback is not plain real time:
-``paused (space: resume, right: step)`` or the speed (``2x``, ``0.5x``). At 1x nothing
-is drawn over the frame, so the window is the recorded video's frame. The badge is drawn
-in the window only, never into the frame, so a recorded video never has it.
+``paused (space: resume, right: step)``, the speed (``2x``, ``0.5x``), or ``behind: 21 of
+30 fps`` when frames come slower than asked. At 1x, keeping up, nothing is drawn over the
+frame, so the window is the recorded video's frame. The badge is drawn in the window
+only, never into the frame, so a recorded video never has it.
+
+When frames come slower than asked (the median interval over :data:`LAG_WINDOW_S` of
+playback is more than 1/:data:`LAG_RATIO` of the asked one), it warns once
+(:class:`ViewerLagWarning`), naming the rate reached, the rate asked and what to do.
 
 Frames go to the window as a surface on their own pixels (``pygame.image.frombuffer``,
 no copy), and on X11 the viewer asks SDL for its shared-memory framebuffer
@@ -33,6 +38,7 @@ and ``robotsim view`` draw through it.
 from __future__ import annotations
 
 import os
+import statistics
 import tempfile
 import time
 import warnings
@@ -43,6 +49,10 @@ import numpy as np
 
 #: Slowest and fastest playback, as multiples of the frame rate.
 MIN_SPEED, MAX_SPEED = 1.0 / 16.0, 64.0
+#: Seconds of playback (at one speed, not paused) over which the viewer judges its rate.
+LAG_WINDOW_S = 2.0
+#: The share of the asked rate below which the viewer is behind.
+LAG_RATIO = 0.9
 #: The badge's text while paused.
 PAUSED = "paused (space: resume, right: step)"
 
@@ -56,6 +66,10 @@ class NoDisplayError(ViewerError):
     """There is no display to open a window on (none set, or one that does not answer):
     ``robotsim view`` stops with it, the Gymnasium env's ``render_mode="human"`` warns
     and draws off-screen."""
+
+
+class ViewerLagWarning(RuntimeWarning):
+    """The viewer shows frames slower than asked (said once per window)."""
 
 
 def _pygame() -> Any:
@@ -106,8 +120,11 @@ class Viewer:
         self.frames = 0
         #: The badge drawn in the window now (``None``: nothing over the frame).
         self.badge: str | None = None
+        #: The rate reached (frames/s) while behind the asked one, else ``None``.
+        self.behind: float | None = None
         #: Where the badge is in the window (a ``pygame.Rect``; ``None`` without one).
         self.badge_rect: Any = None
+        self.warned = False
         self._frame: np.ndarray | None = None  # the last frame shown
         self._fit: tuple[int, int, int, int] | None = None  # where a scaled frame goes
         self._scaled: np.ndarray | None = None  # its pixels, reused frame to frame
@@ -115,6 +132,11 @@ class Viewer:
         self._badges: dict[tuple[str, int], Any] = {}
         self._opened = 0  # windows made (a fullscreen key makes one)
         self._drawn: tuple[str | None, int] = (None, 0)  # the badge and window last drawn
+        self._window: tuple[float, bool] | None = None  # the lag window's speed, fullscreen
+        self._since = 0.0
+        self._last = 0.0
+        self._intervals: list[float] = []
+        self._drawing: list[float] = []
         self._env_set = False
         try:
             pg.display.init()
@@ -175,7 +197,10 @@ class Viewer:
     def _badge_text(self) -> str | None:
         if self.paused:
             return PAUSED
-        return None if self.speed == 1 else f"{self.speed:g}x"
+        parts = [] if self.speed == 1 else [f"{self.speed:g}x"]
+        if self.behind is not None:
+            parts.append(f"behind: {self.behind:.0f} of {self.fps * self.speed:g} fps")
+        return "  ".join(parts) or None
 
     def _badge_surface(self, text: str) -> Any:
         """The badge, white on translucent black, sized to the window (cached)."""
@@ -252,6 +277,39 @@ class Viewer:
         state = PAUSED if self.paused else f"{self.speed:g}x"
         self._pg.display.set_caption(f"{self.title}  [{state}]  frame {self.frames}")
 
+    # -- pace ------------------------------------------------------------------------------
+    def _judge(self, start: float, end: float, stepped: bool) -> None:
+        """Keep the intervals between frames shown at one speed and, every
+        :data:`LAG_WINDOW_S` of them, judge whether they come as fast as asked (their
+        median, so that one stall, such as the next episode being simulated, is not)."""
+        state = (self.speed, self.fullscreen)
+        if self.paused or stepped or state != self._window:  # a new window
+            self._window = None if self.paused or stepped else state
+            self._since, self._intervals, self._drawing = end, [], []
+            self.behind = None
+        else:
+            self._intervals.append(end - self._last)
+            self._drawing.append(end - start)
+        self._last = end
+        if end - self._since < LAG_WINDOW_S or len(self._intervals) < 5:
+            return
+        asked = self.fps * self.speed
+        interval = statistics.median(self._intervals)
+        reached = 1.0 / interval
+        self.behind = reached if reached < LAG_RATIO * asked else None
+        if self.behind is not None and not self.warned:
+            self.warned = True
+            drawing = statistics.median(self._drawing)
+            warnings.warn(
+                f"the live viewer cannot keep up: it shows {reached:.1f} frames/s of the "
+                f"{asked:g} asked ({self.speed:g}x of {self.fps:g} fps; a frame takes "
+                f"{interval * 1e3:.1f} ms, {drawing * 1e3:.1f} ms of it in the window and "
+                f"{(interval - drawing) * 1e3:.1f} ms making it). A smaller frame "
+                f"(robotsim view --size) or a lower speed (--speed, the - key) keeps up",
+                ViewerLagWarning, stacklevel=3,
+            )  # fmt: skip
+        self._since, self._intervals, self._drawing = end, [], []
+
     def show(self, bgr: np.ndarray) -> bool:
         """Draw one BGR ``uint8`` frame of the window's size and wait until the next is
         due; ``False`` when the user has quit (the frame is then not drawn)."""
@@ -271,18 +329,20 @@ class Viewer:
             stepped = self._handle(pg.event.wait(100))
         if self.quit:
             return False
+        start = time.perf_counter()
         self._frame = np.ascontiguousarray(bgr)
         self._draw()
         self.frames += 1
         if self.frames % 15 == 1:
             self._caption()
+        end = time.perf_counter()
+        self._judge(start, end, stepped)
         if not self.paused:
             self._due += 1.0 / (self.fps * self.speed)
-            now = time.perf_counter()
-            if self._due > now:
-                time.sleep(self._due - now)
+            if self._due > end:
+                time.sleep(self._due - end)
             else:
-                self._due = now  # behind: do not rush to catch up
+                self._due = end  # behind: do not rush to catch up
         return True
 
     def read_back(self) -> np.ndarray:

@@ -8,6 +8,7 @@ import subprocess
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -172,6 +173,40 @@ def test_the_fullscreen_key_and_the_paused_state_drawn_while_waiting(display: st
         _key(pygame.K_SPACE)
         assert v.show(frames[2]) and v.badge is None
         assert np.array_equal(v.read_back(), frames[2])
+
+
+def test_a_viewer_that_falls_behind_says_so_once(display: str) -> None:
+    """Frames made slower than asked (40 ms a frame for 40 fps): after LAG_WINDOW_S of
+    playback one warning, not one a window, naming both rates and what to do, and the
+    window says it is behind; at a speed it keeps up with, the note goes."""
+    import pygame
+
+    from robotsim.viewer import LAG_WINDOW_S, Viewer, ViewerLagWarning
+
+    frame = np.zeros((120, 160, 3), np.uint8)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with Viewer(160, 120, fps=40.0) as v:
+            t0 = time.perf_counter()
+            while time.perf_counter() - t0 < 2 * LAG_WINDOW_S + 0.5:  # 40 ms: 25 fps at most
+                time.sleep(0.04)
+                assert v.show(frame)
+            assert v.warned and v.behind is not None and v.behind < 27
+            assert v.badge is not None and v.badge.startswith("behind: ") and v.badge.endswith(" of 40 fps")
+            shown = v.read_back()
+            outside = _outside(shown, v.badge_rect)
+            assert not shown[outside].any() and shown[~outside].any()  # the frame, and the badge
+            _key(pygame.K_MINUS)  # 20 fps asked: it keeps up, the badge says the speed
+            t0 = time.perf_counter()
+            while time.perf_counter() - t0 < LAG_WINDOW_S + 0.3:
+                time.sleep(0.04)
+                assert v.show(frame)
+            assert v.behind is None and v.badge == "0.5x"
+    lag = [w for w in caught if issubclass(w.category, ViewerLagWarning)]
+    assert len(lag) == 1, [str(w.message) for w in caught]
+    text = str(lag[0].message)
+    assert "cannot keep up" in text and "of the 40 asked" in text and "1x of 40 fps" in text
+    assert "--size" in text and "--speed" in text
 
 
 def test_env_render_mode_human_draws_each_step_in_a_window(display: str) -> None:
