@@ -124,6 +124,7 @@ class Viewer:
         self.behind: float | None = None
         #: Where the badge is in the window (a ``pygame.Rect``; ``None`` without one).
         self.badge_rect: Any = None
+        #: Whether it has warned that it falls behind (once per viewer).
         self.warned = False
         self._frame: np.ndarray | None = None  # the last frame shown
         self._fit: tuple[int, int, int, int] | None = None  # where a scaled frame goes
@@ -209,6 +210,8 @@ class Viewer:
         size = max(14, min(sh // 30, sw // 40))
         key = (text, size)
         if key not in self._badges:
+            if len(self._badges) > 64:  # "behind: N of M fps" changes its N
+                self._badges.clear()
             if self._font is None:
                 pg.font.init()
                 self._font = {}
