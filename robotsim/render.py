@@ -226,11 +226,12 @@ def scale_bar_label(metres: float) -> str:
     return f"{metres:g} m" if metres >= 1 else f"{metres * 100:.3g} cm"
 
 
-def _scale_bar(img: np.ndarray, lay: Layout, grid: HexGrid, style: RenderStyle) -> None:
+def _scale_bar(img: np.ndarray, lay: Layout, grid: HexGrid, style: RenderStyle, zoom: float = 1.0) -> None:
     """A bar of :func:`scale_bar_length` metres at the map's bottom left, its length written
-    beside it (the HUD's text colour, on a box of the background's)."""
-    metres = scale_bar_length(grid.side)
-    length = round(metres * lay.map_size / grid.side)
+    beside it (the HUD's text colour, on a box of the background's); ``zoom``: the map is
+    drawn that many times larger (the follow camera)."""
+    metres = scale_bar_length(grid.side / zoom)
+    length = round(metres * lay.map_size * zoom / grid.side)
     label = scale_bar_label(metres)
     f = 0.9 * hud_font(lay, style)
     tw, th, _ = text_size(label, f)
@@ -434,10 +435,13 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
         box = lay.box("label")
         lay = dataclasses.replace(lay, label=fit_label(frame.label, lay.font, box.w) if box else "")
     img = _base(grid, style, lay).copy()
-    unit = _line_unit(lay.map_size)
+    mlay = lay  # the map's layout: the frame's, or the follow camera's zoomed view of the map
+    if style.camera == "follow":
+        mlay = _follow(img, lay, frame, style)
+    unit = _line_unit(mlay.map_size)
     if style.show_areas:
         pa = int(grid.tile_area[frame.predator_tile])
-        a, b = _area_rect(lay, pa % 7, pa // 7)  # inset: the frame stays on the map
+        a, b = _area_rect(mlay, pa % 7, pa // 7)  # inset: the frame stays on the map
         cv2.rectangle(img, (a[0] + unit, a[1] + unit), (b[0] - 1 - unit, b[1] - 1 - unit),
                       style.predator, 2 * unit)  # fmt: skip
     if style.show_target and frame.target is not None:
@@ -448,21 +452,21 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
         last = A.AREAS_PER_SIDE - 1
         ax = min(max(int(tx * A.AREAS_PER_SIDE // grid.side), 0), last)
         ay = min(max(int(ty * A.AREAS_PER_SIDE // grid.side), 0), last)
-        a, b = _area_rect(lay, ax, ay)
+        a, b = _area_rect(mlay, ax, ay)
         inset = 2 + unit
         cv2.rectangle(img, (a[0] + inset, a[1] + inset), (b[0] - inset, b[1] - inset), style.prey,
                       unit, cv2.LINE_AA)  # fmt: skip
-        mx, my = _px(lay, grid, tx, ty)
+        mx, my = _px(mlay, grid, tx, ty)
         size, thick = 10 * unit, 2 * unit
         m = size // 2 + thick  # half the cross and its line: it stays inside the map at the rim
-        mx = min(max(mx, lay.map_x + m), lay.map_x + lay.map_size - 1 - m)
-        my = min(max(my, lay.map_y + m), lay.map_y + lay.map_size - 1 - m)
+        mx = min(max(mx, mlay.map_x + m), mlay.map_x + mlay.map_size - 1 - m)
+        my = min(max(my, mlay.map_y + m), mlay.map_y + mlay.map_size - 1 - m)
         cv2.drawMarker(img, (mx, my), style.prey, cv2.MARKER_CROSS, size, thick)
-    _layers(img, lay, frame, style)
+    _layers(img, mlay, frame, style)
     if style.trail:
-        _trail(img, lay, grid, frame.trail_predator[-style.trail :], style.predator_trail,
+        _trail(img, mlay, grid, frame.trail_predator[-style.trail :], style.predator_trail,
                style.trail_fade)  # fmt: skip
-        _trail(img, lay, grid, frame.trail_prey[-style.trail :], style.prey, style.trail_fade)
+        _trail(img, mlay, grid, frame.trail_prey[-style.trail :], style.prey, style.trail_fade)
     blocked_at = frame.blocked_at
     clear_sight = False
     if blocked_at is None and frame.sight:  # the sight layer: the line throughout the chase
@@ -470,33 +474,35 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
         blocked_at = _first_obstacle(grid, src, dst) if frame.hex_world else sight_cut(grid, src, dst)
         clear_sight = blocked_at is None
     if clear_sight:
-        q = _px(lay, grid, frame.predator.x, frame.predator.y)
-        t = max(1, round(lay.map_size / 300))
-        _dashed(img, q, _px(lay, grid, frame.prey.x, frame.prey.y), style.sight, t, max(4, 2 * t))
+        q = _px(mlay, grid, frame.predator.x, frame.predator.y)
+        t = max(1, round(mlay.map_size / 300))
+        _dashed(img, q, _px(mlay, grid, frame.prey.x, frame.prey.y), style.sight, t, max(4, 2 * t))
     if blocked_at is not None:  # a hidden escape (or the sight layer): the predator's sight, cut
-        q = _px(lay, grid, frame.predator.x, frame.predator.y)
-        hit = _px(lay, grid, *blocked_at)
-        prey = _px(lay, grid, frame.prey.x, frame.prey.y)
-        t = max(1, round(lay.map_size / 300))
+        q = _px(mlay, grid, frame.predator.x, frame.predator.y)
+        hit = _px(mlay, grid, *blocked_at)
+        prey = _px(mlay, grid, frame.prey.x, frame.prey.y)
+        t = max(1, round(mlay.map_size / 300))
         cv2.line(img, q, hit, style.sight, t, cv2.LINE_AA)
         _dashed(img, hit, prey, style.sight_rest, t, max(4, 4 * t))
         cv2.drawMarker(img, hit, style.cut_mark, cv2.MARKER_TILTED_CROSS, max(8, 6 * t), 2 * t)
     if frame.hex_world:  # the tiles the agents are on: the discrete state
         for tile in frame.other_tiles:
-            _tile_outline(img, lay, grid, tile, style.predator)
-        _tile_outline(img, lay, grid, frame.predator_tile, style.predator)
-        _tile_outline(img, lay, grid, frame.prey_tile, style.prey)
+            _tile_outline(img, mlay, grid, tile, style.predator)
+        _tile_outline(img, mlay, grid, frame.predator_tile, style.predator)
+        _tile_outline(img, mlay, grid, frame.prey_tile, style.prey)
     if frame.ghost is not None:  # where the prey believes it is: a hollow outline
-        _ghost(img, lay, grid, frame.ghost, style)
+        _ghost(img, mlay, grid, frame.ghost, style)
     caught = frame.status in ("caught", "captured")  # the captor on the prey: drawn over it
-    prey_rad, pred_rads = drawn_radii(lay, grid, frame, style)
+    prey_rad, pred_rads = drawn_radii(mlay, grid, frame, style)
     if caught:
-        _robot(img, lay, grid, frame.prey, style, False, prey_rad)
+        _robot(img, mlay, grid, frame.prey, style, False, prey_rad)
     for other, rad in zip(frame.others, pred_rads[1:], strict=True):
-        _robot(img, lay, grid, other, style, True, rad)
-    _robot(img, lay, grid, frame.predator, style, True, pred_rads[0])
+        _robot(img, mlay, grid, other, style, True, rad)
+    _robot(img, mlay, grid, frame.predator, style, True, pred_rads[0])
     if not caught:
-        _robot(img, lay, grid, frame.prey, style, False, prey_rad)
+        _robot(img, mlay, grid, frame.prey, style, False, prey_rad)
+    if style.camera == "follow":  # the zoomed map is cut at the map's square
+        _clip_to_map(img, _base(grid, style, lay), lay)
     if frame.faults or frame.ghost is not None:
         notes = [f"FAULT: {line}" for line in frame.faults]
         if frame.faults and frame.clock is not None:
@@ -505,17 +511,45 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
             notes.append("hollow disc: where the prey senses it is")
         _fault_banner(img, lay, tuple(notes), style)
     if frame.switch_label:
-        _switch_note(img, lay, frame, style, prey_rad)
+        _switch_note(img, lay, frame, style, prey_rad, _px(mlay, grid, frame.prey.x, frame.prey.y))
     if frame.badge:
         _badge(img, lay, frame.badge, style)
     if frame.card:
-        robots = tuple((*_px(lay, grid, r.x, r.y), 2 * rad)
+        robots = tuple((*_px(mlay, grid, r.x, r.y), 2 * rad)
                        for r, rad in zip((frame.prey, frame.predator, *frame.others),
                                          (prey_rad, *pred_rads), strict=True))  # fmt: skip
         _card(img, lay, frame.card, style, robots)
     if style.hud and lay.boxes:
         _hud(img, lay, frame, style)
     return img
+
+
+def _follow(img: np.ndarray, lay: Layout, frame: Frame, style: RenderStyle) -> Layout:
+    """The follow camera: the map drawn ``zoom`` times larger, the window on it centred on
+    the prey (kept within the map), blitted into the map's square of ``img`` with a scale
+    bar of the zoomed map; returns the layout of the zoomed map in frame pixels (the map
+    drawn at ``map_size * zoom``, offset so that the window shows)."""
+    grid, side = frame.grid, lay.map_size
+    size = round(side * style.zoom)
+    s = size / grid.side
+    cx, cy = frame.prey.x * s, size - frame.prey.y * s
+    ox = min(max(round(cx - side / 2), 0), size - side)
+    oy = min(max(round(cy - side / 2), 0), size - side)
+    layer = static_layer(grid, size, style)
+    img[lay.map_y : lay.map_y + side, lay.map_x : lay.map_x + side] = layer[oy : oy + side, ox : ox + side]
+    if style.scale_bar:
+        _scale_bar(img, lay, grid, style, style.zoom)
+    return dataclasses.replace(lay, map_x=lay.map_x - ox, map_y=lay.map_y - oy, map_size=size)
+
+
+def _clip_to_map(img: np.ndarray, base: np.ndarray, lay: Layout) -> None:
+    """Restore from ``base`` every pixel outside the map's square (what a zoomed map
+    drew beyond its window)."""
+    x0, y0, n = lay.map_x, lay.map_y, lay.map_size
+    img[:y0] = base[:y0]
+    img[y0 + n :] = base[y0 + n :]
+    img[y0 : y0 + n, :x0] = base[y0 : y0 + n, :x0]
+    img[y0 : y0 + n, x0 + n :] = base[y0 : y0 + n, x0 + n :]
 
 
 def sight_cut(grid: HexGrid, a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float] | None:
@@ -608,12 +642,14 @@ def _layers(img: np.ndarray, lay: Layout, frame: Frame, style: RenderStyle) -> N
         img[:] = cv2.addWeighted(over, 0.6, img, 0.4, 0)
 
 
-def _switch_note(img: np.ndarray, lay: Layout, frame: Frame, style: RenderStyle, rad: int) -> None:
-    """The switch's note beside the prey, in the new system's colour, kept on the map."""
+def _switch_note(img: np.ndarray, lay: Layout, frame: Frame, style: RenderStyle, rad: int,
+                 at: tuple[int, int]) -> None:  # fmt: skip
+    """The switch's note beside the prey (at pixel ``at``), in the new system's colour,
+    kept on the map."""
     scale = lay.font
     w, h, base = text_size(frame.switch_label, scale)
     pad = max(2, round(3 * lay.font / 0.5))
-    x, y = _px(lay, frame.grid, frame.prey.x, frame.prey.y)
+    x, y = at
     x0 = min(max(x + 2 * rad, lay.map_x), lay.map_x + lay.map_size - w - 2 * pad)
     y0 = min(max(y - 2 * rad - h - 2 * pad, lay.map_y), lay.map_y + lay.map_size - h - base - 2 * pad)
     colour = style.system_colours[frame.system] if frame.system is not None else style.text

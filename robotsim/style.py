@@ -19,6 +19,10 @@ BGR = tuple[int, int, int]
 FOLLOWS = {"title": "prey", "card_edge": "prey", "card_box": "background", "card_text": "text"}
 
 
+#: The cameras (``RenderStyle.camera``).
+CAMERAS = ("map", "follow")
+
+
 #: The HUD's presets (``RenderStyle.hud_preset``).
 HUD_PRESETS = ("full", "simple")
 
@@ -77,6 +81,11 @@ class RenderStyle:
     control with the shares so far, the timeline, the surprise filters) or ``simple``, for
     lay audiences (the clock, who is in control in plain words, fear, the timeline; no
     equations)."""
+    camera: str = "map"
+    """What the map shows: ``map`` the whole arena, ``follow`` a window ``zoom`` times
+    closer that follows the prey (kept within the arena; for single-brain clips)."""
+    zoom: float = 2.5
+    """How much closer the ``follow`` camera is (1..8: 2.5 shows 4 m of the paper's 10 m map)."""
     scale_bar: bool = True
     """Draw a scale bar at the map's bottom left: a round number of metres (1, 2, 3 or 5
     times a power of ten, 10-20% of the map's width: 2 m on the paper's 10 m map), in
@@ -140,6 +149,9 @@ class RenderStyle:
         check_range(self, "trail", 0, 10000)
         check_range(self, "font_scale", 0.1, 10.0)
         check_range(self, "robot_scale", 0.25, 5.0)
+        check_range(self, "zoom", 1.0, 8.0)
+        if self.camera not in CAMERAS:
+            raise ConfigError(f"RenderStyle.camera must be one of {', '.join(CAMERAS)}, got {self.camera!r}")
         if self.hud_preset not in HUD_PRESETS:
             raise ConfigError(
                 f"RenderStyle.hud_preset must be one of {', '.join(HUD_PRESETS)}, got {self.hud_preset!r}"

@@ -245,6 +245,9 @@ def _video_flags(p_vid: argparse.ArgumentParser) -> None:
                   help="the brain at work, comma-separated: planner (its imagined rollouts), "
                   "policy (the actor's move probabilities), percept (the 3x3 areas it sees), "
                   "switches (a note when control passes), sight (the line of sight throughout)")  # fmt: skip
+    p_vid.add_argument("--camera", choices=["map", "follow"],
+                       help="map: the whole arena (default); follow: closer (the style's zoom, 2.5x), "
+                       "following the prey, for single-brain clips")  # fmt: skip
     p_vid.add_argument("--hud", choices=["full", "simple"],
                        help="the HUD: full (default) or simple, for lay audiences (who is in control, "
                        "fear, a clock; no equations)")  # fmt: skip

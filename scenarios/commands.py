@@ -217,6 +217,8 @@ def video_config(args: argparse.Namespace) -> VideoConfig:
             style = dataclasses.replace(style, width=1920, height=1080)
     if getattr(args, "hud", None):
         style = dataclasses.replace(style, hud_preset=args.hud)
+    if getattr(args, "camera", None):
+        style = dataclasses.replace(style, camera=args.camera)
     if args.best and args.episodes is not None:
         raise ValueError("give --episodes N (the first N chosen) or --best N, not both")
     options = args.config_options

@@ -211,3 +211,31 @@ def test_clear_escapes() -> None:
     assert not is_clear(Termination.ESCAPED_HIDDEN, 1.1, 1.0, 2.0)  # hidden, but next to it
     assert not is_clear(Termination.ESCAPED_HIDDEN, 3.0, 0.6, 2.0)  # at a corner
     assert not is_clear(Termination.TIMEOUT, 9.0, 0.0, 2.0)
+
+
+def test_the_follow_camera_keeps_the_prey_in_view_and_draws_nothing_beyond_the_map() -> None:
+    from robotsim.physics import PhysicsConfig, PhysicsWorld
+    from robotsim.render import _base, frame_of, scale_bar_length
+
+    world = PhysicsWorld(WorldConfig(), PhysicsConfig(), np.random.default_rng(0))
+    world.reset()
+    style = RenderStyle(width=1280, height=720, camera="follow", zoom=2.5)
+    lay = layout(style, "x", False, True)
+    for x, y in ((5.0, 5.0), (0.4, 9.6), (9.7, 0.3)):  # the centre, and two corners
+        f = dataclasses.replace(frame_of(world, label="x"), prey=Robot(x, y, 0.0, (0.0, 0.0), 0.1, 1.0),
+                                trail_prey=(), trail_predator=())  # fmt: skip
+        img = render(f, style)
+        yellow = np.all(np.abs(img.astype(int) - np.array(style.prey)) < 30, axis=2)
+        ys, xs = np.nonzero(yellow[lay.map_y : lay.map_y + lay.map_size, lay.map_x : lay.map_x + lay.map_size])
+        assert len(xs) > 200  # the prey is in the window, drawn 2.5 times larger
+        if (x, y) == (5.0, 5.0):  # at the window's centre
+            assert abs(np.median(xs) - lay.map_size / 2) < 3 and abs(np.median(ys) - lay.map_size / 2) < 3
+        # beyond the map's square the frame is the static one, then the HUD
+        base = _base(f.grid, style, lay)
+        outside = np.ones(img.shape[:2], bool)
+        outside[lay.map_y : lay.map_y + lay.map_size, lay.map_x : lay.map_x + lay.map_size] = False
+        for b in lay.boxes:
+            outside[b.y : b.y + b.h, b.x : b.x + b.w] = False
+        assert np.array_equal(img[outside], base[outside])
+    # the scale bar measures the zoomed map: 4 m across shows, a 50 cm bar
+    assert scale_bar_length(10.0 / 2.5) == 0.5
