@@ -48,7 +48,8 @@ STATUS_TEXT = {"escaped_hidden": "escaped: hidden", "escaped_distance": "escaped
 #: The legend's entries, in order: (key, words). Those of the 7x7 areas are shown with
 #: the areas (``show_areas``), the target's with it (``show_target``) and the wheel
 #: speeds' in the physics world (:func:`legend_entries`).
-LEGEND = (("prey", "prey"), ("predator", "predator"), ("target", "prey's target"),
+LEGEND = (("prey", "prey"), ("predator", "predator"), ("size", "drawn enlarged, smaller when close"),
+          ("target", "prey's target"),
           ("area", "predator's area"), ("hatch", "obstacle area"), ("grid", "7x7 areas"),
           ("cut", "sight cut"), ("wheels", "wheel speeds"))  # fmt: skip
 

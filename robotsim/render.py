@@ -717,8 +717,8 @@ def _legend(img: np.ndarray, lay: Layout, style: RenderStyle) -> None:
 
 def _legend_symbol(roi: np.ndarray, key: str, style: RenderStyle) -> None:
     """The legend's symbol ``key`` of the 7x7 areas' hatching (``hatch``) and lines
-    (``grid``), the cut line of sight (``cut``) or the wheels (``wheels``), drawn into
-    ``roi``, its square."""
+    (``grid``), the robots drawn apart (``size``), the cut line of sight (``cut``) or the
+    wheels (``wheels``), drawn into ``roi``, its square."""
     s = roi.shape[0]
     c, t = (s // 2, s // 2), max(1, s // 14)
     if key == "hatch":  # diagonal lines laid on at 60%, as on the map
@@ -729,6 +729,10 @@ def _legend_symbol(roi: np.ndarray, key: str, style: RenderStyle) -> None:
     elif key == "grid":  # four areas' corners meeting
         cv2.line(roi, (c[0], 0), (c[0], s), style.grid_line, t, cv2.LINE_AA)
         cv2.line(roi, (0, c[1]), (s, c[1]), style.grid_line, t, cv2.LINE_AA)
+    elif key == "size":  # the two markers shrunk to stay apart
+        r = max(1, s // 7)
+        _prey_shape(roi, (s // 2 - 2 * r, c[1]), r, 0.0, style.prey, style.prey_edge)
+        _predator_shape(roi, (s // 2 + 2 * r, c[1]), r, math.pi, style.predator, style.predator_edge)
     elif key == "cut":  # the line of sight from the left, cut at the centre
         cv2.line(roi, (0, c[1]), c, style.sight, t, cv2.LINE_AA)
         _dashed(roi, c, (s, c[1]), style.sight_rest, t, max(2, s // 8))

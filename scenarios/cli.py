@@ -239,7 +239,7 @@ def _video_flags(p_vid: argparse.ArgumentParser) -> None:
                        ("--max-steps", "max_steps"), ("--seed", "seed"), ("--fps", "fps"),
                        ("--slow-motion", "slow_motion"), ("--hex-pace", "hex_pace"),
                        ("--freeze", "freeze"), ("--title-seconds", "title_seconds"),
-                       ("--outcome-seconds", "outcome_seconds")):  # fmt: skip
+                       ("--outcome-seconds", "outcome_seconds"), ("--crf", "crf")):  # fmt: skip
         config_option(p_vid, flag, VideoConfig, name)
     config_option(p_vid, "--show", VideoConfig, "show", metavar="LAYERS",
                   help="the brain at work, comma-separated: planner (its imagined rollouts), "
@@ -381,6 +381,9 @@ def build_parser() -> argparse.ArgumentParser:
     p_vid.add_argument("--frames", help="also write every frame as PNG into this folder")
     p_vid.add_argument("--still", help="also write the last frame (the last outcome card) as a "
                        "small PNG, for slides")  # fmt: skip
+    p_vid.add_argument("--still-at", type=float, metavar="SECONDS",
+                       help="--still writes the frame at this time of the video instead (the last if "
+                       "the video is shorter)")  # fmt: skip
     p_vid.add_argument("--subtitles", help="also write subtitles timed to the video: the episodes, "
                        "who takes control, fear changes, the outcomes; WebVTT (.vtt) or SRT (.srt)")  # fmt: skip
     p_vid.set_defaults(func=cmd_video)

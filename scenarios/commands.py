@@ -276,7 +276,7 @@ def cmd_video(args: argparse.Namespace) -> int:
 
     cfg = video_config(args)
     res = make_video(cfg, args.out, gif=args.gif, frames_dir=args.frames, still=args.still,
-                     subtitles=args.subtitles)  # fmt: skip
+                     still_at=args.still_at, subtitles=args.subtitles)  # fmt: skip
     where = ", ".join(str(res[k]) for k in ("mp4", "gif", "still", "subtitles") if k in res)
     if "frames_dir" in res:
         where += (", " if where else "") + f"{res['frames_dir']}/ (PNG frames)"

@@ -296,11 +296,18 @@ def test_hud_shows_the_reliabilities() -> None:
     base = frame_of(world, d_pos=0.5, d_neg=-2.0)
     with_rel = frame_of(world, d_pos=0.5, d_neg=-2.0, reliability=(0.8, 0.3, 0.1))
     a, b = render(base, style), render(with_rel, style)
-    hud = (slice(None), slice(600, 900))  # the side panel
-    diff = np.abs(a[hud].astype(int) - b[hud].astype(int)).sum(axis=2) > 0
-    rows = np.flatnonzero(diff.any(axis=1))
-    assert rows.size > 0 and rows.min() > 300  # drawn below the filters, nowhere else
-    assert np.array_equal(a[:, :600], b[:, :600])  # the map is untouched
+    from robotsim.layout import layout
+
+    lay = layout(style, "", True)
+    below = lay.box("d_neg")
+    assert below is not None
+    for name in ("reliability_title", "P_MB", "chi_MB", "chi_MF"):  # below the filters, with ink
+        box = lay.box(name)
+        assert box is not None and box.y > below.y, name
+        roi = b[box.y : box.y + box.h, box.x : box.x + box.w]
+        assert np.any(roi != np.array(style.background, np.uint8)), name
+    # the map is untouched (above its scale bar, whose label follows the HUD's font)
+    assert np.array_equal(a[:500, :600], b[:500, :600])
 
 
 def test_run_identity_ignores_the_reliability_table_under_the_paper_arbitrator() -> None:

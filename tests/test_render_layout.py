@@ -28,7 +28,7 @@ SIZES = [(640, 360), (640, 480), (640, 640), (800, 600), (960, 540), (960, 1080)
          (360, 640), (720, 1280), (1080, 1920)]  # portrait  # fmt: skip
 FONTS = [0.5, 0.75, 1.0, 1.5, 2.0]
 LABELS = ["", "physics world, map paper", "hex world, map /a/very/long/path/to/some/map_file.toml"]
-LEGEND = ["legend_prey", "legend_predator", "legend_target", "legend_area", "legend_hatch",
+LEGEND = ["legend_prey", "legend_predator", "legend_size", "legend_target", "legend_area", "legend_hatch",
           "legend_grid", "legend_cut"]  # fmt: skip
 #: The outcome cards' widest lines (a reversal's corner hide is the longest first line).
 CARDS = [("escaped anyway: out of sight at an obstacle's corner", "after 150.0 s, 100 decisions"),
@@ -141,7 +141,7 @@ def test_robots_are_at_least_3_percent_of_the_arena_and_differ_in_shape(
                       lay.map_box)  # fmt: skip
     tri = _roundness(render(Frame(**{**f.__dict__, "prey": away}), style), style.predator,
                      lay.map_box)  # fmt: skip
-    assert disc > 0.75 and tri < 0.6, (disc, tri)
+    assert disc > 0.65 and tri < 0.6, (disc, tri)  # (a 7 px disc less its heading line: 0.70)
     # robot_scale changes the drawn size
     big = RenderStyle(**{**style.__dict__, "robot_scale": 2.0})
     assert robot_radius(lay, f.grid, f.prey, big) == pytest.approx(

@@ -240,8 +240,8 @@ def test_the_still_and_the_gif_keep_every_flat_colour_exactly(tmp_path: Path) ->
     # anti-aliased edges of a large frame's many tiles): the most frequent colours are
     # not the drawn ones
     noisy[40:400, 100:400] = rng.integers(0, 256, (1, 300, 3), dtype=np.uint8)
-    cross = np.all(noisy == (40, 40, 230), axis=2)  # the red cross where sight is cut
-    assert 20 < cross.sum() < 300
+    cross = np.all(noisy == (40, 40, 230), axis=2)  # the red cross where sight is cut (and its legend's)
+    assert 20 < cross.sum() < 500
 
     def flat_pixels(a: np.ndarray) -> np.ndarray:
         """Pixels of a colour that some pixel shares with its four neighbours."""
@@ -543,7 +543,8 @@ def test_the_outcome_card_stays_inside_the_map(size: tuple[int, int], font: floa
 
 def test_a_larger_font_scale_gives_a_larger_card() -> None:
     """A card as wide as the map breaks its first line after the colon rather than
-    shrink it, so a larger ``font_scale`` still gives larger text."""
+    shrink it, so a larger ``font_scale`` still gives larger text (the simple HUD's: the
+    full HUD has no room for text twice as large at 720p, and the card follows it)."""
     from robotsim import HexWorld, WorldConfig
     from robotsim.render import frame_of, render
 
@@ -552,7 +553,7 @@ def test_a_larger_font_scale_gives_a_larger_card() -> None:
     card = ("escaped: hid behind an obstacle", "after 6.5 s, 13 decisions")
     text = []
     for font in (0.5, 1.0):  # the default, and twice it
-        style = RenderStyle(width=1280, height=720, font_scale=font, hud=False)
+        style = RenderStyle(width=1280, height=720, font_scale=font, hud=False, hud_preset="simple")
         img = render(frame_of(world, card=card), style)
         text.append(int(np.all(img == style.text, axis=2).sum()))  # the card's lettering
     assert text[1] > 1.5 * text[0], text

@@ -152,6 +152,10 @@ class VideoConfig:
     freeze: float = 0.0
     """Seconds to hold the moment of an escape (its last frame, with the cut sight line)
     before the outcome card appears (0: none)."""
+    crf: int = 26
+    """H.264 quality (libx264's constant rate factor, 0..51): lower is better and larger;
+    18 is visually lossless, 26 (the default) plenty for a talk, 32 a small file for a
+    repository or a web page."""
     title_seconds: float = TITLE_SECONDS
     """How long the title card stays on screen (s)."""
     outcome_seconds: float = OUTCOME_SECONDS
@@ -222,6 +226,7 @@ class VideoConfig:
         check_range(self, "slow_motion", 1.0, MAX_SLOW_MOTION)
         check_range(self, "hex_pace", 0.0, 60.0)
         check_range(self, "freeze", 0.0, 60.0)
+        check_range(self, "crf", 0, 51)
         bad = [name for name in self.show if name not in LAYERS]
         if bad or len(set(self.show)) != len(self.show):
             raise ConfigError(

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 import os
 import shutil
 from collections.abc import Callable, Iterator
@@ -206,7 +207,7 @@ def _note_fit(style: RenderStyle, label: str, reliability: bool, wheels: bool) -
     elif lay.font < 0.8 * asked:  # in the style's own units (text_scale grows with the frame)
         fitted = style.font_scale * lay.font / asked
         print(f"note: the HUD's text is set at font_scale {fitted:.2f}, not {style.font_scale:g}, "
-              f"to fit a {size} frame (or panel); a larger --size makes room")  # fmt: skip
+              f"to fit a {size} frame (or panel); a larger --size or --hud simple makes room")  # fmt: skip
 
 
 def _subtitle(cfg: VideoConfig, brains: tuple[Brain, ...]) -> tuple[str, ...]:
@@ -228,9 +229,11 @@ def _subtitle(cfg: VideoConfig, brains: tuple[Brain, ...]) -> tuple[str, ...]:
 def make_video(
     cfg: VideoConfig, out: str | Path | None, gif: str | Path | None = None, frames_dir: str | Path | None = None,
     progress: bool = True, still: str | Path | None = None, subtitles: str | Path | None = None,
+    still_at: float | None = None,
 ) -> dict[str, Any]:  # fmt: skip
     """Train or load, choose the episodes, then record to an MP4 (``out``), a GIF, PNG
-    frames, a ``still`` (the last frame: the last outcome card, as a small PNG) and/or
+    frames, a ``still`` (the last frame: the last outcome card, as a small PNG; with
+    ``still_at``, the frame at that many seconds into the video, or the last) and/or
     ``subtitles`` (the events in words on the video's clock, .vtt or .srt:
     :mod:`robotsim.subtitles`). Paths and names are checked first; nothing is written
     until the episodes are chosen, and a failure leaves no partial file."""
@@ -239,6 +242,11 @@ def make_video(
     mp4 = check_output_path(out, name="--out") if out is not None else None
     gif_path = check_output_path(gif, (".gif",), "--gif") if gif is not None else None
     still_path = check_output_path(still, (".png",), "--still") if still is not None else None
+    if still_at is not None:
+        if still_path is None:
+            raise ValueError("--still-at says which frame --still writes: give --still FILE.png too")
+        if not (math.isfinite(still_at) and still_at >= 0):
+            raise ValueError(f"--still-at must be a time in seconds >= 0, got {still_at!r}")
     subs_path = check_subtitles(subtitles, "--subtitles") if subtitles is not None else None
     frames_path = Path(frames_dir) if frames_dir is not None else None
     frames_tmp: Path | None = None
@@ -262,7 +270,7 @@ def make_video(
     chosen = choose(cfg, agents, progress)
     fps = video_fps(cfg)
     sinks: list[Any] = []
-    writer = VideoWriter(mp4, cfg.style.width, cfg.style.height, fps) if mp4 is not None else None
+    writer = VideoWriter(mp4, cfg.style.width, cfg.style.height, fps, crf=cfg.crf) if mp4 is not None else None
     every = max(1, round(fps / 10))  # ~10 fps in slides
     gif_writer = (
         GifWriter(gif_path, cfg.style.width, cfg.style.height, fps, every)
@@ -282,8 +290,13 @@ def make_video(
             sinks.append(gif_writer.write)
         if still_path is not None:
 
-            def keep_last(img: np.ndarray) -> None:
-                last[:] = [img]
+            at = None if still_at is None else round(still_at * fps)
+            seen = [0]
+
+            def keep_last(img: np.ndarray) -> None:  # the last frame, or the one at still_at
+                if at is None or seen[0] <= at:
+                    last[:] = [img]
+                seen[0] += 1
 
             sinks.append(keep_last)
         if frames_path is not None:
