@@ -591,6 +591,10 @@ def _neighbours(area: int) -> list[int]:
     return out
 
 
+#: The least probability the policy layer writes beside its move (the rest show as heat).
+POLICY_LABEL = 0.05
+
+
 #: The percept layer's letter for each area category.
 CATEGORY_LETTERS = {int(A.Category.OBSTACLE): "O", int(A.Category.PREDATOR): "P",
                     int(A.Category.EMPTY): "E"}  # fmt: skip
@@ -603,19 +607,33 @@ def _layers(img: np.ndarray, lay: Layout, frame: Frame, style: RenderStyle) -> N
     unit = _line_unit(lay.map_size)
     scale = lay.font * 0.75
     if frame.policy and frame.decision_area >= 0:
-        top = max(frame.policy)
-        for area, p in zip(_neighbours(frame.decision_area), frame.policy, strict=True):
-            rect = _cell_rect(lay, area)
-            if rect is None or p <= 0:
+        ax, ay = frame.decision_area % 7, frame.decision_area // 7
+        side = frame.grid.side
+        for (dx, dy), area, p in zip(A.MOORE_OFFSETS, _neighbours(frame.decision_area), frame.policy,
+                                     strict=True):  # fmt: skip
+            if p <= 0:
                 continue
-            (x0, y0), (x1, y1) = rect
-            roi = img[y0 + unit : y1 - unit, x0 + unit : x1 - unit]
-            alpha = 0.65 * p / max(top, 1e-9)
-            roi[:] = (roi * (1 - alpha) + np.array(style.model_free) * alpha).astype(np.uint8)
             text = f"{p:.0%}"
             w, h, _ = text_size(text, scale)
-            cv2.putText(img, text, (x1 - w - 3 * unit, y1 - 3 * unit), FONT, scale, (255, 255, 255), 1,
-                        cv2.LINE_AA)  # fmt: skip
+            rect = _cell_rect(lay, area)
+            if rect is not None:  # a heat on the move's area, as strong as its probability
+                (x0, y0), (x1, y1) = rect
+                roi = img[y0 + unit : y1 - unit, x0 + unit : x1 - unit]
+                alpha = 0.75 * p
+                roi[:] = (roi * (1 - alpha) + np.array(style.model_free) * alpha).astype(np.uint8)
+                if p >= POLICY_LABEL:
+                    cv2.putText(img, text, (x1 - w - 3 * unit, y1 - 3 * unit), FONT, scale, style.text, 1,
+                                cv2.LINE_AA)  # fmt: skip
+            elif p >= POLICY_LABEL:  # a move out of the arena: an arrow to the rim, labelled
+                a = _px(lay, frame.grid, *A.area_centre(ax, ay, side))
+                cx, cy = A.area_centre(ax + dx, ay + dy, side)
+                b = _px(lay, frame.grid, min(max(cx, 0.0), side), min(max(cy, 0.0), side))
+                cv2.arrowedLine(img, a, b, style.model_free, max(1, round(6 * unit * p)), cv2.LINE_AA,
+                                tipLength=0.25)  # fmt: skip
+                tx = min(max(b[0] - w // 2, lay.map_x), lay.map_x + lay.map_size - w)
+                ty = min(max(b[1] + (h + 4 * unit if dy > 0 else -4 * unit), lay.map_y + h),
+                         lay.map_y + lay.map_size)  # fmt: skip
+                cv2.putText(img, text, (tx, ty), FONT, scale, style.text, 1, cv2.LINE_AA)
     if frame.percept_cells and frame.decision_area >= 0:
         cells = _neighbours(frame.decision_area)
         for area, cat in zip(cells, frame.percept_cells, strict=True):

@@ -206,11 +206,12 @@ def test_freeze_and_hold_times() -> None:
 
 
 def test_clear_escapes() -> None:
-    assert is_clear(Termination.ESCAPED_DISTANCE, 0.5, 0.0, 2.0)  # out of reach: always clear
-    assert is_clear(Termination.ESCAPED_HIDDEN, 2.0, 1.0, 2.0)
-    assert not is_clear(Termination.ESCAPED_HIDDEN, 1.1, 1.0, 2.0)  # hidden, but next to it
-    assert not is_clear(Termination.ESCAPED_HIDDEN, 3.0, 0.6, 2.0)  # at a corner
-    assert not is_clear(Termination.TIMEOUT, 9.0, 0.0, 2.0)
+    assert is_clear(Termination.ESCAPED_DISTANCE, 0.5, 0.0, 0.0, 2.0)  # out of reach: always clear
+    assert is_clear(Termination.ESCAPED_HIDDEN, 2.0, 1.0, 1.0, 2.0)
+    assert not is_clear(Termination.ESCAPED_HIDDEN, 1.1, 1.0, 1.0, 2.0)  # hidden, but next to it
+    assert not is_clear(Termination.ESCAPED_HIDDEN, 3.0, 0.6, 0.6, 2.0)  # at a corner
+    assert not is_clear(Termination.ESCAPED_HIDDEN, 3.0, 1.0, 0.8, 2.0)  # seen by part of the predator
+    assert not is_clear(Termination.TIMEOUT, 9.0, 0.0, 0.0, 2.0)
 
 
 def test_the_follow_camera_keeps_the_prey_in_view_and_draws_nothing_beyond_the_map() -> None:

@@ -49,8 +49,9 @@ def test_select_escapes_records_the_first_escapes_of_the_pool_and_replays_them(w
     assert escapes, "the test needs a pool with clear escapes"
     for o in pool:  # clear: out of reach, or wholly hidden at least clear_distance away
         assert o.clear == (o.reason.label == "escaped_distance" or (
-            o.reason.label == "escaped_hidden" and o.hidden >= 1.0 and o.distance >= cfg.clear_distance))
-        assert o.near == (o.reason.escaped and not o.clear and o.reason.label != "escaped_distance")
+            o.reason.label == "escaped_hidden" and o.hidden >= 1.0 and o.shadow >= 1.0
+            and o.distance >= cfg.clear_distance))
+        assert o.near == (o.reason.label == "escaped_hidden" and o.distance < cfg.clear_distance)
     chosen = choose(cfg, [agent], progress=False)
     assert [o.candidate for o in chosen] == escapes
     res = record(cfg, agent, [], progress=False, chosen=chosen)

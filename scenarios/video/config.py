@@ -162,9 +162,9 @@ class VideoConfig:
     """How long each episode's outcome card stays on screen (s)."""
     select: Literal["all", "escapes", "any-escape", "timeouts", "captures", "contrast"] = "all"
     """Which candidate episodes are recorded: all, only clear escapes (the prey ends
-    out of reach, or with its whole body hidden behind an obstacle, at least
-    ``clear_distance`` from the predator), any escape (a corner graze near the predator
-    included), only time-outs, only captures (of the first brain; captures need predators
+    out of reach, or with its whole body hidden behind an obstacle from the predator's
+    whole body, at least ``clear_distance`` from it), any escape (a corner graze near the
+    predator included), only time-outs, only captures (of the first brain; captures need predators
     played by a policy, the chase stops short of the prey), or with ``compare`` only
     ``contrast``: those where the first brain escapes clearly and none of the others
     escapes (the clip of what a system adds; with ``reversal``, Fig. 8's: the first prey
@@ -172,8 +172,8 @@ class VideoConfig:
     clear_distance: float = 2.0
     """The least distance (m) between the prey and the predator at the end of a *clear*
     escape: 2 m is a fifth of the paper's 10 m arena, ten robot radii, so the two bodies
-    stand well apart on screen at any drawing scale. ``--best`` never records an escape
-    that ends nearer (it reads as a capture, whatever the sight-line test says)."""
+    stand well apart on screen at any drawing scale. ``--best`` never records a hidden
+    escape that ends nearer (it reads as a capture, whatever the sight-line test says)."""
     best: int = 0
     """Record the N best of the selected candidates instead of the first N (0: off): escapes of 4 decisions or more first, whole-body hides before
     corner hides, the prey most hidden from the predator's whole body and with the most

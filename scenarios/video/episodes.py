@@ -414,14 +414,16 @@ class Outcome:
     distance: float = 0.0
     """The prey-predator distance at the end (m, between centres; the nearest predator)."""
     clear: bool = False
-    """A *clear* escape (:func:`is_clear`): out of reach, or the whole body hidden, at
-    least ``clear_distance`` from the predator."""
+    """A *clear* escape (:func:`is_clear`): out of reach, or the whole body hidden from the
+    predator's whole body, at least ``clear_distance`` from it."""
+    near_distance: bool = False
+    """A hidden escape that ends nearer the predator than ``clear_distance``."""
 
     @property
     def near(self) -> bool:
-        """An escape that ends nearer than ``clear_distance`` and not clearly: on screen
-        it reads as a capture, so ``--best`` never records it."""
-        return self.reason.escaped and not self.clear and self.reason != Termination.ESCAPED_DISTANCE
+        """A hidden escape that ends nearer than ``clear_distance``: on screen it reads as
+        a capture, so ``--best`` never records it."""
+        return self.reason == Termination.ESCAPED_HIDDEN and self.near_distance
 
     @property
     def rank(self) -> tuple[int, bool, float, float, float, float, float, float]:
@@ -444,20 +446,28 @@ class Outcome:
         text = f"{self.distance:.1f} m from the predator"
         if self.reason == Termination.ESCAPED_HIDDEN:
             unit = "m" if cfg.world == "physics" else "tiles"
-            text += f", {self.hidden:.0%} of the body hidden, {self.depth:.2f} {unit} of obstacle between"
+            seen = "from its whole body" if self.shadow >= 1.0 else "from its centre only"
+            text += (f", {self.hidden:.0%} of the body hidden {seen}, {self.depth:.2f} {unit} of "
+                     "obstacle between")  # fmt: skip
         if self.reason.escaped:
             text += (", a clear escape" if self.clear else
-                     f", not clear (clear: whole body hidden, at least {cfg.clear_distance:g} m away)")  # fmt: skip
+                     f", not clear (clear: the whole body hidden from the predator's whole body, "
+                     f"at least {cfg.clear_distance:g} m away)")  # fmt: skip
         return text
 
 
-def is_clear(reason: Termination, distance: float, hidden: float, clear_distance: float) -> bool:
+def is_clear(reason: Termination, distance: float, hidden: float, shadow: float,
+             clear_distance: float) -> bool:  # fmt: skip
     """Whether an escape reads as one on screen: the prey out of reach (the task's escape
-    distance), or its whole body hidden behind an obstacle at least ``clear_distance``
-    from the predator (a corner graze, or a hide next to the predator, is not)."""
+    distance), or its whole body hidden behind an obstacle from the predator's whole body
+    (``hidden`` and ``shadow`` 1: an obstacle plainly between them) at least
+    ``clear_distance`` from it. A corner graze, a prey hidden only from the predator's
+    centre (a sight line between their bodies clear), or a hide next to the predator is
+    not."""
     if reason == Termination.ESCAPED_DISTANCE:
         return True
-    return reason == Termination.ESCAPED_HIDDEN and hidden >= 1.0 and distance >= clear_distance
+    return (reason == Termination.ESCAPED_HIDDEN and hidden >= 1.0 and shadow >= 1.0
+            and distance >= clear_distance)  # fmt: skip
 
 
 def _world(cfg: VideoConfig, candidate: int) -> HexWorld | PhysicsWorld | PreyView:
@@ -580,9 +590,9 @@ def play_candidate(
     if p.reason == Termination.ESCAPED_HIDDEN:
         hidden, cover = world.hidden_share(), world.hidden_share(spread=3.0)
         shadow, depth = world.hidden_share(from_body=True), world.sight_depth()
-    clear = is_clear(p.reason, p.distance, hidden, cfg.clear_distance)
+    clear = is_clear(p.reason, p.distance, hidden, shadow, cfg.clear_distance)
     outcome = Outcome(candidate, p.reason, p.step, filming.fear / max(1, p.step), filming.start_fear, hidden,
-                      cover, shadow, depth, p.distance, clear)  # fmt: skip
+                      cover, shadow, depth, p.distance, clear, p.distance < cfg.clear_distance)  # fmt: skip
     if frames:  # the HUD says how it ended in the card's words
         status = hud_status(p.reason, hidden, cfg.reversal)
         frames = [f if f.status in ("", "running") else dataclasses.replace(f, status=status)
@@ -686,8 +696,8 @@ def choose(cfg: VideoConfig, agents: list[Agent], progress: bool = True) -> list
                 break
     bar.refresh()
     bar.close()
-    left_out = (f" ({near} escapes that end nearer than {cfg.clear_distance:g} m and not wholly "
-                f"hidden were left out: on screen they read as captures)") if near else ""  # fmt: skip
+    left_out = (f" ({near} hidden escapes that end nearer than {cfg.clear_distance:g} m to the "
+                f"predator were left out: on screen they read as captures)") if near else ""  # fmt: skip
     if not found:
         if cfg.select == "contrast":
             what = (f"no episode where {cfg.compare[0]} escapes clearly and "
