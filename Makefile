@@ -59,15 +59,15 @@ test: lint browser
 # the brain's layers and one of Fig. 8's pair, with the commands of docs/videos.md
 # ("Videos and pictures"); about 10 minutes.
 media: $(STAMP)
-	$(BIN)/robotsim video --select escapes --best 1 --title "Escape by hiding" --size 1280x720 \
+	$(BIN)/robotsim video --select escapes --best 1 --title "Escape by hiding" --size 1280x720 --crf 32 \
 	  --out media/escape_physics.mp4 --still media/escape_frame.png
-	$(BIN)/robotsim video --compare pav,mf,mb mf --train-episodes 150 --select contrast --best 1 \
-	  --max-steps 30 --title "What the planner adds" --size 1280x720 \
+	$(BIN)/robotsim video --compare pav,mf,mb mf --train-episodes 300 --select contrast --best 1 \
+	  --max-steps 20 --pool 100 --crf 32 --title "What the planner adds" --size 1280x720 \
 	  --out media/compare_planner.mp4 --still media/compare_frame.png
 	$(BIN)/robotsim video --select escapes --best 1 --show planner,policy,percept,switches,sight \
 	  --size 1280x720 --still media/brain_layers.png --still-at 9
 	$(BIN)/robotsim video --compare ocd healthy --reversal --select contrast --best 1 --max-steps 20 \
-	  --pool 40 --size 1280x720 --still media/fig8_pair.png --still-at 16
+	  --pool 80 --size 1280x720 --still media/fig8_pair.png --still-at 16
 
 # MPE2 (timed beside the worlds) in a virtual environment of its own: it installs
 # pygame-ce, which would overwrite the project's pygame (benchmarks/mpe.py).

@@ -162,7 +162,7 @@ EXAMPLES: dict[str, str] = {
     "video": "robotsim video --world physics --map paper --episodes 3 --seed 0 --out escape.mp4\n"
     "robotsim video --select escapes --best 2 --title 'Escape by hiding' --out talk.mp4\n"
     "robotsim video --compare pav,mf,mb mf --select contrast --out planner.mp4   # 1920x1080 grid\n"
-    "robotsim video --compare ocd healthy --reversal --select contrast --best 1 --max-steps 20 --pool 40 --out ocd.mp4   # Fig. 8\n"
+    "robotsim video --compare ocd healthy --reversal --select contrast --best 1 --max-steps 20 --pool 80 --out ocd.mp4   # Fig. 8\n"
     "robotsim video --world hex --tables results/run/tables.npz --gif escape.gif --out escape.mp4\n"
     "robotsim video --select escapes --best 1 --still last.png --out escape.mp4   # a slide too\n"
     "robotsim video --arbitrator reliability --systems mf,mb --out lee.mp4   # P_MB in the HUD\n"
