@@ -208,6 +208,8 @@ def _base(grid: HexGrid, style: RenderStyle, lay: Layout) -> np.ndarray:
     )
     if style.scale_bar:
         _scale_bar(img, lay, grid, style)
+    if style.hud and lay.boxes:
+        _hud_static(img, lay, style)
     img.setflags(write=False)
     return img
 
@@ -770,8 +772,6 @@ def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
     sys_colour = cols[f.system] if f.system is not None else text
     sys_name = names[f.system] if f.system is not None else "-"
     clock = f"t {f.clock:.1f} s" if f.clock is not None else ""
-    if lay.label:
-        _put(img, lay, "label", lay.label, text)
     # the reward of the last decision: fear (-5 with the predator adjacent .. 0) or, with
     # the reward reversed, a positive reward (a green bar)
     word = "reward" if f.fear > 0 else "fear"
@@ -783,24 +783,17 @@ def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
         if f.status and f.status != "running":
             _put(img, lay, "status", STATUS_TEXT.get(f.status, f.status.replace("_", " ")),
                  style.status)  # fmt: skip
-        _put(img, lay, "control_title", "in control:", text)
         if f.system is not None:
             _put(img, lay, "system", sys_name, sys_colour, 1.5)
-        _put(img, lay, "timeline_title", "who chose each move, and the fear" if simple
-             else "timeline: system, reward", text)  # fmt: skip
         if not simple:
-            _put(img, lay, "shares_title", "share of steps so far", text)
             for k in range(3):
-                _put(img, lay, f"share{k}_name", names[k], cols[k])
                 _bar(img, lay, f"share{k}_bar", f.shares[k], cols[k], edge)
                 _put(img, lay, f"share{k}_pct", f"{f.shares[k]:4.0%}", text)
-            _put(img, lay, "filters_title", "surprise filters, Eq. 4", text)
             _put(img, lay, "d_pos", f"d_pos {_clip(f.d_pos):+7.2f}", text)
             _bar(img, lay, "d_pos_bar", f.d_pos / 3.0, style.d_pos_bar, edge)
             _put(img, lay, "d_neg", f"d_neg {_clip(f.d_neg):+7.2f}", text)
             _bar(img, lay, "d_neg_bar", -f.d_neg / 10.0, style.d_neg_bar, edge)
         if f.reliability is not None and not simple:  # the reliability-based arbitrator (Lee et al. 2014)
-            _put(img, lay, "reliability_title", "reliability, Lee et al.", text)
             for name, value, colour in zip(
                 ("P_MB", "chi_MB", "chi_MF"), f.reliability, (cols[2], cols[2], cols[1]), strict=True
             ):
@@ -823,6 +816,23 @@ def _hud(img: np.ndarray, lay: Layout, f: Frame, style: RenderStyle) -> None:
                     cv2.rectangle(img, (bx, box.y), (bx + seg - 1, box.y + box.h - 1), cols[k], -1)
                 bx += seg
     _timeline(img, lay, f, style)
+
+
+def _hud_static(img: np.ndarray, lay: Layout, style: RenderStyle) -> None:
+    """The HUD's parts that every frame of a layout shares, drawn once into the static
+    frame: the label, the titles, the systems' names and the legend."""
+    text, cols = style.text, style.system_colours
+    simple = style.hud_preset == "simple"
+    if lay.label:
+        _put(img, lay, "label", lay.label, text)
+    _put(img, lay, "control_title", "in control:", text)
+    _put(img, lay, "timeline_title", "who chose each move, and the fear" if simple
+         else "timeline: system, reward", text)  # fmt: skip
+    _put(img, lay, "shares_title", "share of steps so far", text)
+    for k in range(3):
+        _put(img, lay, f"share{k}_name", SYSTEM_NAMES[k], cols[k])
+    _put(img, lay, "filters_title", "surprise filters, Eq. 4", text)
+    _put(img, lay, "reliability_title", "reliability, Lee et al.", text)
     if style.legend:
         _legend(img, lay, style)
 
