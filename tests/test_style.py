@@ -193,8 +193,8 @@ def test_a_scale_bar_of_round_metres_at_the_maps_bottom_left() -> None:
     assert hexf.grid.side == physf.grid.side == 10.0  # the hex world's videos: the same metres
     for size in ((640, 640), (1920, 1080)):
         style = RenderStyle(width=size[0], height=size[1])
-        lay = layout(style, hexf.label, False)
         for f in (hexf, physf):
+            lay = layout(style, f.label, False, f.prey.wheels is not None)  # (wheels: one more legend entry)
             img = render(f, style)
             bare = render(f, dataclasses.replace(style, scale_bar=False))
             ys, xs = np.nonzero(np.any(img != bare, axis=2))
@@ -232,7 +232,7 @@ def test_the_legend_names_the_areas_the_cut_sight_and_the_wheels(name: str) -> N
             assert ink.sum() >= 0.05 * b.w * b.h, (key, ink.sum(), b)
     off = layout(dataclasses.replace(style, show_areas=False, show_target=False), "", False, True)
     assert {b.name for b in off.boxes if b.name.startswith("legend_") and "_text" not in b.name} == {
-        "legend_prey", "legend_predator", "legend_cut", "legend_wheels"}  # fmt: skip
+        "legend_prey", "legend_predator", "legend_size", "legend_cut", "legend_wheels"}  # fmt: skip
 
 
 def test_wheel_arrows_are_legible_at_1080p() -> None:
