@@ -624,18 +624,20 @@ def _layers(img: np.ndarray, lay: Layout, frame: Frame, style: RenderStyle) -> N
                 alpha = 0.75 * p
                 roi[:] = (roi * (1 - alpha) + np.array(style.model_free) * alpha).astype(np.uint8)
                 if p >= POLICY_LABEL:
-                    cv2.putText(img, text, (x1 - w - 3 * unit, y1 - 3 * unit), FONT, scale, style.text, 1,
-                                cv2.LINE_AA)  # fmt: skip
+                    cv2.putText(img, text, (x1 - w - 3 * unit, y1 - 3 * unit), FONT, scale, style.map_label,
+                                1, cv2.LINE_AA)  # fmt: skip
             elif p >= POLICY_LABEL:  # a move out of the arena: an arrow to the rim, labelled
                 a = _px(lay, frame.grid, *A.area_centre(ax, ay, side))
                 cx, cy = A.area_centre(ax + dx, ay + dy, side)
                 b = _px(lay, frame.grid, min(max(cx, 0.0), side), min(max(cy, 0.0), side))
                 cv2.arrowedLine(img, a, b, style.model_free, max(1, round(6 * unit * p)), cv2.LINE_AA,
                                 tipLength=0.25)  # fmt: skip
-                tx = min(max(b[0] - w // 2, lay.map_x), lay.map_x + lay.map_size - w)
-                ty = min(max(b[1] + (h + 4 * unit if dy > 0 else -4 * unit), lay.map_y + h),
-                         lay.map_y + lay.map_size)  # fmt: skip
-                cv2.putText(img, text, (tx, ty), FONT, scale, style.text, 1, cv2.LINE_AA)
+                # the label beside the arrow's middle, inside the map
+                mx, my = (a[0] + b[0]) // 2, (a[1] + b[1]) // 2
+                edge = 4 * unit
+                tx = min(max(mx + edge, lay.map_x + edge), lay.map_x + lay.map_size - w - edge)
+                ty = min(max(my - edge, lay.map_y + h + edge), lay.map_y + lay.map_size - edge)
+                cv2.putText(img, text, (tx, ty), FONT, scale, style.map_label, 1, cv2.LINE_AA)
     if frame.percept_cells and frame.decision_area >= 0:
         cells = _neighbours(frame.decision_area)
         for area, cat in zip(cells, frame.percept_cells, strict=True):
@@ -645,7 +647,7 @@ def _layers(img: np.ndarray, lay: Layout, frame: Frame, style: RenderStyle) -> N
             (x0, y0), _ = rect
             _, h, _ = text_size("O", scale * 1.3)
             cv2.putText(img, CATEGORY_LETTERS.get(cat, "?"), (x0 + 3 * unit, y0 + 3 * unit + h), FONT,
-                        scale * 1.3, (255, 255, 255), max(1, unit), cv2.LINE_AA)  # fmt: skip
+                        scale * 1.3, style.map_label, max(1, unit), cv2.LINE_AA)  # fmt: skip
         ax, ay = frame.decision_area % 7, frame.decision_area // 7
         (a0, _), (_, b1) = _area_rect(lay, max(ax - 1, 0), max(ay - 1, 0))
         (_, b0), (a1, _) = _area_rect(lay, min(ax + 1, 6), min(ay + 1, 6))
@@ -655,7 +657,7 @@ def _layers(img: np.ndarray, lay: Layout, frame: Frame, style: RenderStyle) -> N
         grid = frame.grid
         for chosen, escaped, pts in sorted(frame.imagined, key=lambda r: r[0]):  # the chosen on top
             px = np.array([_px(lay, grid, x, y) for x, y in pts], np.int32)
-            colour = style.model_based if chosen else (230, 230, 230)
+            colour = style.model_based if chosen else style.map_label
             cv2.polylines(over, [px], False, colour, 2 * unit if chosen else unit, cv2.LINE_AA)
             if escaped:
                 cv2.circle(over, tuple(px[-1]), 4 * unit, colour, unit, cv2.LINE_AA)
@@ -673,7 +675,7 @@ def _switch_note(img: np.ndarray, lay: Layout, frame: Frame, style: RenderStyle,
     x0 = min(max(x + 2 * rad, lay.map_x), lay.map_x + lay.map_size - w - 2 * pad)
     y0 = min(max(y - 2 * rad - h - 2 * pad, lay.map_y), lay.map_y + lay.map_size - h - base - 2 * pad)
     colour = style.system_colours[frame.system] if frame.system is not None else style.text
-    cv2.rectangle(img, (x0, y0), (x0 + w + 2 * pad, y0 + h + base + 2 * pad), (25, 25, 25), -1)
+    cv2.rectangle(img, (x0, y0), (x0 + w + 2 * pad, y0 + h + base + 2 * pad), style.background, -1)
     cv2.rectangle(img, (x0, y0), (x0 + w + 2 * pad, y0 + h + base + 2 * pad), colour, 1)
     cv2.putText(img, frame.switch_label, (x0 + pad, y0 + pad + h), FONT, scale, colour, 1, cv2.LINE_AA)
 
@@ -901,7 +903,7 @@ def _badge(img: np.ndarray, lay: Layout, text: str, style: RenderStyle) -> None:
     w = min(w, lay.map_size - 4 * pad)
     x1, y0 = lay.map_x + lay.map_size - pad, lay.map_y + pad
     x0 = x1 - w - 2 * pad
-    cv2.rectangle(img, (x0, y0), (x1, y0 + h + base + 2 * pad), (25, 25, 25), -1)
+    cv2.rectangle(img, (x0, y0), (x1, y0 + h + base + 2 * pad), style.background, -1)
     _, tw = text, text_size(text, scale)[0]
     k = scale * min(1.0, w / max(tw, 1))
     cv2.putText(img, text, (x0 + pad, y0 + pad + h), FONT, k, style.text, 1, cv2.LINE_AA)

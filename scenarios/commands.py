@@ -268,7 +268,19 @@ def cmd_view(args: argparse.Namespace) -> int:
                          "video file for subtitles to be timed to")  # fmt: skip
     res = view(video_config(args), speed=args.speed)
     print(f"{res['frames']} frames shown" + (" (quit)" if res.get("quit") else ""))
+    if not res.get("quit"):
+        _print_episodes(res)
     return 0
+
+
+def _print_episodes(res: dict[str, Any]) -> None:
+    """Each recorded episode's candidate, card and the measures behind its choice."""
+    cards = res.get("panel_cards", {"": res["cards"]})
+    measures = res.get("panel_measures", {"": res["measures"]})
+    for n, cand in enumerate(res["candidates"]):
+        said = "; ".join(f"{name}: {c[n]} ({measures[name][n]})" if name else f"{c[n]} ({measures[name][n]})"
+                         for name, c in cards.items())  # fmt: skip
+        print(f"  episode {n + 1} (candidate {cand}): {said}")
 
 
 def cmd_video(args: argparse.Namespace) -> int:
@@ -281,12 +293,7 @@ def cmd_video(args: argparse.Namespace) -> int:
     if "frames_dir" in res:
         where += (", " if where else "") + f"{res['frames_dir']}/ (PNG frames)"
     print(f"{res['frames']} frames at {res['fps']:g} fps; wrote {where}")
-    cards = res.get("panel_cards", {"": res["cards"]})
-    measures = res.get("panel_measures", {"": res["measures"]})
-    for n, cand in enumerate(res["candidates"]):
-        said = "; ".join(f"{name}: {c[n]} ({measures[name][n]})" if name else f"{c[n]} ({measures[name][n]})"
-                         for name, c in cards.items())  # fmt: skip
-        print(f"  episode {n + 1} (candidate {cand}): {said}")
+    _print_episodes(res)
     return 0
 
 

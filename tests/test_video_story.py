@@ -73,11 +73,13 @@ def test_select_escapes_records_the_first_escapes_of_the_pool_and_replays_them(w
         # in the card's words
         assert {f.episode for f in frames} == {n + 1}
         assert len(frames) == episode_frames(cfg, out.steps)
-        assert frames[-1].status == hud_status(out.reason, out.hidden, False)
-        card = outcome_card(out.reason, out.steps, cfg, out.hidden)
+        assert frames[-1].status == hud_status(out.reason, out.hidden, False, out.shadow)
+        card = outcome_card(out.reason, out.steps, cfg, out.hidden, out.shadow)
         assert res["cards"][n] == f"{card[0]}, {card[1]}"
-        if out.hidden < 1.0 and hidden:
+        if (out.hidden < 1.0 or out.shadow < 1.0) and hidden:  # seen past a corner
             assert "corner" in card[0] and frames[-1].status == "escaped: at a corner"
+        elif hidden:
+            assert card[0] == "escaped: hid behind an obstacle" and frames[-1].status == "escaped: hidden"
     assert hud_status(Termination.ESCAPED_HIDDEN, 1.0, False) == "escaped: hidden"
     assert hud_status(Termination.ESCAPED_DISTANCE, 0.0, True) == "escaped anyway: out of reach"
     assert hud_status(Termination.TIMEOUT, 0.0, False) == "time-out"

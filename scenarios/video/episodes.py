@@ -262,11 +262,11 @@ OUTCOME_CORNER = {False: "escaped: out of sight at an obstacle's corner",
                   True: "escaped anyway: out of sight at an obstacle's corner"}  # fmt: skip
 
 
-def hud_status(reason: Termination, hidden: float, reversal: bool) -> str:
+def hud_status(reason: Termination, hidden: float, reversal: bool, shadow: float = 1.0) -> str:
     """The HUD's short word for how an episode ended, the same as its card's."""
     head = "escaped anyway" if reversal else "escaped"
     if reason == Termination.ESCAPED_HIDDEN:
-        return f"{head}: " + ("hidden" if hidden >= 1.0 else "at a corner")
+        return f"{head}: " + ("hidden" if hidden >= 1.0 and shadow >= 1.0 else "at a corner")
     if reason == Termination.ESCAPED_DISTANCE:
         return f"{head}: out of reach"
     if reason == Termination.CAPTURED:
@@ -367,15 +367,16 @@ def _decisions(n: int) -> str:
 
 
 def outcome_card(
-    reason: Termination, steps: int, cfg: VideoConfig, hidden: float = 1.0
+    reason: Termination, steps: int, cfg: VideoConfig, hidden: float = 1.0, shadow: float = 1.0
 ) -> tuple[str, str]:
     """The two lines of an ended episode's card: how it ended, and when. A hidden escape
-    with ``hidden`` < 1 (only part of the prey behind the obstacle) says it was at a corner."""
+    with ``hidden`` < 1 (only part of the prey behind the obstacle) or ``shadow`` < 1 (part
+    of the predator sees part of it past a corner) says it was at a corner."""
     if cfg.world == "physics":
         when = f"after {steps * cfg.physics.decision_dt:.1f} s, {steps} {_decisions(steps)}"
     else:
         when = f"after {steps} {_decisions(steps)}"
-    if reason == Termination.ESCAPED_HIDDEN and hidden < 1.0:
+    if reason == Termination.ESCAPED_HIDDEN and (hidden < 1.0 or shadow < 1.0):
         return OUTCOME_CORNER[cfg.reversal], when
     text = OUTCOME_TEXT_REVERSED if cfg.reversal else OUTCOME_TEXT
     return text.get(reason, reason.label), when
@@ -594,7 +595,7 @@ def play_candidate(
     outcome = Outcome(candidate, p.reason, p.step, filming.fear / max(1, p.step), filming.start_fear, hidden,
                       cover, shadow, depth, p.distance, clear, p.distance < cfg.clear_distance)  # fmt: skip
     if frames:  # the HUD says how it ended in the card's words
-        status = hud_status(p.reason, hidden, cfg.reversal)
+        status = hud_status(p.reason, hidden, cfg.reversal, shadow)
         frames = [f if f.status in ("", "running") else dataclasses.replace(f, status=status)
                   for f in frames]  # fmt: skip
     return outcome, frames
@@ -686,8 +687,8 @@ def choose(cfg: VideoConfig, agents: list[Agent], progress: bool = True) -> list
         outs = [play_candidate(cfg, agent, k, world=panel_world(cfg, k, i))[0]
                 for i, agent in enumerate(judged)]  # fmt: skip
         bar.update(1)
-        if cfg.best and outs[0].near:
-            near += 1
+        if cfg.best and outs[0].near and cfg.select in ("all", "any-escape"):
+            near += 1  # (the other selections never keep them)
         elif keep[cfg.select](outs):
             found.append(outs)
             bar.set_postfix_str(f"{len(found)} found")

@@ -148,7 +148,7 @@ def record(
                   for i, (a, r) in enumerate(zip(agents, recs, strict=True))]  # fmt: skip
         if trajectory is not None:
             trajectory.append(played[0][1])
-        cards = [outcome_card(out.reason, out.steps, cfg, out.hidden) for out, _ in played]
+        cards = [outcome_card(out.reason, out.steps, cfg, out.hidden, out.shadow) for out, _ in played]
         # an escape's last frame is held (frozen) before its card shows
         held = [len(fr) + (freeze if out.reason.escaped else 0) for out, fr in played]
         length = max(held)
