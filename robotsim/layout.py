@@ -54,13 +54,21 @@ LEGEND = (("prey", "prey"), ("predator", "predator"), ("size", "drawn enlarged, 
           ("cut", "sight cut"), ("wheels", "wheel speeds"))  # fmt: skip
 
 
-def legend_entries(style: RenderStyle, wheels: bool = False) -> tuple[tuple[str, str], ...]:
-    """The :data:`LEGEND` entries a frame of this style shows (``wheels``: the robots have
+#: The legend's entries of the brain's layers (``VideoConfig.show``) that need one.
+LAYER_LEGEND = (("planner", "planner's imagined paths"), ("policy", "habit's odds of each move"),
+                ("percept", "what the prey perceives: O P E"), ("sight", "line of sight"))  # fmt: skip
+
+
+def legend_entries(style: RenderStyle, wheels: bool = False, layers: tuple[str, ...] = ()
+                   ) -> tuple[tuple[str, str], ...]:  # fmt: skip
+    """The :data:`LEGEND` entries a frame of this style shows, then those of the brain's
+    ``layers`` drawn (:data:`LAYER_LEGEND`) (``wheels``: the robots have
     wheel-speed arrows, the physics world)."""
     hide = {"area", "hatch", "grid"} if not style.show_areas else set()
     hide |= {"target"} if not style.show_target else set()
     hide |= {"wheels"} if not wheels else set()
-    return tuple((k, t) for k, t in LEGEND if k not in hide)
+    return (*((k, t) for k, t in LEGEND if k not in hide),
+            *((k, t) for k, t in LAYER_LEGEND if k in layers))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -268,9 +276,9 @@ def _flow_boxes(
     return boxes, y - y0
 
 
-def _legend_groups(style: RenderStyle, wheels: bool) -> list[list[_Item]]:
+def _legend_groups(style: RenderStyle, wheels: bool, layers: tuple[str, ...] = ()) -> list[list[_Item]]:
     return [[(f"legend_{k}", "swatch", "", 1.0), (f"legend_{k}_text", "text", t, 1.0)]
-            for k, t in legend_entries(style, wheels)]  # fmt: skip
+            for k, t in legend_entries(style, wheels, layers)]  # fmt: skip
 
 
 def fit_label(label: str, f: float, width: int) -> str:
@@ -334,7 +342,7 @@ def _side_rows(label: str, reliability: bool, preset: str = "full") -> list[list
 
 def _panel_boxes(
     style: RenderStyle, f: float, label: str, reliability: bool, wheels: bool,
-    px: int, py: int, pw: int, ph: int, columns: int = 1,
+    px: int, py: int, pw: int, ph: int, columns: int = 1, layers: tuple[str, ...] = (),
 ) -> tuple[list[Box], str] | None:  # fmt: skip
     """The full HUD's rows (:func:`_side_rows` and the legend) in the panel at ``(px, py)``
     of ``pw`` x ``ph`` pixels, in one or two ``columns`` (the rows split at the gap
@@ -364,7 +372,7 @@ def _panel_boxes(
     y = bottom
     if style.legend:
         y += round(0.6 * line)
-        flow = _flow_boxes(_legend_groups(style, wheels), px + pad, y, pw - 2 * pad, f)
+        flow = _flow_boxes(_legend_groups(style, wheels, layers), px + pad, y, pw - 2 * pad, f)
         if flow is None:
             return None
         boxes += flow[0]
@@ -384,22 +392,24 @@ def _halves(rows: list[list[_Item] | float]) -> list[list[list[_Item] | float]]:
 
 
 def _try_layout(
-    style: RenderStyle, f: float, label: str, reliability: bool, wheels: bool
+    style: RenderStyle, f: float, label: str, reliability: bool, wheels: bool,
+    layers: tuple[str, ...] = (),
 ) -> Layout | None:
     """The layout at font scale ``f``, or ``None`` when the HUD does not fit."""
     w, h = style.width, style.height
     pad = max(4, round(16 * f))
     vgap = max(1, round(6 * f))
     if w - h >= 220:  # a side panel right of the map
-        panel = _panel_boxes(style, f, label, reliability, wheels, h, 0, w - h, h)
+        panel = _panel_boxes(style, f, label, reliability, wheels, h, 0, w - h, h, layers=layers)
         if panel is None:
             return None
         m = map_margin(style, h)
         return Layout(m, m, h - 2 * m, h, 0, w - h, h, f, tuple(panel[0]), panel[1], m)
     if h - w >= 220:  # a portrait frame: the panel below the map, else the band on top
-        panel = _panel_boxes(style, f, label, reliability, wheels, 0, w, w, h - w)
+        panel = _panel_boxes(style, f, label, reliability, wheels, 0, w, w, h - w, layers=layers)
         if panel is None:  # two columns, if the rows do not fit in one
-            panel = _panel_boxes(style, f, label, reliability, wheels, 0, w, w, h - w, columns=2)
+            panel = _panel_boxes(style, f, label, reliability, wheels, 0, w, w, h - w, columns=2,
+                                 layers=layers)  # fmt: skip
         if panel is not None:
             m = map_margin(style, w)
             return Layout(m, m, w - 2 * m, 0, w, w, h - w, f, tuple(panel[0]), panel[1], m)
@@ -430,7 +440,7 @@ def _try_layout(
         boxes.append(Box("share_stack", pad, y, inner, stack_h))
         y += stack_h + vgap
     if style.legend:
-        flow = _flow_boxes(_legend_groups(style, wheels), pad, y, inner, f)
+        flow = _flow_boxes(_legend_groups(style, wheels, layers), pad, y, inner, f)
         if flow is None:
             return None
         boxes += flow[0]
@@ -457,13 +467,15 @@ _MIN_FONT = 0.12
 
 @functools.lru_cache(maxsize=64)
 def layout(
-    style: RenderStyle, label: str = "", reliability: bool = False, wheels: bool = False
+    style: RenderStyle, label: str = "", reliability: bool = False, wheels: bool = False,
+    layers: tuple[str, ...] = (),
 ) -> Layout:
     """Where the map and the HUD's elements go in a frame of this style (see :class:`Layout`).
 
     ``label`` is the HUD's free text, ``reliability`` whether the reliability-based
     arbitrator's rows are shown and ``wheels`` whether the legend names the wheel-speed
-    arrows (the physics world's); all change what must fit. The font scale is
+    arrows (the physics world's), ``layers`` the brain's layers the legend explains
+    (:data:`LAYER_LEGEND`); all change what must fit. The font scale is
     :func:`text_scale`'s. Where the HUD does not fit at that scale its
     text is set at the largest scale that fits, to 1% (found on fixed ladders, so a larger
     ``font_scale`` never gives text more than 1% smaller); a frame too small for any
@@ -472,7 +484,7 @@ def layout(
     w, h = style.width, style.height
     if style.hud:
         want = text_scale(style)
-        lay = _try_layout(style, want, label, reliability, wheels)
+        lay = _try_layout(style, want, label, reliability, wheels, layers)
         if lay is not None:
             return lay
         # The largest scale that fits, on fixed ladders (so that a larger ``want`` never
@@ -482,11 +494,11 @@ def layout(
         # monotone in ``want``.)
         k = math.floor(math.log(want / _MIN_FONT) / math.log(1.08)) if want > _MIN_FONT else -1
         while k >= 0:
-            lay = _try_layout(style, _MIN_FONT * 1.08**k, label, reliability, wheels)
+            lay = _try_layout(style, _MIN_FONT * 1.08**k, label, reliability, wheels, layers)
             if lay is not None:
                 f = _MIN_FONT * 1.08**k
                 for _ in range(8):
-                    up = (_try_layout(style, f * 1.01, label, reliability, wheels)
+                    up = (_try_layout(style, f * 1.01, label, reliability, wheels, layers)
                           if f * 1.01 < want else None)  # fmt: skip
                     if up is None:
                         break

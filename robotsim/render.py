@@ -27,6 +27,7 @@ from robotsim.hexgrid import HexGrid
 from robotsim.hexworld import world_tables
 from robotsim.layout import (
     FONT,
+    LAYER_LEGEND,
     LEGEND,
     STATUS_TEXT,
     Layout,
@@ -134,6 +135,9 @@ class Frame:
     sight: bool = False
     """Draw the predator's line of sight to the prey (the ``sight`` layer): clear, or cut
     where an obstacle stops it."""
+    layers: tuple[str, ...] = ()
+    """The brain's layers the video draws (``VideoConfig.show``), which the legend names
+    (the same every frame, so the layout stays put)."""
 
 
 @functools.lru_cache(maxsize=16)
@@ -432,7 +436,7 @@ def render(frame: Frame, style: RenderStyle | None = None) -> np.ndarray:
     for line in frame.card:
         warn_undrawable(line, "the outcome card's line")
     lay = layout(style, frame.layout_label or frame.label, frame.reliability is not None,
-                 frame.prey.wheels is not None)  # fmt: skip
+                 frame.prey.wheels is not None, frame.layers)  # fmt: skip
     if frame.layout_label:  # laid out for another label (a grid's panels alike): write its own
         box = lay.box("label")
         lay = dataclasses.replace(lay, label=fit_label(frame.label, lay.font, box.w) if box else "")
@@ -713,7 +717,7 @@ def _legend(img: np.ndarray, lay: Layout, style: RenderStyle) -> None:
     area, an obstacle area (hatched), the 7x7 areas' lines, the cut line of sight and
     the wheel-speed arrows, those the layout placed (each symbol on a free tile's
     colour, as on the map)."""
-    for key, text in LEGEND:
+    for key, text in (*LEGEND, *LAYER_LEGEND):
         box = lay.box(f"legend_{key}")
         if box is None:
             continue
@@ -755,6 +759,19 @@ def _legend_symbol(roi: np.ndarray, key: str, style: RenderStyle) -> None:
         r = max(1, s // 7)
         _prey_shape(roi, (s // 2 - 2 * r, c[1]), r, 0.0, style.prey, style.prey_edge)
         _predator_shape(roi, (s // 2 + 2 * r, c[1]), r, math.pi, style.predator, style.predator_edge)
+    elif key == "planner":  # two imagined paths, the move taken's in the planner's colour
+        cv2.polylines(roi, [np.array([(1, s - 2), (s // 2, s // 3), (s - 2, s // 4)], np.int32)], False,
+                      style.map_label, t, cv2.LINE_AA)  # fmt: skip
+        cv2.polylines(roi, [np.array([(1, s - 2), (s // 2, 2 * s // 3), (s - 2, s // 2)], np.int32)], False,
+                      style.model_based, 2 * t, cv2.LINE_AA)  # fmt: skip
+    elif key == "policy":  # a move's area as heat
+        roi[:] = (roi * 0.35 + np.array(style.model_free) * 0.65).astype(np.uint8)
+    elif key == "percept":  # the 3x3 frame and a letter
+        cv2.rectangle(roi, (1, 1), (s - 2, s - 2), style.prey, max(1, t))
+        _, h, _ = text_size("O", s / 40)
+        cv2.putText(roi, "O", (s // 4, s // 2 + h // 2), FONT, s / 40, style.map_label, 1, cv2.LINE_AA)
+    elif key == "sight":  # the predator's line of sight, dashed while clear
+        _dashed(roi, (0, c[1]), (s, c[1]), style.sight, t, max(2, s // 8))
     elif key == "cut":  # the line of sight from the left, cut at the centre
         cv2.line(roi, (0, c[1]), c, style.sight, t, cv2.LINE_AA)
         _dashed(roi, c, (s, c[1]), style.sight_rest, t, max(2, s // 8))

@@ -240,3 +240,29 @@ def test_the_follow_camera_keeps_the_prey_in_view_and_draws_nothing_beyond_the_m
         assert np.array_equal(img[outside], base[outside])
     # the scale bar measures the zoomed map: 4 m across shows, a 50 cm bar
     assert scale_bar_length(10.0 / 2.5) == 0.5
+
+
+@pytest.mark.parametrize("size", [(640, 640), (1280, 720), (1920, 1080), (720, 1280)])
+def test_the_legend_names_the_layers_shown_and_still_fits(size: tuple[int, int]) -> None:
+    from robotsim.layout import LAYER_LEGEND
+
+    style = RenderStyle(width=size[0], height=size[1])
+    lay = layout(style, "physics world, map paper", False, True, LAYERS)
+    names = {b.name for b in lay.boxes}
+    assert {f"legend_{k}" for k, _ in LAYER_LEGEND} <= names
+    assert not {f"legend_{k}" for k, _ in LAYER_LEGEND} & {b.name for b in layout(style).boxes}
+    boxes = [*lay.boxes, lay.map_box]
+    for a, b in itertools.combinations(boxes, 2):
+        assert not a.overlaps(b), (a, b)
+    assert all(b.inside(*size) for b in boxes)
+    # drawn: each layer's symbol and name hold ink
+    grid = HexWorld(WorldConfig(), np.random.default_rng(0)).grid
+    f = Frame(grid=grid, prey=Robot(2.0, 2.0), predator=Robot(8.0, 8.0, None, (0.0, 0.0)), prey_tile=0,
+              predator_tile=0, label="physics world, map paper", layers=LAYERS)  # fmt: skip
+    img = render(dataclasses.replace(f, prey=Robot(2.0, 2.0, 0.0, (0.0, 0.0), 0.1, 1.0)), style)
+    for k, _ in LAYER_LEGEND:
+        for name in (f"legend_{k}", f"legend_{k}_text"):
+            b = lay.box(name)
+            assert b is not None
+            roi = img[b.y : b.y + b.h, b.x : b.x + b.w]
+            assert np.any(roi != np.array(style.background, np.uint8)), name

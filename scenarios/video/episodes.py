@@ -102,6 +102,7 @@ class Recorder:
             "horizon": self.cfg.max_steps,
             "badge": self.badge,
             "sight": "sight" in self.layers,
+            "layers": self.cfg.show,
             **self.decision,
         }
         if self.switch_left > 0:

@@ -102,7 +102,7 @@ def record(
         longest = max((r.label for r in recs), key=len)
         for r in recs:
             r.layout_label = longest
-    _note_fit(style, recs[0].label, cfg.arbitrator == "reliability", cfg.world == "physics")
+    _note_fit(style, recs[0].label, cfg.arbitrator == "reliability", cfg.world == "physics", cfg.show)
     fps = video_fps(cfg)
     hold = round(cfg.outcome_seconds * fps)  # the outcome card's frames
     freeze = round(cfg.freeze * fps)  # the moment of an escape, held before its card
@@ -194,12 +194,13 @@ def record(
     return result
 
 
-def _note_fit(style: RenderStyle, label: str, reliability: bool, wheels: bool) -> None:
+def _note_fit(style: RenderStyle, label: str, reliability: bool, wheels: bool,
+              layers: tuple[str, ...] = ()) -> None:  # fmt: skip
     """Say so when the HUD cannot be drawn as the style asks (text set smaller, or no HUD)."""
 
     if not style.hud:
         return
-    lay = layout(style, label, reliability, wheels)
+    lay = layout(style, label, reliability, wheels, layers)
     asked = text_scale(style)
     size = f"{style.width}x{style.height}"
     if not lay.boxes:
